@@ -1,0 +1,1 @@
+"""Attune: socially assistive robot therapy that adapts to each patient."""

@@ -1,0 +1,1 @@
+"""The adaptation engine: parameter spaces, protocols, learners, reward and gate (pure numpy)."""

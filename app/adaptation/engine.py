@@ -1,0 +1,193 @@
+"""One patient's adaptation: learner, reward and gate, advanced window by window."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.gate import Gate
+from app.adaptation.learners import Learner, learner_from_json, make_learner
+from app.adaptation.reward import ExerciseRateReward
+from app.adaptation.space import Behaviour, Space
+
+# A window shorter than this share of the nominal length (cut by a pause or by the end of
+# the session) is recorded but too short to judge a behaviour by; its trial runs again.
+MIN_WINDOW_SHARE = 0.5
+
+
+@dataclass(frozen=True)
+class WindowOutcome:
+    """What one closed window did to the engine."""
+
+    index: int
+    start: float
+    end: float
+    behaviour: Behaviour
+    trial: bool
+    exercises: int
+    rate: float
+    adjusted_rate: float
+    reward: float
+    told: bool
+    adapting: bool
+    threshold: float | None
+    gate_message: str
+    iteration: dict[str, Any] | None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "start": self.start,
+            "end": self.end,
+            "behaviour": list(self.behaviour),
+            "trial": self.trial,
+            "exercises": self.exercises,
+            "rate": self.rate,
+            "adjusted_rate": self.adjusted_rate,
+            "reward": self.reward,
+            "told": self.told,
+            "adapting": self.adapting,
+            "threshold": self.threshold,
+            "gate_message": self.gate_message,
+            "iteration": self.iteration,
+        }
+
+
+class Engine:
+    """Pure and deterministic: time is whatever the caller says it is (seconds from the start)."""
+
+    def __init__(
+        self,
+        space: Space,
+        learner: Learner,
+        *,
+        window_seconds: float,
+        gate: Gate | None = None,
+        reward: ExerciseRateReward | None = None,
+    ) -> None:
+        if isinstance(window_seconds, bool) or not window_seconds > 0:
+            raise AdaptationError(f"window length must be positive, not {window_seconds!r}")
+        self.space = space
+        self.learner = learner
+        self.window_seconds = float(window_seconds)
+        self.gate = gate or Gate()
+        self.reward = reward or ExerciseRateReward(window_seconds=self.window_seconds)
+        self.windows = 0
+        self._current: Behaviour | None = None
+        self._trial = False
+        self._last: Behaviour | None = None
+
+    @classmethod
+    def create(
+        cls,
+        space: Space,
+        learner: str,
+        rng: np.random.Generator,
+        *,
+        window_seconds: float,
+        gate: Gate | None = None,
+        fatigue_compensation: bool = True,
+        **learner_options: Any,
+    ) -> Engine:
+        return cls(
+            space,
+            make_learner(learner, space, rng, **learner_options),
+            window_seconds=window_seconds,
+            gate=gate,
+            reward=ExerciseRateReward(
+                window_seconds=float(window_seconds), fatigue_compensation=fatigue_compensation
+            ),
+        )
+
+    @property
+    def behaviour(self) -> Behaviour:
+        """The behaviour for the window now running.
+
+        While the gate holds, the robot keeps doing what it did in the last window: the
+        patient is performing well with it (Tapus 2008, Sec. IV-B).
+        """
+        if self._current is None:
+            self._trial = self.gate.adapting or self._last is None
+            self._current = self.learner.ask() if self._trial else self._last
+        return self._current
+
+    @property
+    def trial(self) -> bool:
+        """Whether the running window is a learner's trial (else the robot is holding)."""
+        self.behaviour  # noqa: B018 - opens the window if needed
+        return self._trial
+
+    def close_window(self, *, exercises: int, start: float, end: float) -> WindowOutcome:
+        """Close the running window with the exercises counted between ``start`` and ``end``."""
+        behaviour, trial = self.behaviour, self._trial
+        rate, adjusted, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        told = (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
+        iteration = None
+        if told:
+            if trial:
+                iteration = self.learner.tell(reward)
+            else:
+                self.learner.observe(behaviour, reward)
+            self.gate.observe(adjusted)
+        outcome = WindowOutcome(
+            index=self.windows,
+            start=start,
+            end=end,
+            behaviour=behaviour,
+            trial=trial,
+            exercises=exercises,
+            rate=rate,
+            adjusted_rate=adjusted,
+            reward=reward,
+            told=told,
+            adapting=self.gate.adapting,
+            threshold=self.gate.current_threshold(),
+            gate_message=self.gate.explain(),
+            iteration=iteration,
+        )
+        self.windows += 1
+        self._last, self._current = behaviour, None
+        return outcome
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "behaviour": self.space.as_dict(self.behaviour),
+            "trial": self.trial,
+            "adapting": self.gate.adapting,
+            "threshold": self.gate.current_threshold(),
+            "gate_message": self.gate.explain(),
+            "windows": self.windows,
+            "learner": self.learner.summary(),
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "space": self.space.to_json(),
+            "window_seconds": self.window_seconds,
+            "windows": self.windows,
+            "current": None if self._current is None else list(self._current),
+            "trial": self._trial,
+            "last": None if self._last is None else list(self._last),
+            "learner": self.learner.to_json(),
+            "gate": self.gate.to_json(),
+            "reward": self.reward.to_json(),
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Engine:
+        space = Space.from_json(data["space"])
+        engine = cls(
+            space,
+            learner_from_json(space, data["learner"]),
+            window_seconds=data["window_seconds"],
+            gate=Gate.from_json(data["gate"]),
+            reward=ExerciseRateReward.from_json(data["reward"]),
+        )
+        engine.windows = int(data["windows"])
+        engine._current = None if data["current"] is None else space.check(data["current"])
+        engine._trial = bool(data["trial"])
+        engine._last = None if data["last"] is None else space.check(data["last"])
+        return engine

@@ -1,0 +1,114 @@
+"""The ask/tell interface every learner implements."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar
+
+import numpy as np
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.rng import rng_from_json, rng_to_json
+from app.adaptation.space import Behaviour, Space
+
+
+class Learner(ABC):
+    """Chooses the behaviour for each window and learns from the window's reward.
+
+    ``ask()`` gives the behaviour to run next and keeps giving the same one until
+    ``tell(reward)`` closes that window. ``best()`` is the behaviour the learner would
+    hold if it stopped exploring now. Options are keyword arguments listed in
+    ``option_defaults``; ``start`` is the behaviour to begin from (the protocol's
+    initial behaviour by default).
+    """
+
+    name: ClassVar[str]
+    summary_line: ClassVar[str]
+    option_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
+
+    def __init__(
+        self, space: Space, rng: np.random.Generator, *, start: Any = None, **options: Any
+    ) -> None:
+        unknown = set(options) - set(self.option_defaults)
+        if unknown:
+            known = ", ".join(["start", *self.option_defaults]) or "none"
+            raise AdaptationError(
+                f"learner {self.name!r} has no option {', '.join(sorted(unknown))}; "
+                f"its options are: {known}"
+            )
+        self.space = space
+        self.rng = rng
+        self.start: Behaviour = space.initial() if start is None else space.check(start)
+        self.options = {**self.option_defaults, **options}
+        self._pending: Behaviour | None = None
+        self.windows_told = 0
+
+    @abstractmethod
+    def _choose(self) -> Behaviour:
+        """Pick the behaviour for the next window (called once per window)."""
+
+    @abstractmethod
+    def _learn(self, behaviour: Behaviour, reward: float) -> dict[str, Any] | None:
+        """Take a closed window's reward; return an iteration record when one completes."""
+
+    @abstractmethod
+    def best(self) -> Behaviour:
+        """The behaviour to hold when the robot stops exploring."""
+
+    def ask(self) -> Behaviour:
+        if self._pending is None:
+            self._pending = self._choose()
+        return self._pending
+
+    def tell(self, reward: float) -> dict[str, Any] | None:
+        """Close the window opened by ``ask()``; returns an iteration record, if any."""
+        if self._pending is None:
+            raise AdaptationError("tell() without ask(): no window is open")
+        reward = float(reward)
+        if not np.isfinite(reward):
+            raise AdaptationError(f"reward must be a finite number, not {reward!r}")
+        behaviour, self._pending = self._pending, None
+        self.windows_told += 1
+        return self._learn(behaviour, reward)
+
+    def observe(self, behaviour: Behaviour, reward: float) -> None:  # noqa: B027 - optional
+        """Take the reward of a window the learner did not choose (the robot was holding)."""
+
+    def summary(self) -> dict[str, Any]:
+        """A small, JSON-ready description of where the learner stands."""
+        return {
+            "learner": self.name,
+            "windows": self.windows_told,
+            "best": self.space.as_dict(self.best()),
+        }
+
+    # --- state ------------------------------------------------------------------------
+
+    def _state(self) -> dict[str, Any]:
+        return {}
+
+    def _restore(self, state: dict[str, Any]) -> None:  # noqa: B027 - optional
+        """Set the fields that ``_state`` wrote."""
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "learner": self.name,
+            "start": list(self.start),
+            "options": dict(self.options),
+            "rng": rng_to_json(self.rng),
+            "pending": None if self._pending is None else list(self._pending),
+            "windows_told": self.windows_told,
+            "state": self._state(),
+        }
+
+    @classmethod
+    def from_json(cls, space: Space, data: dict[str, Any]) -> Learner:
+        if data.get("learner") != cls.name:
+            raise AdaptationError(f"state is for learner {data.get('learner')!r}, not {cls.name!r}")
+        learner = cls(space, rng_from_json(data["rng"]), start=data["start"], **data["options"])
+        learner._pending = None if data["pending"] is None else space.check(data["pending"])
+        learner.windows_told = int(data["windows_told"])
+        learner._restore(data["state"])
+        return learner

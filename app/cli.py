@@ -1,0 +1,184 @@
+"""The ``attune`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.gate import GATE_MODES
+from app.adaptation.learners import LEARNERS
+from app.adaptation.protocols import PROTOCOLS
+from app.simulation.cohorts import BUILTIN, Cohort, builtin_cohort, load_cohort_file
+from app.simulation.session import SessionSettings
+
+
+class CommandError(Exception):
+    """A command that cannot run as asked; printed without a traceback, exit code 2."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
+    return value
+
+
+def _add_session_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--protocol", default="tapus-exp1", choices=sorted(PROTOCOLS), help="protocol to run"
+    )
+    parser.add_argument("--seed", type=_seed, default=7, help="random seed (default 7)")
+    parser.add_argument(
+        "--minutes", type=_positive_float, default=15.0, help="session length (default 15)"
+    )
+    parser.add_argument(
+        "--window",
+        type=_positive_float,
+        default=30.0,
+        metavar="SECONDS",
+        help="adaptation window length in seconds (default 30)",
+    )
+    parser.add_argument(
+        "--gate", choices=GATE_MODES, default="auto", help="adaptation gate (default auto)"
+    )
+    parser.add_argument(
+        "--threshold",
+        type=_positive_float,
+        help="exercises per minute at or above which a fixed gate holds the behaviour",
+    )
+    cohort = parser.add_mutually_exclusive_group()
+    cohort.add_argument("--cohort", choices=BUILTIN, help="built-in cohort (default tapus2008)")
+    cohort.add_argument("--cohort-file", metavar="FILE", help="cohort described in a JSON file")
+
+
+def _cohort(args: argparse.Namespace) -> Cohort:
+    if args.cohort_file:
+        return load_cohort_file(args.cohort_file)
+    return builtin_cohort(args.cohort or "tapus2008")
+
+
+def _settings(args: argparse.Namespace) -> SessionSettings:
+    if args.gate == "fixed" and args.threshold is None:
+        raise CommandError("--gate fixed needs --threshold (exercises per minute)")
+    if args.gate != "fixed" and args.threshold is not None:
+        raise CommandError("--threshold only applies with --gate fixed")
+    return SessionSettings(
+        minutes=args.minutes,
+        window_seconds=args.window,
+        gate_mode=args.gate,
+        threshold=args.threshold,
+    )
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from app.adaptation.rng import generator
+    from app.bench.adaptation import patient_seeds, simulate
+    from app.simulation.report import format_session
+
+    seeds = patient_seeds(args.seed, 1)[0]
+    patient = _cohort(args).sample(generator(seeds.patient))
+    session = simulate(args.protocol, args.learner, patient, seeds, _settings(args))
+    print(format_session(session))
+    return 0
+
+
+def cmd_bench_adaptation(args: argparse.Namespace) -> int:
+    from app.bench.adaptation import format_per_patient, format_table, run_benchmark
+
+    learners = list(LEARNERS) if args.learner == "all" else [args.learner]
+    results = run_benchmark(
+        protocol=args.protocol,
+        learners=learners,
+        cohort=_cohort(args),
+        patients=args.patients,
+        seed=args.seed,
+        settings=_settings(args),
+        per_patient=args.per_patient,
+    )
+    if args.json:
+        print(json.dumps(results if args.learner == "all" else results[0], indent=2))
+        return 0
+    print(format_table(results))
+    if args.per_patient:
+        for result in results:
+            print()
+            print(format_per_patient(result))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="attune", description="Socially assistive robot therapy that adapts to each patient."
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    demo = commands.add_parser("demo", help="run a simulated adaptation session and show it")
+    _add_session_options(demo)
+    demo.add_argument(
+        "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
+    )
+    demo.set_defaults(run=cmd_demo)
+
+    bench = commands.add_parser("bench", help="benchmarks that print figures")
+    benches = bench.add_subparsers(dest="bench", metavar="BENCHMARK", required=True)
+    adaptation = benches.add_parser(
+        "adaptation", help="simulate whole sessions per learner and compare with the oracle"
+    )
+    _add_session_options(adaptation)
+    adaptation.add_argument(
+        "--learner",
+        default="all",
+        choices=["all", *sorted(LEARNERS)],
+        help="learner to measure, or all (default all)",
+    )
+    adaptation.add_argument(
+        "--patients", type=_positive_int, default=200, help="simulated patients (default 200)"
+    )
+    adaptation.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    adaptation.add_argument(
+        "--per-patient",
+        action="store_true",
+        help="also show each patient's share of time per level (Tapus Fig. 6-9)",
+    )
+    adaptation.set_defaults(run=cmd_bench_adaptation)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except (AdaptationError, CommandError) as exc:
+        print(f"attune: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
