@@ -27,8 +27,8 @@ class FatigueTrend:
     sum_ty: float = 0.0
 
     def observe(self, minute: float, rate: float, minutes: float) -> None:
-        # Half an exercise of continuity correction keeps log finite for an empty window.
-        y = math.log(rate + 0.5 / minutes)
+        # An empty window counts as half an exercise, so that its log is finite.
+        y = math.log(max(rate, 0.5 / minutes))
         self.n += 1
         self.sum_t += minute
         self.sum_y += y

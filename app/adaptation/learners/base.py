@@ -35,7 +35,7 @@ class Learner(ABC):
         if unknown:
             known = ", ".join(["start", *self.option_defaults]) or "none"
             raise AdaptationError(
-                f"learner {self.name!r} has no option {', '.join(sorted(unknown))}; "
+                f"learner {self.name!r} has no option {', '.join(map(repr, sorted(unknown)))}; "
                 f"its options are: {known}"
             )
         self.space = space

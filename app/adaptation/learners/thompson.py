@@ -38,8 +38,8 @@ class Thompson(Learner):
     name = "thompson"
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
-    # on every built-in cohort this beat plain Thompson sampling (temper 0) by 2-9 % of the
-    # oracle's exercises in 15-minute sessions (docs/adaptation.md).
+    # on every built-in cohort this beat plain Thompson sampling (temper 0) by 0.01-0.05 of
+    # the oracle's exercises in 15-minute sessions (docs/adaptation.md).
     option_defaults = MappingProxyType({"gentle": False, "temper": 2.0})
 
     def __init__(self, space: Space, rng: np.random.Generator, **options: Any) -> None:

@@ -1,0 +1,102 @@
+"""The Thompson-sampling learner: its posterior, its choices, its state."""
+
+import json
+
+import numpy as np
+import pytest
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.learners import learner_from_json, make_learner
+from app.adaptation.protocols import TAPUS_EXP1, TAPUS_EXP2
+from app.adaptation.rng import generator
+from app.adaptation.space import ContinuousParameter, Space
+
+EXTROVERT = TAPUS_EXP1.space("extrovert")
+
+
+def rate(behaviour, preferred=(3, 2, 3), sensitivity=(0.4, 0.1, 0.2), base=15.0):
+    factor = 1.0
+    for level, pref, s in zip(behaviour, preferred, sensitivity, strict=True):
+        factor *= (1 - s) ** abs(level - pref)
+    return base * factor
+
+
+def test_without_data_every_level_is_equally_likely_to_be_preferred():
+    learner = make_learner("thompson", EXTROVERT, generator(0))
+    preference = learner.summary()["preference"]
+    assert preference["style"] == pytest.approx([0.25] * 4)
+    assert preference["distance"] == pytest.approx([1 / 3] * 3)
+
+
+def test_posterior_finds_a_clear_preference_from_exact_counts():
+    learner = make_learner("thompson", EXTROVERT, generator(1))
+    # Expected counts for each style at distance 2, speed 3: style 3 is clearly best.
+    for style in (1, 2, 3, 4, 3, 2, 3, 4):
+        learner.observe((style, 2, 3), rate((style, 2, 3)))
+    preference = learner.summary()["preference"]["style"]
+    assert int(np.argmax(preference)) + 1 == 3
+    assert preference[2] > 0.9
+    assert learner.best()[0] == 3
+
+
+def test_learns_the_preferred_behaviour_from_noisy_counts():
+    learner = make_learner("thompson", EXTROVERT, generator(2))
+    noise = generator(3)
+    for _ in range(60):
+        behaviour = learner.ask()
+        learner.tell(float(noise.poisson(rate(behaviour))))
+    assert learner.best()[0] == 3  # the parameter that matters most
+    assert learner.best() in {(3, d, s) for d in (1, 2, 3) for s in (2, 3)}
+
+
+def test_gentle_moves_one_level_per_window():
+    learner = make_learner("thompson", EXTROVERT, generator(4), gentle=True)
+    noise = generator(5)
+    previous = learner.start
+    for _ in range(40):
+        behaviour = learner.ask()
+        assert all(abs(a - b) <= 1 for a, b in zip(behaviour, previous, strict=True))
+        learner.tell(float(noise.poisson(rate(behaviour, preferred=(4, 3, 3)))))
+        previous = behaviour
+
+
+def test_unordered_levels_count_as_one_step_apart():
+    space = TAPUS_EXP2.space("introvert")  # voice is categorical (Tapus Table IV)
+    learner = make_learner("thompson", space, generator(6))
+    voice = space["voice"]
+    assert voice.ordered is False
+    table = learner.log_factor[0]
+    # A hypothesis with peak 1: levels 2, 3 and 4 lose the same share of the rate.
+    row = table[(learner.peaks[0] == 1) & (learner.sensitivity[0] > 0)][0]
+    assert row[0] == 0.0
+    assert row[1] == row[2] == row[3] < 0
+
+
+def test_refuses_continuous_spaces_and_bad_options():
+    space = Space((ContinuousParameter("gaze", "Gaze", low=0, high=1, step=0.1, initial=0.5),))
+    with pytest.raises(AdaptationError, match="ordinal"):
+        make_learner("thompson", space, generator(0))
+    with pytest.raises(AdaptationError, match="gentle"):
+        make_learner("thompson", EXTROVERT, generator(0), gentle="yes")
+    with pytest.raises(AdaptationError, match="temper"):
+        make_learner("thompson", EXTROVERT, generator(0), temper=-1)
+
+
+def test_same_seed_same_choices_and_json_round_trip():
+    def run(learner, steps, noise):
+        out = []
+        for _ in range(steps):
+            b = learner.ask()
+            out.append(b)
+            learner.tell(float(noise.poisson(rate(b))))
+        return out
+
+    a = make_learner("thompson", EXTROVERT, generator(7))
+    noise_a = generator(8)
+    first = run(a, 10, noise_a)
+    b = make_learner("thompson", EXTROVERT, generator(7))
+    noise_b = generator(8)
+    assert run(b, 10, noise_b) == first
+    b = learner_from_json(EXTROVERT, json.loads(json.dumps(b.to_json())))
+    assert run(a, 10, noise_a) == run(b, 10, noise_b)
+    assert a.to_json() == b.to_json()

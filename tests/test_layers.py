@@ -1,0 +1,40 @@
+"""The layers of ARCHITECTURE.md: the engine imports numpy and the standard library only."""
+
+import ast
+import sys
+from pathlib import Path
+
+APP = Path(__file__).resolve().parents[1] / "app"
+ALLOWED = {
+    "adaptation": {"numpy", "app.adaptation"},
+    "simulation": {"numpy", "app.adaptation", "app.simulation"},
+}
+
+
+def imports(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module)
+    return names
+
+
+def allowed(name: str, prefixes: set[str]) -> bool:
+    top = name.split(".")[0]
+    if top in sys.stdlib_module_names and top != "app":
+        return top not in {"socket", "sqlite3", "http", "urllib", "time", "datetime"}
+    return any(name == p or name.startswith(p + ".") for p in prefixes)
+
+
+def test_engine_and_simulation_stay_pure():
+    offenders = []
+    for layer, prefixes in ALLOWED.items():
+        files = sorted((APP / layer).rglob("*.py"))
+        assert files, layer
+        for path in files:
+            for name in imports(path):
+                if not allowed(name, prefixes):
+                    offenders.append(f"{path.relative_to(APP)} imports {name}")
+    assert offenders == []
