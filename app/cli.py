@@ -10,8 +10,17 @@ from collections.abc import Sequence
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import GATE_MODES
 from app.adaptation.learners import LEARNERS
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.protocols import PROTOCOLS, get_protocol
+from app.adaptation.rng import generator
+from app.bench.adaptation import (
+    format_per_patient,
+    format_table,
+    patient_seeds,
+    run_benchmark,
+    simulate,
+)
 from app.simulation.cohorts import BUILTIN, Cohort, builtin_cohort, load_cohort_file
+from app.simulation.report import format_session
 from app.simulation.session import SessionSettings
 
 
@@ -97,20 +106,16 @@ def _settings(args: argparse.Namespace) -> SessionSettings:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from app.adaptation.rng import generator
-    from app.bench.adaptation import patient_seeds, simulate
-    from app.simulation.report import format_session
-
+    cohort = _cohort(args)
+    cohort.check_protocol(get_protocol(args.protocol))
     seeds = patient_seeds(args.seed, 1)[0]
-    patient = _cohort(args).sample(generator(seeds.patient))
+    patient = cohort.sample(generator(seeds.patient))
     session = simulate(args.protocol, args.learner, patient, seeds, _settings(args))
     print(format_session(session))
     return 0
 
 
 def cmd_bench_adaptation(args: argparse.Namespace) -> int:
-    from app.bench.adaptation import format_per_patient, format_table, run_benchmark
-
     learners = list(LEARNERS) if args.learner == "all" else [args.learner]
     results = run_benchmark(
         protocol=args.protocol,

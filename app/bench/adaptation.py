@@ -64,7 +64,7 @@ def run_benchmark(
     per_patient: bool = False,
 ) -> list[dict[str, Any]]:
     """Simulate ``patients`` sessions per learner; one result object per learner."""
-    get_protocol(protocol)
+    cohort.check_protocol(get_protocol(protocol))
     for name in learners:
         learner_class(name)
     if isinstance(patients, bool) or not isinstance(patients, int) or patients < 1:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError, UnknownNameError
-from app.adaptation.protocol import PERSONALITIES
+from app.adaptation.protocol import PERSONALITIES, Protocol
+from app.adaptation.space import OrdinalParameter
 from app.simulation.patient import SimulatedPatient, personality_of
 
 # field: (lowest, highest, highest is allowed)
@@ -45,9 +46,15 @@ class CohortError(AdaptationError):
 
 
 def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, int | float):
         raise CohortError(f"{where}: {value!r} is not a number")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        raise CohortError(f"{where}: {value} is too large") from None
+    if not math.isfinite(number):
+        raise CohortError(f"{where}: {value!r} is not a finite number")
+    return number
 
 
 def _check_range(value: float, where: str, bounds: tuple[float, float, bool]) -> None:
@@ -83,6 +90,8 @@ def _check_distribution(spec: Any, where: str, bounds: tuple[float, float, bool]
             value = float(key)
         except ValueError:
             raise CohortError(f"{where}: choice value {key!r} is not a number") from None
+        if not math.isfinite(value):
+            raise CohortError(f"{where}: choice value {key!r} is not a finite number")
         _check_range(value, where, bounds)
         p = _number(p, f"{where} probability of {key}")
         if p < 0:
@@ -115,6 +124,11 @@ def _check_fields(fields: Any, where: str, *, complete: bool) -> None:
             _check_distribution(spec, f"{where}.{name}.{parameter}", bounds)
 
 
+def _choice_value(key: str) -> int | float:
+    value = float(key)
+    return int(value) if value.is_integer() else value
+
+
 def _draw(spec: Any, rng: np.random.Generator) -> float:
     if not isinstance(spec, dict):
         return float(spec)
@@ -132,6 +146,7 @@ class Cohort:
     description: str
     patient: dict[str, Any]
     by_personality: dict[str, dict[str, Any]]
+    source: str = field(default="cohort", compare=False)
 
     @classmethod
     def from_json(cls, data: Any, source: str = "cohort") -> Cohort:
@@ -155,12 +170,53 @@ class Cohort:
                     f"{source}: by_personality.{personality}: not one of {', '.join(PERSONALITIES)}"
                 )
             _check_fields(fields, f"{source}: by_personality.{personality}", complete=False)
+            if "extraversion" in fields:
+                raise CohortError(
+                    f"{source}: by_personality.{personality}.extraversion: the personality "
+                    "comes from extraversion, so it cannot depend on the personality"
+                )
         return cls(
             name=data["name"],
             description=str(data.get("description", "")),
             patient=data["patient"],
             by_personality=by_personality,
+            source=source,
         )
+
+    def check_protocol(self, protocol: Protocol) -> None:
+        """Every patient this cohort can produce has a valid preference in ``protocol``."""
+        for personality in PERSONALITIES:
+            overrides = self.by_personality.get(personality, {}).get("preferred", {})
+            specs = {**self.patient["preferred"], **overrides}
+            for parameter in protocol.space(personality).parameters:
+                scope = (
+                    f"by_personality.{personality}" if parameter.name in overrides else "patient"
+                )
+                where = f"{self.source}: {scope}.preferred.{parameter.name}"
+                if parameter.name not in specs:
+                    raise CohortError(
+                        f"{self.source}: patient.preferred has no {parameter.name!r}, "
+                        f"which protocol {protocol.name} needs"
+                    )
+                spec = specs[parameter.name]
+                if isinstance(spec, dict) and "uniform" in spec:
+                    if isinstance(parameter, OrdinalParameter):
+                        raise CohortError(
+                            f"{where}: a level Id cannot be uniform; give a number or a choice"
+                        )
+                    values = spec["uniform"]
+                elif isinstance(spec, dict):
+                    values = [_choice_value(k) for k in spec["choice"]]
+                else:
+                    values = [spec]
+                for value in values:
+                    try:
+                        parameter.check(value)
+                    except AdaptationError as exc:
+                        problem = str(exc).removeprefix(f"{parameter.name}: ")
+                        raise CohortError(
+                            f"{where}: {problem} in protocol {protocol.name} ({personality}s)"
+                        ) from None
 
     def sample(self, rng: np.random.Generator) -> SimulatedPatient:
         """Draw one patient; fields are drawn in a fixed order, so a seed fixes the patient."""

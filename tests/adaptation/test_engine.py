@@ -69,7 +69,7 @@ def test_an_empty_window_is_a_zero_not_a_gap():
 
 def test_bad_windows_are_refused_and_change_nothing():
     e = engine()
-    e.behaviour
+    assert SPACE.check(e.behaviour)  # opens the first window
     before = json.dumps(e.to_json())
     with pytest.raises(AdaptationError, match="whole number"):
         e.close_window(exercises=-1, start=0, end=30)
@@ -106,7 +106,7 @@ def test_state_round_trip_at_every_window_continues_identically(learner):
     for i, count in enumerate(counts):
         expected = close(straight, i, count)
         if i % 2:
-            resumed.behaviour  # a window already open when the state is saved
+            assert resumed.behaviour  # a window already open when the state is saved
         resumed = Engine.from_json(json.loads(json.dumps(resumed.to_json())))
         assert close(resumed, i, count) == expected
     assert resumed.to_json() == straight.to_json()

@@ -67,7 +67,7 @@ def test_every_style_has_its_own_lines():
 
 
 def test_unknown_names_list_the_choices():
-    with pytest.raises(UnknownNameError, match="unknown protocol 'tapus-exp3'.*tapus-exp1"):
+    with pytest.raises(UnknownNameError, match=r"unknown protocol 'tapus-exp3'.*tapus-exp1"):
         get_protocol("tapus-exp3")
     with pytest.raises(AdaptationError, match="personality must be one of"):
         get_protocol("tapus-exp1").space("ambivert")

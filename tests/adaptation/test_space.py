@@ -66,7 +66,7 @@ def test_space_checks_behaviours():
     space = Space((distance(), distance(name="speed")))
     assert space.check([2, 3]) == (2, 3)
     assert space.check({"distance": 1, "speed": 2}) == (1, 2)
-    with pytest.raises(AdaptationError, match="outside 1..3"):
+    with pytest.raises(AdaptationError, match=r"outside 1\.\.3"):
         space.check([2, 4])
     with pytest.raises(AdaptationError, match="not a whole number"):
         space.check([2, 1.5])
@@ -84,7 +84,13 @@ def test_space_checks_behaviours():
 
 def test_describe_gives_level_label_value_and_unit():
     p = distance(values=(0.7, 1.2, 1.7), unit="m")
-    assert p.describe(2) == {"name": "distance", "level": 2, "label": "mid", "value": 1.2, "unit": "m"}
+    assert p.describe(2) == {
+        "name": "distance",
+        "level": 2,
+        "label": "mid",
+        "value": 1.2,
+        "unit": "m",
+    }
 
 
 def test_json_round_trip_and_bad_kind():

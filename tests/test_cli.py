@@ -1,0 +1,295 @@
+"""The attune command line, run in-process."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+from importlib import resources
+
+import pytest
+
+from app.adaptation.learners import LEARNERS
+from app.adaptation.protocols import PROTOCOLS
+from app.cli import main
+
+BENCH = ["bench", "adaptation", "--patients", "3", "--seed", "1"]
+KEYS = {
+    "protocol",
+    "learner",
+    "cohort",
+    "patients",
+    "seed",
+    "minutes",
+    "wall_seconds",
+    "final_match_rate",
+    "time_in_preferred",
+    "efficiency",
+}
+
+
+def run_json(capsys, *extra: str):
+    assert main([*BENCH, "--json", *extra]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    return json.loads(out)
+
+
+def without_wall(results):
+    items = results if isinstance(results, list) else [results]
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in items]
+
+
+def tapus2008() -> dict:
+    text = resources.files("app.simulation").joinpath("cohorts/tapus2008.json").read_text()
+    return json.loads(text)
+
+
+# --- demo --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+def test_demo_prints_time_per_level_and_exits_0(capsys, protocol):
+    assert main(["demo", "--protocol", protocol, "--minutes", "3"]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    assert f"protocol {protocol}" in out
+    assert "Time per level (* = the patient's preference):" in out
+    section = out.split("Time per level", 1)[1].split("Exercises:", 1)[0]
+    for parameter in PROTOCOLS[protocol].space("extrovert").parameters:
+        assert parameter.title in section
+    # one starred level per parameter, and the shares of each parameter add up to 100 %
+    starred = [line for line in section.splitlines() if line.startswith("   * ")]
+    assert len(starred) == len(PROTOCOLS[protocol].space("extrovert").parameters)
+    blocks = re.split(r"\n  (?=\S)", section)[1:]
+    assert len(blocks) == len(starred)
+    for block in blocks:
+        shares = [float(x) for x in re.findall(r"(\d+\.\d)%", block)]
+        assert sum(shares) == pytest.approx(100.0, abs=0.3)
+
+
+def test_demo_with_the_oracle_matches_every_preference(capsys):
+    assert main(["demo", "--learner", "oracle", "--minutes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "Matches the patient's preference for every parameter" in out
+    starred = [line for line in out.splitlines() if line.startswith("   * ")]
+    assert starred and all(line.rstrip().endswith("100.0%") for line in starred)
+
+
+def test_demo_same_seed_prints_the_same_session(capsys):
+    main(["demo", "--seed", "3", "--minutes", "2"])
+    first = capsys.readouterr().out
+    main(["demo", "--seed", "3", "--minutes", "2"])
+    assert capsys.readouterr().out == first
+
+
+# --- bench adaptation --------------------------------------------------------------------
+
+
+def test_bench_json_for_all_learners_is_a_list_with_the_keys(capsys):
+    results = run_json(capsys)
+    assert isinstance(results, list)
+    assert [r["learner"] for r in results] == list(LEARNERS)
+    for r in results:
+        assert set(r) >= KEYS
+        assert r["protocol"] == "tapus-exp1"
+        assert r["cohort"] == "tapus2008"
+        assert r["patients"] == 3
+        assert r["seed"] == 1
+        assert r["minutes"] == 15.0
+        assert isinstance(r["wall_seconds"], float) and r["wall_seconds"] >= 0
+        names = PROTOCOLS["tapus-exp1"].space("extrovert").names
+        assert set(r["final_match_rate"]) == set(names)
+        assert set(r["time_in_preferred"]) == set(names)
+
+
+@pytest.mark.parametrize("learner", sorted(LEARNERS))
+def test_bench_json_for_one_learner_is_an_object(capsys, learner):
+    result = run_json(capsys, "--learner", learner, "--minutes", "3")
+    assert isinstance(result, dict)
+    assert set(result) >= KEYS
+    assert result["learner"] == learner
+    assert result["minutes"] == 3.0
+
+
+def test_bench_same_seed_twice_gives_identical_json_apart_from_wall_seconds(capsys):
+    first = run_json(capsys)
+    second = run_json(capsys)
+    assert without_wall(first) == without_wall(second)
+
+
+def test_bench_different_seed_gives_different_results(capsys):
+    first = run_json(capsys)
+    assert main(["bench", "adaptation", "--patients", "3", "--seed", "2", "--json"]) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert [r["seed"] for r in second] == [2] * len(second)
+    first_means = [r["exercises_mean"] for r in first]
+    assert first_means != [r["exercises_mean"] for r in second]
+
+
+def test_bench_oracle_efficiency_is_1_and_every_other_is_positive(capsys):
+    results = {r["learner"]: r for r in run_json(capsys)}
+    assert results["oracle"]["efficiency"] == 1.0
+    assert all(v == 1.0 for v in results["oracle"]["final_match_rate"].values())
+    assert all(v == 1.0 for v in results["oracle"]["time_in_preferred"].values())
+    for name, r in results.items():
+        if name != "oracle":
+            assert r["efficiency"] > 0, name
+        for rates in (r["final_match_rate"], r["time_in_preferred"]):
+            assert all(0.0 <= v <= 1.0 for v in rates.values())
+
+
+def test_bench_options_reach_the_results(capsys):
+    results = run_json(
+        capsys,
+        "--protocol",
+        "tapus-exp2",
+        "--cohort",
+        "weak-preferences",
+        "--minutes",
+        "2",
+        "--gate",
+        "fixed",
+        "--threshold",
+        "20",
+    )
+    for r in results:
+        assert r["protocol"] == "tapus-exp2"
+        assert r["cohort"] == "weak-preferences"
+        assert r["minutes"] == 2.0
+        assert r["gate"] == "fixed"
+        assert "voice" in r["time_in_preferred"]
+
+
+def test_bench_table_lists_every_learner(capsys):
+    assert main([*BENCH, "--minutes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "protocol tapus-exp1, cohort tapus2008, 3 patients, seed 1" in out
+    rows = {line.split()[0] for line in out.splitlines() if line.strip()}
+    assert set(LEARNERS) <= rows
+
+
+def test_bench_per_patient_stars_each_patients_preference(capsys):
+    args = [*BENCH, "--learner", "thompson", "--minutes", "3", "--per-patient"]
+    assert main([*args, "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    rows = result["per_patient"]
+    assert [row["patient"] for row in rows] == [1, 2, 3]
+
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "% of session time per level (* = preferred)" in out
+    for name in result["time_in_preferred"]:
+        section = out.split(f"\n{name}:\n", 1)[1].split("\n\n", 1)[0]
+        lines = [line for line in section.splitlines() if line.startswith("  P")]
+        assert len(lines) == 3
+        for line, row in zip(lines, rows, strict=True):
+            assert line.startswith(f"  P{row['patient']} ")
+            assert row["personality"] in line
+            stars = re.findall(r"Id=(\d+)\*", line)
+            assert stars == [str(row["preferred"][name])], (name, line)
+
+
+def test_bench_with_a_cohort_file(capsys, tmp_path):
+    path = tmp_path / "cohort.json"
+    data = tapus2008()
+    data["name"] = "from-file"
+    path.write_text(json.dumps(data))
+    result = run_json(capsys, "--cohort-file", str(path), "--learner", "fixed", "--minutes", "2")
+    assert result["cohort"] == "from-file"
+
+
+# --- bad input ---------------------------------------------------------------------------
+
+ARGPARSE_ERRORS = {
+    "unknown protocol": (["demo", "--protocol", "tapus-exp9"], ["--protocol", "tapus-exp9"]),
+    "unknown learner": ([*BENCH, "--learner", "genius"], ["--learner", "genius"]),
+    "unknown cohort": ([*BENCH, "--cohort", "nobody"], ["--cohort", "nobody"]),
+    "patients 0": (["bench", "adaptation", "--patients", "0"], ["--patients", "at least 1"]),
+    "patients abc": (
+        ["bench", "adaptation", "--patients", "abc"],
+        ["--patients", "'abc' is not a whole number"],
+    ),
+    "minutes -1": (["demo", "--minutes", "-1"], ["--minutes", "-1", "positive"]),
+    "minutes abc": (["demo", "--minutes", "abc"], ["--minutes", "not a number"]),
+    "seed -3": ([*BENCH[:2], "--seed", "-3"], ["--seed", "-3", "0 or more"]),
+    "seed 1.5": (["demo", "--seed", "1.5"], ["--seed", "not a whole number"]),
+    "cohort and cohort-file": (
+        [*BENCH, "--cohort", "mixed", "--cohort-file", "c.json"],
+        ["--cohort-file", "--cohort", "not allowed"],
+    ),
+    "no command": ([], ["required", "COMMAND"]),
+    "no benchmark": (["bench"], ["required", "BENCHMARK"]),
+    "unknown command": (["train"], ["invalid choice", "train"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(ARGPARSE_ERRORS))
+def test_bad_arguments_exit_2_with_a_message(capsys, case):
+    argv, expected = ARGPARSE_ERRORS[case]
+    with pytest.raises(SystemExit) as caught:
+        main(argv)
+    assert caught.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert "Traceback" not in err
+    for part in expected:
+        assert part in err, (part, err)
+
+
+def malformed_cohort_file(tmp_path) -> str:
+    data = copy.deepcopy(tapus2008())
+    data["patient"]["sensitivity"]["speed"] = 1.0
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+COMMAND_ERRORS = {
+    "gate fixed without threshold": (
+        lambda tmp: [*BENCH, "--gate", "fixed"],
+        ["--gate fixed", "--threshold"],
+    ),
+    "threshold without gate fixed": (
+        lambda tmp: [*BENCH, "--threshold", "10"],
+        ["--threshold", "--gate fixed"],
+    ),
+    "threshold with gate off": (
+        lambda tmp: ["demo", "--gate", "off", "--threshold", "10"],
+        ["--threshold", "--gate fixed"],
+    ),
+    "missing cohort file": (
+        lambda tmp: [*BENCH, "--cohort-file", str(tmp / "missing.json")],
+        ["missing.json", "does not exist"],
+    ),
+    "malformed cohort file": (
+        lambda tmp: [*BENCH, "--cohort-file", malformed_cohort_file(tmp)],
+        ["bad.json", "sensitivity.speed", "outside"],
+    ),
+    "malformed cohort file in demo": (
+        lambda tmp: ["demo", "--cohort-file", malformed_cohort_file(tmp)],
+        ["sensitivity.speed"],
+    ),
+    "minutes too long": (lambda tmp: ["demo", "--minutes", "5000"], ["session length"]),
+    "window too short": (lambda tmp: ["demo", "--window", "0.5"], ["window length"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(COMMAND_ERRORS))
+def test_bad_settings_return_2_with_a_message(capsys, tmp_path, case):
+    make_argv, expected = COMMAND_ERRORS[case]
+    assert main(make_argv(tmp_path)) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.startswith("attune: error: ")
+    assert "Traceback" not in err
+    for part in expected:
+        assert part in err, (part, err)
+
+
+def test_cohort_file_that_is_not_json_returns_2(capsys, tmp_path):
+    path = tmp_path / "notjson.json"
+    path.write_text("name: tapus")
+    assert main(["demo", "--cohort-file", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "not valid JSON" in err and "notjson.json" in err
