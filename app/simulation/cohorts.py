@@ -57,6 +57,16 @@ def _number(value: Any, where: str) -> float:
     return number
 
 
+def _choice_key(key: str, where: str) -> int | float:
+    """A choice's value, written as a JSON key: "2" is the level Id 2."""
+    try:
+        parsed = float(key)
+    except ValueError:
+        raise CohortError(f"{where}: choice value {key!r} is not a number") from None
+    value = _number(parsed, f"{where}: choice value")
+    return int(value) if value.is_integer() else value
+
+
 def _check_range(value: float, where: str, bounds: tuple[float, float, bool]) -> None:
     low, high, high_ok = bounds
     if value < low or value > high or (value == high and not high_ok):
@@ -86,13 +96,7 @@ def _check_distribution(spec: Any, where: str, bounds: tuple[float, float, bool]
         raise CohortError(f"{where}: choice needs at least one value with its probability")
     total = 0.0
     for key, p in body.items():
-        try:
-            value = float(key)
-        except ValueError:
-            raise CohortError(f"{where}: choice value {key!r} is not a number") from None
-        if not math.isfinite(value):
-            raise CohortError(f"{where}: choice value {key!r} is not a finite number")
-        _check_range(value, where, bounds)
+        _check_range(_choice_key(key, where), where, bounds)
         p = _number(p, f"{where} probability of {key}")
         if p < 0:
             raise CohortError(f"{where}: probability of {key} is negative")
@@ -122,11 +126,6 @@ def _check_fields(fields: Any, where: str, *, complete: bool) -> None:
             raise CohortError(f"{where}.{name} must map parameter names to values")
         for parameter, spec in fields[name].items():
             _check_distribution(spec, f"{where}.{name}.{parameter}", bounds)
-
-
-def _choice_value(key: str) -> int | float:
-    value = float(key)
-    return int(value) if value.is_integer() else value
 
 
 def _draw(spec: Any, rng: np.random.Generator) -> float:
@@ -206,7 +205,7 @@ class Cohort:
                         )
                     values = spec["uniform"]
                 elif isinstance(spec, dict):
-                    values = [_choice_value(k) for k in spec["choice"]]
+                    values = [_choice_key(k, where) for k in spec["choice"]]
                 else:
                     values = [spec]
                 for value in values:

@@ -331,11 +331,11 @@ MALFORMED = {
     ),
     "infinite choice value": (
         lambda d: set_path(d, ("patient", "preferred", "distance"), {"choice": {"inf": 1}}),
-        ["patient.preferred.distance", "'inf'", "finite"],
+        ["patient.preferred.distance", "inf", "finite"],
     ),
     "NaN choice value": (
         lambda d: set_path(d, ("patient", "extraversion"), {"choice": {"nan": 1}}),
-        ["patient.extraversion", "'nan'", "finite"],
+        ["patient.extraversion", "nan", "finite"],
     ),
     "integer too large for a float": (
         lambda d: set_path(d, ("patient", "fatigue"), 10**400),
