@@ -137,13 +137,23 @@ def cmd_bench_adaptation(args: argparse.Namespace) -> int:
     return 0
 
 
+LEARNER_HELP = "learners:\n" + "\n".join(
+    f"  {name:<9} {cls.summary_line}" for name, cls in LEARNERS.items()
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="attune", description="Socially assistive robot therapy that adapts to each patient."
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    demo = commands.add_parser("demo", help="run a simulated adaptation session and show it")
+    demo = commands.add_parser(
+        "demo",
+        help="run a simulated adaptation session and show it",
+        epilog=LEARNER_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     _add_session_options(demo)
     demo.add_argument(
         "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
@@ -153,7 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="benchmarks that print figures")
     benches = bench.add_subparsers(dest="bench", metavar="BENCHMARK", required=True)
     adaptation = benches.add_parser(
-        "adaptation", help="simulate whole sessions per learner and compare with the oracle"
+        "adaptation",
+        help="simulate whole sessions per learner and compare with the oracle",
+        epilog=LEARNER_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_session_options(adaptation)
     adaptation.add_argument(

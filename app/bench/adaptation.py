@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners import LEARNERS, learner_class
+from app.adaptation.learners import learner_class
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.simulation.cohorts import Cohort
@@ -218,6 +218,3 @@ def format_per_patient(result: dict[str, Any]) -> str:
             f" of {result['patients']} patients"
         )
     return "\n".join(lines)
-
-
-ALL_LEARNERS = list(LEARNERS)
