@@ -79,6 +79,7 @@ class Engine:
         self._current: Behaviour | None = None
         self._trial = False
         self._last: Behaviour | None = None
+        self._forced: Behaviour | None = None
 
     @classmethod
     def create(
@@ -110,9 +111,29 @@ class Engine:
         patient is performing well with it (Tapus 2008, Sec. IV-B).
         """
         if self._current is None:
-            self._trial = self.gate.adapting or self._last is None
-            self._current = self.learner.ask() if self._trial else self._last
+            if self._forced is not None:
+                self._trial, self._current = False, self._forced
+            else:
+                self._trial = self.gate.adapting or self._last is None
+                self._current = self.learner.ask() if self._trial else self._last
         return self._current
+
+    @property
+    def forced(self) -> Behaviour | None:
+        """The behaviour a clinician imposed (an override, or learning frozen), if any."""
+        return self._forced
+
+    def force(self, behaviour: Behaviour | None) -> None:
+        """Run ``behaviour`` from now on without learning from it; None gives control back.
+
+        The running window changes too and is no longer a trial; the learner's open trial,
+        if any, runs again once control is given back.
+        """
+        if behaviour is not None:
+            behaviour = self.space.check(behaviour)
+            self.behaviour  # noqa: B018 - the running window must exist to be changed
+            self._current, self._trial = behaviour, False
+        self._forced = behaviour
 
     @property
     def trial(self) -> bool:
@@ -171,6 +192,7 @@ class Engine:
             "current": None if self._current is None else list(self._current),
             "trial": self._trial,
             "last": None if self._last is None else list(self._last),
+            "forced": None if self._forced is None else list(self._forced),
             "learner": self.learner.to_json(),
             "gate": self.gate.to_json(),
             "reward": self.reward.to_json(),
@@ -190,4 +212,5 @@ class Engine:
         engine._current = None if data["current"] is None else space.check(data["current"])
         engine._trial = bool(data["trial"])
         engine._last = None if data["last"] is None else space.check(data["last"])
+        engine._forced = None if data["forced"] is None else space.check(data["forced"])
         return engine
