@@ -119,6 +119,11 @@ class Engine:
         return self._current
 
     @property
+    def last(self) -> Behaviour | None:
+        """The behaviour of the last closed window."""
+        return self._last
+
+    @property
     def forced(self) -> Behaviour | None:
         """The behaviour a clinician imposed (an override, or learning frozen), if any."""
         return self._forced

@@ -169,7 +169,11 @@ class Thompson(Learner):
         return {**super().summary(), "preference": self._preference()}
 
     def _state(self) -> dict[str, Any]:
-        return {"levels": self.levels, "rewards": self.rewards, "current": list(self.current)}
+        return {
+            "levels": [list(row) for row in self.levels],
+            "rewards": list(self.rewards),
+            "current": list(self.current),
+        }
 
     def _restore(self, state: dict[str, Any]) -> None:
         self.levels = [[int(v) for v in row] for row in state["levels"]]

@@ -1,0 +1,81 @@
+"""The FastAPI application: create_app(settings) wires the database, routers and ticker."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+from collections.abc import AsyncIterator
+
+from fastapi import FastAPI
+from starlette.concurrency import run_in_threadpool
+
+from app.db import make_engine, make_sessionmaker
+from app.errors import install_error_handlers
+from app.migrate import check_migrated
+from app.settings import Settings
+
+log = logging.getLogger("attune")
+
+DESCRIPTION = """
+Attune hosts one adaptation session per patient visit. A scale posts exercise events,
+the engine adapts the robot's behaviour window by window, and the robot reads what to do
+from `robot-command`. Clinicians sign in with `POST /api/auth/token`; the scale and the
+robot use the device tokens a session gives when it is created.
+"""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The app for ``settings``; refuses a database that is not migrated."""
+    from app.accounts.router import router as accounts_router
+    from app.intake.router import router as intake_router
+    from app.patients.router import router as patients_router
+    from app.sessions.hub import Hub
+    from app.sessions.router import router as sessions_router
+    from app.sessions.service import tick_live_sessions
+
+    settings = settings or Settings()
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        check_migrated(engine)
+    except Exception:
+        engine.dispose()
+        raise
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        async def ticker() -> None:
+            while True:
+                await asyncio.sleep(settings.live_tick_seconds)
+                try:
+                    changed = await run_in_threadpool(tick_live_sessions, app.state.sessionmaker)
+                    for session_id in changed:
+                        app.state.hub.notify(session_id)
+                except Exception:  # a failed tick must not stop the next one
+                    log.exception("live session tick failed")
+
+        task = asyncio.create_task(ticker())
+        try:
+            yield
+        finally:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+            engine.dispose()
+
+    app = FastAPI(title="Attune", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
+    app.state.settings = settings
+    app.state.engine = engine
+    app.state.sessionmaker = make_sessionmaker(engine)
+    app.state.hub = Hub()
+    install_error_handlers(app)
+    for router in (accounts_router, patients_router, intake_router, sessions_router):
+        app.include_router(router, prefix="/api")
+
+    @app.get("/api/health", tags=["health"], summary="Whether the server and database answer")
+    def health() -> dict[str, str]:
+        with engine.connect() as connection:
+            connection.exec_driver_sql("SELECT 1")
+        return {"status": "ok"}
+
+    return app

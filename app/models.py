@@ -1,0 +1,17 @@
+"""Every table, so that Alembic and the drift test see the whole schema."""
+
+from app.accounts.models import AccessToken, Clinician
+from app.db import Base
+from app.intake.models import Intake
+from app.patients.models import Patient
+from app.sessions.models import SessionEvent, TherapySession
+
+__all__ = [
+    "AccessToken",
+    "Base",
+    "Clinician",
+    "Intake",
+    "Patient",
+    "SessionEvent",
+    "TherapySession",
+]

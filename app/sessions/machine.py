@@ -1,0 +1,534 @@
+"""The session machine: lifecycle, clock and windows of one session, pure and replayable.
+
+Every input (start, an exercise, a clock call, pause, an override, ...) returns the list
+of log entries it causes, in order, the input's own entry among them. Nothing here reads
+a clock or a database: the service stores the entries, and replaying the inputs of a log
+through a fresh machine gives the same entries and the same state.
+
+Session time ("active seconds") runs only while the session runs: a pause stops it, and
+windows are cut from it, so a pause neither closes nor shortens a window.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any
+
+from app.adaptation.engine import Engine
+from app.adaptation.errors import AdaptationError
+from app.adaptation.gate import Gate
+from app.adaptation.protocols import get_protocol
+from app.adaptation.rng import generator
+from app.adaptation.space import Behaviour
+
+STATUSES = ("created", "running", "paused", "finished", "aborted")
+# Entries that come from outside; every other entry is derived from these by the machine.
+INPUTS = (
+    "created",
+    "started",
+    "exercise_counted",
+    "clock",
+    "paused",
+    "resumed",
+    "clinician_override",
+    "override_cleared",
+    "learning_frozen",
+    "learning_unfrozen",
+    "note",
+    "survey",
+    "stopped",
+    "aborted",
+    "scale_health",
+)
+
+
+class SessionStateError(AdaptationError):
+    """An input the session cannot take in its present state (e.g. exercises while paused)."""
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One log entry the machine produced; ``input`` marks the caller's own."""
+
+    type: str
+    at: datetime
+    data: dict[str, Any]
+    input: bool = False
+
+
+def _seconds(at: datetime) -> float:
+    return at.timestamp()
+
+
+def _at(seconds: float) -> datetime:
+    return datetime.fromtimestamp(seconds, UTC)
+
+
+def _atomic(method: Callable) -> Callable:
+    """An input that fails leaves the machine exactly as it was, with nothing to log."""
+
+    @functools.wraps(method)
+    def wrapper(self: SessionMachine, *args: Any, **kwargs: Any) -> Any:
+        saved = self.to_json()
+        try:
+            return method(self, *args, **kwargs)
+        except Exception:
+            self.__dict__.update(SessionMachine.from_json(saved).__dict__)
+            raise
+
+    return wrapper
+
+
+@dataclass
+class SessionMachine:
+    protocol: str
+    personality: str
+    window_seconds: float
+    session_seconds: float
+    engine: Engine
+    status: str = "created"
+    started: float | None = None
+    paused_since: float | None = None
+    paused_total: float = 0.0
+    clock: float | None = None
+    window_index: int = 0
+    window_exercises: int = 0
+    exercise_total: int = 0
+    behaviour_version: int = 0
+    control: str = "learner"  # or "override", "frozen"
+    entries: list[Entry] = field(default_factory=list, repr=False)
+
+    # --- building --------------------------------------------------------------------
+
+    @classmethod
+    def create(
+        cls,
+        *,
+        protocol: str,
+        personality: str,
+        learner: str,
+        seed: int,
+        window_seconds: float,
+        session_minutes: float,
+        gate: Gate,
+        learner_options: dict[str, Any],
+    ) -> SessionMachine:
+        space = get_protocol(protocol).space(personality)
+        engine = Engine.create(
+            space,
+            learner,
+            generator(seed),
+            window_seconds=window_seconds,
+            gate=gate,
+            **learner_options,
+        )
+        return cls(
+            protocol=protocol,
+            personality=personality,
+            window_seconds=float(window_seconds),
+            session_seconds=float(session_minutes) * 60.0,
+            engine=engine,
+        )
+
+    # --- time ------------------------------------------------------------------------
+
+    def active_seconds(self, at: float) -> float:
+        """Session time at ``at``: seconds since the start, pauses left out."""
+        assert self.started is not None
+        paused = self.paused_total
+        if self.paused_since is not None:
+            paused += at - self.paused_since
+        return max(0.0, at - self.started - paused)
+
+    def elapsed(self, now: float | None = None) -> float:
+        """Session time reached: at ``now`` while running live, else at the session's clock."""
+        if self.started is None:
+            return 0.0
+        at = now if now is not None and self.status == "running" else self.clock
+        assert at is not None
+        return min(self.active_seconds(at), self.session_seconds)
+
+    def _wall(self, active: float) -> float:
+        """When (in clock time) the running session reaches ``active`` seconds."""
+        assert self.started is not None
+        return self.started + self.paused_total + active
+
+    def window_bounds(self, index: int) -> tuple[float, float]:
+        start = index * self.window_seconds
+        return start, min(start + self.window_seconds, self.session_seconds)
+
+    def _past_end(self, at: float) -> bool:
+        return self.status == "running" and self.active_seconds(at) >= self.session_seconds - 1e-9
+
+    def _check_time(self, at: float) -> None:
+        if self.clock is not None and at < self.clock - 1e-6:
+            raise SessionStateError(
+                f"{_at(at).isoformat()} is before the session's clock "
+                f"({_at(self.clock).isoformat()}): time cannot go backwards"
+            )
+
+    # --- the log ---------------------------------------------------------------------
+
+    def _emit(self, type: str, at: float, data: dict[str, Any], *, input: bool = False) -> None:
+        self.entries.append(Entry(type, _at(at), data, input))
+
+    def _take(self) -> list[Entry]:
+        entries, self.entries = self.entries, []
+        return entries
+
+    def _behaviour_entry(self, at: float, reason: str) -> None:
+        behaviour = self.engine.behaviour
+        self.behaviour_version += 1
+        self._emit(
+            "behaviour_changed",
+            at,
+            {
+                "version": self.behaviour_version,
+                "behaviour": self.engine.space.as_dict(behaviour),
+                "trial": self.engine.trial,
+                "reason": reason,
+                "active_seconds": self.active_seconds(at),
+            },
+        )
+
+    def _advance(self, at: float) -> None:
+        """Close every window that ended by ``at``; finish at the session's length."""
+        while self.status == "running":
+            start, end = self.window_bounds(self.window_index)
+            if self.active_seconds(at) < end - 1e-9:
+                return
+            self._close_window(start, end, self._wall(end))
+
+    def _close_window(self, start: float, end: float, at: float) -> None:
+        before = self.engine.behaviour
+        adapting = self.engine.gate.adapting
+        outcome = self.engine.close_window(exercises=self.window_exercises, start=start, end=end)
+        self._emit(
+            "window_closed",
+            at,
+            {
+                **outcome.to_json(),
+                "behaviour": self.engine.space.as_dict(outcome.behaviour),
+            },
+        )
+        if outcome.iteration is not None:
+            self._emit(
+                "learner_iteration",
+                at,
+                {"learner": self.engine.learner.name, "window": outcome.index, **outcome.iteration},
+            )
+        if outcome.adapting != adapting:
+            self._emit(
+                "adaptation_gated",
+                at,
+                {"adapting": outcome.adapting, "message": outcome.gate_message},
+            )
+        self.window_index += 1
+        self.window_exercises = 0
+        if end >= self.session_seconds - 1e-9:
+            self.status = "finished"
+            self._emit("finished", at, {"reason": "session length reached"})
+            return
+        if self.engine.behaviour != before:
+            reason = "trial" if self.engine.trial else "holding"
+            self._behaviour_entry(at, reason)
+
+    # --- inputs ----------------------------------------------------------------------
+
+    def _require(self, *statuses: str, doing: str) -> None:
+        if self.status not in statuses:
+            raise SessionStateError(f"cannot {doing}: the session is {self.status}")
+
+    @_atomic
+    def start(self, at: datetime) -> list[Entry]:
+        self._require("created", doing="start")
+        t = _seconds(at)
+        self.status, self.started, self.clock = "running", t, t
+        self._emit("started", t, {}, input=True)
+        self._behaviour_entry(t, "start")
+        return self._take()
+
+    @_atomic
+    def exercise(
+        self, at: datetime, count: int, weight_grams: float | None, occurred_at: str
+    ) -> tuple[list[Entry], bool]:
+        """Count exercises; returns the entries and whether they were counted.
+
+        ``occurred_at`` is the time the scale reported, kept as given: it differs from
+        ``at`` when a live event arrived late and counts in the window now running.
+        """
+        self._require("running", "paused", doing="count exercises")
+        t = _seconds(at)
+        self._check_time(t)
+        if self.status != "running":
+            return [], False
+        if self._past_end(t):
+            # Too late to count, but it tells the time: the session has reached its end.
+            return self.tick(at, source="scale"), False
+        self._advance(t)
+        self.clock = t
+        self.window_exercises += count
+        self.exercise_total += count
+        self._emit(
+            "exercise_counted",
+            t,
+            {
+                "count": count,
+                "weight_grams": weight_grams,
+                "occurred_at": occurred_at,
+                "window": self.window_index,
+                "active_seconds": self.active_seconds(t),
+                "exercise_total": self.exercise_total,
+            },
+            input=True,
+        )
+        return self._take(), True
+
+    @_atomic
+    def tick(self, at: datetime, *, source: str) -> list[Entry]:
+        """Time has passed: close the windows that ended. Nothing to log if none did."""
+        self._require("running", "paused", doing="move the clock")
+        t = _seconds(at)
+        self._check_time(t)
+        if (
+            self.status == "paused"
+            or self.active_seconds(t) < self.window_bounds(self.window_index)[1] - 1e-9
+        ):
+            if source == "client":
+                self.clock = t
+                self._emit("clock", t, {"source": source}, input=True)
+            return self._take()
+        self.clock = t
+        self._emit("clock", t, {"source": source}, input=True)
+        entries = self._take()
+        self._advance(t)
+        return entries + self._take()
+
+    @_atomic
+    def pause(self, at: datetime) -> list[Entry]:
+        self._require("running", doing="pause")
+        t = _seconds(at)
+        self._check_time(t)
+        if self._past_end(t):
+            return self.tick(at, source="clinician")  # it ended before it could be paused
+        self._advance(t)
+        self.status, self.paused_since, self.clock = "paused", t, t
+        self._emit("paused", t, {"active_seconds": self.active_seconds(t)}, input=True)
+        return self._take()
+
+    @_atomic
+    def resume(self, at: datetime) -> list[Entry]:
+        self._require("paused", doing="resume")
+        t = _seconds(at)
+        self._check_time(t)
+        assert self.paused_since is not None
+        self.paused_total += t - self.paused_since
+        self.status, self.paused_since, self.clock = "running", None, t
+        self._emit("resumed", t, {"active_seconds": self.active_seconds(t)}, input=True)
+        return self._take()
+
+    @_atomic
+    def stop(self, at: datetime, reason: str) -> list[Entry]:
+        self._require("running", "paused", doing="stop")
+        t = _seconds(at)
+        self._check_time(t)
+        if self.status == "paused":
+            # Stopping a paused session ends it where it was paused: no time passes.
+            assert self.paused_since is not None
+            self.paused_total += t - self.paused_since
+            self.status, self.paused_since = "running", None
+        self._advance(t)
+        if self.status == "running":
+            start, _ = self.window_bounds(self.window_index)
+            end = self.active_seconds(t)
+            if end > start + 1e-9:
+                self._close_window(start, end, t)
+            self.status = "finished"
+        self.clock = t
+        self._emit(
+            "stopped", t, {"reason": reason, "active_seconds": self.active_seconds(t)}, input=True
+        )
+        return self._take()
+
+    @_atomic
+    def abort(self, at: datetime, reason: str) -> list[Entry]:
+        self._require("created", "running", "paused", doing="abort")
+        t = _seconds(at)
+        self.status, self.clock = "aborted", max(t, self.clock or t)
+        self._emit("aborted", t, {"reason": reason}, input=True)
+        return self._take()
+
+    def _set_control(
+        self,
+        at: datetime,
+        type: str,
+        data: dict,
+        forced: Callable[[], Behaviour | None],
+        control: str,
+    ) -> list[Entry]:
+        self._require("running", "paused", doing="change the robot's behaviour")
+        t = _seconds(at)
+        self._check_time(t)
+        self._advance(t)
+        self._require("running", "paused", doing="change the robot's behaviour")
+        self.clock = t
+        before = self.engine.behaviour
+        self.engine.force(forced())
+        self.control = control
+        self._emit(type, t, data, input=True)
+        if self.engine.behaviour != before:
+            self._behaviour_entry(t, control)
+        return self._take()
+
+    @_atomic
+    def override(self, at: datetime, parameters: dict[str, int | float]) -> list[Entry]:
+        """A clinician sets some parameters by hand; learning waits until it is cleared."""
+        unknown = set(parameters) - set(self.engine.space.names)
+        if unknown:
+            raise AdaptationError(
+                f"unknown parameters {sorted(unknown)}; this session has "
+                f"{', '.join(self.engine.space.names)}"
+            )
+
+        def merged() -> Behaviour:
+            current = self.engine.space.as_dict(self.engine.behaviour)
+            return self.engine.space.check({**current, **parameters})
+
+        return self._set_control(
+            at, "clinician_override", {"parameters": parameters}, merged, "override"
+        )
+
+    @_atomic
+    def clear_override(self, at: datetime) -> list[Entry]:
+        if self.control != "override":
+            raise SessionStateError("there is no clinician override to clear")
+        return self._set_control(at, "override_cleared", {}, lambda: None, "learner")
+
+    @_atomic
+    def freeze(self, at: datetime) -> list[Entry]:
+        if self.control != "learner":
+            raise SessionStateError(f"learning is already paused ({self.control})")
+        return self._set_control(at, "learning_frozen", {}, lambda: self.engine.behaviour, "frozen")
+
+    @_atomic
+    def unfreeze(self, at: datetime) -> list[Entry]:
+        if self.control != "frozen":
+            raise SessionStateError("learning is not frozen")
+        return self._set_control(at, "learning_unfrozen", {}, lambda: None, "learner")
+
+    @_atomic
+    def record(self, at: datetime, type: str, data: dict[str, Any]) -> list[Entry]:
+        """An entry with no effect on the robot: a note, a survey, the scale's health."""
+        if self.status == "aborted" or (self.status == "created" and type != "note"):
+            raise SessionStateError(f"cannot record a {type}: the session is {self.status}")
+        t = _seconds(at)
+        if self.clock is not None:
+            t = max(t, self.clock)
+        self._emit(type, t, data, input=True)
+        return self._take()
+
+    # --- state -----------------------------------------------------------------------
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "protocol": self.protocol,
+            "personality": self.personality,
+            "window_seconds": self.window_seconds,
+            "session_seconds": self.session_seconds,
+            "status": self.status,
+            "started": self.started,
+            "paused_since": self.paused_since,
+            "paused_total": self.paused_total,
+            "clock": self.clock,
+            "window_index": self.window_index,
+            "window_exercises": self.window_exercises,
+            "exercise_total": self.exercise_total,
+            "behaviour_version": self.behaviour_version,
+            "control": self.control,
+            "engine": self.engine.to_json(),
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> SessionMachine:
+        fields = dict(data)
+        engine = Engine.from_json(fields.pop("engine"))
+        return cls(engine=engine, **fields)
+
+    @property
+    def ended(self) -> bool:
+        return self.status in ("finished", "aborted")
+
+    def current_behaviour(self) -> Behaviour:
+        """What the robot does now; once the session has ended, what it did last."""
+        if self.ended and self.engine.last is not None:
+            return self.engine.last
+        return self.engine.behaviour
+
+    def window_end_at(self) -> datetime | None:
+        """When the running window will close, if the session keeps running."""
+        if self.status != "running":
+            return None
+        return _at(self._wall(self.window_bounds(self.window_index)[1]))
+
+
+def machine_for(created: dict[str, Any]) -> SessionMachine:
+    """A fresh machine for the ``created`` entry of a log."""
+    settings = created["settings"]
+    return SessionMachine.create(
+        protocol=created["protocol"],
+        personality=created["personality"],
+        learner=created["learner"],
+        seed=created["seed"],
+        window_seconds=settings["window_seconds"],
+        session_minutes=settings["session_minutes"],
+        gate=Gate(
+            mode=settings["gate"],
+            threshold=settings["threshold"],
+            fraction=settings["gate_fraction"],
+        ),
+        learner_options=created["learner_options"],
+    )
+
+
+def apply_input(machine: SessionMachine, type: str, at: datetime, data: dict) -> list[Entry]:
+    """Feed one logged input back into a machine: what replaying a log does."""
+    if type == "started":
+        return machine.start(at)
+    if type == "exercise_counted":
+        return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
+    if type == "clock":
+        return machine.tick(at, source=data["source"])
+    if type == "paused":
+        return machine.pause(at)
+    if type == "resumed":
+        return machine.resume(at)
+    if type == "stopped":
+        return machine.stop(at, data["reason"])
+    if type == "aborted":
+        return machine.abort(at, data["reason"])
+    if type == "clinician_override":
+        return machine.override(at, data["parameters"])
+    if type == "override_cleared":
+        return machine.clear_override(at)
+    if type == "learning_frozen":
+        return machine.freeze(at)
+    if type == "learning_unfrozen":
+        return machine.unfreeze(at)
+    if type in ("note", "survey", "scale_health"):
+        return machine.record(at, type, data)
+    raise AdaptationError(f"{type!r} is not an input entry")
+
+
+def replay(log: list[Entry]) -> tuple[SessionMachine, list[Entry]]:
+    """Rebuild a session from the inputs of its log; returns the machine and every entry."""
+    if not log or log[0].type != "created":
+        raise AdaptationError("a session log starts with its 'created' entry")
+    machine = machine_for(log[0].data)
+    entries = [log[0]]
+    for entry in log[1:]:
+        if entry.type in INPUTS:
+            entries.extend(apply_input(machine, entry.type, entry.at, entry.data))
+    return machine, entries

@@ -1,0 +1,58 @@
+"""Adaptation sessions and their append-only event logs."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import JSON, ForeignKey, String, UniqueConstraint
+from sqlalchemy.orm import Mapped, mapped_column
+
+from app.db import Base, UTCDateTime, utcnow
+
+
+class TherapySession(Base):
+    """One patient visit. ``state`` caches the session machine; the event log is the truth."""
+
+    __tablename__ = "therapy_session"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    patient_id: Mapped[int] = mapped_column(ForeignKey("patient.id"), index=True)
+    clinician_id: Mapped[int] = mapped_column(ForeignKey("clinician.id"), index=True)
+    intake_id: Mapped[int] = mapped_column(ForeignKey("intake.id"))
+    protocol: Mapped[str] = mapped_column(String(64))
+    learner: Mapped[str] = mapped_column(String(32))
+    clock: Mapped[str] = mapped_column(String(16))
+    personality: Mapped[str] = mapped_column(String(16))
+    settings: Mapped[dict[str, Any]] = mapped_column(JSON)
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    seed: Mapped[int]
+    state: Mapped[dict[str, Any]] = mapped_column(JSON)
+    last_seq: Mapped[int] = mapped_column(default=0)
+    exercise_total: Mapped[int] = mapped_column(default=0)
+    scale_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    robot_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class SessionEvent(Base):
+    """One entry of a session's log, numbered from 1; never updated or deleted."""
+
+    __tablename__ = "session_event"
+    __table_args__ = (
+        UniqueConstraint("session_id", "seq"),
+        UniqueConstraint("session_id", "idempotency_key"),
+    )
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(
+        ForeignKey("therapy_session.id", ondelete="CASCADE"), index=True
+    )
+    seq: Mapped[int]
+    type: Mapped[str] = mapped_column(String(32))
+    at: Mapped[datetime] = mapped_column(UTCDateTime)
+    recorded_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    data: Mapped[dict[str, Any]] = mapped_column(JSON)
+    idempotency_key: Mapped[str | None] = mapped_column(String(128))
+    body_hash: Mapped[str | None] = mapped_column(String(64))

@@ -1,0 +1,397 @@
+"""Session endpoints: the clinician's controls, the scale's events, the robot's command."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any
+
+from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sse_starlette.sse import EventSourceResponse
+from starlette.concurrency import run_in_threadpool
+
+from app.adaptation.learners import LEARNERS
+from app.adaptation.protocols import PROTOCOLS
+from app.api.deps import (
+    CurrentClinician,
+    DbSession,
+    SettingsDep,
+    current_clinician,
+    sign_in_token,
+)
+from app.db import utcnow
+from app.errors import DomainError
+from app.sessions import service, views
+from app.sessions.schemas import (
+    At,
+    ClockIn,
+    EventRead,
+    ExerciseBatchIn,
+    ExerciseResults,
+    NoteIn,
+    OverrideIn,
+    RobotCommand,
+    SessionCreate,
+    SessionCreated,
+    SessionRead,
+    StopIn,
+    SurveyIn,
+    VerifyRead,
+)
+
+router = APIRouter(tags=["sessions"])
+device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
+DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
+
+
+def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
+    # Background tasks run after the response, so after the commit: streams then read it.
+    background.add_task(request.app.state.hub.notify, session_id)
+
+
+@router.get("/protocols", summary="The protocols a session can run")
+def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
+    return [p.to_json() for p in PROTOCOLS.values()]
+
+
+@router.get("/learners", summary="The learners a session can use")
+def list_learners(_: CurrentClinician) -> list[dict[str, Any]]:
+    return [
+        {"name": name, "summary": cls.summary_line, "options": dict(cls.option_defaults)}
+        for name, cls in LEARNERS.items()
+        if name != "oracle"
+    ]
+
+
+@router.post(
+    "/sessions",
+    status_code=201,
+    response_model=SessionCreated,
+    summary="Create a session for a patient",
+    description="The patient's latest intake picks the protocol's parameter set. The "
+    "answer holds the scale's and the robot's device tokens: they are shown only here.",
+)
+def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSession) -> dict:
+    now = utcnow()
+    created = service.create_session(db, clinician=clinician, data=body, now=now)
+    return {
+        **views.session_read(db, created.session, now=now),
+        "scale_token": created.scale_token,
+        "robot_token": created.robot_token,
+    }
+
+
+@router.get("/sessions", response_model=list[SessionRead], summary="Sessions, newest first")
+def list_sessions(
+    clinician: CurrentClinician, db: DbSession, patient_id: int | None = None
+) -> list[dict]:
+    now = utcnow()
+    return [
+        views.session_read(db, s, now=now)
+        for s in service.list_sessions(db, clinician=clinician, patient_id=patient_id)
+    ]
+
+
+@router.get("/sessions/{session_id}", response_model=SessionRead, summary="One session")
+def get_session(session_id: int, clinician: CurrentClinician, db: DbSession) -> dict:
+    session = service.get_session(db, clinician=clinician, session_id=session_id)
+    return views.session_read(db, session, now=utcnow())
+
+
+def _control(
+    action: str,
+    session_id: int,
+    clinician: Any,
+    db: Any,
+    request: Request,
+    background: BackgroundTasks,
+    **data: Any,
+) -> dict:
+    now = utcnow()
+    session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
+    service.act(db, session=session, action=action, now=now, **data)
+    _notify(request, background, session_id)
+    return views.session_read(db, session, now=now)
+
+
+LIFECYCLE = {
+    "start": "Start the session (simulated sessions give 'at')",
+    "pause": "Pause: session time stops, exercises are not counted",
+    "resume": "Resume a paused session",
+    "freeze": "Freeze learning: the robot holds its behaviour until unfrozen",
+    "unfreeze": "Let the learner adapt again",
+}
+
+
+def _lifecycle_endpoint(action: str, summary: str) -> None:
+    def endpoint(
+        session_id: int,
+        clinician: CurrentClinician,
+        db: DbSession,
+        request: Request,
+        background: BackgroundTasks,
+        body: At | None = None,
+    ) -> dict:
+        at = body.at if body else None
+        return _control(action, session_id, clinician, db, request, background, at=at)
+
+    endpoint.__name__ = f"{action}_session"
+    router.post(f"/sessions/{{session_id}}/{action}", response_model=SessionRead, summary=summary)(
+        endpoint
+    )
+
+
+for _action, _summary in LIFECYCLE.items():
+    _lifecycle_endpoint(_action, _summary)
+
+
+@router.post(
+    "/sessions/{session_id}/stop",
+    response_model=SessionRead,
+    summary="Stop the session; it is finished (simulated sessions give 'at')",
+)
+def stop_session(
+    session_id: int,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+    body: StopIn | None = None,
+) -> dict:
+    body = body or StopIn()
+    return _control(
+        "stop", session_id, clinician, db, request, background, at=body.at, reason=body.reason
+    )
+
+
+@router.post(
+    "/sessions/{session_id}/abort",
+    response_model=SessionRead,
+    summary="Abort the session: it ends without counting as finished",
+)
+def abort_session(
+    session_id: int,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+    body: StopIn | None = None,
+) -> dict:
+    body = body or StopIn()
+    return _control(
+        "abort", session_id, clinician, db, request, background, at=body.at, reason=body.reason
+    )
+
+
+@router.post(
+    "/sessions/{session_id}/override",
+    response_model=SessionRead,
+    summary="Set parameters by hand (logged as a clinician override); learning waits",
+)
+def override(
+    session_id: int,
+    body: OverrideIn,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    return _control(
+        "override", session_id, clinician, db, request, background, parameters=body.parameters
+    )
+
+
+@router.delete(
+    "/sessions/{session_id}/override",
+    response_model=SessionRead,
+    summary="End the clinician override: the learner decides again",
+)
+def clear_override(
+    session_id: int,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    return _control("clear_override", session_id, clinician, db, request, background)
+
+
+@router.post(
+    "/sessions/{session_id}/notes",
+    response_model=SessionRead,
+    status_code=201,
+    summary="Add a note to the session's timeline",
+)
+def add_note(
+    session_id: int,
+    body: NoteIn,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    return _control("note", session_id, clinician, db, request, background, text=body.text)
+
+
+@router.post(
+    "/sessions/{session_id}/survey",
+    response_model=SessionRead,
+    status_code=201,
+    summary="Record the patient's post-session survey (Tapus 2008 Sec. IV-B)",
+)
+def add_survey(
+    session_id: int,
+    body: SurveyIn,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    session = service.get_session(db, clinician=clinician, session_id=session_id)
+    space = service.machine_of(session).engine.space
+    preferred = space.as_dict(space.check(body.preferred))
+    survey = {"preferred": preferred, "ratings": body.ratings}
+    return _control("survey", session_id, clinician, db, request, background, survey=survey)
+
+
+@router.post(
+    "/sessions/{session_id}/clock",
+    response_model=SessionRead,
+    summary="Move a simulated session's clock; windows that ended close",
+)
+def move_clock(
+    session_id: int,
+    body: ClockIn,
+    clinician: CurrentClinician,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    now = utcnow()
+    session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
+    service.clock(db, session=session, at=body.now, now=now)
+    _notify(request, background, session_id)
+    return views.session_read(db, session, now=now)
+
+
+@router.post(
+    "/sessions/{session_id}/exercise-events",
+    response_model=ExerciseResults,
+    summary="The scale's exercise events (scale token)",
+    description="Each event is counted once: an event sent again with the same id and body "
+    "is a 'duplicate'; the same id with another body is refused (409) and nothing in the "
+    "request is stored.",
+)
+def post_exercise_events(
+    session_id: int,
+    body: ExerciseBatchIn,
+    credentials: DeviceToken,
+    db: DbSession,
+    settings: SettingsDep,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    token = credentials.credentials if credentials else None
+    session = service.session_for_device(
+        db, session_id=session_id, token=token, device="scale", lock=True
+    )
+    results = service.post_exercises(
+        db, session=session, events=body.events, now=utcnow(), settings=settings
+    )
+    _notify(request, background, session_id)
+    return {"results": results, "exercise_total": session.exercise_total}
+
+
+@router.get(
+    "/sessions/{session_id}/robot-command",
+    response_model=RobotCommand,
+    summary="What the robot should do now (robot token, or a clinician)",
+    description="Poll it, or follow the stream; `version` changes whenever the behaviour "
+    "changes. Levels are numbered as the paper's Ids, from 1.",
+)
+def get_robot_command(
+    session_id: int, request: Request, credentials: DeviceToken, db: DbSession
+) -> dict:
+    token = credentials.credentials if credentials else None
+    try:
+        session = service.session_for_device(db, session_id=session_id, token=token, device="robot")
+    except DomainError as device_error:
+        try:
+            clinician = current_clinician(db, sign_in_token(request, token))
+        except DomainError:
+            raise device_error from None
+        session = service.get_session(db, clinician=clinician, session_id=session_id)
+    return views.robot_command(session)
+
+
+@router.get(
+    "/sessions/{session_id}/events",
+    response_model=list[EventRead],
+    summary="The session's log after a sequence number",
+)
+def get_events(
+    session_id: int,
+    clinician: CurrentClinician,
+    db: DbSession,
+    after: Annotated[int, Query(ge=0, description="return entries with seq > after")] = 0,
+    limit: Annotated[int, Query(ge=1, le=5000)] = 1000,
+) -> list:
+    service.get_session(db, clinician=clinician, session_id=session_id)
+    return service.events_of(db, session_id=session_id, after=after, limit=limit)
+
+
+@router.get(
+    "/sessions/{session_id}/stream",
+    summary="The session's log as Server-Sent Events",
+    description="Each event's id is its sequence number; reconnect with Last-Event-ID (or "
+    "?after=) to resume where the stream stopped.",
+    response_class=Response,
+)
+async def stream(
+    session_id: int,
+    request: Request,
+    clinician: CurrentClinician,
+    db: DbSession,
+    after: Annotated[int, Query(ge=0)] = 0,
+) -> EventSourceResponse:
+    service.get_session(db, clinician=clinician, session_id=session_id)
+    header = request.headers.get("last-event-id", "")
+    last = int(header) if header.isdigit() else after
+    factory = request.app.state.sessionmaker
+    hub = request.app.state.hub
+
+    def read(since: int) -> list[dict]:
+        with factory() as reader:
+            return [
+                EventRead.model_validate(e, from_attributes=True).model_dump(mode="json")
+                for e in service.events_of(reader, session_id=session_id, after=since, limit=500)
+            ]
+
+    async def events():
+        nonlocal last
+        while not await request.is_disconnected():
+            batch = await run_in_threadpool(read, last)
+            for event in batch:
+                last = event["seq"]
+                yield {"id": str(last), "event": event["type"], "data": json.dumps(event)}
+            if len(batch) < 500:
+                # Woken at once by this process's changes; polls for other workers' changes.
+                await hub.wait(session_id, timeout=1.0)
+
+    return EventSourceResponse(events(), ping=15)
+
+
+@router.get("/sessions/{session_id}/timeline", summary="What the dashboard draws")
+def get_timeline(session_id: int, clinician: CurrentClinician, db: DbSession) -> dict:
+    session = service.get_session(db, clinician=clinician, session_id=session_id)
+    return views.session_timeline(db, session, now=utcnow())
+
+
+@router.get(
+    "/sessions/{session_id}/verify",
+    response_model=VerifyRead,
+    summary="Replay the log and check it gives the stored state exactly",
+)
+def verify(session_id: int, clinician: CurrentClinician, db: DbSession) -> dict:
+    session = service.get_session(db, clinician=clinician, session_id=session_id)
+    return service.verify(db, session=session)

@@ -1,0 +1,268 @@
+"""What the session endpoints take and give; every field is described for the OpenAPI schema."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
+
+from app.adaptation.gate import GATE_MODES
+
+Strict = ConfigDict(extra="forbid")
+
+
+class SessionSettingsIn(BaseModel):
+    """How the session runs; anything left out takes the default shown."""
+
+    model_config = Strict
+
+    session_minutes: float = Field(15.0, gt=0, le=240, description="session length, minutes")
+    window_seconds: float = Field(
+        30.0, ge=5, le=1800, description="adaptation window: one reward per window, seconds"
+    )
+    gate: Literal[GATE_MODES] = Field(  # type: ignore[valid-type]
+        "auto",
+        description="adapt only below a threshold: 'auto' (0.9 of the patient's own best), "
+        "'fixed' (the threshold below) or 'off'",
+    )
+    threshold: float | None = Field(
+        None, gt=0, le=600, description="exercises per minute at which a fixed gate holds"
+    )
+    gate_fraction: float = Field(
+        0.9, gt=0, le=1, description="share of the patient's best rate the auto gate holds at"
+    )
+    perturbations: int | None = Field(
+        None, ge=1, le=20, description="pgrl only: trials per iteration (default 3)"
+    )
+    eta: float | None = Field(
+        None, gt=0, le=10, description="pgrl only: step length in epsilons (default 1)"
+    )
+    gentle: bool | None = Field(
+        None, description="thompson only: move each parameter at most one level per window"
+    )
+    seed: int | None = Field(
+        None, ge=0, lt=2**31, description="random seed of the learner (default: random)"
+    )
+    start: dict[str, int | float] | None = Field(
+        None,
+        description="behaviour to start from, e.g. where the last session ended "
+        "({parameter: level}); default the protocol's initial behaviour",
+    )
+
+    @model_validator(mode="after")
+    def _threshold_goes_with_fixed(self) -> SessionSettingsIn:
+        if self.gate == "fixed" and self.threshold is None:
+            raise ValueError("gate 'fixed' needs a threshold (exercises per minute)")
+        if self.gate != "fixed" and self.threshold is not None:
+            raise ValueError("threshold applies only with gate 'fixed'")
+        return self
+
+
+class SessionCreate(BaseModel):
+    model_config = Strict
+
+    patient_id: int = Field(description="the patient of this visit")
+    protocol: str = Field(description="'tapus-exp1' (therapy style) or 'tapus-exp2' (voice)")
+    learner: str = Field(
+        "thompson", description="'thompson' (Attune's), 'pgrl' (Tapus 2008), 'fixed' or 'random'"
+    )
+    clock: Literal["live", "simulated"] = Field(
+        "live",
+        description="'live': the server's clock; 'simulated': the client gives the time "
+        "(demos, tests, replaying recorded data)",
+    )
+    settings: SessionSettingsIn = Field(default_factory=SessionSettingsIn)
+
+
+class At(BaseModel):
+    """The time of an action, for simulated sessions; live sessions leave it out."""
+
+    model_config = Strict
+
+    at: AwareDatetime | None = Field(None, description="ISO 8601 time with a UTC offset")
+
+
+class StopIn(At):
+    reason: str | None = Field(None, max_length=200, description="why the session ended")
+
+
+class ClockIn(BaseModel):
+    model_config = Strict
+
+    now: AwareDatetime = Field(description="the simulated session's time now (ISO 8601)")
+
+
+class ExerciseEventIn(BaseModel):
+    model_config = Strict
+
+    id: str = Field(
+        min_length=1,
+        max_length=128,
+        pattern=r"^[A-Za-z0-9._:-]+$",
+        description="idempotency key: the same event sent again is not counted twice",
+    )
+    occurred_at: AwareDatetime = Field(description="when the scale counted it (ISO 8601)")
+    count: int = Field(1, ge=1, le=50, description="exercises (pencils) in this event")
+    weight_grams: float | None = Field(
+        None, ge=-100000, le=100000, description="the scale's stable reading, grams"
+    )
+
+
+class ExerciseBatchIn(BaseModel):
+    model_config = Strict
+
+    events: list[ExerciseEventIn] = Field(min_length=1, max_length=500)
+
+
+class ExerciseResult(BaseModel):
+    id: str = Field(description="the event's idempotency key")
+    status: Literal["accepted", "duplicate", "rejected"] = Field(
+        description="'accepted': counted now; 'duplicate': counted before; 'rejected': not "
+        "counted, see reason (e.g. the session is paused or has finished)"
+    )
+    reason: str | None = Field(None, description="why an event was rejected")
+
+
+class ExerciseResults(BaseModel):
+    results: list[ExerciseResult]
+    exercise_total: int = Field(description="exercises counted in the session so far")
+
+
+class OverrideIn(BaseModel):
+    model_config = Strict
+
+    parameters: dict[str, int | float] = Field(
+        min_length=1, description="{parameter: level Id} to set by hand, e.g. {'style': 2}"
+    )
+
+
+class NoteIn(BaseModel):
+    model_config = Strict
+
+    text: str = Field(min_length=1, max_length=2000, description="the clinician's note")
+
+
+SURVEY_RATINGS = (
+    "friendly",
+    "energetic",
+    "talkative",
+    "assertive",
+    "calm",
+    "caring",
+    "helpful",
+    "annoying",
+)
+
+
+class SurveyIn(BaseModel):
+    """The post-session survey of Tapus 2008 Sec. IV-B: stated preferences and Likert ratings."""
+
+    model_config = Strict
+
+    preferred: dict[str, int] = Field(
+        description="the patient's stated preferred level Id per parameter, e.g. "
+        "{'style': 3, 'distance': 1, 'speed': 2}"
+    )
+    ratings: dict[str, int] = Field(
+        default_factory=dict,
+        description="7-point Likert agreement (1 strongly disagree .. 7 strongly agree) that "
+        f"the robot was: {', '.join(SURVEY_RATINGS)}",
+    )
+
+    @model_validator(mode="after")
+    def _known_ratings(self) -> SurveyIn:
+        unknown = set(self.ratings) - set(SURVEY_RATINGS)
+        if unknown:
+            raise ValueError(
+                f"unknown ratings {sorted(unknown)}; known: {', '.join(SURVEY_RATINGS)}"
+            )
+        for item, value in self.ratings.items():
+            if not 1 <= value <= 7:
+                raise ValueError(f"rating {item!r} must be 1-7, not {value}")
+        return self
+
+
+class ParameterValue(BaseModel):
+    name: str = Field(description="parameter name, e.g. 'style', 'distance', 'speed'")
+    level: int | None = Field(description="level Id as in the paper's tables, from 1")
+    label: str = Field(description="what the level is called, e.g. 'Coach-like' or '0.7 m'")
+    value: float | None = Field(description="physical value, if the level has one")
+    unit: str | None = Field(description="unit of value: 'm', 'm/s'")
+
+
+class WindowRead(BaseModel):
+    index: int = Field(description="window number, from 0")
+    start: float = Field(description="session seconds at which it opened")
+    end: float = Field(description="session seconds at which it closed")
+    behaviour: dict[str, int | float] = Field(description="{parameter: level} run in it")
+    trial: bool = Field(description="whether it was a learner's trial (else holding)")
+    exercises: int = Field(description="exercises counted in it")
+    rate: float = Field(description="exercises per minute")
+    reward: float = Field(description="fatigue-compensated exercises the learner was told")
+    told: bool = Field(description="whether the learner learnt from it (not if cut short)")
+    adapting: bool = Field(description="whether the gate let the learner adapt after it")
+
+
+class SessionRead(BaseModel):
+    id: int
+    patient_id: int
+    clinician_id: int
+    protocol: str
+    learner: str
+    clock: Literal["live", "simulated"]
+    personality: Literal["extrovert", "introvert"]
+    status: Literal["created", "running", "paused", "finished", "aborted"]
+    settings: dict[str, Any] = Field(description="the settings in force, defaults filled in")
+    created_at: datetime
+    started_at: datetime | None = Field(description="session clock time of the start")
+    clock_time: datetime | None = Field(description="the session's clock: the last time it saw")
+    active_seconds: float = Field(description="session time so far, pauses left out")
+    session_seconds: float = Field(description="session length")
+    exercise_total: int
+    behaviour: list[ParameterValue] = Field(description="what the robot does now")
+    behaviour_version: int = Field(description="changes whenever the behaviour changes")
+    trial: bool = Field(description="whether the running window is a learner's trial")
+    adapting: bool = Field(description="whether the gate lets the learner adapt")
+    gate_message: str = Field(description="why the robot adapts or holds, in words")
+    control: Literal["learner", "override", "frozen"] = Field(
+        description="who decides the behaviour: the learner, a clinician's override, or "
+        "nobody (learning frozen)"
+    )
+    window: dict[str, Any] | None = Field(
+        description="the running window: index, start, end, exercises, ends_at"
+    )
+    learner_summary: dict[str, Any] = Field(description="where the learner stands")
+    windows: list[WindowRead] = Field(description="every closed window")
+    last_seq: int = Field(description="sequence number of the newest log entry")
+
+
+class SessionCreated(SessionRead):
+    scale_token: str = Field(description="the scale's device token; shown only now")
+    robot_token: str = Field(description="the robot's device token; shown only now")
+
+
+class RobotCommand(BaseModel):
+    session_id: int
+    status: str = Field(description="session status; the robot acts only while 'running'")
+    version: int = Field(description="changes whenever the behaviour changes")
+    protocol: str
+    personality: str
+    parameters: list[ParameterValue] = Field(description="the behaviour to perform now")
+    script: list[str] = Field(description="lines to say in this style or voice")
+    trial: bool = Field(description="whether this is a learner's trial")
+    adapting: bool
+
+
+class EventRead(BaseModel):
+    seq: int = Field(description="per-session sequence number, from 1")
+    type: str = Field(description="what happened, e.g. 'exercise_counted', 'window_closed'")
+    at: datetime = Field(description="session clock time of the entry")
+    recorded_at: datetime = Field(description="server time it was stored")
+    data: dict[str, Any]
+
+
+class VerifyRead(BaseModel):
+    entries: int
+    consistent: bool = Field(description="replaying the log gave the stored state exactly")
+    mismatches: list[str]

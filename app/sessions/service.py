@@ -1,0 +1,405 @@
+"""Sessions: create them, feed them events, read them back. Services never commit."""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import json
+import secrets
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.accounts.models import Clinician
+from app.accounts.service import new_token, token_hash
+from app.adaptation.learners import learner_class
+from app.adaptation.protocols import get_protocol
+from app.db import utcnow
+from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
+from app.intake.service import latest_intake
+from app.patients.service import get_patient
+from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for, replay
+from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.schemas import ExerciseEventIn, SessionCreate
+from app.settings import Settings
+
+# Options a session's settings pass to each learner, and which learners take them.
+LEARNER_OPTIONS = {"perturbations": "pgrl", "eta": "pgrl", "gentle": "thompson"}
+
+
+@dataclass(frozen=True)
+class CreatedSession:
+    session: TherapySession
+    scale_token: str
+    robot_token: str
+
+
+def _as_entry(event: SessionEvent) -> Entry:
+    return Entry(event.type, event.at, event.data)
+
+
+def _normal(data: Any) -> Any:
+    """Data as the database gives it back (JSON), for comparing entries."""
+    return json.loads(json.dumps(data))
+
+
+# --- creating and finding ---------------------------------------------------------------
+
+
+def create_session(
+    db: Session, *, clinician: Clinician, data: SessionCreate, now: datetime
+) -> CreatedSession:
+    """A new session for one of the clinician's patients, with its two device tokens."""
+    patient = get_patient(db, clinician=clinician, patient_id=data.patient_id)
+    intake = latest_intake(db, patient_id=patient.id)
+    if intake is None:
+        raise Conflict(
+            f"patient {patient.code} has no personality intake yet; record one before "
+            "starting a session, it picks the robot's parameter set"
+        )
+    protocol = get_protocol(data.protocol)
+    learner_class(data.learner)
+    if data.learner == "oracle":
+        raise Invalid("learner 'oracle' needs a simulated patient's preference; pick another")
+    settings = data.settings
+    options: dict[str, Any] = {}
+    for option, learner in LEARNER_OPTIONS.items():
+        value = getattr(settings, option)
+        if value is None:
+            continue
+        if learner != data.learner:
+            raise Invalid(f"settings.{option} applies to learner {learner!r} only")
+        options[option] = value
+    space = protocol.space(intake.personality)
+    if settings.start is not None:
+        options["start"] = list(space.check(settings.start))
+    seed = settings.seed if settings.seed is not None else secrets.randbelow(2**31)
+    created = {
+        "protocol": protocol.name,
+        "personality": intake.personality,
+        "learner": data.learner,
+        "learner_options": options,
+        "seed": seed,
+        "clock": data.clock,
+        "intake_id": intake.id,
+        "patient_id": patient.id,
+        "settings": {**settings.model_dump(exclude={"seed", "start"}), "seed": seed},
+    }
+    machine = machine_for(created)
+    scale_token, robot_token = new_token(), new_token()
+    session = TherapySession(
+        patient_id=patient.id,
+        clinician_id=clinician.id if patient.clinician_id == clinician.id else patient.clinician_id,
+        intake_id=intake.id,
+        protocol=protocol.name,
+        learner=data.learner,
+        clock=data.clock,
+        personality=intake.personality,
+        settings=created["settings"],
+        status=machine.status,
+        seed=seed,
+        state=machine.to_json(),
+        last_seq=0,
+        exercise_total=0,
+        scale_token_hash=token_hash(scale_token),
+        robot_token_hash=token_hash(robot_token),
+        created_at=now,
+        updated_at=now,
+    )
+    db.add(session)
+    db.flush()
+    _append(db, session, machine, [Entry("created", now, created, True)], now=now)
+    return CreatedSession(session, scale_token, robot_token)
+
+
+def _query(session_id: int, lock: bool):
+    query = select(TherapySession).where(TherapySession.id == session_id)
+    # Rows are locked for the whole transaction on PostgreSQL; SQLite's writers are already
+    # serialised by BEGIN IMMEDIATE (app/db.py).
+    return query.with_for_update() if lock else query
+
+
+def get_session(
+    db: Session, *, clinician: Clinician, session_id: int, lock: bool = False
+) -> TherapySession:
+    session = db.scalar(_query(session_id, lock))
+    if session is None or not (clinician.is_admin or session.clinician_id == clinician.id):
+        raise NotFound(f"session {session_id} not found")
+    return session
+
+
+def session_for_device(
+    db: Session, *, session_id: int, token: str | None, device: str, lock: bool = False
+) -> TherapySession:
+    """The session a scale or robot token belongs to; wrong, other or expired tokens fail."""
+    if not token:
+        raise Unauthorized(f"send the session's {device} token as a bearer token")
+    session = db.scalar(_query(session_id, lock))
+    if session is None:
+        raise NotFound(f"session {session_id} not found")
+    expected = session.scale_token_hash if device == "scale" else session.robot_token_hash
+    if not hmac.compare_digest(expected, token_hash(token)):
+        raise Forbidden(f"this is not session {session_id}'s {device} token")
+    if session.status in ("finished", "aborted"):
+        raise Unauthorized(
+            f"the {device} token has expired: session {session_id} is {session.status}"
+        )
+    return session
+
+
+def list_sessions(
+    db: Session, *, clinician: Clinician, patient_id: int | None = None
+) -> list[TherapySession]:
+    query = select(TherapySession).order_by(TherapySession.id.desc())
+    if not clinician.is_admin:
+        query = query.where(TherapySession.clinician_id == clinician.id)
+    if patient_id is not None:
+        query = query.where(TherapySession.patient_id == patient_id)
+    return list(db.scalars(query))
+
+
+def machine_of(session: TherapySession) -> SessionMachine:
+    return SessionMachine.from_json(session.state)
+
+
+def events_of(db: Session, *, session_id: int, after: int = 0, limit: int | None = None):
+    query = (
+        select(SessionEvent)
+        .where(SessionEvent.session_id == session_id, SessionEvent.seq > after)
+        .order_by(SessionEvent.seq)
+    )
+    if limit is not None:
+        query = query.limit(limit)
+    return list(db.scalars(query))
+
+
+# --- appending -------------------------------------------------------------------------
+
+
+def _append(
+    db: Session,
+    session: TherapySession,
+    machine: SessionMachine,
+    entries: list[Entry],
+    *,
+    now: datetime,
+    key: str | None = None,
+    body_hash: str | None = None,
+) -> list[SessionEvent]:
+    """Append entries to the log and store the machine's new state, in this transaction."""
+    events = []
+    for entry in entries:
+        session.last_seq += 1
+        event = SessionEvent(
+            session_id=session.id,
+            seq=session.last_seq,
+            type=entry.type,
+            at=entry.at,
+            recorded_at=now,
+            data=entry.data,
+            idempotency_key=key if entry.input else None,
+            body_hash=body_hash if entry.input else None,
+        )
+        db.add(event)
+        events.append(event)
+    session.state = machine.to_json()
+    session.status = machine.status
+    session.exercise_total = machine.exercise_total
+    session.updated_at = now
+    db.flush()
+    return events
+
+
+def _time(
+    session: TherapySession,
+    machine: SessionMachine,
+    at: datetime | None,
+    now: datetime,
+    *,
+    required: bool,
+) -> datetime:
+    """The time an action happens: the server's for live sessions, the client's otherwise."""
+    if session.clock == "live":
+        if at is not None:
+            raise Invalid("a live session follows the server's clock; leave out 'at'")
+        return now
+    if at is not None:
+        return at
+    if required or machine.clock is None:
+        raise Invalid("a simulated session needs the time: give 'at' (ISO 8601)")
+    return datetime.fromtimestamp(machine.clock, now.tzinfo)
+
+
+def act(
+    db: Session,
+    *,
+    session: TherapySession,
+    action: str,
+    now: datetime,
+    at: datetime | None = None,
+    **data: Any,
+) -> list[SessionEvent]:
+    """Start, pause, resume, stop, abort, override, freeze... a locked session."""
+    machine = machine_of(session)
+    when = _time(session, machine, at, now, required=action in ("start", "stop"))
+    handlers = {
+        "start": lambda: machine.start(when),
+        "pause": lambda: machine.pause(when),
+        "resume": lambda: machine.resume(when),
+        "stop": lambda: machine.stop(when, data.get("reason") or "stopped by the clinician"),
+        "abort": lambda: machine.abort(when, data.get("reason") or "aborted by the clinician"),
+        "override": lambda: machine.override(when, data["parameters"]),
+        "clear_override": lambda: machine.clear_override(when),
+        "freeze": lambda: machine.freeze(when),
+        "unfreeze": lambda: machine.unfreeze(when),
+        "note": lambda: machine.record(when, "note", {"text": data["text"]}),
+        "survey": lambda: machine.record(when, "survey", data["survey"]),
+    }
+    entries = handlers[action]()
+    return _append(db, session, machine, entries, now=now)
+
+
+def clock(
+    db: Session, *, session: TherapySession, at: datetime, now: datetime
+) -> list[SessionEvent]:
+    """A simulated session's clock moves to ``at``, closing the windows that ended."""
+    if session.clock != "simulated":
+        raise Conflict("only simulated sessions take clock calls; live ones follow the server")
+    machine = machine_of(session)
+    return _append(db, session, machine, machine.tick(at, source="client"), now=now)
+
+
+def _body_hash(event: ExerciseEventIn) -> str:
+    body = {
+        "occurred_at": event.occurred_at.isoformat(),
+        "count": event.count,
+        "weight_grams": event.weight_grams,
+    }
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def post_exercises(
+    db: Session,
+    *,
+    session: TherapySession,
+    events: list[ExerciseEventIn],
+    now: datetime,
+    settings: Settings,
+) -> list[dict[str, Any]]:
+    """Count a scale's exercise events exactly once each; one result per event, in order."""
+    machine = machine_of(session)
+    keys = [e.id for e in events]
+    stored = {
+        e.idempotency_key: e
+        for e in db.scalars(
+            select(SessionEvent).where(
+                SessionEvent.session_id == session.id, SessionEvent.idempotency_key.in_(keys)
+            )
+        )
+    }
+    results: dict[int, dict[str, Any]] = {}
+    seen: dict[str, str] = {}
+    # Counted in time order, so a batch sent from a spool may come in any order.
+    order = sorted(range(len(events)), key=lambda i: events[i].occurred_at)
+    for i in order:
+        event = events[i]
+        digest = _body_hash(event)
+        previous = stored[event.id].body_hash if event.id in stored else seen.get(event.id)
+        if previous is not None:
+            if previous != digest:
+                raise Conflict(
+                    f"event {event.id!r} was already received with a different body; "
+                    "an id identifies one event"
+                )
+            results[i] = {"id": event.id, "status": "duplicate"}
+            continue
+        seen[event.id] = digest
+        at = event.occurred_at
+        if session.clock == "live":
+            drift = (at - now).total_seconds()
+            if abs(drift) > settings.live_clock_tolerance_seconds:
+                raise Invalid(
+                    f"event {event.id!r}: occurred_at {at.isoformat()} is {abs(drift):.0f} s "
+                    f"{'ahead of' if drift > 0 else 'behind'} the server's clock "
+                    f"(at most {settings.live_clock_tolerance_seconds:.0f} s allowed)"
+                )
+            if machine.clock is not None and at.timestamp() < machine.clock:
+                at = datetime.fromtimestamp(machine.clock, now.tzinfo)  # late: counts now
+        try:
+            entries, counted = machine.exercise(
+                at, event.count, event.weight_grams, event.occurred_at.isoformat()
+            )
+        except SessionStateError as exc:
+            if session.clock == "simulated" and "backwards" in str(exc):
+                raise Conflict(f"event {event.id!r}: {exc}") from None
+            results[i] = {"id": event.id, "status": "rejected", "reason": str(exc)}
+            continue
+        _append(
+            db,
+            session,
+            machine,
+            entries,
+            now=now,
+            key=event.id if counted else None,
+            body_hash=digest if counted else None,
+        )
+        if counted:
+            results[i] = {"id": event.id, "status": "accepted"}
+        else:
+            results[i] = {
+                "id": event.id,
+                "status": "rejected",
+                "reason": f"not counted: the session is {machine.status}",
+            }
+            seen.pop(event.id)
+    return [results[i] for i in range(len(events))]
+
+
+def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> list[int]:
+    """Close the windows of live sessions whose time has passed; returns the changed ids."""
+    with factory() as db:
+        ids = list(
+            db.scalars(
+                select(TherapySession.id).where(
+                    TherapySession.clock == "live", TherapySession.status == "running"
+                )
+            )
+        )
+    changed = []
+    for session_id in ids:
+        with factory() as db, db.begin():
+            session = db.scalar(_query(session_id, lock=True))
+            if session is None or session.status != "running":
+                continue
+            when = now or utcnow()
+            machine = machine_of(session)
+            entries = machine.tick(when, source="server")
+            if entries:
+                _append(db, session, machine, entries, now=when)
+                changed.append(session_id)
+    return changed
+
+
+# --- checking --------------------------------------------------------------------------
+
+
+def verify(db: Session, *, session: TherapySession) -> dict[str, Any]:
+    """Replay the log's inputs through a fresh machine and compare with what is stored."""
+    log = [_as_entry(e) for e in events_of(db, session_id=session.id)]
+    machine, entries = replay(log)
+    mismatches = []
+    for seq, (logged, replayed) in enumerate(zip(log, entries, strict=False), start=1):
+        if (logged.type, logged.at, _normal(logged.data)) != (
+            replayed.type,
+            replayed.at,
+            _normal(replayed.data),
+        ):
+            mismatches.append(f"entry {seq}: logged {logged.type}, replay gives {replayed.type}")
+    if len(log) != len(entries):
+        mismatches.append(f"the log has {len(log)} entries, the replay {len(entries)}")
+    if _normal(machine.to_json()) != _normal(session.state):
+        mismatches.append("the stored engine state differs from the replayed one")
+    return {"entries": len(log), "consistent": not mismatches, "mismatches": mismatches[:20]}

@@ -1,0 +1,75 @@
+"""What the dashboard draws, computed from the log: levels over time, rewards, time per level."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from app.adaptation.space import OrdinalParameter, Space
+
+
+def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
+    """Levels over session time (trial windows marked), rewards, and seconds at each level.
+
+    ``events`` are log entries (with ``type`` and ``data``) in order; ``elapsed`` is the
+    session time reached, where the last segment ends.
+    """
+    changes = [e.data for e in events if e.type == "behaviour_changed"]
+    segments = []
+    for i, change in enumerate(changes):
+        end = changes[i + 1]["active_seconds"] if i + 1 < len(changes) else elapsed
+        segments.append(
+            {
+                "start": change["active_seconds"],
+                "end": max(end, change["active_seconds"]),
+                "behaviour": change["behaviour"],
+                "reason": change["reason"],
+            }
+        )
+    seconds: dict[str, dict[str, float]] = {}
+    for p in space.parameters:
+        levels = p.levels if isinstance(p, OrdinalParameter) else []
+        seconds[p.name] = {str(level): 0.0 for level in levels}
+        for s in segments:
+            key = str(s["behaviour"][p.name])
+            seconds[p.name][key] = seconds[p.name].get(key, 0.0) + (s["end"] - s["start"])
+    windows = [
+        {
+            k: e.data[k]
+            for k in ("index", "start", "end", "behaviour", "trial", "exercises", "rate", "reward")
+        }
+        | {"told": e.data["told"], "adapting": e.data["adapting"]}
+        for e in events
+        if e.type == "window_closed"
+    ]
+    marks = [
+        {"type": e.type, "at": e.at, "data": e.data}
+        for e in events
+        if e.type
+        in (
+            "clinician_override",
+            "override_cleared",
+            "learning_frozen",
+            "learning_unfrozen",
+            "note",
+            "paused",
+            "resumed",
+            "adaptation_gated",
+        )
+    ]
+    return {
+        "elapsed": elapsed,
+        "parameters": [
+            {
+                "name": p.name,
+                "title": p.title,
+                "labels": list(p.labels) if isinstance(p, OrdinalParameter) else [],
+                "values": list(p.values or []) if isinstance(p, OrdinalParameter) else [],
+                "unit": p.unit,
+            }
+            for p in space.parameters
+        ],
+        "segments": segments,
+        "windows": windows,
+        "seconds_at_level": seconds,
+        "marks": marks,
+    }

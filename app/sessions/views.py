@@ -1,0 +1,95 @@
+"""Read models of a session: its summary, the robot's command, its timeline."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from app.adaptation.protocols import get_protocol
+from app.sessions.machine import SessionMachine
+from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.service import events_of, machine_of
+from app.sessions.timeline import timeline
+
+
+def _elapsed(session: TherapySession, machine: SessionMachine, now: datetime) -> float:
+    return machine.elapsed(now.timestamp() if session.clock == "live" else None)
+
+
+def _time(seconds: float | None) -> datetime | None:
+    return None if seconds is None else datetime.fromtimestamp(seconds, UTC)
+
+
+def robot_command(session: TherapySession) -> dict[str, Any]:
+    """What the robot should be doing now, with the lines to say."""
+    machine = machine_of(session)
+    protocol = get_protocol(session.protocol)
+    behaviour = machine.current_behaviour()
+    return {
+        "session_id": session.id,
+        "status": session.status,
+        "version": machine.behaviour_version,
+        "protocol": session.protocol,
+        "personality": session.personality,
+        "parameters": machine.engine.space.describe(behaviour),
+        "script": list(protocol.script_lines(session.personality, behaviour)),
+        "trial": machine.engine.trial,
+        "adapting": machine.engine.gate.adapting,
+    }
+
+
+def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict[str, Any]:
+    machine = machine_of(session)
+    engine = machine.engine
+    events: list[SessionEvent] = events_of(db, session_id=session.id)
+    elapsed = _elapsed(session, machine, now)
+    window = None
+    if session.status in ("running", "paused"):
+        start, end = machine.window_bounds(machine.window_index)
+        window = {
+            "index": machine.window_index,
+            "start": start,
+            "end": end,
+            "exercises": machine.window_exercises,
+            "ends_at": machine.window_end_at(),
+        }
+    return {
+        "id": session.id,
+        "patient_id": session.patient_id,
+        "clinician_id": session.clinician_id,
+        "protocol": session.protocol,
+        "learner": session.learner,
+        "clock": session.clock,
+        "personality": session.personality,
+        "status": session.status,
+        "settings": session.settings,
+        "created_at": session.created_at,
+        "started_at": _time(machine.started),
+        "clock_time": _time(machine.clock),
+        "active_seconds": elapsed,
+        "session_seconds": machine.session_seconds,
+        "exercise_total": session.exercise_total,
+        "behaviour": engine.space.describe(machine.current_behaviour()),
+        "behaviour_version": machine.behaviour_version,
+        "trial": engine.trial,
+        "adapting": engine.gate.adapting,
+        "gate_message": engine.gate.explain(),
+        "control": machine.control,
+        "window": window,
+        "learner_summary": engine.learner.summary(),
+        "windows": timeline(engine.space, events, elapsed)["windows"],
+        "last_seq": session.last_seq,
+    }
+
+
+def session_timeline(db: Session, session: TherapySession, *, now: datetime) -> dict[str, Any]:
+    machine = machine_of(session)
+    events = events_of(db, session_id=session.id)
+    return {
+        "session_id": session.id,
+        "status": session.status,
+        "session_seconds": machine.session_seconds,
+        **timeline(machine.engine.space, events, _elapsed(session, machine, now)),
+    }

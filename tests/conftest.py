@@ -1,0 +1,123 @@
+"""Databases for the API tests: a freshly migrated one per test, SQLite and (if set) PostgreSQL."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from sqlalchemy import text
+from sqlalchemy.engine import make_url
+
+from app.db import make_engine
+from app.migrate import upgrade
+from app.models import Base
+
+POSTGRES_URL = os.environ.get("ATTUNE_TEST_DATABASE_URL")
+BACKENDS = ["sqlite", *(["postgresql"] if POSTGRES_URL else [])]
+
+
+@pytest.fixture(scope="session")
+def sqlite_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One SQLite file migrated by Alembic; every test gets a copy of it."""
+    path = tmp_path_factory.mktemp("template") / "attune.db"
+    upgrade(f"sqlite:///{path}")
+    return path
+
+
+@pytest.fixture(scope="session")
+def postgres_migrated() -> str:
+    """The PostgreSQL test database, emptied and migrated by Alembic once per run."""
+    assert POSTGRES_URL is not None
+    assert make_url(POSTGRES_URL).get_backend_name() == "postgresql"
+    engine = make_engine(POSTGRES_URL)
+    with engine.begin() as connection:
+        connection.execute(text("DROP SCHEMA public CASCADE"))
+        connection.execute(text("CREATE SCHEMA public"))
+    engine.dispose()
+    upgrade(POSTGRES_URL)
+    return POSTGRES_URL
+
+
+def _truncate(url: str) -> None:
+    engine = make_engine(url)
+    tables = ", ".join(t.name for t in Base.metadata.sorted_tables)
+    with engine.begin() as connection:
+        connection.execute(text(f"TRUNCATE {tables} RESTART IDENTITY CASCADE"))
+    engine.dispose()
+
+
+@pytest.fixture(params=BACKENDS)
+def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A migrated, empty database for one test."""
+    if request.param == "sqlite":
+        path = tmp_path / "attune.db"
+        shutil.copy(request.getfixturevalue("sqlite_template"), path)
+        yield f"sqlite:///{path}"
+        return
+    url = request.getfixturevalue("postgres_migrated")
+    _truncate(url)
+    yield url
+
+
+@pytest.fixture
+def settings(database_url: str, tmp_path: Path):
+    from app.settings import Settings
+
+    return Settings(
+        _env_file=None,
+        database_url=database_url,
+        data_dir=tmp_path,
+        cookie_secure=False,
+        live_tick_seconds=0.2,
+    )
+
+
+@pytest.fixture
+def app(settings):
+    from app.main import create_app
+
+    return create_app(settings)
+
+
+@pytest.fixture
+def client(app):
+    from fastapi.testclient import TestClient
+
+    with TestClient(app) as test_client:
+        yield test_client
+
+
+PASSWORD = "correct-horse-battery"
+
+
+@pytest.fixture
+def make_user(app, client):
+    """make_user(username, role="clinician") -> Authorization headers for a new account."""
+    from app.accounts import service
+
+    def make(username: str, role: str = "clinician") -> dict[str, str]:
+        with app.state.sessionmaker() as db, db.begin():
+            service.create_clinician(db, username=username, password=PASSWORD, role=role)
+        response = client.post("/api/auth/token", data={"username": username, "password": PASSWORD})
+        assert response.status_code == 200, response.text
+        return {"Authorization": f"Bearer {response.json()['access_token']}"}
+
+    return make
+
+
+@pytest.fixture
+def alice(make_user) -> dict[str, str]:
+    return make_user("alice")
+
+
+@pytest.fixture
+def bob(make_user) -> dict[str, str]:
+    return make_user("bob")
+
+
+@pytest.fixture
+def admin(make_user) -> dict[str, str]:
+    return make_user("root", role="admin")
