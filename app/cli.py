@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import getpass
 import json
+import os
 import sys
 from collections.abc import Sequence
 
+from sqlalchemy.engine import make_url
+
+from app.accounts.service import create_clinician
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import GATE_MODES
 from app.adaptation.learners import LEARNERS
@@ -19,6 +24,10 @@ from app.bench.adaptation import (
     run_benchmark,
     simulate,
 )
+from app.db import make_engine, make_sessionmaker
+from app.errors import DomainError
+from app.migrate import DatabaseNotMigrated, check_migrated, head_revision, upgrade
+from app.settings import Settings
 from app.simulation.cohorts import BUILTIN, Cohort, builtin_cohort, load_cohort_file
 from app.simulation.report import format_session
 from app.simulation.session import SessionSettings
@@ -46,6 +55,21 @@ def _positive_float(text: str) -> float:
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"{text} must be a positive number")
     return value
+
+
+def _port(text: str) -> int:
+    value = _positive_int(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"{text} is not a port (1-65535)")
+    return value
+
+
+def _port_or_zero(text: str) -> int:
+    return 0 if text.strip() == "0" else _port(text)
+
+
+def _non_negative_float(text: str) -> float:
+    return 0.0 if text.strip() in ("0", "0.0") else _positive_float(text)
 
 
 def _seed(text: str) -> int:
@@ -106,6 +130,24 @@ def _settings(args: argparse.Namespace) -> SessionSettings:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    from app.demo import run_demo
+
+    data_dir = Settings().data_dir
+    # The demo has a database of its own, made afresh each time, beside the clinic's.
+    demo_db = f"sqlite:///{(data_dir / 'demo.db').resolve()}"
+    settings = Settings(data_dir=data_dir, database_url=demo_db, cookie_secure=False)
+    return run_demo(
+        settings=settings,
+        host=args.host,
+        port=args.port,
+        speed=args.speed,
+        seed=args.seed,
+        learner=args.learner,
+        keep_serving=not args.exit,
+    )
+
+
+def cmd_simulate_local(args: argparse.Namespace) -> int:
     cohort = _cohort(args)
     cohort.check_protocol(get_protocol(args.protocol))
     seeds = patient_seeds(args.seed, 1)[0]
@@ -142,6 +184,64 @@ LEARNER_HELP = "learners:\n" + "\n".join(
 )
 
 
+def cmd_migrate(args: argparse.Namespace) -> int:
+    settings = Settings()
+    url = settings.resolved_database_url
+    upgrade(url)
+    where = make_url(url).render_as_string(hide_password=True)
+    print(f"{where} is at migration {head_revision()}")
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    settings = Settings()
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        check_migrated(engine)
+    except DatabaseNotMigrated as exc:
+        raise CommandError(str(exc)) from None
+    finally:
+        engine.dispose()
+    uvicorn.run(
+        "app.main:app_from_environment",
+        factory=True,
+        host=args.host,
+        port=args.port,
+        workers=args.workers,
+        log_level="info",
+    )
+    return 0
+
+
+def cmd_user_create(args: argparse.Namespace) -> int:
+    password = os.environ.get("ATTUNE_PASSWORD")
+    if password is None:
+        if not sys.stdin.isatty():
+            raise CommandError("give the password in ATTUNE_PASSWORD, or run in a terminal")
+        password = getpass.getpass(f"password for {args.username}: ")
+        if getpass.getpass("again: ") != password:
+            raise CommandError("the two passwords differ")
+    settings = Settings()
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        check_migrated(engine)
+        with make_sessionmaker(engine)() as db, db.begin():
+            clinician = create_clinician(
+                db,
+                username=args.username,
+                password=password,
+                role="admin" if args.admin else "clinician",
+            )
+            print(f"created {clinician.role} {clinician.username!r}")
+    except (DatabaseNotMigrated, DomainError) as exc:
+        raise CommandError(str(exc)) from None
+    finally:
+        engine.dispose()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="attune", description="Socially assistive robot therapy that adapts to each patient."
@@ -150,15 +250,42 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser(
         "demo",
-        help="run a simulated adaptation session and show it",
+        help="a demo clinic server with a simulated session to watch",
+        description="Makes a fresh demo database (ATTUNE_DATA_DIR/demo.db) with a demo "
+        "clinician and patients, starts the server, plays a simulated-clock session fed by a "
+        "simulated patient through the API, prints the URL and credentials, and serves on.",
+    )
+    demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    demo.add_argument("--port", type=_port_or_zero, default=8000, help="port (0: any free one)")
+    demo.add_argument(
+        "--speed",
+        type=_non_negative_float,
+        default=30.0,
+        help="simulated minutes per real minute (default 30; 0: as fast as possible)",
+    )
+    demo.add_argument("--seed", type=_seed, default=7, help="random seed (default 7)")
+    demo.add_argument(
+        "--learner",
+        default="thompson",
+        choices=sorted(set(LEARNERS) - {"oracle"}),
+        help="learner (default thompson)",
+    )
+    demo.add_argument("--exit", action="store_true", help="stop when the session has finished")
+    demo.set_defaults(run=cmd_demo)
+
+    simulate = commands.add_parser("simulate", help="simulated sessions")
+    simulations = simulate.add_subparsers(dest="simulation", metavar="KIND", required=True)
+    local = simulations.add_parser(
+        "local",
+        help="one simulated session in memory, printed window by window",
         epilog=LEARNER_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    _add_session_options(demo)
-    demo.add_argument(
+    _add_session_options(local)
+    local.add_argument(
         "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
     )
-    demo.set_defaults(run=cmd_demo)
+    local.set_defaults(run=cmd_simulate_local)
 
     bench = commands.add_parser("bench", help="benchmarks that print figures")
     benches = bench.add_subparsers(dest="bench", metavar="BENCHMARK", required=True)
@@ -185,6 +312,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="also show each patient's share of time per level (Tapus Fig. 6-9)",
     )
     adaptation.set_defaults(run=cmd_bench_adaptation)
+
+    migrate = commands.add_parser(
+        "migrate", help="bring the database (ATTUNE_DATABASE_URL) to the newest schema"
+    )
+    migrate.set_defaults(run=cmd_migrate)
+
+    serve = commands.add_parser("serve", help="run the clinic server")
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    serve.add_argument("--port", type=_port, default=8000, help="port (default 8000)")
+    serve.add_argument(
+        "--workers", type=_positive_int, default=1, help="worker processes (default 1)"
+    )
+    serve.set_defaults(run=cmd_serve)
+
+    user = commands.add_parser("user", help="clinicians' accounts")
+    users = user.add_subparsers(dest="user", metavar="ACTION", required=True)
+    create = users.add_parser(
+        "create", help="make an account (password from a prompt or ATTUNE_PASSWORD)"
+    )
+    create.add_argument("username")
+    create.add_argument("--admin", action="store_true", help="may see every clinician's data")
+    create.set_defaults(run=cmd_user_create)
     return parser
 
 

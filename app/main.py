@@ -79,3 +79,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"status": "ok"}
 
     return app
+
+
+def app_from_environment() -> FastAPI:
+    """For uvicorn's --factory: settings from ATTUNE_* variables and .env."""
+    return create_app(Settings())

@@ -49,8 +49,8 @@ def tapus2008() -> dict:
 
 
 @pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
-def test_demo_prints_time_per_level_and_exits_0(capsys, protocol):
-    assert main(["demo", "--protocol", protocol, "--minutes", "3"]) == 0
+def test_simulate_local_prints_time_per_level_and_exits_0(capsys, protocol):
+    assert main(["simulate", "local", "--protocol", protocol, "--minutes", "3"]) == 0
     out, err = capsys.readouterr()
     assert err == ""
     assert f"protocol {protocol}" in out
@@ -68,18 +68,18 @@ def test_demo_prints_time_per_level_and_exits_0(capsys, protocol):
         assert sum(shares) == pytest.approx(100.0, abs=0.3)
 
 
-def test_demo_with_the_oracle_matches_every_preference(capsys):
-    assert main(["demo", "--learner", "oracle", "--minutes", "2"]) == 0
+def test_simulate_local_with_the_oracle_matches_every_preference(capsys):
+    assert main(["simulate", "local", "--learner", "oracle", "--minutes", "2"]) == 0
     out = capsys.readouterr().out
     assert "Matches the patient's preference for every parameter" in out
     starred = [line for line in out.splitlines() if line.startswith("   * ")]
     assert starred and all(line.rstrip().endswith("100.0%") for line in starred)
 
 
-def test_demo_same_seed_prints_the_same_session(capsys):
-    main(["demo", "--seed", "3", "--minutes", "2"])
+def test_simulate_local_same_seed_prints_the_same_session(capsys):
+    main(["simulate", "local", "--seed", "3", "--minutes", "2"])
     first = capsys.readouterr().out
-    main(["demo", "--seed", "3", "--minutes", "2"])
+    main(["simulate", "local", "--seed", "3", "--minutes", "2"])
     assert capsys.readouterr().out == first
 
 
@@ -202,7 +202,10 @@ def test_bench_with_a_cohort_file(capsys, tmp_path):
 # --- bad input ---------------------------------------------------------------------------
 
 ARGPARSE_ERRORS = {
-    "unknown protocol": (["demo", "--protocol", "tapus-exp9"], ["--protocol", "tapus-exp9"]),
+    "unknown protocol": (
+        ["simulate", "local", "--protocol", "tapus-exp9"],
+        ["--protocol", "tapus-exp9"],
+    ),
     "unknown learner": ([*BENCH, "--learner", "genius"], ["--learner", "genius"]),
     "unknown cohort": ([*BENCH, "--cohort", "nobody"], ["--cohort", "nobody"]),
     "patients 0": (["bench", "adaptation", "--patients", "0"], ["--patients", "at least 1"]),
@@ -210,10 +213,10 @@ ARGPARSE_ERRORS = {
         ["bench", "adaptation", "--patients", "abc"],
         ["--patients", "'abc' is not a whole number"],
     ),
-    "minutes -1": (["demo", "--minutes", "-1"], ["--minutes", "-1", "positive"]),
-    "minutes abc": (["demo", "--minutes", "abc"], ["--minutes", "not a number"]),
+    "minutes -1": (["simulate", "local", "--minutes", "-1"], ["--minutes", "-1", "positive"]),
+    "minutes abc": (["simulate", "local", "--minutes", "abc"], ["--minutes", "not a number"]),
     "seed -3": ([*BENCH[:2], "--seed", "-3"], ["--seed", "-3", "0 or more"]),
-    "seed 1.5": (["demo", "--seed", "1.5"], ["--seed", "not a whole number"]),
+    "seed 1.5": (["simulate", "local", "--seed", "1.5"], ["--seed", "not a whole number"]),
     "cohort and cohort-file": (
         [*BENCH, "--cohort", "mixed", "--cohort-file", "c.json"],
         ["--cohort-file", "--cohort", "not allowed"],
@@ -255,7 +258,7 @@ COMMAND_ERRORS = {
         ["--threshold", "--gate fixed"],
     ),
     "threshold with gate off": (
-        lambda tmp: ["demo", "--gate", "off", "--threshold", "10"],
+        lambda tmp: ["simulate", "local", "--gate", "off", "--threshold", "10"],
         ["--threshold", "--gate fixed"],
     ),
     "missing cohort file": (
@@ -267,11 +270,14 @@ COMMAND_ERRORS = {
         ["bad.json", "sensitivity.speed", "outside"],
     ),
     "malformed cohort file in demo": (
-        lambda tmp: ["demo", "--cohort-file", malformed_cohort_file(tmp)],
+        lambda tmp: ["simulate", "local", "--cohort-file", malformed_cohort_file(tmp)],
         ["sensitivity.speed"],
     ),
-    "minutes too long": (lambda tmp: ["demo", "--minutes", "5000"], ["session length"]),
-    "window too short": (lambda tmp: ["demo", "--window", "0.5"], ["window length"]),
+    "minutes too long": (
+        lambda tmp: ["simulate", "local", "--minutes", "5000"],
+        ["session length"],
+    ),
+    "window too short": (lambda tmp: ["simulate", "local", "--window", "0.5"], ["window length"]),
 }
 
 
@@ -290,6 +296,24 @@ def test_bad_settings_return_2_with_a_message(capsys, tmp_path, case):
 def test_cohort_file_that_is_not_json_returns_2(capsys, tmp_path):
     path = tmp_path / "notjson.json"
     path.write_text("name: tapus")
-    assert main(["demo", "--cohort-file", str(path)]) == 2
+    assert main(["simulate", "local", "--cohort-file", str(path)]) == 2
     err = capsys.readouterr().err
     assert "not valid JSON" in err and "notjson.json" in err
+
+
+def test_demo_serves_a_finished_simulated_session(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("ATTUNE_DATA_DIR", str(tmp_path))
+    assert main(["demo", "--port", "0", "--speed", "0", "--exit", "--seed", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "Attune demo server: http://127.0.0.1:" in out
+    assert "sign in as 'demo' with password 'attune-demo'" in out
+    assert "Session 1 finished:" in out and "in 15 min" in out
+    assert "The patient's stated preference:" in out
+    assert (tmp_path / "demo.db").exists()
+
+
+def test_demo_with_a_port_that_is_no_port_exits_2(capsys):
+    with pytest.raises(SystemExit) as caught:
+        main(["demo", "--port", "70000"])
+    assert caught.value.code == 2
+    assert "not a port" in capsys.readouterr().err

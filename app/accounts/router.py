@@ -1,0 +1,126 @@
+"""Signing in and out, and the clinicians' accounts."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Response, status
+from fastapi.security import OAuth2PasswordRequestForm
+
+from app.accounts import service
+from app.accounts.models import Clinician
+from app.accounts.schemas import ClinicianCreate, ClinicianRead, MeRead, TokenRead
+from app.api.deps import TOKEN_COOKIE, CurrentClinician, DbSession, SettingsDep, SignInToken
+from app.db import utcnow
+
+router = APIRouter(tags=["accounts"])
+
+UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
+ADMIN_ONLY = {**UNAUTHORIZED, 403: {"description": "the signed-in clinician is not an admin"}}
+
+
+def admin_only(to: str):
+    """A dependency that lets only an admin through, naming what only an admin can do."""
+
+    def check(clinician: CurrentClinician) -> Clinician:
+        service.require_admin(clinician, to=to)
+        return clinician
+
+    return check
+
+
+@router.post(
+    "/auth/token",
+    summary="Sign in",
+    description=(
+        "Exchanges a username and password (an OAuth2 password form) for a bearer token. "
+        "The token is also set as an HttpOnly, SameSite=strict cookie, so a browser can use "
+        "the cookie instead of the `Authorization` header. Wrong credentials are a 401."
+    ),
+    responses={401: {"description": "wrong username or password"}},
+)
+def sign_in(
+    form: Annotated[OAuth2PasswordRequestForm, Depends()],
+    response: Response,
+    db: DbSession,
+    settings: SettingsDep,
+) -> TokenRead:
+    token, access = service.sign_in(
+        db,
+        username=form.username,
+        password=form.password,
+        now=utcnow(),
+        hours=settings.token_hours,
+    )
+    response.set_cookie(
+        TOKEN_COOKIE,
+        token,
+        max_age=int((access.expires_at - access.created_at).total_seconds()),
+        httponly=True,
+        samesite="strict",
+        secure=settings.cookie_secure,
+    )
+    return TokenRead(access_token=token, expires_at=access.expires_at)
+
+
+@router.post(
+    "/auth/logout",
+    status_code=status.HTTP_204_NO_CONTENT,
+    summary="Sign out",
+    description=(
+        "Revokes the token this request signed in with (header or cookie) and clears the "
+        "sign-in cookie; the token no longer works anywhere."
+    ),
+    responses=UNAUTHORIZED,
+)
+def sign_out(
+    _clinician: CurrentClinician,
+    token: SignInToken,
+    response: Response,
+    db: DbSession,
+    settings: SettingsDep,
+) -> None:
+    service.sign_out(db, token=token)
+    response.delete_cookie(
+        TOKEN_COOKIE, httponly=True, samesite="strict", secure=settings.cookie_secure
+    )
+
+
+@router.get(
+    "/auth/me",
+    summary="Who is signed in",
+    description="The signed-in clinician's id, username and role.",
+    responses=UNAUTHORIZED,
+)
+def me(clinician: CurrentClinician) -> MeRead:
+    return MeRead.model_validate(clinician)
+
+
+@router.post(
+    "/clinicians",
+    status_code=status.HTTP_201_CREATED,
+    summary="Create a clinician's account",
+    description=(
+        "Admins only. Creates an account that can sign in with the given username and "
+        "password; the password is stored as an argon2 hash and never returned. A username "
+        "that is taken is a 409."
+    ),
+    responses={**ADMIN_ONLY, 409: {"description": "the username is taken"}},
+    dependencies=[Depends(admin_only("create clinicians"))],
+)
+def create_clinician(body: ClinicianCreate, db: DbSession) -> ClinicianRead:
+    clinician = service.create_clinician(
+        db, username=body.username, password=body.password, role=body.role
+    )
+    return ClinicianRead.model_validate(clinician)
+
+
+@router.get(
+    "/clinicians",
+    summary="List the clinicians' accounts",
+    description="Admins only. Every account, oldest first, without passwords.",
+    responses=ADMIN_ONLY,
+    dependencies=[Depends(admin_only("list clinicians"))],
+)
+def list_clinicians(db: DbSession) -> list[ClinicianRead]:
+    return [ClinicianRead.model_validate(c) for c in service.list_clinicians(db)]

@@ -1,0 +1,62 @@
+"""What the accounts API takes and gives: sign-in tokens and clinicians, never a password."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Role = Literal["admin", "clinician"]
+
+
+class TokenRead(BaseModel):
+    """A new sign-in token; the same token is also set as an HttpOnly cookie."""
+
+    access_token: str = Field(
+        description="the bearer token: send it as `Authorization: Bearer <token>`"
+    )
+    token_type: Literal["bearer"] = Field("bearer", description="always `bearer` (OAuth2)")
+    expires_at: datetime = Field(description="when the token stops working (UTC); sign in again")
+
+
+class MeRead(BaseModel):
+    """The signed-in clinician."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int = Field(description="the clinician's id")
+    username: str = Field(description="the name the clinician signs in with")
+    role: Role = Field(description="`admin` manages accounts and sees every patient")
+
+
+class ClinicianCreate(BaseModel):
+    """A new clinician's account, created by an admin."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    username: str = Field(
+        description="2-64 characters: lowercase letters, digits, '.', '_' or '-', "
+        "starting with a letter or digit",
+        examples=["dr.lee"],
+    )
+    # The upper bound keeps a huge body from costing a long argon2 hash.
+    password: str = Field(
+        max_length=256, description="at least 8 characters; stored only as an argon2 hash"
+    )
+    role: Role = Field(
+        "clinician",
+        description="`clinician` sees their own patients; `admin` also manages accounts "
+        "and sees every patient",
+    )
+
+
+class ClinicianRead(BaseModel):
+    """A clinician's account, without the password or its hash."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int = Field(description="the clinician's id")
+    username: str = Field(description="the name the clinician signs in with")
+    role: Role = Field(description="`admin` or `clinician`")
+    created_at: datetime = Field(description="when the account was created (UTC)")

@@ -1,0 +1,229 @@
+"""`attune demo`: a clinic server with a demo clinician, patients and a simulated session."""
+
+from __future__ import annotations
+
+import contextlib
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+
+import httpx
+import numpy as np
+import uvicorn
+
+from app.accounts.service import create_clinician
+from app.adaptation.protocols import get_protocol
+from app.adaptation.rng import generator
+from app.db import make_engine, make_sessionmaker
+from app.main import create_app
+from app.migrate import upgrade
+from app.settings import Settings
+from app.simulation.cohorts import builtin_cohort
+from app.simulation.patient import SimulatedPatient
+
+USERNAME = "demo"
+PASSWORD = "attune-demo"
+PATIENTS = 3
+
+
+def free_port(host: str) -> int:
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def running_server(settings: Settings, host: str, port: int) -> Iterator[str]:
+    """Serve the app in a background thread until the block ends."""
+    server = uvicorn.Server(
+        uvicorn.Config(create_app(settings), host=host, port=port, log_level="warning")
+    )
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    url = f"http://{host}:{port}"
+    deadline = time.monotonic() + 20
+    while True:
+        with contextlib.suppress(httpx.TransportError):
+            if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
+                break
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError(f"the demo server did not start on {url}")
+        time.sleep(0.05)
+    try:
+        yield url
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)
+
+
+def prepare_database(settings: Settings) -> None:
+    """A fresh demo database: migrated, with the demo clinician."""
+    path = Path(settings.data_dir) / "demo.db"
+    for suffix in ("", "-wal", "-shm"):
+        Path(f"{path}{suffix}").unlink(missing_ok=True)
+    upgrade(settings.resolved_database_url)
+    engine = make_engine(settings.resolved_database_url)
+    with make_sessionmaker(engine)() as db, db.begin():
+        create_clinician(db, username=USERNAME, password=PASSWORD, role="clinician")
+    engine.dispose()
+
+
+def sign_in(client: httpx.Client) -> None:
+    response = client.post("/api/auth/token", data={"username": USERNAME, "password": PASSWORD})
+    response.raise_for_status()
+    client.headers["Authorization"] = f"Bearer {response.json()['access_token']}"
+
+
+def add_patients(client: httpx.Client, seed: int) -> list[tuple[dict, SimulatedPatient]]:
+    """Demo patients from the tapus2008 cohort, each with an EPI intake matching them."""
+    cohort = builtin_cohort("tapus2008")
+    result = []
+    for i in range(PATIENTS):
+        patient = cohort.sample(generator(np.random.SeedSequence([seed, i])))
+        record = client.post(
+            "/api/patients", json={"code": f"DEMO-{i + 1:03d}", "birth_year": 1950 + 7 * i}
+        )
+        record.raise_for_status()
+        scores = {"E": round(patient.extraversion), "N": 8 + i, "L": 2}
+        client.post(
+            f"/api/patients/{record.json()['id']}/intake",
+            json={"instrument": "epi", "scores": scores},
+        ).raise_for_status()
+        result.append((record.json(), patient))
+    return result
+
+
+def play_session(
+    client: httpx.Client,
+    session: dict,
+    patient: SimulatedPatient,
+    *,
+    rng: np.random.Generator,
+    speed: float,
+    start: datetime,
+) -> None:
+    """A simulated patient exercises under the robot's behaviour; the scale posts each pencil.
+
+    The clock is simulated: every window's events are posted with their times, then the
+    clock is moved to the window's end; with ``speed`` K, a session minute takes 60/K s.
+    """
+    sid = session["id"]
+    scale = {"Authorization": f"Bearer {session['scale_token']}"}
+    robot = {"Authorization": f"Bearer {session['robot_token']}"}
+    space = get_protocol(session["protocol"]).space(session["personality"])
+    window = session["settings"]["window_seconds"]
+    length = session["settings"]["session_minutes"] * 60
+    client.post(f"/api/sessions/{sid}/start", json={"at": start.isoformat()}).raise_for_status()
+    version, changed_at, pencils, t = None, -1e9, 0, 0.0
+    while t < length:
+        command = client.get(f"/api/sessions/{sid}/robot-command", headers=robot).json()
+        behaviour = tuple(p["level"] for p in command["parameters"])
+        if version is not None and command["version"] != version:
+            changed_at = t
+        version = command["version"]
+        end = min(t + window, length)
+        count = patient.exercises(space, behaviour, t, end, changed_at, rng)
+        times = np.sort(rng.uniform(t, end, size=count))
+        events = []
+        for moment in times:
+            pencils += 1
+            events.append(
+                {
+                    "id": f"demo-{sid}-{pencils}",
+                    "occurred_at": (start + timedelta(seconds=float(moment))).isoformat(),
+                    "count": 1,
+                    "weight_grams": round(pencils * patient.pencil_grams, 1),
+                }
+            )
+        if events:
+            client.post(
+                f"/api/sessions/{sid}/exercise-events", json={"events": events}, headers=scale
+            ).raise_for_status()
+        if speed > 0:
+            time.sleep((end - t) / speed)
+        client.post(
+            f"/api/sessions/{sid}/clock",
+            json={"now": (start + timedelta(seconds=end)).isoformat()},
+        ).raise_for_status()
+        t = end
+
+
+def summary(client: httpx.Client, session_id: int) -> str:
+    """The finished session as the server reports it: exercises, time per level."""
+    session = client.get(f"/api/sessions/{session_id}").json()
+    timeline = client.get(f"/api/sessions/{session_id}/timeline").json()
+    lines = [
+        f"Session {session_id} {session['status']}: {session['exercise_total']} exercises in "
+        f"{timeline['elapsed'] / 60:.0f} min; the robot ended at "
+        + ", ".join(p["label"] for p in session["behaviour"]),
+        "Time per level:",
+    ]
+    for parameter in timeline["parameters"]:
+        seconds = timeline["seconds_at_level"][parameter["name"]]
+        shares = [
+            f"{label} {seconds[str(level)] / timeline['elapsed']:.0%}"
+            for level, label in enumerate(parameter["labels"], start=1)
+        ]
+        lines.append(f"  {parameter['title']}: " + ", ".join(shares))
+    return "\n".join(lines)
+
+
+def run_demo(
+    *,
+    settings: Settings,
+    host: str,
+    port: int,
+    speed: float,
+    seed: int,
+    learner: str,
+    keep_serving: bool,
+    say=print,
+) -> int:
+    """Prepare, serve, play one simulated session through the API, and report it."""
+    prepare_database(settings)
+    with running_server(settings, host, port or free_port(host)) as url:
+        with httpx.Client(base_url=url, timeout=30) as client:
+            sign_in(client)
+            record, patient = add_patients(client, seed)[0]
+            created = client.post(
+                "/api/sessions",
+                json={
+                    "patient_id": record["id"],
+                    "protocol": "tapus-exp1",
+                    "learner": learner,
+                    "clock": "simulated",
+                    "settings": {"seed": seed},
+                },
+            )
+            created.raise_for_status()
+            session = created.json()
+            say(
+                f"Attune demo server: {url}\n"
+                f"  sign in as {USERNAME!r} with password {PASSWORD!r}\n"
+                f"  session {session['id']}: patient {record['code']} "
+                f"({session['personality']}), learner {learner}, "
+                f"simulated clock at {speed:g}x" + (" (as fast as it goes)" if not speed else "")
+            )
+            start = datetime.now(UTC).replace(microsecond=0)
+            play_session(client, session, patient, rng=generator(seed), speed=speed, start=start)
+            # As in Tapus 2008, the patient states their preferences after the session.
+            space = get_protocol(session["protocol"]).space(session["personality"])
+            preferred = patient.preference(space)
+            client.post(
+                f"/api/sessions/{session['id']}/survey",
+                json={"preferred": space.as_dict(preferred)},
+            ).raise_for_status()
+            say(summary(client, session["id"]))
+            say(
+                "The patient's stated preference: "
+                + ", ".join(d["label"] for d in space.describe(preferred))
+            )
+        if keep_serving:
+            say(f"Serving {url} until Ctrl-C")
+            with contextlib.suppress(KeyboardInterrupt):
+                while True:
+                    time.sleep(3600)
+    return 0
