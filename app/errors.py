@@ -1,14 +1,6 @@
-"""Domain errors and the one handler that turns them into HTTP answers."""
+"""Domain errors: each carries its meaning; app/api/errors.py turns them into HTTP answers."""
 
 from __future__ import annotations
-
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
-
-from app.adaptation.errors import AdaptationError
-from app.intake.instruments import IntakeError
-from app.sessions.machine import SessionStateError
 
 
 class DomainError(Exception):
@@ -39,35 +31,3 @@ class Conflict(DomainError):
 
 class Invalid(DomainError):
     status = 422
-
-
-def _status_of(exc: Exception) -> int:
-    if isinstance(exc, DomainError):
-        return exc.status
-    if isinstance(exc, SessionStateError):
-        return 409
-    if isinstance(exc, AdaptationError | IntakeError):
-        return 422
-    return 500
-
-
-def _location(loc: tuple) -> str:
-    parts = [str(p) for p in loc if p not in ("body", "query", "path")]
-    return ".".join(parts) or "body"
-
-
-def install_error_handlers(app: FastAPI) -> None:
-    """One place maps errors to a status and a message that says what was wrong."""
-
-    async def domain(_request: Request, exc: Exception) -> JSONResponse:
-        headers = {"WWW-Authenticate": "Bearer"} if _status_of(exc) == 401 else None
-        return JSONResponse({"detail": str(exc)}, status_code=_status_of(exc), headers=headers)
-
-    async def validation(_request: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [{"field": _location(tuple(e["loc"])), "message": e["msg"]} for e in exc.errors()]
-        summary = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
-        return JSONResponse({"detail": summary, "errors": errors}, status_code=422)
-
-    for cls in (DomainError, AdaptationError, IntakeError):
-        app.add_exception_handler(cls, domain)
-    app.add_exception_handler(RequestValidationError, validation)

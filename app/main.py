@@ -10,8 +10,8 @@ from collections.abc import AsyncIterator
 from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
+from app.api.errors import install_error_handlers
 from app.db import make_engine, make_sessionmaker
-from app.errors import install_error_handlers
 from app.migrate import check_migrated
 from app.settings import Settings
 

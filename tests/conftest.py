@@ -121,3 +121,16 @@ def bob(make_user) -> dict[str, str]:
 @pytest.fixture
 def admin(make_user) -> dict[str, str]:
     return make_user("root", role="admin")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def quick_password_hashing() -> Iterator[None]:
+    """Argon2 at its real cost takes ~0.15 s a hash here; the tests are not about its cost."""
+    from argon2 import PasswordHasher
+
+    from app.accounts import service
+
+    real = service._hasher
+    service._hasher = PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1)
+    yield
+    service._hasher = real

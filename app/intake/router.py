@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, status
+from typing import Annotated
+
+from fastapi import APIRouter, Path, status
 
 from app.api.deps import CurrentClinician, DbSession, SettingsDep
 from app.intake import service
 from app.intake.instruments import INSTRUMENTS
 from app.intake.schemas import InstrumentRead, IntakeCreate, IntakeRead
 
+PatientId = Annotated[int, Path(description="the patient's id")]
 router = APIRouter(tags=["intake"])
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
@@ -47,7 +50,7 @@ def list_instruments(_clinician: CurrentClinician) -> list[InstrumentRead]:
     },
 )
 def record_intake(
-    patient_id: int,
+    patient_id: PatientId,
     body: IntakeCreate,
     clinician: CurrentClinician,
     db: DbSession,
@@ -72,6 +75,8 @@ def record_intake(
     description="The patient's intakes, newest first; the first one sets their personality.",
     responses={**UNAUTHORIZED, **NOT_FOUND},
 )
-def list_intakes(patient_id: int, clinician: CurrentClinician, db: DbSession) -> list[IntakeRead]:
+def list_intakes(
+    patient_id: PatientId, clinician: CurrentClinician, db: DbSession
+) -> list[IntakeRead]:
     intakes = service.list_intakes(db, clinician=clinician, patient_id=patient_id)
     return [IntakeRead.model_validate(i) for i in intakes]

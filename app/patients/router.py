@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query, status
+from fastapi import APIRouter, Path, Query, status
 
 from app.api.deps import CurrentClinician, DbSession
 from app.intake import service as intakes
@@ -12,6 +12,7 @@ from app.patients import service
 from app.patients.models import Patient
 from app.patients.schemas import PatientCreate, PatientRead
 
+PatientId = Annotated[int, Path(description="the patient's id")]
 router = APIRouter(tags=["patients"])
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
@@ -78,7 +79,7 @@ def list_patients(
     ),
     responses={**UNAUTHORIZED, 404: {"description": "no such patient, or not yours"}},
 )
-def get_patient(patient_id: int, clinician: CurrentClinician, db: DbSession) -> PatientRead:
+def get_patient(patient_id: PatientId, clinician: CurrentClinician, db: DbSession) -> PatientRead:
     patient = service.get_patient(db, clinician=clinician, patient_id=patient_id)
     latest = intakes.latest_intake(db, patient_id=patient.id)
     return _read(patient, latest.personality if latest else None)

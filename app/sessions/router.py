@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
+from fastapi import APIRouter, BackgroundTasks, Depends, Path, Query, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
@@ -42,6 +42,7 @@ from app.sessions.schemas import (
 router = APIRouter(tags=["sessions"])
 device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
 DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
+SessionId = Annotated[int, Path(description="the session's id")]
 
 
 def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
@@ -83,7 +84,9 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
 
 @router.get("/sessions", response_model=list[SessionRead], summary="Sessions, newest first")
 def list_sessions(
-    clinician: CurrentClinician, db: DbSession, patient_id: int | None = None
+    clinician: CurrentClinician,
+    db: DbSession,
+    patient_id: Annotated[int | None, Query(description="only this patient's sessions")] = None,
 ) -> list[dict]:
     now = utcnow()
     return [
@@ -93,7 +96,7 @@ def list_sessions(
 
 
 @router.get("/sessions/{session_id}", response_model=SessionRead, summary="One session")
-def get_session(session_id: int, clinician: CurrentClinician, db: DbSession) -> dict:
+def get_session(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
     session = service.get_session(db, clinician=clinician, session_id=session_id)
     return views.session_read(db, session, now=utcnow())
 
@@ -125,7 +128,7 @@ LIFECYCLE = {
 
 def _lifecycle_endpoint(action: str, summary: str) -> None:
     def endpoint(
-        session_id: int,
+        session_id: SessionId,
         clinician: CurrentClinician,
         db: DbSession,
         request: Request,
@@ -151,7 +154,7 @@ for _action, _summary in LIFECYCLE.items():
     summary="Stop the session; it is finished (simulated sessions give 'at')",
 )
 def stop_session(
-    session_id: int,
+    session_id: SessionId,
     clinician: CurrentClinician,
     db: DbSession,
     request: Request,
@@ -170,7 +173,7 @@ def stop_session(
     summary="Abort the session: it ends without counting as finished",
 )
 def abort_session(
-    session_id: int,
+    session_id: SessionId,
     clinician: CurrentClinician,
     db: DbSession,
     request: Request,
@@ -189,7 +192,7 @@ def abort_session(
     summary="Set parameters by hand (logged as a clinician override); learning waits",
 )
 def override(
-    session_id: int,
+    session_id: SessionId,
     body: OverrideIn,
     clinician: CurrentClinician,
     db: DbSession,
@@ -207,7 +210,7 @@ def override(
     summary="End the clinician override: the learner decides again",
 )
 def clear_override(
-    session_id: int,
+    session_id: SessionId,
     clinician: CurrentClinician,
     db: DbSession,
     request: Request,
@@ -223,7 +226,7 @@ def clear_override(
     summary="Add a note to the session's timeline",
 )
 def add_note(
-    session_id: int,
+    session_id: SessionId,
     body: NoteIn,
     clinician: CurrentClinician,
     db: DbSession,
@@ -240,7 +243,7 @@ def add_note(
     summary="Record the patient's post-session survey (Tapus 2008 Sec. IV-B)",
 )
 def add_survey(
-    session_id: int,
+    session_id: SessionId,
     body: SurveyIn,
     clinician: CurrentClinician,
     db: DbSession,
@@ -260,7 +263,7 @@ def add_survey(
     summary="Move a simulated session's clock; windows that ended close",
 )
 def move_clock(
-    session_id: int,
+    session_id: SessionId,
     body: ClockIn,
     clinician: CurrentClinician,
     db: DbSession,
@@ -283,7 +286,7 @@ def move_clock(
     "request is stored.",
 )
 def post_exercise_events(
-    session_id: int,
+    session_id: SessionId,
     body: ExerciseBatchIn,
     credentials: DeviceToken,
     db: DbSession,
@@ -310,7 +313,7 @@ def post_exercise_events(
     "changes. Levels are numbered as the paper's Ids, from 1.",
 )
 def get_robot_command(
-    session_id: int, request: Request, credentials: DeviceToken, db: DbSession
+    session_id: SessionId, request: Request, credentials: DeviceToken, db: DbSession
 ) -> dict:
     token = credentials.credentials if credentials else None
     try:
@@ -330,11 +333,11 @@ def get_robot_command(
     summary="The session's log after a sequence number",
 )
 def get_events(
-    session_id: int,
+    session_id: SessionId,
     clinician: CurrentClinician,
     db: DbSession,
     after: Annotated[int, Query(ge=0, description="return entries with seq > after")] = 0,
-    limit: Annotated[int, Query(ge=1, le=5000)] = 1000,
+    limit: Annotated[int, Query(ge=1, le=5000, description="at most this many entries")] = 1000,
 ) -> list:
     service.get_session(db, clinician=clinician, session_id=session_id)
     return service.events_of(db, session_id=session_id, after=after, limit=limit)
@@ -348,11 +351,13 @@ def get_events(
     response_class=Response,
 )
 async def stream(
-    session_id: int,
+    session_id: SessionId,
     request: Request,
     clinician: CurrentClinician,
     db: DbSession,
-    after: Annotated[int, Query(ge=0)] = 0,
+    after: Annotated[
+        int, Query(ge=0, description="start after this seq (Last-Event-ID wins if sent)")
+    ] = 0,
 ) -> EventSourceResponse:
     service.get_session(db, clinician=clinician, session_id=session_id)
     header = request.headers.get("last-event-id", "")
@@ -382,7 +387,7 @@ async def stream(
 
 
 @router.get("/sessions/{session_id}/timeline", summary="What the dashboard draws")
-def get_timeline(session_id: int, clinician: CurrentClinician, db: DbSession) -> dict:
+def get_timeline(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
     session = service.get_session(db, clinician=clinician, session_id=session_id)
     return views.session_timeline(db, session, now=utcnow())
 
@@ -392,6 +397,6 @@ def get_timeline(session_id: int, clinician: CurrentClinician, db: DbSession) ->
     response_model=VerifyRead,
     summary="Replay the log and check it gives the stored state exactly",
 )
-def verify(session_id: int, clinician: CurrentClinician, db: DbSession) -> dict:
+def verify(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
     session = service.get_session(db, clinician=clinician, session_id=session_id)
     return service.verify(db, session=session)

@@ -72,7 +72,9 @@ class SessionCreate(BaseModel):
         description="'live': the server's clock; 'simulated': the client gives the time "
         "(demos, tests, replaying recorded data)",
     )
-    settings: SessionSettingsIn = Field(default_factory=SessionSettingsIn)
+    settings: SessionSettingsIn = Field(
+        default_factory=SessionSettingsIn, description="how the session runs"
+    )
 
 
 class At(BaseModel):
@@ -112,7 +114,9 @@ class ExerciseEventIn(BaseModel):
 class ExerciseBatchIn(BaseModel):
     model_config = Strict
 
-    events: list[ExerciseEventIn] = Field(min_length=1, max_length=500)
+    events: list[ExerciseEventIn] = Field(
+        min_length=1, max_length=500, description="1-500 events, in any order"
+    )
 
 
 class ExerciseResult(BaseModel):
@@ -125,7 +129,7 @@ class ExerciseResult(BaseModel):
 
 
 class ExerciseResults(BaseModel):
-    results: list[ExerciseResult]
+    results: list[ExerciseResult] = Field(description="one result per event, in request order")
     exercise_total: int = Field(description="exercises counted in the session so far")
 
 
@@ -205,21 +209,25 @@ class WindowRead(BaseModel):
 
 
 class SessionRead(BaseModel):
-    id: int
-    patient_id: int
-    clinician_id: int
-    protocol: str
-    learner: str
-    clock: Literal["live", "simulated"]
-    personality: Literal["extrovert", "introvert"]
-    status: Literal["created", "running", "paused", "finished", "aborted"]
+    id: int = Field(description="the session's id")
+    patient_id: int = Field(description="the patient of this visit")
+    clinician_id: int = Field(description="the clinician whose patient it is")
+    protocol: str = Field(description="the protocol it runs, e.g. 'tapus-exp1'")
+    learner: str = Field(description="the learner that adapts the robot")
+    clock: Literal["live", "simulated"] = Field(description="whose clock the session follows")
+    personality: Literal["extrovert", "introvert"] = Field(
+        description="from the patient's latest intake; picks the parameter set"
+    )
+    status: Literal["created", "running", "paused", "finished", "aborted"] = Field(
+        description="where the session is in its life"
+    )
     settings: dict[str, Any] = Field(description="the settings in force, defaults filled in")
-    created_at: datetime
+    created_at: datetime = Field(description="server time it was created")
     started_at: datetime | None = Field(description="session clock time of the start")
     clock_time: datetime | None = Field(description="the session's clock: the last time it saw")
     active_seconds: float = Field(description="session time so far, pauses left out")
     session_seconds: float = Field(description="session length")
-    exercise_total: int
+    exercise_total: int = Field(description="exercises counted so far")
     behaviour: list[ParameterValue] = Field(description="what the robot does now")
     behaviour_version: int = Field(description="changes whenever the behaviour changes")
     trial: bool = Field(description="whether the running window is a learner's trial")
@@ -243,15 +251,15 @@ class SessionCreated(SessionRead):
 
 
 class RobotCommand(BaseModel):
-    session_id: int
+    session_id: int = Field(description="the session's id")
     status: str = Field(description="session status; the robot acts only while 'running'")
     version: int = Field(description="changes whenever the behaviour changes")
-    protocol: str
-    personality: str
+    protocol: str = Field(description="the protocol the session runs")
+    personality: str = Field(description="the patient's personality, extrovert or introvert")
     parameters: list[ParameterValue] = Field(description="the behaviour to perform now")
     script: list[str] = Field(description="lines to say in this style or voice")
     trial: bool = Field(description="whether this is a learner's trial")
-    adapting: bool
+    adapting: bool = Field(description="whether the gate lets the learner adapt")
 
 
 class EventRead(BaseModel):
@@ -259,10 +267,10 @@ class EventRead(BaseModel):
     type: str = Field(description="what happened, e.g. 'exercise_counted', 'window_closed'")
     at: datetime = Field(description="session clock time of the entry")
     recorded_at: datetime = Field(description="server time it was stored")
-    data: dict[str, Any]
+    data: dict[str, Any] = Field(description="what the entry says; depends on its type")
 
 
 class VerifyRead(BaseModel):
-    entries: int
+    entries: int = Field(description="entries in the log")
     consistent: bool = Field(description="replaying the log gave the stored state exactly")
-    mismatches: list[str]
+    mismatches: list[str] = Field(description="where the replay differs, if anywhere")

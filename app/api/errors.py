@@ -1,0 +1,44 @@
+"""The one handler that turns every error into an HTTP status and a message."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from app.adaptation.errors import AdaptationError
+from app.errors import DomainError
+from app.intake.instruments import IntakeError
+from app.sessions.machine import SessionStateError
+
+
+def _status_of(exc: Exception) -> int:
+    if isinstance(exc, DomainError):
+        return exc.status
+    if isinstance(exc, SessionStateError):
+        return 409
+    if isinstance(exc, AdaptationError | IntakeError):
+        return 422
+    return 500
+
+
+def _location(loc: tuple) -> str:
+    parts = [str(p) for p in loc if p not in ("body", "query", "path")]
+    return ".".join(parts) or "body"
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """One place maps errors to a status and a message that says what was wrong."""
+
+    async def domain(_request: Request, exc: Exception) -> JSONResponse:
+        headers = {"WWW-Authenticate": "Bearer"} if _status_of(exc) == 401 else None
+        return JSONResponse({"detail": str(exc)}, status_code=_status_of(exc), headers=headers)
+
+    async def validation(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = [{"field": _location(tuple(e["loc"])), "message": e["msg"]} for e in exc.errors()]
+        summary = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
+        return JSONResponse({"detail": summary, "errors": errors}, status_code=422)
+
+    for cls in (DomainError, AdaptationError, IntakeError):
+        app.add_exception_handler(cls, domain)
+    app.add_exception_handler(RequestValidationError, validation)
