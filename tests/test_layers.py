@@ -38,3 +38,23 @@ def test_engine_and_simulation_stay_pure():
                 if not allowed(name, prefixes):
                     offenders.append(f"{path.relative_to(APP)} imports {name}")
     assert offenders == []
+
+
+def test_the_session_machine_is_pure():
+    path = APP / "sessions" / "machine.py"
+    # It converts the times it is given (datetime) but never reads a clock.
+    names = imports(path) - {"datetime"}
+    assert all(allowed(n, {"numpy", "app.adaptation"}) for n in names), names
+    assert ".now(" not in path.read_text() and "time.time" not in path.read_text()
+
+
+def test_domain_services_never_import_the_web_framework():
+    services = [*APP.glob("*/service.py"), APP / "errors.py", APP / "sessions" / "timeline.py"]
+    offenders = [
+        f"{path.relative_to(APP)} imports {name}"
+        for path in services
+        for name in imports(path)
+        if name.split(".")[0] in {"fastapi", "starlette", "uvicorn"}
+    ]
+    assert len(services) >= 5
+    assert offenders == []
