@@ -1,0 +1,63 @@
+"""Live sessions follow the server's clock: a background tick closes windows on time."""
+
+import time
+from datetime import timedelta
+
+from app.db import utcnow
+from app.sessions.service import tick_live_sessions
+
+
+def live_session(client, headers, window_seconds=30):
+    patient = client.post("/api/patients", json={"code": "LIVE-1"}, headers=headers).json()
+    client.post(
+        f"/api/patients/{patient['id']}/intake",
+        json={"instrument": "epi", "scores": {"E": 6, "N": 10, "L": 1}},
+        headers=headers,
+    ).raise_for_status()
+    created = client.post(
+        "/api/sessions",
+        json={
+            "patient_id": patient["id"],
+            "protocol": "tapus-exp1",
+            "learner": "pgrl",
+            "clock": "live",
+            "settings": {"window_seconds": window_seconds, "seed": 2},
+        },
+        headers=headers,
+    )
+    assert created.status_code == 201, created.text
+    session = created.json()
+    started = client.post(f"/api/sessions/{session['id']}/start", headers=headers)
+    assert started.status_code == 200, started.text
+    return session
+
+
+def test_a_tick_closes_exactly_the_windows_whose_time_has_passed(app, client, alice):
+    session = live_session(client, alice)
+    factory = app.state.sessionmaker
+    assert tick_live_sessions(factory, now=utcnow() + timedelta(seconds=5)) == []
+    later = utcnow() + timedelta(seconds=65)
+    assert tick_live_sessions(factory, now=later) == [session["id"]]
+    assert tick_live_sessions(factory, now=later) == []  # nothing more has ended
+    read = client.get(f"/api/sessions/{session['id']}", headers=alice).json()
+    assert [w["index"] for w in read["windows"]] == [0, 1]
+    assert all(w["exercises"] == 0 for w in read["windows"])  # empty windows are zeros
+    verify = client.get(f"/api/sessions/{session['id']}/verify", headers=alice).json()
+    assert verify["consistent"], verify
+
+
+def test_paused_live_sessions_are_not_ticked(app, client, alice):
+    session = live_session(client, alice)
+    client.post(f"/api/sessions/{session['id']}/pause", headers=alice).raise_for_status()
+    assert tick_live_sessions(app.state.sessionmaker, now=utcnow() + timedelta(hours=1)) == []
+
+
+def test_the_server_ticks_by_itself(client, alice):
+    # The test settings tick every 0.2 s; the shortest window is 5 s.
+    session = live_session(client, alice, window_seconds=5)
+    deadline = time.monotonic() + 15
+    windows = []
+    while time.monotonic() < deadline and not windows:
+        time.sleep(0.2)
+        windows = client.get(f"/api/sessions/{session['id']}", headers=alice).json()["windows"]
+    assert [w["index"] for w in windows] == [0]
