@@ -6,8 +6,12 @@ import asyncio
 import contextlib
 import logging
 from collections.abc import AsyncIterator
+from pathlib import Path
 
+import plotly
 from fastapi import FastAPI
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from app.api.errors import install_error_handlers
@@ -78,7 +82,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             connection.exec_driver_sql("SELECT 1")
         return {"status": "ok"}
 
+    mount_frontend(app)
     return app
+
+
+FRONTEND = Path(__file__).resolve().parents[1] / "frontend"
+# plotly's Python package ships plotly.js: the dashboard needs no CDN and no build step.
+PLOTLY_JS = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
+
+
+def mount_frontend(app: FastAPI) -> None:
+    """Serve the clinician's dashboard at / ; it uses only the public API."""
+
+    @app.get("/vendor/plotly.min.js", include_in_schema=False)
+    def plotly_js() -> FileResponse:
+        return FileResponse(PLOTLY_JS, media_type="text/javascript")
+
+    if FRONTEND.is_dir():
+        app.mount("/", StaticFiles(directory=FRONTEND, html=True), name="frontend")
 
 
 def app_from_environment() -> FastAPI:

@@ -467,6 +467,10 @@ class SessionMachine:
             return self.engine.last
         return self.engine.behaviour
 
+    def clock_time(self) -> datetime | None:
+        """The session's clock: the time of the last input it took."""
+        return None if self.clock is None else _at(self.clock)
+
     def window_end_at(self) -> datetime | None:
         """When the running window will close, if the session keeps running."""
         if self.status != "running":

@@ -31,6 +31,7 @@ from app.sessions.schemas import (
     NoteIn,
     OverrideIn,
     RobotCommand,
+    ScaleHealthIn,
     SessionCreate,
     SessionCreated,
     SessionRead,
@@ -303,6 +304,34 @@ def post_exercise_events(
     )
     _notify(request, background, session_id)
     return {"results": results, "exercise_total": session.exercise_total}
+
+
+@router.post(
+    "/sessions/{session_id}/scale-health",
+    status_code=204,
+    summary="The scale bridge reports its health (scale token)",
+    description="Send it when the state changes (and now and then): the dashboard shows "
+    "the latest report.",
+)
+def post_scale_health(
+    session_id: SessionId,
+    body: ScaleHealthIn,
+    credentials: DeviceToken,
+    db: DbSession,
+    request: Request,
+    background: BackgroundTasks,
+) -> Response:
+    token = credentials.credentials if credentials else None
+    session = service.session_for_device(
+        db, session_id=session_id, token=token, device="scale", lock=True
+    )
+    # Health is logged at the session's clock; a simulated session's clock is its own.
+    at = None if session.clock == "live" else service.machine_of(session).clock_time()
+    service.act(
+        db, session=session, action="scale_health", now=utcnow(), at=at, health=body.model_dump()
+    )
+    _notify(request, background, session_id)
+    return Response(status_code=204)
 
 
 @router.get(

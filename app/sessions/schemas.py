@@ -187,6 +187,24 @@ class SurveyIn(BaseModel):
         return self
 
 
+class ScaleHealthIn(BaseModel):
+    """The scale bridge's report on itself and the balance, shown on the dashboard."""
+
+    model_config = Strict
+
+    status: Literal["ok", "warning", "error"] = Field(description="overall state")
+    problems: list[str] = Field(
+        default_factory=list,
+        max_length=20,
+        description="what is wrong, in words: e.g. 'scale silent for 12 s'",
+    )
+    spool: int = Field(0, ge=0, description="events waiting in the bridge's spool")
+    last_reading_grams: float | None = Field(None, description="the last stable weight")
+    seconds_since_reading: float | None = Field(
+        None, ge=0, description="seconds since the balance last sent a reading"
+    )
+
+
 class ParameterValue(BaseModel):
     name: str = Field(description="parameter name, e.g. 'style', 'distance', 'speed'")
     level: int | None = Field(description="level Id as in the paper's tables, from 1")
@@ -243,6 +261,12 @@ class SessionRead(BaseModel):
     learner_summary: dict[str, Any] = Field(description="where the learner stands")
     windows: list[WindowRead] = Field(description="every closed window")
     last_seq: int = Field(description="sequence number of the newest log entry")
+    scale_health: dict[str, Any] | None = Field(
+        description="the scale bridge's latest report, with the time it was made ('at')"
+    )
+    survey: dict[str, Any] | None = Field(
+        description="the patient's survey, if recorded: preferred levels and ratings"
+    )
 
 
 class SessionCreated(SessionRead):

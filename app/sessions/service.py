@@ -257,6 +257,7 @@ def act(
         "unfreeze": lambda: machine.unfreeze(when),
         "note": lambda: machine.record(when, "note", {"text": data["text"]}),
         "survey": lambda: machine.record(when, "survey", data["survey"]),
+        "scale_health": lambda: machine.record(when, "scale_health", data["health"]),
     }
     entries = handlers[action]()
     return _append(db, session, machine, entries, now=now)

@@ -81,7 +81,16 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "learner_summary": engine.learner.summary(),
         "windows": timeline(engine.space, events, elapsed)["windows"],
         "last_seq": session.last_seq,
+        "scale_health": _latest(events, "scale_health"),
+        "survey": _latest(events, "survey"),
     }
+
+
+def _latest(events: list[SessionEvent], type: str) -> dict[str, Any] | None:
+    for event in reversed(events):
+        if event.type == type:
+            return {**event.data, "at": event.at}
+    return None
 
 
 def session_timeline(db: Session, session: TherapySession, *, now: datetime) -> dict[str, Any]:
@@ -91,5 +100,6 @@ def session_timeline(db: Session, session: TherapySession, *, now: datetime) -> 
         "session_id": session.id,
         "status": session.status,
         "session_seconds": machine.session_seconds,
+        "survey": _latest(events, "survey"),
         **timeline(machine.engine.space, events, _elapsed(session, machine, now)),
     }
