@@ -422,7 +422,9 @@ class SessionMachine:
     @_atomic
     def record(self, at: datetime, type: str, data: dict[str, Any]) -> list[Entry]:
         """An entry with no effect on the robot: a note, a survey, the scale's health."""
-        if self.status == "aborted" or (self.status == "created" and type != "note"):
+        if self.status == "aborted" or (
+            self.status == "created" and type not in ("note", "scale_health")
+        ):
             raise SessionStateError(f"cannot record a {type}: the session is {self.status}")
         t = _seconds(at)
         if self.clock is not None:

@@ -325,11 +325,11 @@ def post_scale_health(
     session = service.session_for_device(
         db, session_id=session_id, token=token, device="scale", lock=True
     )
-    # Health is logged at the session's clock; a simulated session's clock is its own.
-    at = None if session.clock == "live" else service.machine_of(session).clock_time()
-    service.act(
-        db, session=session, action="scale_health", now=utcnow(), at=at, health=body.model_dump()
-    )
+    now = utcnow()
+    # Logged at the session's clock; a simulated session not yet started has none.
+    at = None if session.clock == "live" else service.machine_of(session).clock_time() or now
+    health = body.model_dump()
+    service.act(db, session=session, action="scale_health", now=now, at=at, health=health)
     _notify(request, background, session_id)
     return Response(status_code=204)
 
