@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Path, Query, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.orm import Session
 from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
 
+from app.accounts.models import Clinician
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import (
@@ -47,7 +50,7 @@ SessionId = Annotated[int, Path(description="the session's id")]
 
 
 def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
-    # Background tasks run after the response, so after the commit: streams then read it.
+    # Background tasks run after the response, so after the commit: streams read it.
     background.add_task(request.app.state.hub.notify, session_id)
 
 
@@ -102,89 +105,64 @@ def get_session(session_id: SessionId, clinician: CurrentClinician, db: DbSessio
     return views.session_read(db, session, now=utcnow())
 
 
+@dataclass(frozen=True)
+class Control:
+    """What a clinician's action on a session needs: who, the transaction, the notifier."""
+
+    clinician: Clinician
+    db: Session
+    request: Request
+    background: BackgroundTasks
+
+    def act(self, session_id: int, action: str, **data: Any) -> dict:
+        now = utcnow()
+        session = service.get_session(
+            self.db, clinician=self.clinician, session_id=session_id, lock=True
+        )
+        service.act(self.db, session=session, action=action, now=now, **data)
+        # Background tasks run after the response, so after the commit: streams read it.
+        self.background.add_task(self.request.app.state.hub.notify, session_id)
+        return views.session_read(self.db, session, now=now)
+
+
 def _control(
-    action: str,
-    session_id: int,
-    clinician: Any,
-    db: Any,
-    request: Request,
-    background: BackgroundTasks,
-    **data: Any,
-) -> dict:
-    now = utcnow()
-    session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
-    service.act(db, session=session, action=action, now=now, **data)
-    _notify(request, background, session_id)
-    return views.session_read(db, session, now=now)
+    clinician: CurrentClinician, db: DbSession, request: Request, background: BackgroundTasks
+) -> Control:
+    return Control(clinician, db, request, background)
 
 
-LIFECYCLE = {
+ControlDep = Annotated[Control, Depends(_control)]
+
+ACTIONS = {
     "start": "Start the session (simulated sessions give 'at')",
     "pause": "Pause: session time stops, exercises are not counted",
     "resume": "Resume a paused session",
     "freeze": "Freeze learning: the robot holds its behaviour until unfrozen",
     "unfreeze": "Let the learner adapt again",
 }
+ENDINGS = {
+    "stop": "Stop the session; it is finished (simulated sessions give 'at')",
+    "abort": "Abort the session: it ends without counting as finished",
+}
 
 
-def _lifecycle_endpoint(action: str, summary: str) -> None:
-    def endpoint(
-        session_id: SessionId,
-        clinician: CurrentClinician,
-        db: DbSession,
-        request: Request,
-        background: BackgroundTasks,
-        body: At | None = None,
-    ) -> dict:
-        at = body.at if body else None
-        return _control(action, session_id, clinician, db, request, background, at=at)
+def _register(action: str, summary: str, body_type: type[At]) -> None:
+    def endpoint(session_id: SessionId, control: ControlDep, body=None) -> dict:
+        data = (body or body_type()).model_dump()
+        return control.act(session_id, action, **data)
 
+    # The body's type is this action's (set here: string annotations cannot name it).
+    endpoint.__annotations__["body"] = body_type | None
     endpoint.__name__ = f"{action}_session"
     router.post(f"/sessions/{{session_id}}/{action}", response_model=SessionRead, summary=summary)(
         endpoint
     )
 
 
-for _action, _summary in LIFECYCLE.items():
-    _lifecycle_endpoint(_action, _summary)
-
-
-@router.post(
-    "/sessions/{session_id}/stop",
-    response_model=SessionRead,
-    summary="Stop the session; it is finished (simulated sessions give 'at')",
-)
-def stop_session(
-    session_id: SessionId,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-    body: StopIn | None = None,
-) -> dict:
-    body = body or StopIn()
-    return _control(
-        "stop", session_id, clinician, db, request, background, at=body.at, reason=body.reason
-    )
-
-
-@router.post(
-    "/sessions/{session_id}/abort",
-    response_model=SessionRead,
-    summary="Abort the session: it ends without counting as finished",
-)
-def abort_session(
-    session_id: SessionId,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-    body: StopIn | None = None,
-) -> dict:
-    body = body or StopIn()
-    return _control(
-        "abort", session_id, clinician, db, request, background, at=body.at, reason=body.reason
-    )
+for _action, _summary in ACTIONS.items():
+    _register(_action, _summary, At)
+for _action, _summary in ENDINGS.items():
+    _register(_action, _summary, StopIn)
 
 
 @router.post(
@@ -192,17 +170,8 @@ def abort_session(
     response_model=SessionRead,
     summary="Set parameters by hand (logged as a clinician override); learning waits",
 )
-def override(
-    session_id: SessionId,
-    body: OverrideIn,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-) -> dict:
-    return _control(
-        "override", session_id, clinician, db, request, background, parameters=body.parameters
-    )
+def override(session_id: SessionId, body: OverrideIn, control: ControlDep) -> dict:
+    return control.act(session_id, "override", parameters=body.parameters)
 
 
 @router.delete(
@@ -210,14 +179,8 @@ def override(
     response_model=SessionRead,
     summary="End the clinician override: the learner decides again",
 )
-def clear_override(
-    session_id: SessionId,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-) -> dict:
-    return _control("clear_override", session_id, clinician, db, request, background)
+def clear_override(session_id: SessionId, control: ControlDep) -> dict:
+    return control.act(session_id, "clear_override")
 
 
 @router.post(
@@ -226,15 +189,8 @@ def clear_override(
     status_code=201,
     summary="Add a note to the session's timeline",
 )
-def add_note(
-    session_id: SessionId,
-    body: NoteIn,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-) -> dict:
-    return _control("note", session_id, clinician, db, request, background, text=body.text)
+def add_note(session_id: SessionId, body: NoteIn, control: ControlDep) -> dict:
+    return control.act(session_id, "note", text=body.text)
 
 
 @router.post(
@@ -243,19 +199,13 @@ def add_note(
     status_code=201,
     summary="Record the patient's post-session survey (Tapus 2008 Sec. IV-B)",
 )
-def add_survey(
-    session_id: SessionId,
-    body: SurveyIn,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-) -> dict:
-    session = service.get_session(db, clinician=clinician, session_id=session_id)
+def add_survey(session_id: SessionId, body: SurveyIn, control: ControlDep) -> dict:
+    session = service.get_session(control.db, clinician=control.clinician, session_id=session_id)
     space = service.machine_of(session).engine.space
     preferred = space.as_dict(space.check(body.preferred))
-    survey = {"preferred": preferred, "ratings": body.ratings}
-    return _control("survey", session_id, clinician, db, request, background, survey=survey)
+    return control.act(
+        session_id, "survey", survey={"preferred": preferred, "ratings": body.ratings}
+    )
 
 
 @router.post(
@@ -263,19 +213,8 @@ def add_survey(
     response_model=SessionRead,
     summary="Move a simulated session's clock; windows that ended close",
 )
-def move_clock(
-    session_id: SessionId,
-    body: ClockIn,
-    clinician: CurrentClinician,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-) -> dict:
-    now = utcnow()
-    session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
-    service.clock(db, session=session, at=body.now, now=now)
-    _notify(request, background, session_id)
-    return views.session_read(db, session, now=now)
+def move_clock(session_id: SessionId, body: ClockIn, control: ControlDep) -> dict:
+    return control.act(session_id, "clock", at=body.now)
 
 
 @router.post(

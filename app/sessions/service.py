@@ -242,11 +242,17 @@ def act(
     at: datetime | None = None,
     **data: Any,
 ) -> list[SessionEvent]:
-    """Start, pause, resume, stop, abort, override, freeze... a locked session."""
+    """Start, pause, resume, stop, abort, override, freeze... a locked session.
+
+    ``clock`` moves a simulated session's clock to ``at``, closing the windows that ended.
+    """
+    if action == "clock" and session.clock != "simulated":
+        raise Conflict("only simulated sessions take clock calls; live ones follow the server")
     machine = machine_of(session)
-    when = _time(session, machine, at, now, required=action in ("start", "stop"))
+    when = _time(session, machine, at, now, required=action in ("start", "stop", "clock"))
     handlers = {
         "start": lambda: machine.start(when),
+        "clock": lambda: machine.tick(when, source="client"),
         "pause": lambda: machine.pause(when),
         "resume": lambda: machine.resume(when),
         "stop": lambda: machine.stop(when, data.get("reason") or "stopped by the clinician"),
@@ -261,16 +267,6 @@ def act(
     }
     entries = handlers[action]()
     return _append(db, session, machine, entries, now=now)
-
-
-def clock(
-    db: Session, *, session: TherapySession, at: datetime, now: datetime
-) -> list[SessionEvent]:
-    """A simulated session's clock moves to ``at``, closing the windows that ended."""
-    if session.clock != "simulated":
-        raise Conflict("only simulated sessions take clock calls; live ones follow the server")
-    machine = machine_of(session)
-    return _append(db, session, machine, machine.tick(at, source="client"), now=now)
 
 
 def _body_hash(event: ExerciseEventIn) -> str:

@@ -1,0 +1,1 @@
+"""Devices that talk to the clinic server: the OHAUS Scout Pro balance, its bridge and simulator."""
