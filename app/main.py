@@ -15,7 +15,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from app.api.errors import install_error_handlers
-from app.db import make_engine, make_sessionmaker
+from app.db import make_engine, make_sessionmaker, reader
 from app.migrate import check_migrated
 from app.settings import Settings
 
@@ -71,6 +71,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.engine = engine
     app.state.sessionmaker = make_sessionmaker(engine)
+    app.state.reader = reader(engine)
     app.state.hub = Hub()
     install_error_handlers(app)
     for router in (accounts_router, patients_router, intake_router, sessions_router):

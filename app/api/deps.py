@@ -20,7 +20,9 @@ TOKEN_COOKIE = "attune_token"
 
 def get_db(request: Request) -> Iterator[Session]:
     """The request owns the transaction: commit when it succeeds, roll back when it fails."""
-    db = request.app.state.sessionmaker()
+    # GET requests only read: on SQLite they then need not queue behind writers.
+    factory = request.app.state.sessionmaker
+    db = factory(bind=request.app.state.reader) if request.method in ("GET", "HEAD") else factory()
     try:
         yield db
         db.commit()

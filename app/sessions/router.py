@@ -331,10 +331,11 @@ async def stream(
     header = request.headers.get("last-event-id", "")
     last = int(header) if header.isdigit() else after
     factory = request.app.state.sessionmaker
+    engine = request.app.state.reader
     hub = request.app.state.hub
 
     def read(since: int) -> list[dict]:
-        with factory() as reader:
+        with factory(bind=engine) as reader:
             return [
                 EventRead.model_validate(e, from_attributes=True).model_dump(mode="json")
                 for e in service.events_of(reader, session_id=session_id, after=since, limit=500)
