@@ -80,6 +80,7 @@ class Engine:
         self._trial = False
         self._last: Behaviour | None = None
         self._forced: Behaviour | None = None
+        self._imposed = False  # a clinician decided (part of) the running window
 
     @classmethod
     def create(
@@ -111,6 +112,7 @@ class Engine:
         patient is performing well with it (Tapus 2008, Sec. IV-B).
         """
         if self._current is None:
+            self._imposed = self._forced is not None
             if self._forced is not None:
                 self._trial, self._current = False, self._forced
             else:
@@ -137,7 +139,7 @@ class Engine:
         if behaviour is not None:
             behaviour = self.space.check(behaviour)
             self.behaviour  # noqa: B018 - the running window must exist to be changed
-            self._current, self._trial = behaviour, False
+            self._current, self._trial, self._imposed = behaviour, False, True
         self._forced = behaviour
 
     @property
@@ -150,7 +152,8 @@ class Engine:
         """Close the running window with the exercises counted between ``start`` and ``end``."""
         behaviour, trial = self.behaviour, self._trial
         rate, adjusted, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
-        told = (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
+        # Nobody learns from a window a clinician decided: it says what the clinician chose.
+        told = not self._imposed and (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
         iteration = None
         if told:
             if trial:
@@ -198,6 +201,7 @@ class Engine:
             "trial": self._trial,
             "last": None if self._last is None else list(self._last),
             "forced": None if self._forced is None else list(self._forced),
+            "imposed": self._imposed,
             "learner": self.learner.to_json(),
             "gate": self.gate.to_json(),
             "reward": self.reward.to_json(),
@@ -218,4 +222,5 @@ class Engine:
         engine._trial = bool(data["trial"])
         engine._last = None if data["last"] is None else space.check(data["last"])
         engine._forced = None if data["forced"] is None else space.check(data["forced"])
+        engine._imposed = bool(data["imposed"])
         return engine

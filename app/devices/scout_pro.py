@@ -65,7 +65,7 @@ def parse_reading(line: str | bytes) -> Reading:
     text = line.removesuffix("\n").removesuffix("\r")
     if len(text) > MAX_LINE:
         raise ScaleProtocolError(f"line too long ({len(text)} characters): {text[:40]!r}...")
-    if any(not c.isprintable() for c in text):
+    if not text.isascii() or any(not c.isprintable() for c in text):
         raise ScaleProtocolError(f"control characters in line (garbage bytes?): {text!r}")
     tokens = text.split()
     if not tokens:

@@ -464,10 +464,18 @@ class SessionMachine:
         return self.status in ("finished", "aborted")
 
     def current_behaviour(self) -> Behaviour:
-        """What the robot does now; once the session has ended, what it did last."""
-        if self.ended and self.engine.last is not None:
+        """What the robot does now: before the start, where it starts; after the end, what it
+        did last. Reading it never opens a window."""
+        if self.status == "created" or (self.ended and self.engine.last is None):
+            return self.engine.learner.start
+        if self.ended:
+            assert self.engine.last is not None
             return self.engine.last
         return self.engine.behaviour
+
+    def current_trial(self) -> bool:
+        """Whether the robot is running a learner's trial now."""
+        return self.status in ("running", "paused") and self.engine.trial
 
     def clock_time(self) -> datetime | None:
         """The session's clock: the time of the last input it took."""

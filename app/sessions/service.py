@@ -228,8 +228,10 @@ def _time(
         return now
     if at is not None:
         return at
-    if required or machine.clock is None:
+    if required:
         raise Invalid("a simulated session needs the time: give 'at' (ISO 8601)")
+    if machine.clock is None:
+        return now  # not started: the machine refuses what needs the session's clock
     return datetime.fromtimestamp(machine.clock, now.tzinfo)
 
 

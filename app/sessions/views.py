@@ -35,7 +35,7 @@ def robot_command(session: TherapySession) -> dict[str, Any]:
         "personality": session.personality,
         "parameters": machine.engine.space.describe(behaviour),
         "script": list(protocol.script_lines(session.personality, behaviour)),
-        "trial": machine.engine.trial,
+        "trial": machine.current_trial(),
         "adapting": machine.engine.gate.adapting,
     }
 
@@ -73,7 +73,7 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "exercise_total": session.exercise_total,
         "behaviour": engine.space.describe(machine.current_behaviour()),
         "behaviour_version": machine.behaviour_version,
-        "trial": engine.trial,
+        "trial": machine.current_trial(),
         "adapting": engine.gate.adapting,
         "gate_message": engine.gate.explain(),
         "control": machine.control,

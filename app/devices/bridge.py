@@ -1,0 +1,712 @@
+"""The scale bridge: reads the Scout Pro on RS232 and posts each exercise to the clinic server.
+
+Tapus 2008 Sec. IV: the patient moves pencils into a bin on the balance; each pencil is one
+exercise. The bridge asks the balance for its weight (``P`` every ``--poll`` seconds; it also
+reads whatever the balance auto-prints), turns stable weight changes into exercises by the rule
+in app/devices/exercise_counter.py (stable increases over the last settled baseline, rounded to
+whole pencils; noise under half a pencil, tares, removals, a bin off the pan and non-gram
+units count nothing) and posts them as exercise events.
+
+Nothing lost, nothing counted twice: each exercise is first written to the spool
+(app/devices/event_spool.py) under a key ``<bridge id>-<seq>`` that is never reused, then
+posted in order; it leaves the spool only when the server has answered for it (accepted,
+duplicate or rejected). While the server cannot be reached (no connection, a timeout, 5xx)
+the events wait in the spool and are resent with backoff; a restarted bridge resends what
+its spool holds. 409/422 for an event: logged, the event is dropped from the spool. 401/403/
+404 (token wrong or expired, session gone): logged and the bridge stops, exit code 3.
+
+Health (``ScaleBridge.health()``, and logged when a problem starts or ends): the scale silent,
+readings unstable for too long, the server unreachable, events waiting in the spool, the last
+reading. ``on_health`` is the hook to send it on; ``ExercisePoster.post_health`` is ready for
+a server endpoint that does not exist yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any
+
+import serial
+
+from app.devices.event_spool import EventSpool, SpoolError
+from app.devices.exercise_counter import CounterSettings, Decision, ExerciseCounter
+from app.devices.exercise_poster import (
+    Answered,
+    ExercisePoster,
+    Fatal,
+    Outcome,
+    Refused,
+    Unreachable,
+)
+from app.devices.scale_simulator import add_serial_arguments, serial_settings
+from app.devices.scout_pro import (
+    Print,
+    Reading,
+    ScaleProtocolError,
+    SerialSettings,
+    encode_command,
+    parse_reading,
+)
+from app.devices.serial_port import open_port
+
+log = logging.getLogger("attune.scale.bridge")
+
+EXIT_OK = 0
+EXIT_SERIAL = 1
+EXIT_USAGE = 2
+EXIT_REFUSED = 3
+MAX_LINE_BYTES = 256
+DEFAULT_PENCIL_GRAMS = 6.2
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    """How often the bridge asks, retries and complains; defaults suit the real balance."""
+
+    poll_seconds: float = 0.5
+    batch_size: int = 50
+    retry_seconds: float = 1.0
+    max_retry_seconds: float = 30.0
+    reopen_seconds: float = 2.0
+    silent_seconds: float = 5.0
+    unstable_seconds: float = 30.0
+    health_every_seconds: float = 10.0
+
+
+@dataclass
+class _Scale:
+    """What the bridge knows of the balance, for health()."""
+
+    started_at: float
+    last_line_at: float | None = None
+    lines_read: int = 0
+    last_reading: Reading | None = None
+    last_reading_at: float | None = None
+    last_stable_at: float | None = None
+    malformed_lines: int = 0
+    last_malformed: str | None = None
+    port_error: str | None = None
+
+
+@dataclass
+class _Server:
+    reachable: bool | None = None
+    unreachable_since: float | None = None
+    last_error: str | None = None
+    exercise_total: int | None = None
+    events_sent: int = 0
+    events_dropped: int = 0
+
+
+@dataclass
+class _Warnings:
+    """At most one warning per kind every ``every`` seconds; the rest are counted."""
+
+    every: float = 5.0
+    last: dict[str, float] = field(default_factory=dict)
+    suppressed: dict[str, int] = field(default_factory=dict)
+
+    def warn(self, kind: str, now: float, message: str, *args: Any) -> None:
+        if now - self.last.get(kind, -1e9) >= self.every:
+            skipped = self.suppressed.pop(kind, 0)
+            suffix = f" ({skipped} more like it not shown)" if skipped else ""
+            log.warning(message + suffix, *args)
+            self.last[kind] = now
+        else:
+            self.suppressed[kind] = self.suppressed.get(kind, 0) + 1
+
+
+class ScaleBridge:
+    """Balance in, exercise events out; ``run()`` until stopped or refused by the server."""
+
+    def __init__(
+        self,
+        *,
+        open_port: Callable[[], Any],
+        poster: ExercisePoster,
+        spool: EventSpool,
+        counter: ExerciseCounter,
+        settings: BridgeSettings | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        wall: Callable[[], datetime] = lambda: datetime.now(UTC),
+        on_health: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
+        self.open_port = open_port
+        self.poster = poster
+        self.spool = spool
+        self.counter = counter
+        self.settings = settings or BridgeSettings()
+        self.clock = clock
+        self.wall = wall
+        self.on_health = on_health
+        self.exercises_counted = 0
+        self.decisions: deque[Decision] = deque(maxlen=1000)
+        self.fatal: Fatal | None = None
+        self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._calibrating: int | None = None
+        self.calibrated = threading.Event()
+        self._scale = _Scale(started_at=clock())
+        self._server = _Server()
+        self._warnings = _Warnings()
+        self._problems: dict[str, str] = {}
+        self._health_sent = -1e9
+        self._lock = threading.Lock()
+
+    # Control -----------------------------------------------------------------------------
+
+    def stop(self) -> None:
+        """Ask run() to return; what is not yet sent stays in the spool."""
+        self._stop.set()
+
+    def calibrate(self, pencils: int) -> None:
+        """The next settled weight over ``pencils`` g is that many pencils in a tared bin:
+        the pencil weight becomes it ÷ ``pencils`` (and nothing is counted for them)."""
+        if pencils < 1:
+            raise ValueError("calibrate with at least one pencil")
+        self.calibrated.clear()
+        self._calibrating = pencils
+        log.info(
+            "calibrating: put %d pencil(s) into the empty, tared bin and let it settle", pencils
+        )
+
+    def run(self, stop: threading.Event | None = None) -> int:
+        """Read, count and post until ``stop`` is set; returns the exit code."""
+        if stop is not None:
+            self._stop = stop
+        pending = len(self.spool)
+        log.info(
+            "scale bridge %s for session %d: server %s, %.3g g per pencil, spool %s (%d waiting)",
+            self.spool.bridge_id,
+            self.poster.session_id,
+            self.poster.server,
+            self.counter.pencil_grams,
+            self.spool.path,
+            pending,
+        )
+        if pending:
+            log.info("resending %d event(s) from the spool first", pending)
+        try:
+            port = self.open_port()
+        except (serial.SerialException, OSError, ValueError) as exc:
+            log.error("cannot open the balance's serial port: %s", exc)
+            return EXIT_SERIAL
+        sender = threading.Thread(target=self._deliver, name="scale-bridge-sender", daemon=True)
+        sender.start()
+        try:
+            self._read(port)
+        finally:
+            self._stop.set()
+            self._wake.set()
+            sender.join(timeout=30)
+            with contextlib.suppress(Exception):
+                port.close()
+        if self.fatal is not None:
+            return EXIT_REFUSED
+        return EXIT_OK
+
+    # The balance -------------------------------------------------------------------------
+
+    def _read(self, port: Any) -> None:
+        buffer, skip, last_poll, last_health = b"", True, -1e9, -1e9
+        poll = encode_command(Print())
+        with contextlib.suppress(Exception):
+            port.reset_input_buffer()
+        while not self._stop.is_set():
+            now = self.clock()
+            try:
+                if self.settings.poll_seconds > 0 and now - last_poll >= self.settings.poll_seconds:
+                    last_poll = now
+                    port.write(poll)
+                data = port.read(port.in_waiting or 1)
+            except (serial.SerialException, OSError) as exc:
+                port = self._reopen(port, exc)
+                if port is None:
+                    return
+                buffer, skip = b"", True
+                continue
+            if data:
+                buffer += data
+                *lines, buffer = buffer.split(b"\n")
+                for line in lines:
+                    if skip:
+                        skip = False  # the first line after opening may have been cut
+                        continue
+                    self._line(line.rstrip(b"\r"), self.clock())
+                if len(buffer) > MAX_LINE_BYTES:
+                    self._malformed(buffer[:40], "no line end in 256 bytes", self.clock())
+                    buffer, skip = b"", True
+            if now - last_health >= 0.25:
+                last_health = now
+                self._watch(now)
+
+    def _reopen(self, port: Any, error: Exception) -> Any:
+        with self._lock:
+            self._scale.port_error = str(error)
+        log.error("the balance's serial port failed: %s; reopening", error)
+        with contextlib.suppress(Exception):
+            port.close()
+        while not self._stop.wait(self.settings.reopen_seconds):
+            try:
+                port = self.open_port()
+            except (serial.SerialException, OSError, ValueError) as exc:
+                self._warnings.warn("reopen", self.clock(), "cannot reopen the port: %s", exc)
+                continue
+            with self._lock:
+                self._scale.port_error = None
+            log.info("the balance's serial port is open again")
+            return port
+        return None
+
+    def _malformed(self, raw: bytes | str, why: str, now: float) -> None:
+        with self._lock:
+            self._scale.malformed_lines += 1
+            self._scale.last_malformed = why
+        self._warnings.warn("malformed", now, "ignored a line from the balance: %s", why)
+
+    def _line(self, raw: bytes, now: float) -> None:
+        with self._lock:
+            self._scale.last_line_at = now
+            self._scale.lines_read += 1
+        try:
+            reading = parse_reading(raw)
+        except ScaleProtocolError as exc:
+            self._malformed(raw, str(exc), now)
+            return
+        with self._lock:
+            self._scale.last_reading, self._scale.last_reading_at = reading, now
+            if reading.stable:
+                self._scale.last_stable_at = now
+        if self._calibrating is not None:
+            self._calibrate_on(reading, now)
+            return
+        decision = self.counter.feed(reading, now)
+        if decision is not None:
+            self._decided(decision)
+
+    def _calibrate_on(self, reading: Reading, now: float) -> None:
+        pencils = self._calibrating
+        assert pencils is not None
+        settled = self.counter.settle(reading, now)
+        if settled is None:
+            return
+        if settled < 1.0 * pencils:  # no pencil weighs under a gram: the bin is still empty
+            log.info(
+                "calibrating: the bin holds %.2f g; waiting for %d pencil(s)", settled, pencils
+            )
+            return
+        grams = self.counter.calibrate(settled, pencils)
+        self.spool.note(baseline_grams=settled, pencil_grams=grams)
+        self._calibrating = None
+        self.calibrated.set()
+        log.info("calibrated: %.3f g per pencil (%.2f g / %d)", grams, settled, pencils)
+
+    def _decided(self, decision: Decision) -> None:
+        self.decisions.append(decision)
+        text = decision.describe(self.counter.pencil_grams)
+        if decision.kind == "counted":
+            event = self.spool.add(
+                occurred_at=self.wall(), count=decision.pencils, weight_grams=decision.grams
+            )
+            self.exercises_counted += decision.pencils
+            log.info("%s (event %s)", text, event["id"])
+            self._wake.set()
+            return
+        if decision.kind in ("unit_ignored", "too_many", "off_pan"):
+            log.warning(text)
+        elif decision.kind == "noise":
+            log.debug(text)
+        else:
+            log.info(text)
+        after = decision.baseline_after
+        if after is not None and after != decision.baseline_before:
+            self.spool.note(baseline_grams=after)
+
+    # The server --------------------------------------------------------------------------
+
+    def _deliver(self) -> None:
+        backoff = self.settings.retry_seconds
+        while not self._stop.is_set():
+            self._wake.clear()
+            batch = self.spool.pending(self.settings.batch_size)
+            if not batch:
+                self._wake.wait(0.5)
+                continue
+            if self._send(batch):
+                backoff = self.settings.retry_seconds
+                continue
+            if self.fatal is not None:
+                return
+            self._stop.wait(backoff)
+            backoff = min(backoff * 2, self.settings.max_retry_seconds)
+
+    def _send(self, batch: list[dict[str, Any]]) -> bool:
+        """Post a batch and act on the answer; False when it is to be tried again later."""
+        outcome: Outcome = self.poster.post(batch)
+        if isinstance(outcome, Answered):
+            self._reachable(outcome.exercise_total)
+            self.spool.settle(outcome.results)
+            for key, status, reason in outcome.results:
+                if status == "accepted":
+                    self._server.events_sent += 1
+                elif status == "duplicate":
+                    log.info("event %s: the server had it already (duplicate)", key)
+                else:
+                    log.warning("event %s rejected by the server: %s", key, reason)
+            return True
+        if isinstance(outcome, Unreachable):
+            self._unreachable(outcome.reason)
+            return False
+        if isinstance(outcome, Refused):
+            self._reachable(None)
+            if len(batch) > 1:
+                # One bad event refuses the whole request: find it by sending one at a time.
+                return all(self._send([event]) for event in batch)
+            key = batch[0]["id"]
+            log.warning(
+                "event %s refused by the server (HTTP %d: %s); dropped from the spool",
+                key,
+                outcome.status,
+                outcome.reason,
+            )
+            self.spool.settle([(key, "dropped", f"HTTP {outcome.status}: {outcome.reason}")])
+            self._server.events_dropped += 1
+            return True
+        self.fatal = outcome
+        hint = {
+            401: "the scale token has expired or is missing (a finished session's token is)",
+            403: "this is not the session's scale token",
+            404: "no such session on this server (or the --server URL is wrong)",
+        }.get(outcome.status, "the server refuses the bridge")
+        log.error(
+            "the server refused the bridge (HTTP %d: %s): %s. Stopping; %d event(s) stay in %s",
+            outcome.status,
+            outcome.reason,
+            hint,
+            len(self.spool),
+            self.spool.path,
+        )
+        self._stop.set()
+        return False
+
+    def _reachable(self, total: int | None) -> None:
+        with self._lock:
+            was = self._server.reachable
+            self._server.reachable, self._server.unreachable_since = True, None
+            self._server.last_error = None
+            if total is not None:
+                self._server.exercise_total = total
+        if was is False:
+            log.info("the server is reachable again")
+
+    def _unreachable(self, reason: str) -> None:
+        with self._lock:
+            if self._server.unreachable_since is None:
+                self._server.unreachable_since = self.clock()
+            was = self._server.reachable
+            self._server.reachable, self._server.last_error = False, reason
+        if was is not False:
+            log.warning(
+                "cannot reach the server (%s); %d event(s) kept in the spool, retrying",
+                reason,
+                len(self.spool),
+            )
+
+    # Health ------------------------------------------------------------------------------
+
+    def _problems_now(self, now: float) -> dict[str, str]:
+        s, scale, server = self.settings, self._scale, self._server
+        heard = scale.last_line_at if scale.last_line_at is not None else scale.started_at
+        stable = scale.last_stable_at if scale.last_stable_at is not None else scale.started_at
+        reading = scale.last_reading
+        problems = {}
+        if scale.port_error:
+            problems["port"] = f"serial port failed: {scale.port_error}"
+        if now - heard > s.silent_seconds:
+            problems["silent"] = f"scale silent for {now - heard:.0f} s"
+        if reading is not None and not reading.stable and now - stable > s.unstable_seconds:
+            problems["unstable"] = f"scale unstable for {now - stable:.0f} s"
+        if reading is not None and reading.grams is None:
+            problems["unit"] = f"scale in {reading.unit}: set it to grams (0M)"
+        if server.reachable is False and server.unreachable_since is not None:
+            down = now - server.unreachable_since
+            problems["server"] = f"server unreachable for {down:.0f} s: {server.last_error}"
+        return problems
+
+    def health(self) -> dict[str, Any]:
+        """The bridge's state for the clinic's dashboard and its own log."""
+        now = self.clock()
+        with self._lock:
+            scale, server = self._scale, self._server
+            problems = self._problems_now(now)
+            heard = scale.last_line_at if scale.last_line_at is not None else scale.started_at
+            stable = scale.last_stable_at if scale.last_stable_at is not None else scale.started_at
+            reading = scale.last_reading
+            unstable = now - stable if reading is not None and not reading.stable else 0.0
+            down = now - server.unreachable_since if server.unreachable_since is not None else 0
+            last = None
+            if reading is not None:
+                last = {
+                    "weight": str(reading.weight),
+                    "unit": reading.unit,
+                    "stable": reading.stable,
+                    "legend": reading.legend,
+                    "age_seconds": round(now - (scale.last_reading_at or now), 3),
+                }
+            return {
+                "ok": not problems,
+                "problems": list(problems.values()),
+                "bridge_id": self.spool.bridge_id,
+                "session_id": self.poster.session_id,
+                "scale": {
+                    "lines_read": scale.lines_read,
+                    "silent_seconds": round(now - heard, 3),
+                    "unstable_seconds": round(unstable, 3),
+                    "last_reading": last,
+                    "malformed_lines": scale.malformed_lines,
+                    "last_malformed": scale.last_malformed,
+                },
+                "server": {
+                    "url": self.poster.server,
+                    "reachable": server.reachable,
+                    "unreachable_seconds": round(down, 3),
+                    "last_error": server.last_error,
+                    "exercise_total": server.exercise_total,
+                    "events_accepted": server.events_sent,
+                    "events_dropped": server.events_dropped,
+                },
+                "spool": {"path": str(self.spool.path), "pending": len(self.spool)},
+                "counting": {
+                    "pencil_grams": self.counter.pencil_grams,
+                    "baseline_grams": self.counter.baseline,
+                    "exercises_counted": self.exercises_counted,
+                    "calibrating": self._calibrating,
+                },
+            }
+
+    def _watch(self, now: float) -> None:
+        """Log each problem when it starts and when it ends; call the health hook."""
+        with self._lock:
+            problems = self._problems_now(now)
+        for kind, problem in problems.items():
+            if kind not in self._problems:
+                log.warning("health: %s", problem)
+        for kind, problem in self._problems.items():
+            if kind not in problems:
+                log.info("health: resolved: %s", problem)
+        self._problems = problems
+        if self.on_health is not None and now - self._health_sent >= (
+            self.settings.health_every_seconds
+        ):
+            self._health_sent = now
+            try:
+                self.on_health(self.health())
+            except Exception as exc:  # a dashboard hook must never stop the counting
+                log.warning("the health hook failed: %s", exc)
+
+    def close(self) -> None:
+        """Close the spool (rewritten with what is pending) and the server connection."""
+        self.spool.close()
+        self.poster.close()
+
+
+# Command line ----------------------------------------------------------------------------
+
+
+def _number(kind: type, low: float, *, above: bool = False) -> Callable[[str], Any]:
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            name = "a whole number" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"{text!r} is not {name}") from None
+        if value != value or value in (float("inf"), float("-inf")):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if value < low or (above and value == low):
+            raise argparse.ArgumentTypeError(
+                f"{text} must be {'more than' if above else 'at least'} {low:g}"
+            )
+        return value
+
+    return parse
+
+
+def _server_url(text: str) -> str:
+    if not text.startswith(("http://", "https://")) or len(text.split("://", 1)[1]) == 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an http:// or https:// URL")
+    return text.rstrip("/")
+
+
+def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``attune scale bridge``."""
+    parser.description = (
+        "Read an OHAUS Scout Pro balance on RS232 and post each pencil dropped into the bin "
+        "as an exercise of a session. Events wait in a spool file while the server cannot be "
+        "reached. Exit codes: 0 stopped, 1 serial port failed, 2 bad arguments, 3 the server "
+        "refused the token or session."
+    )
+    parser.add_argument(
+        "--serial",
+        required=True,
+        metavar="DEVICE_OR_URL",
+        help="the balance's port: /dev/ttyUSB0, a pty, or a pyserial URL (socket://HOST:PORT)",
+    )
+    add_serial_arguments(parser)
+    parser.add_argument("--server", required=True, type=_server_url, help="clinic server URL")
+    parser.add_argument("--session", required=True, type=_number(int, 1), help="session id")
+    parser.add_argument(
+        "--token",
+        default=os.environ.get("ATTUNE_SCALE_TOKEN"),
+        help="the session's scale token (default: $ATTUNE_SCALE_TOKEN)",
+    )
+    weight = parser.add_mutually_exclusive_group()
+    weight.add_argument(
+        "--pencil-grams",
+        type=_number(float, 0, above=True),
+        help=f"grams per pencil (default: the spool's calibration, else {DEFAULT_PENCIL_GRAMS})",
+    )
+    weight.add_argument(
+        "--calibrate",
+        type=_number(int, 1),
+        metavar="N",
+        help="weigh N pencils put into the empty, tared bin to learn the pencil weight",
+    )
+    parser.add_argument(
+        "--spool", help="spool file (default: scale-spool-session-ID.jsonl in this folder)"
+    )
+    parser.add_argument(
+        "--poll",
+        type=_number(float, 0),
+        default=BridgeSettings.poll_seconds,
+        help="send P this often, seconds (default 0.5; 0: rely on the balance's auto-print)",
+    )
+    parser.add_argument(
+        "--stable-readings",
+        type=_number(int, 1),
+        default=CounterSettings.stable_readings,
+        help="consecutive stable readings before a weight counts (default 3)",
+    )
+    parser.add_argument(
+        "--hold-seconds",
+        type=_number(float, 0),
+        default=CounterSettings.hold_seconds,
+        help="and for at least this long (default 0.5)",
+    )
+    parser.add_argument(
+        "--max-pencils",
+        type=_number(int, 1),
+        default=CounterSettings.max_pencils_per_step,
+        help="more pencils than this at once is not an exercise (default 10, at most 50)",
+    )
+    parser.add_argument(
+        "--retry-seconds",
+        type=_number(float, 0, above=True),
+        default=BridgeSettings.retry_seconds,
+        help="first wait before resending to an unreachable server (default 1, doubling to 30)",
+    )
+    parser.add_argument(
+        "--silent-after",
+        type=_number(float, 0, above=True),
+        default=BridgeSettings.silent_seconds,
+        help="report the scale silent after this many seconds (default 5)",
+    )
+    parser.add_argument(
+        "--unstable-after",
+        type=_number(float, 0, above=True),
+        default=BridgeSettings.unstable_seconds,
+        help="report the scale unstable after this many seconds (default 30)",
+    )
+    parser.add_argument("--verbose", "-v", action="store_true", help="log every decision")
+
+
+def open_bridge(args: argparse.Namespace) -> ScaleBridge:
+    """A bridge as the arguments describe it; SpoolError/ValueError for ones that cannot work."""
+    if not args.token:
+        raise ValueError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
+    if args.max_pencils > 50:
+        raise ValueError("--max-pencils is at most 50 (the server's limit for one event)")
+    line: SerialSettings = serial_settings(args)
+    if args.poll > 0:
+        # A read waits at most until the next poll is due.
+        line = dataclasses.replace(line, timeout=min(line.timeout, args.poll))
+    spool = EventSpool(
+        args.spool or f"scale-spool-session-{args.session}.jsonl", session_id=args.session
+    )
+    pencil = args.pencil_grams or spool.pencil_grams or DEFAULT_PENCIL_GRAMS
+    if args.pencil_grams and args.pencil_grams != spool.pencil_grams:
+        spool.note(pencil_grams=args.pencil_grams)
+    counter = ExerciseCounter(
+        CounterSettings(
+            pencil_grams=pencil,
+            stable_readings=args.stable_readings,
+            hold_seconds=args.hold_seconds,
+            max_pencils_per_step=args.max_pencils,
+        ),
+        baseline=spool.baseline_grams,
+    )
+    bridge = ScaleBridge(
+        open_port=lambda: open_port(args.serial, line),
+        poster=ExercisePoster(args.server, args.session, args.token),
+        spool=spool,
+        counter=counter,
+        settings=BridgeSettings(
+            poll_seconds=args.poll,
+            retry_seconds=args.retry_seconds,
+            max_retry_seconds=max(30.0, args.retry_seconds),
+            silent_seconds=args.silent_after,
+            unstable_seconds=args.unstable_after,
+        ),
+    )
+    if args.calibrate:
+        bridge.calibrate(args.calibrate)
+    return bridge
+
+
+def _configure_logging(verbose: bool) -> None:
+    root = logging.getLogger()
+    if not root.handlers:
+        logging.basicConfig(format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("attune.scale").setLevel(logging.DEBUG if verbose else logging.INFO)
+
+
+def bridge_main(args: argparse.Namespace, *, stop: threading.Event | None = None) -> int:
+    """Run ``attune scale bridge``; returns the exit code (0, 1 serial, 2 usage, 3 refused)."""
+    _configure_logging(args.verbose)
+    try:
+        bridge = open_bridge(args)
+    except (SpoolError, ValueError, OSError) as exc:
+        print(f"attune scale bridge: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    stop = stop or threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        return bridge.run(stop)
+    except KeyboardInterrupt:
+        bridge.stop()
+        return EXIT_OK
+    finally:
+        bridge.close()
+
+
+def run_bridge(argv: list[str] | None = None) -> int:
+    """``attune scale bridge`` as a program of its own."""
+    parser = argparse.ArgumentParser(prog="attune scale bridge")
+    add_bridge_arguments(parser)
+    return bridge_main(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(run_bridge())

@@ -1,0 +1,224 @@
+"""The bridge's spool: exercise events kept on disk until the server has answered for each.
+
+A JSON-lines file, appended to (and fsynced) as things happen; it is rewritten only when it
+is opened and closed, atomically (a temporary file renamed over it), keeping what is pending.
+
+    {"type": "spool", "version": 1, "bridge_id": "scale-1f2e3d4c", "session_id": 7, ...}
+    {"type": "event", "seq": 1, "event": {"id": "scale-1f2e3d4c-1", "occurred_at": "...",
+                                          "count": 1, "weight_grams": 6.21}}
+    {"type": "done", "id": "scale-1f2e3d4c-1", "status": "accepted", "reason": null, "at": ...}
+    {"type": "state", "next_seq": 2, "baseline_grams": 6.21, "pencil_grams": 6.2}
+
+An event is pending until a ``done`` line names it: the server answered accepted, duplicate
+or rejected, or refused it (409/422: status ``dropped``). Keys ``<bridge_id>-<seq>`` are never
+reused: the bridge id is made once per spool and ``next_seq`` survives the rewrite, so a
+restarted bridge resends what is pending under the same keys and the server answers
+``duplicate`` for those it already has. ``baseline_grams`` is the last settled weight (also
+each event's ``weight_grams``), so a restarted bridge counts pencils moved while it was down.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import logging
+import os
+import secrets
+import threading
+from collections.abc import Callable, Iterable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger("attune.scale.spool")
+VERSION = 1
+SETTLED = ("accepted", "duplicate", "rejected", "dropped")
+
+
+class SpoolError(Exception):
+    """A spool that cannot be used for this bridge: another session's, or not a spool at all."""
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+class EventSpool:
+    """The pending exercise events of one session's bridge, in the order they were counted."""
+
+    def __init__(
+        self, path: str | os.PathLike[str], *, session_id: int, now: Callable[[], datetime] = _now
+    ) -> None:
+        self.path = Path(path)
+        self.session_id = session_id
+        self._now = now
+        self._lock = threading.Lock()
+        self._pending: dict[str, dict[str, Any]] = {}
+        self.next_seq = 1
+        self.baseline_grams: float | None = None
+        self.pencil_grams: float | None = None
+        self.bridge_id = ""
+        self.created_at = now().isoformat()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        # Two bridges on one spool would reuse keys: the second is refused while the first runs.
+        self._lockfile = self.path.with_name(f".{self.path.name}.lock").open("a")
+        try:
+            fcntl.flock(self._lockfile, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lockfile.close()
+            raise SpoolError(f"{self.path} is in use by another bridge") from None
+        try:
+            self._open()
+        except BaseException:
+            self._lockfile.close()
+            raise
+
+    def _open(self) -> None:
+        self.resumed = self.path.exists() and self.path.stat().st_size > 0
+        if self.resumed:
+            self._load()
+        else:
+            self.bridge_id = f"scale-{secrets.token_hex(4)}"
+        self._rewrite()
+        self._file = self.path.open("a", encoding="utf-8")
+
+    def _load(self) -> None:
+        lines = self.path.read_text(encoding="utf-8").splitlines()
+        header = None
+        for number, line in enumerate(lines, start=1):
+            try:
+                record = json.loads(line)
+                kind = record["type"]
+            except (ValueError, KeyError, TypeError):
+                # A torn last line (the bridge died while writing) or a damaged one: skip it.
+                log.warning("spool %s line %d is not a spool record; skipped", self.path, number)
+                continue
+            if header is None:
+                if kind != "spool" or record.get("version") != VERSION:
+                    raise SpoolError(f"{self.path} is not an Attune scale spool (version 1)")
+                header = record
+                continue
+            if kind == "event":
+                event = record["event"]
+                self._pending[event["id"]] = event
+                self.next_seq = max(self.next_seq, int(record["seq"]) + 1)
+                if event.get("weight_grams") is not None:
+                    self.baseline_grams = event["weight_grams"]
+            elif kind == "done":
+                self._pending.pop(record["id"], None)
+            elif kind == "state":
+                self.next_seq = max(self.next_seq, int(record.get("next_seq", 1)))
+                if "baseline_grams" in record:
+                    self.baseline_grams = record["baseline_grams"]
+                if record.get("pencil_grams") is not None:
+                    self.pencil_grams = record["pencil_grams"]
+        if header is None:
+            raise SpoolError(f"{self.path} has no spool header")
+        if header.get("session_id") != self.session_id:
+            raise SpoolError(
+                f"{self.path} holds session {header.get('session_id')}'s events, not session "
+                f"{self.session_id}'s: give this session another --spool file"
+            )
+        self.bridge_id = str(header["bridge_id"])
+        self.created_at = header.get("created_at", self.created_at)
+
+    def _state(self) -> dict[str, Any]:
+        return {
+            "type": "state",
+            "next_seq": self.next_seq,
+            "baseline_grams": self.baseline_grams,
+            "pencil_grams": self.pencil_grams,
+        }
+
+    def _rewrite(self) -> None:
+        header = {
+            "type": "spool",
+            "version": VERSION,
+            "bridge_id": self.bridge_id,
+            "session_id": self.session_id,
+            "created_at": self.created_at,
+        }
+        records = [header, self._state()]
+        records += [
+            {"type": "event", "seq": int(key.rsplit("-", 1)[1]), "event": event}
+            for key, event in self._pending.items()
+        ]
+        temporary = self.path.with_name(f".{self.path.name}.tmp")
+        with temporary.open("w", encoding="utf-8") as out:
+            out.writelines(json.dumps(r, separators=(",", ":")) + "\n" for r in records)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(temporary, self.path)
+        with contextlib.suppress(OSError):
+            directory = os.open(self.path.parent, os.O_RDONLY)
+            try:
+                os.fsync(directory)
+            finally:
+                os.close(directory)
+
+    def _append(self, record: dict[str, Any]) -> None:
+        self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def add(self, *, occurred_at: datetime, count: int, weight_grams: float | None) -> dict:
+        """Spool a counted exercise under a new key; returns the event as it will be posted."""
+        with self._lock:
+            seq = self.next_seq
+            event = {
+                "id": f"{self.bridge_id}-{seq}",
+                "occurred_at": occurred_at.isoformat(),
+                "count": count,
+                "weight_grams": None if weight_grams is None else round(weight_grams, 2),
+            }
+            self._append({"type": "event", "seq": seq, "event": event})
+            self.next_seq = seq + 1
+            self._pending[event["id"]] = event
+            if weight_grams is not None:
+                self.baseline_grams = event["weight_grams"]
+            return dict(event)
+
+    def pending(self, limit: int | None = None) -> list[dict[str, Any]]:
+        """The oldest pending events, oldest first, as they are to be posted."""
+        with self._lock:
+            events = list(self._pending.values())
+        return [dict(e) for e in (events if limit is None else events[:limit])]
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._pending)
+
+    def settle(self, outcomes: Iterable[tuple[str, str, str | None]]) -> None:
+        """Mark events answered: (id, status, reason) with status accepted/duplicate/rejected/
+        dropped; they leave the spool."""
+        with self._lock:
+            for key, status, reason in outcomes:
+                if status not in SETTLED:
+                    raise ValueError(f"{status!r} does not settle an event")
+                if key in self._pending:
+                    at = self._now().isoformat()
+                    self._append(
+                        {"type": "done", "id": key, "status": status, "reason": reason, "at": at}
+                    )
+                    del self._pending[key]
+
+    def note(
+        self, *, baseline_grams: float | None = None, pencil_grams: float | None = None
+    ) -> None:
+        """Write down a new baseline or pencil weight, for a restarted bridge."""
+        with self._lock:
+            if baseline_grams is not None:
+                self.baseline_grams = round(baseline_grams, 2)
+            if pencil_grams is not None:
+                self.pencil_grams = pencil_grams
+            self._append(self._state())
+
+    def close(self) -> None:
+        """Rewrite the spool with only what is pending, and close it."""
+        with self._lock:
+            if self._file.closed:
+                return
+            self._file.close()
+            self._rewrite()
+            self._lockfile.close()

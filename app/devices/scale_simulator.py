@@ -1,0 +1,658 @@
+"""A simulated OHAUS Scout Pro on a serial line, to run the bridge without the balance.
+
+It answers the Scout Pro commands (app/devices/scout_pro.py), prints on demand, on stability,
+continuously or every n seconds, adds weight noise, and marks readings unstable while the pan
+settles after a change. Pencils are dropped into or taken out of the bin with ``drop`` and
+``remove`` from any thread. Time comes from ``clock`` so tests need not wait for it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import errno
+import logging
+import os
+import random
+import select
+import socket
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+from app.devices.scout_pro import (
+    GRAMS_PER_UNIT,
+    MAX_INTERVAL,
+    PARITIES,
+    UNITS,
+    AutoPrint,
+    AutoPrintMode,
+    ModeQuery,
+    Print,
+    Reading,
+    ScaleProtocolError,
+    SerialSettings,
+    SetUnit,
+    StableOnly,
+    Tare,
+    Version,
+    format_command,
+    format_reading,
+    parse_command,
+    weight_text,
+)
+
+log = logging.getLogger("attune.scale.simulator")
+
+VERSION_LINE = "SCOUT PRO SIMULATOR 1.00"
+DECIMALS = {"g": 2, "oz": 3, "ozt": 3, "dwt": 2, "lb": 4, "PCS": 0}
+
+
+class Link(Protocol):
+    """Bytes in and out of the simulated balance's RS232 port."""
+
+    def read(self, timeout: float) -> bytes: ...
+
+    def write(self, data: bytes) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class PtyLink:
+    """The master side of a pty; the bridge opens the slave path as if it were the balance."""
+
+    def __init__(self, master: int, slave: int | None = None) -> None:
+        self.master = master
+        self.slave = slave  # held open so the master never reads EIO while no bridge is there
+
+    def read(self, timeout: float) -> bytes:
+        ready, _, _ = select.select([self.master], [], [], timeout)
+        if not ready:
+            return b""
+        try:
+            return os.read(self.master, 1024)
+        except (BlockingIOError, InterruptedError):
+            return b""
+        except OSError as exc:
+            if exc.errno == errno.EIO:
+                return b""
+            raise
+
+    def write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            try:
+                view = view[os.write(self.master, view) :]
+            except BlockingIOError:
+                # Nobody is reading and the pty is full: as on a real line, the bytes are lost.
+                return
+
+    def close(self) -> None:
+        for fd in (self.master, self.slave):
+            if fd is not None:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+
+
+class SerialLink:
+    """A pyserial port (a device, a pty slave, a ``socket://`` or other pyserial URL)."""
+
+    def __init__(self, port) -> None:
+        self.port = port
+
+    def read(self, timeout: float) -> bytes:
+        # The port's own timeout bounds the wait; ``timeout`` is only a hint here.
+        return self.port.read(self.port.in_waiting or 1)
+
+    def write(self, data: bytes) -> None:
+        self.port.write(data)
+
+    def close(self) -> None:
+        self.port.close()
+
+
+class TcpListenLink:
+    """A TCP port the bridge reaches as ``socket://HOST:PORT``; one connection at a time."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0) -> None:
+        self.server = socket.create_server((host, port))
+        self.server.setblocking(False)
+        self.address = self.server.getsockname()[:2]
+        self.client: socket.socket | None = None
+
+    @property
+    def url(self) -> str:
+        return f"socket://{self.address[0]}:{self.address[1]}"
+
+    def read(self, timeout: float) -> bytes:
+        watched = [self.server] + ([self.client] if self.client else [])
+        ready, _, _ = select.select(watched, [], [], timeout)
+        if self.server in ready:
+            client, _ = self.server.accept()
+            client.setblocking(False)
+            self._drop_client()
+            self.client = client
+        if self.client is not None and self.client in ready:
+            try:
+                data = self.client.recv(1024)
+            except (BlockingIOError, InterruptedError):
+                return b""
+            except OSError:
+                data = b""
+            if not data:
+                self._drop_client()
+            return data
+        return b""
+
+    def write(self, data: bytes) -> None:
+        if self.client is None:
+            return
+        try:
+            self.client.sendall(data)
+        except OSError:
+            self._drop_client()
+
+    def _drop_client(self) -> None:
+        if self.client is not None:
+            with contextlib.suppress(OSError):
+                self.client.close()
+            self.client = None
+
+    def close(self) -> None:
+        self._drop_client()
+        self.server.close()
+
+
+@dataclass(frozen=True)
+class SimulatorSettings:
+    """The simulated balance and bin; defaults as in a Scout Pro fresh from the factory."""
+
+    pencil_grams: float = 6.2
+    noise_sd: float = 0.02
+    settle_seconds: float = 1.5
+    continuous_seconds: float = 0.1
+    capacity_grams: float = 2000.0
+    load_grams: float = 0.0
+    auto_print: AutoPrintMode = "off"
+    stable_only: bool = False
+    unit: str = "g"
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.pencil_grams > 0:
+            raise ValueError("a pencil must weigh more than 0 g")
+        if self.noise_sd < 0 or self.settle_seconds < 0:
+            raise ValueError("noise and settling time cannot be negative")
+        if not self.continuous_seconds > 0:
+            raise ValueError("the continuous print period must be positive")
+        if self.unit not in UNITS:
+            raise ValueError(f"unknown unit {self.unit!r}; known: {', '.join(UNITS)}")
+        format_command(AutoPrint(self.auto_print))  # raises for a mode that does not exist
+
+
+class ScaleSimulator:
+    """A Scout Pro with a bin on its pan, talking on a Link; ``start()`` serves it in a thread."""
+
+    def __init__(
+        self,
+        link: Link | None = None,
+        settings: SimulatorSettings | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.link = link
+        self.settings = settings = settings or SimulatorSettings()
+        self.clock = clock
+        self._rng = random.Random(settings.seed)
+        self._lock = threading.RLock()
+        self._write_lock = threading.Lock()
+        now = clock()
+        self.gross_grams = settings.load_grams
+        self.tare_grams = 0.0
+        self.unit = settings.unit
+        self.stable_only = settings.stable_only
+        self.auto_print: AutoPrintMode = settings.auto_print
+        self.ignored_commands = 0
+        self._from = self._to = settings.load_grams  # net grams before and after the change
+        self._changed_at = now - settings.settle_seconds
+        self._generation = 0
+        self._printed_generation = 0
+        self._pending_print = False
+        self._next_print = now
+        self._interval_started = now
+        self._input = b""
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # The bin -------------------------------------------------------------------------------
+
+    def drop(self, pencils: int = 1) -> None:
+        """The patient drops pencils into the bin."""
+        self.put(pencils * self.settings.pencil_grams)
+
+    def remove(self, pencils: int = 1) -> None:
+        """Pencils are taken out of the bin."""
+        self.put(-pencils * self.settings.pencil_grams)
+
+    def put(self, grams: float) -> None:
+        """Anything put on (positive) or taken off (negative) the pan; it settles again."""
+        with self._lock:
+            self._change(self.gross_grams + grams, self.tare_grams)
+
+    def tare(self) -> None:
+        """As pressing ON-ZERO: what is on the pan now weighs 0."""
+        with self._lock:
+            self._change(self.gross_grams, self.gross_grams)
+
+    def _change(self, gross: float, tare: float) -> None:
+        now = self.clock()
+        self._from = self._mean_net(now)
+        self.gross_grams, self.tare_grams = gross, tare
+        self._to = gross - tare
+        self._changed_at = now
+        self._generation += 1
+
+    @property
+    def net_grams(self) -> float:
+        """What the pan holds now, net of the tare, without noise."""
+        with self._lock:
+            return self.gross_grams - self.tare_grams
+
+    def stable(self) -> bool:
+        with self._lock:
+            return self.clock() - self._changed_at >= self.settings.settle_seconds
+
+    def _mean_net(self, now: float) -> float:
+        settle = self.settings.settle_seconds
+        if settle <= 0 or now - self._changed_at >= settle:
+            return self._to
+        progress = max(0.0, (now - self._changed_at) / settle)
+        return self._from + (self._to - self._from) * progress
+
+    # What it prints ----------------------------------------------------------------------
+
+    def reading_line(self, legend: str = "") -> tuple[str, bool]:
+        """The line it would print now and whether the reading is stable."""
+        with self._lock:
+            now = self.clock()
+            stable = now - self._changed_at >= self.settings.settle_seconds
+            mean = self._mean_net(now)
+            sd = self.settings.noise_sd
+            if not stable:
+                sd += 0.05 * abs(self._to - self._from)  # the pan sways while it settles
+            grams = mean + (self._rng.gauss(0.0, sd) if sd > 0 else 0.0)
+            capacity = self.settings.capacity_grams
+            if grams > capacity or grams < -capacity:
+                marker = "-OL" if grams < 0 else "OL"
+                return f"{marker:>12}", stable
+            if self.unit == "PCS":
+                value = grams / self.settings.pencil_grams
+            else:
+                value = grams / GRAMS_PER_UNIT[self.unit]
+            weight = weight_text(value, DECIMALS[self.unit])
+            return format_reading(Reading(weight, self.unit, stable, legend)), stable
+
+    def mode_line(self) -> str:
+        """The simulator's answer to ``?``: unit, auto-print and stable-only settings."""
+        with self._lock:
+            codes = (format_command(AutoPrint(self.auto_print)), "1S" if self.stable_only else "0S")
+            return f"{self.unit} {codes[0]} {codes[1]}"
+
+    def handle(self, text: str | bytes) -> list[str]:
+        """Obey one command line; the lines to send back. Unknown commands are ignored."""
+        try:
+            command = parse_command(text)
+        except ScaleProtocolError as exc:
+            self.ignored_commands += 1
+            log.debug("ignored: %s", exc)
+            return []
+        with self._lock:
+            now = self.clock()
+            match command:
+                case Print():
+                    line, stable = self.reading_line()
+                    if self.stable_only and not stable:
+                        self._pending_print = True
+                        return []
+                    return [line]
+                case Tare():
+                    self.tare()
+                case AutoPrint(mode=mode):
+                    self.auto_print = mode
+                    self._next_print = now
+                    self._interval_started = now
+                    self._printed_generation = self._generation
+                case StableOnly(on=on):
+                    self.stable_only = on
+                case SetUnit(unit=unit):
+                    self.unit = unit
+                case ModeQuery():
+                    return [self.mode_line()]
+                case Version():
+                    return [VERSION_LINE]
+        return []
+
+    def due(self) -> list[str]:
+        """The lines its auto-print (or a print waiting for stability) sends now."""
+        with self._lock:
+            now = self.clock()
+            stable = self.stable()
+            out = []
+            if self._pending_print and stable:
+                self._pending_print = False
+                out.append(self.reading_line()[0])
+            mode = self.auto_print
+            if mode == "stable":
+                if stable and self._printed_generation != self._generation:
+                    self._printed_generation = self._generation
+                    out.append(self.reading_line()[0])
+            elif mode == "continuous" or isinstance(mode, int):
+                period = self.settings.continuous_seconds if mode == "continuous" else mode
+                if now >= self._next_print:
+                    following = self._next_print + period
+                    self._next_print = following if following > now else now + period
+                    legend = "" if mode == "continuous" else _elapsed(now - self._interval_started)
+                    line, line_stable = self.reading_line(legend)
+                    if line_stable or not self.stable_only:
+                        out.append(line)
+            return out
+
+    # Serving -----------------------------------------------------------------------------
+
+    def inject(self, raw: bytes) -> None:
+        """Raw bytes onto the line, as a noisy cable or a half-sent line would put them."""
+        self._send_raw(raw)
+
+    def _send(self, lines: list[str]) -> None:
+        if lines:
+            self._send_raw("".join(f"{line}\r\n" for line in lines).encode("ascii"))
+
+    def _send_raw(self, data: bytes) -> None:
+        if self.link is None:
+            raise RuntimeError("the simulator has no link to send on")
+        with self._write_lock:
+            self.link.write(data)
+
+    def _commands(self, data: bytes) -> Iterator[bytes]:
+        self._input += data
+        while True:
+            ends = [i for i in (self._input.find(b"\r"), self._input.find(b"\n")) if i >= 0]
+            if not ends:
+                break
+            end = min(ends)
+            line, self._input = self._input[:end], self._input[end + 1 :]
+            if line.strip():
+                yield line
+        if len(self._input) > 256:
+            self._input = b""  # no command is this long: noise on the line
+
+    def step(self, timeout: float = 0.01) -> None:
+        """Read commands for up to ``timeout`` seconds, answer them, print what is due."""
+        assert self.link is not None
+        for command in self._commands(self.link.read(timeout)):
+            self._send(self.handle(command))
+        self._send(self.due())
+
+    def serve(self, stop: threading.Event | None = None, tick: float = 0.01) -> None:
+        """Serve the line until ``stop`` (or ``self.stop()``)."""
+        stop = stop or self._stop
+        while not stop.is_set() and not self._stop.is_set():
+            try:
+                self.step(tick)
+            except OSError as exc:
+                log.warning("the simulated balance's line failed: %s", exc)
+                time.sleep(tick)
+
+    def start(self) -> ScaleSimulator:
+        """Serve in a background thread; ``stop()`` ends it."""
+        self._stop.clear()
+        self._thread = threading.Thread(target=self.serve, name="scale-simulator", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+            self._thread = None
+
+    def close(self) -> None:
+        self.stop()
+        if self.link is not None:
+            self.link.close()
+
+    def __enter__(self) -> ScaleSimulator:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _elapsed(seconds: float) -> str:
+    s = int(seconds)
+    return f"{s // 3600:02d}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def pty_simulator(
+    settings: SimulatorSettings | None = None, *, clock: Callable[[], float] = time.monotonic
+) -> tuple[ScaleSimulator, str]:
+    """A simulator on a fresh pty pair, and the slave path the bridge should open."""
+    from app.devices.serial_port import open_pty_pair
+
+    master, slave, path = open_pty_pair()
+    return ScaleSimulator(PtyLink(master, slave), settings, clock=clock), path
+
+
+# Command line ----------------------------------------------------------------------------
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
+    return value
+
+
+def _auto_print(text: str) -> AutoPrintMode:
+    if text in ("off", "stable", "continuous"):
+        return text
+    if text.isdigit() and 1 <= int(text) <= MAX_INTERVAL:
+        return int(text)
+    raise argparse.ArgumentTypeError(
+        f"{text!r}: use off, stable, continuous or an interval of 1-{MAX_INTERVAL} seconds"
+    )
+
+
+def _host_port(text: str) -> tuple[str, int]:
+    host, _, port = text.rpartition(":")
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not HOST:PORT")
+    return host or "127.0.0.1", int(port)
+
+
+def add_serial_arguments(parser: argparse.ArgumentParser) -> None:
+    """--baud, --bytesize, --parity, --stopbits, defaulting to the balance's 2400 7N1."""
+    defaults = SerialSettings()
+    parser.add_argument(
+        "--baud", type=int, default=defaults.baudrate, help="baud rate (default 2400)"
+    )
+    parser.add_argument(
+        "--bytesize", type=int, choices=(5, 6, 7, 8), default=defaults.bytesize, help="data bits"
+    )
+    parser.add_argument("--parity", choices=PARITIES, default=defaults.parity, help="parity")
+    parser.add_argument(
+        "--stopbits", type=float, choices=(1, 1.5, 2), default=defaults.stopbits, help="stop bits"
+    )
+
+
+def serial_settings(args: argparse.Namespace) -> SerialSettings:
+    stopbits = int(args.stopbits) if args.stopbits in (1, 2) else args.stopbits
+    return SerialSettings(
+        baudrate=args.baud, bytesize=args.bytesize, parity=args.parity, stopbits=stopbits
+    )
+
+
+def add_simulator_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``attune scale simulate``."""
+    parser.description = (
+        "A simulated OHAUS Scout Pro balance on a serial line. Without --port or --listen it "
+        "makes a pty pair and prints the path for the bridge's --serial. Type 'drop [N]', "
+        "'remove [N]', 'tare', 'put GRAMS' or 'quit' on its standard input."
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--port", metavar="PTY_OR_URL", help="serial device, pty or pyserial URL to talk on"
+    )
+    where.add_argument(
+        "--listen",
+        type=_host_port,
+        metavar="HOST:PORT",
+        help="serve on a TCP port; the bridge uses --serial socket://HOST:PORT",
+    )
+    add_serial_arguments(parser)
+    d = SimulatorSettings()
+    parser.add_argument(
+        "--pencil-grams", type=_positive, default=d.pencil_grams, help="grams per pencil (6.2)"
+    )
+    parser.add_argument(
+        "--noise-sd", type=_non_negative, default=d.noise_sd, help="weight noise sd, g (0.02)"
+    )
+    parser.add_argument(
+        "--settle-seconds",
+        type=_non_negative,
+        default=d.settle_seconds,
+        help="readings are unstable this long after a change (1.5)",
+    )
+    parser.add_argument(
+        "--auto-print",
+        type=_auto_print,
+        default=d.auto_print,
+        help="off, stable, continuous or N seconds (default off: prints on P)",
+    )
+    parser.add_argument("--stable-only", action="store_true", help="print stable readings only")
+    parser.add_argument("--unit", choices=UNITS, default=d.unit, help="unit (default g)")
+    parser.add_argument("--seed", type=int, default=None, help="noise seed")
+    parser.add_argument(
+        "--drop-every", type=_positive, default=None, help="drop a pencil every S seconds"
+    )
+    parser.add_argument("--duration", type=_positive, default=None, help="stop after S seconds")
+
+
+def _console(simulator: ScaleSimulator, stop: threading.Event, say: Callable[[str], None]) -> None:
+    try:
+        for raw in sys.stdin:
+            words = raw.split()
+            if not words:
+                continue
+            verb, count = words[0].lower(), words[1] if len(words) > 1 else "1"
+            try:
+                if verb in ("d", "drop"):
+                    simulator.drop(int(count))
+                elif verb in ("r", "remove"):
+                    simulator.remove(int(count))
+                elif verb in ("t", "tare"):
+                    simulator.tare()
+                elif verb in ("p", "put"):
+                    simulator.put(float(count))
+                elif verb in ("q", "quit", "exit"):
+                    stop.set()
+                    return
+                else:
+                    say("commands: drop [N], remove [N], tare, put GRAMS, quit")
+                    continue
+            except ValueError:
+                say(f"not a number: {count!r}")
+                continue
+            say(f"bin: {simulator.net_grams:.2f} g net")
+    except (OSError, ValueError):
+        return  # no usable standard input (a service, or under a test runner)
+
+
+def simulator_main(
+    args: argparse.Namespace,
+    *,
+    stop: threading.Event | None = None,
+    say: Callable[[str], None] = lambda text: print(text, flush=True),
+) -> int:
+    """Run ``attune scale simulate``; returns the exit code."""
+    try:
+        settings = SimulatorSettings(
+            pencil_grams=args.pencil_grams,
+            noise_sd=args.noise_sd,
+            settle_seconds=args.settle_seconds,
+            auto_print=args.auto_print,
+            stable_only=args.stable_only,
+            unit=args.unit,
+            seed=args.seed,
+        )
+        line_settings = serial_settings(args)
+    except ValueError as exc:
+        say(f"attune scale simulate: error: {exc}")
+        return 2
+    stop = stop or threading.Event()
+    link: Link
+    try:
+        if args.listen:
+            tcp = TcpListenLink(*args.listen)
+            link, where = tcp, f"listening on {tcp.url}"
+            hint = tcp.url
+        elif args.port:
+            from app.devices.serial_port import open_port
+
+            link = SerialLink(open_port(args.port, replace(line_settings, timeout=0.02)))
+            where = hint = args.port
+        else:
+            from app.devices.serial_port import open_pty_pair
+
+            master, slave, path = open_pty_pair()
+            link, where, hint = PtyLink(master, slave), f"on pty {path}", path
+    except (OSError, ValueError) as exc:
+        say(f"attune scale simulate: error: cannot open the line: {exc}")
+        return 1
+    simulator = ScaleSimulator(link, settings)
+    say(f"Simulated Scout Pro {where}")
+    say(f"  bridge: attune scale bridge --serial {hint} --server URL --session ID --token TOKEN")
+    threading.Thread(target=_console, args=(simulator, stop, say), daemon=True).start()
+    started = time.monotonic()
+    next_drop = started + (args.drop_every or 0)
+    try:
+        simulator.start()
+        while not stop.wait(0.05):
+            now = time.monotonic()
+            if args.duration and now - started >= args.duration:
+                break
+            if args.drop_every and now >= next_drop:
+                next_drop += args.drop_every
+                simulator.drop()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        simulator.close()
+    return 0
+
+
+def run_simulator(argv: list[str] | None = None) -> int:
+    """``attune scale simulate`` as a program of its own."""
+    parser = argparse.ArgumentParser(prog="attune scale simulate")
+    add_simulator_arguments(parser)
+    return simulator_main(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(run_simulator())
