@@ -35,7 +35,12 @@ def install_error_handlers(app: FastAPI) -> None:
         return JSONResponse({"detail": str(exc)}, status_code=_status_of(exc), headers=headers)
 
     async def validation(_request: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [{"field": _location(tuple(e["loc"])), "message": e["msg"]} for e in exc.errors()]
+        errors = [
+            {"field": "body", "message": "the body is not valid JSON"}
+            if e["type"] == "json_invalid"
+            else {"field": _location(tuple(e["loc"])), "message": e["msg"]}
+            for e in exc.errors()
+        ]
         summary = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
         return JSONResponse({"detail": summary, "errors": errors}, status_code=422)
 

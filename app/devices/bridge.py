@@ -30,6 +30,7 @@ import logging
 import os
 import signal
 import sys
+import termios
 import threading
 import time
 from collections import deque
@@ -69,6 +70,11 @@ EXIT_USAGE = 2
 EXIT_REFUSED = 3
 MAX_LINE_BYTES = 256
 DEFAULT_PENCIL_GRAMS = 6.2
+PORT_ERRORS = (serial.SerialException, OSError, ValueError, termios.error)
+
+
+def _seconds(value: float) -> str:
+    return f"{value:.1f} s" if value < 10 else f"{value:.0f} s"
 
 
 @dataclass(frozen=True)
@@ -200,7 +206,7 @@ class ScaleBridge:
             log.info("resending %d event(s) from the spool first", pending)
         try:
             port = self.open_port()
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except PORT_ERRORS as exc:
             log.error("cannot open the balance's serial port: %s", exc)
             return EXIT_SERIAL
         sender = threading.Thread(target=self._deliver, name="scale-bridge-sender", daemon=True)
@@ -231,7 +237,7 @@ class ScaleBridge:
                     last_poll = now
                     port.write(poll)
                 data = port.read(port.in_waiting or 1)
-            except (serial.SerialException, OSError) as exc:
+            except PORT_ERRORS as exc:
                 port = self._reopen(port, exc)
                 if port is None:
                     return
@@ -248,7 +254,7 @@ class ScaleBridge:
                 if len(buffer) > MAX_LINE_BYTES:
                     self._malformed(buffer[:40], "no line end in 256 bytes", self.clock())
                     buffer, skip = b"", True
-            if now - last_health >= 0.25:
+            if now - last_health >= 0.05:
                 last_health = now
                 self._watch(now)
 
@@ -261,7 +267,7 @@ class ScaleBridge:
         while not self._stop.wait(self.settings.reopen_seconds):
             try:
                 port = self.open_port()
-            except (serial.SerialException, OSError, ValueError) as exc:
+            except PORT_ERRORS as exc:
                 self._warnings.warn("reopen", self.clock(), "cannot reopen the port: %s", exc)
                 continue
             with self._lock:
@@ -314,7 +320,6 @@ class ScaleBridge:
         log.info("calibrated: %.3f g per pencil (%.2f g / %d)", grams, settled, pencils)
 
     def _decided(self, decision: Decision) -> None:
-        self.decisions.append(decision)
         text = decision.describe(self.counter.pencil_grams)
         if decision.kind == "counted":
             event = self.spool.add(
@@ -323,16 +328,17 @@ class ScaleBridge:
             self.exercises_counted += decision.pencils
             log.info("%s (event %s)", text, event["id"])
             self._wake.set()
-            return
-        if decision.kind in ("unit_ignored", "too_many", "off_pan"):
-            log.warning(text)
-        elif decision.kind == "noise":
-            log.debug(text)
         else:
-            log.info(text)
-        after = decision.baseline_after
-        if after is not None and after != decision.baseline_before:
-            self.spool.note(baseline_grams=after)
+            if decision.kind in ("unit_ignored", "too_many", "off_pan"):
+                log.warning(text)
+            elif decision.kind == "noise":
+                log.debug(text)
+            else:
+                log.info(text)
+            after = decision.baseline_after
+            if after is not None and after != decision.baseline_before:
+                self.spool.note(baseline_grams=after)
+        self.decisions.append(decision)
 
     # The server --------------------------------------------------------------------------
 
@@ -435,14 +441,14 @@ class ScaleBridge:
         if scale.port_error:
             problems["port"] = f"serial port failed: {scale.port_error}"
         if now - heard > s.silent_seconds:
-            problems["silent"] = f"scale silent for {now - heard:.0f} s"
+            problems["silent"] = f"scale silent for {_seconds(now - heard)}"
         if reading is not None and not reading.stable and now - stable > s.unstable_seconds:
-            problems["unstable"] = f"scale unstable for {now - stable:.0f} s"
+            problems["unstable"] = f"scale unstable for {_seconds(now - stable)}"
         if reading is not None and reading.grams is None:
             problems["unit"] = f"scale in {reading.unit}: set it to grams (0M)"
         if server.reachable is False and server.unreachable_since is not None:
             down = now - server.unreachable_since
-            problems["server"] = f"server unreachable for {down:.0f} s: {server.last_error}"
+            problems["server"] = f"server unreachable for {_seconds(down)}: {server.last_error}"
         return problems
 
     def health(self) -> dict[str, Any]:
@@ -569,7 +575,8 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--token",
         default=os.environ.get("ATTUNE_SCALE_TOKEN"),
-        help="the session's scale token (default: $ATTUNE_SCALE_TOKEN)",
+        help="the session's scale token (default: $ATTUNE_SCALE_TOKEN; one that starts with "
+        "'-' is given as --token=TOKEN)",
     )
     weight = parser.add_mutually_exclusive_group()
     weight.add_argument(

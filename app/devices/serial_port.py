@@ -2,27 +2,48 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import termios
 import tty
 
 import serial
 
 from app.devices.scout_pro import SerialSettings
 
+PTY_SLAVE_MAJORS = range(136, 144)  # Linux Unix98 pty slaves, /dev/pts/N
+
+
+def is_pty(target: str) -> bool:
+    """Whether ``target`` is a pty slave: it has no baud rate, data bits or parity of its own."""
+    try:
+        return os.major(os.stat(target).st_rdev) in PTY_SLAVE_MAJORS
+    except (OSError, ValueError):
+        return False
+
 
 def open_port(target: str, settings: SerialSettings | None = None) -> serial.SerialBase:
     """A pyserial port for a device path (``/dev/ttyUSB0``, a pty) or URL (``socket://h:p``)."""
     settings = settings or SerialSettings()
-    port = serial.serial_for_url(
-        target,
-        baudrate=settings.baudrate,
-        bytesize=settings.bytesize,
-        parity=settings.parity,
-        stopbits=settings.stopbits,
-        timeout=settings.timeout,
-        write_timeout=max(settings.timeout, 1.0),
-    )
-    return port
+
+    def attempt(s: SerialSettings) -> serial.SerialBase:
+        return serial.serial_for_url(
+            target,
+            baudrate=s.baudrate,
+            bytesize=s.bytesize,
+            parity=s.parity,
+            stopbits=s.stopbits,
+            timeout=s.timeout,
+            write_timeout=max(s.timeout, 1.0),
+        )
+
+    try:
+        return attempt(settings)
+    except termios.error:
+        # Some kernels refuse 7 data bits or parity on a pty, which carries bytes as they are.
+        if not is_pty(target):
+            raise
+        return attempt(dataclasses.replace(settings, bytesize=8, parity="N", stopbits=1))
 
 
 def open_pty_pair() -> tuple[int, int, str]:

@@ -125,6 +125,10 @@ class Thompson(Learner):
         return sharpened / sharpened.sum()
 
     def _choose(self) -> Behaviour:
+        if not self.rewards:
+            # Nothing known yet: begin where the protocol says is acceptable for everyone
+            # (Tapus 2008, Table I), not at a random corner of the space.
+            return self.current
         flat = self._sampling_distribution()
         drawn = np.unravel_index(int(self.rng.choice(flat.size, p=flat)), self.shape)
         behaviour = []
