@@ -8,6 +8,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from sqlalchemy.engine import make_url
 
@@ -25,6 +26,8 @@ from app.bench.adaptation import (
     simulate,
 )
 from app.db import make_engine, make_sessionmaker
+from app.devices.bridge import add_bridge_arguments, bridge_main
+from app.devices.scale_simulator import add_simulator_arguments, simulator_main
 from app.errors import DomainError
 from app.migrate import DatabaseNotMigrated, check_migrated, head_revision, upgrade
 from app.settings import Settings
@@ -242,6 +245,139 @@ def cmd_user_create(args: argparse.Namespace) -> int:
     return 0
 
 
+def _system_user() -> str | None:
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):  # no name for this account (e.g. a container's bare uid)
+        return None
+
+
+def _import_clinician(db, username: str | None):
+    """The clinician named, or the only admin when none is."""
+    from sqlalchemy import select
+
+    from app.accounts.models import Clinician
+
+    if username is not None:
+        clinician = db.scalar(select(Clinician).where(Clinician.username == username))
+        if clinician is None:
+            raise CommandError(f"there is no clinician {username!r} on this server")
+        return clinician
+    admins = list(db.scalars(select(Clinician).where(Clinician.role == "admin")))
+    if len(admins) != 1:
+        found = "no admin" if not admins else f"{len(admins)} admins"
+        raise CommandError(
+            f"this server has {found}; name the clinician the session is for with "
+            "--clinician USERNAME"
+        )
+    return admins[0]
+
+
+def cmd_session_import(args: argparse.Namespace) -> int:
+    from app.db import utcnow
+    from app.reports.importer import import_session, read_document
+    from app.reports.service import record_export
+
+    try:
+        raw = Path(args.file).read_bytes()
+    except OSError as exc:
+        raise CommandError(f"cannot read {args.file}: {exc.strerror}") from None
+    settings = Settings()
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        check_migrated(engine)
+        document = read_document(raw)
+        with make_sessionmaker(engine)() as db, db.begin():
+            clinician = _import_clinician(db, args.clinician)
+            now = utcnow()
+            imported = import_session(db, document=document, clinician=clinician, now=now)
+            record_export(
+                db,
+                kind="session import",
+                format="json",
+                clinician=clinician,
+                via="cli",
+                now=now,
+                system_user=_system_user(),
+                session_ids=(imported.session.id,),
+                patient_ids=(imported.patient.id,),
+                details={
+                    "source_session_id": imported.source_session_id,
+                    "exported_at": document.get("exported_at"),
+                    "attune_version": document.get("attune_version"),
+                },
+            )
+    except (DatabaseNotMigrated, DomainError) as exc:
+        raise CommandError(str(exc)) from None
+    finally:
+        engine.dispose()
+    session = imported.session
+    print(
+        f"imported session {imported.source_session_id} as session {session.id} "
+        f"({session.status}, {imported.entries} log entries, replay consistent) for "
+        f"{'new' if imported.new_patient else 'existing'} patient {imported.patient.code}, "
+        f"clinician {clinician.username}"
+    )
+    return 0
+
+
+def _patient_ids(values: list[str] | None) -> list[int] | None:
+    if not values:
+        return None
+    ids = []
+    for value in values:
+        for part in value.split(","):
+            if part.strip():
+                ids.append(_positive_int(part.strip()))
+    return ids
+
+
+def cmd_export_study(args: argparse.Namespace) -> int:
+    from app.db import utcnow
+    from app.reports.service import record_export, study_export
+
+    try:
+        patient_ids = _patient_ids(args.patient_ids)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(f"--patient-ids: {exc}") from None
+    out = Path(args.out)
+    settings = Settings()
+    engine = make_engine(settings.resolved_database_url)
+    path = None
+    try:
+        check_migrated(engine)
+        with make_sessionmaker(engine)() as db, db.begin():
+            now = utcnow()
+            export = study_export(db, clinician=None, patient_ids=patient_ids, now=now)
+            record_export(
+                db,
+                kind="study export",
+                format="csv",
+                export=export,
+                clinician=None,
+                via="cli",
+                now=now,
+                system_user=_system_user(),
+            )
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+                path = out / export.filename
+                path.write_bytes(export.body)
+            except OSError as exc:
+                raise CommandError(f"cannot write to {out}: {exc.strerror}") from None
+    except (DatabaseNotMigrated, DomainError) as exc:
+        raise CommandError(str(exc)) from None
+    except BaseException:
+        # Not recorded, so not exported: the file goes too.
+        if path is not None:
+            path.unlink(missing_ok=True)
+        raise
+    finally:
+        engine.dispose()
+    print(f"wrote {path}: {len(export.session_ids)} sessions of {len(export.patient_ids)} patients")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="attune", description="Socially assistive robot therapy that adapts to each patient."
@@ -326,6 +462,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     serve.set_defaults(run=cmd_serve)
 
+    scale = commands.add_parser("scale", help="the weighing scale: a simulator and the bridge")
+    scales = scale.add_subparsers(dest="scale", metavar="ACTION", required=True)
+    simulator = scales.add_parser(
+        "simulate",
+        help="behave like an OHAUS Scout Pro on a serial port (a pty or a pyserial URL)",
+    )
+    add_simulator_arguments(simulator)
+    simulator.set_defaults(run=simulator_main)
+    bridge = scales.add_parser(
+        "bridge",
+        help="read a balance on a serial port and post its exercises to a session",
+    )
+    add_bridge_arguments(bridge)
+    bridge.set_defaults(run=bridge_main)
+
     user = commands.add_parser("user", help="clinicians' accounts")
     users = user.add_subparsers(dest="user", metavar="ACTION", required=True)
     create = users.add_parser(
@@ -334,6 +485,42 @@ def build_parser() -> argparse.ArgumentParser:
     create.add_argument("username")
     create.add_argument("--admin", action="store_true", help="may see every clinician's data")
     create.set_defaults(run=cmd_user_create)
+
+    session = commands.add_parser("session", help="sessions")
+    sessions = session.add_subparsers(dest="session", metavar="ACTION", required=True)
+    imports = sessions.add_parser(
+        "import",
+        help="recreate a session from its JSON export (all or nothing)",
+        description="Reads a session export (GET /api/sessions/{id}/report?format=json), "
+        "checks that its log replays to the state it includes, and stores it under new ids: "
+        "the patient (found by code, or made), the intake, the session and its log. Its new "
+        "device tokens are not shown: an imported session takes no device.",
+    )
+    imports.add_argument("file", metavar="FILE", help="the session's JSON export")
+    imports.add_argument(
+        "--clinician",
+        metavar="USERNAME",
+        help="the clinician it is for (default: the server's only admin)",
+    )
+    imports.set_defaults(run=cmd_session_import)
+
+    export = commands.add_parser("export", help="exports")
+    exports = export.add_subparsers(dest="export", metavar="WHAT", required=True)
+    study = exports.add_parser(
+        "study",
+        help="every session of some patients as tidy CSVs with a data dictionary (one zip)",
+        description="Writes DIR/attune-study-<time>.zip with sessions.csv, windows.csv, "
+        "events.csv and data_dictionary.csv; notes and other free text are left out. The "
+        "export is recorded.",
+    )
+    study.add_argument("--out", required=True, metavar="DIR", help="folder to write the zip to")
+    study.add_argument(
+        "--patient-ids",
+        nargs="+",
+        metavar="ID",
+        help="patient ids (space or comma separated); default every patient",
+    )
+    study.set_defaults(run=cmd_export_study)
     return parser
 
 

@@ -17,8 +17,8 @@ its spool holds. 409/422 for an event: logged, the event is dropped from the spo
 
 Health (``ScaleBridge.health()``, and logged when a problem starts or ends): the scale silent,
 readings unstable for too long, the server unreachable, events waiting in the spool, the last
-reading. ``on_health`` is the hook to send it on; ``ExercisePoster.post_health`` is ready for
-a server endpoint that does not exist yet.
+reading. It goes to the ``on_health`` hook (the command line's posts it to the server's
+``/scale-health`` for the dashboard) when a problem starts or ends and every minute.
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ class BridgeSettings:
     reopen_seconds: float = 2.0
     silent_seconds: float = 5.0
     unstable_seconds: float = 30.0
-    health_every_seconds: float = 10.0
+    health_every_seconds: float = 60.0
 
 
 @dataclass
@@ -101,6 +101,7 @@ class _Scale:
     last_reading: Reading | None = None
     last_reading_at: float | None = None
     last_stable_at: float | None = None
+    last_stable_grams: float | None = None
     malformed_lines: int = 0
     last_malformed: str | None = None
     port_error: str | None = None
@@ -108,6 +109,8 @@ class _Scale:
 
 @dataclass
 class _Server:
+    """What the bridge knows of the server, for health()."""
+
     reachable: bool | None = None
     unreachable_since: float | None = None
     last_error: str | None = None
@@ -162,6 +165,7 @@ class ScaleBridge:
         self.fatal: Fatal | None = None
         self._stop = threading.Event()
         self._wake = threading.Event()
+        self._health_due = threading.Event()
         self._calibrating: int | None = None
         self.calibrated = threading.Event()
         self._scale = _Scale(started_at=clock())
@@ -178,8 +182,8 @@ class ScaleBridge:
         self._stop.set()
 
     def calibrate(self, pencils: int) -> None:
-        """The next settled weight over ``pencils`` g is that many pencils in a tared bin:
-        the pencil weight becomes it ÷ ``pencils`` (and nothing is counted for them)."""
+        """Learn the pencil weight: the next settled weight of ``pencils`` in the tared bin ÷ n."""
+        # Those pencils are not exercises: their weight becomes the baseline.
         if pencils < 1:
             raise ValueError("calibrate with at least one pencil")
         self.calibrated.clear()
@@ -221,6 +225,11 @@ class ScaleBridge:
                 port.close()
         if self.fatal is not None:
             return EXIT_REFUSED
+        if self.on_health is not None and self._server.reachable:
+            # Else the dashboard would keep showing the last report as if all were well.
+            final = self.health()
+            final["status"], final["problems"] = "warning", ["scale bridge stopped"]
+            self._send_health(final)
         return EXIT_OK
 
     # The balance -------------------------------------------------------------------------
@@ -295,6 +304,8 @@ class ScaleBridge:
             self._scale.last_reading, self._scale.last_reading_at = reading, now
             if reading.stable:
                 self._scale.last_stable_at = now
+                if reading.grams is not None:
+                    self._scale.last_stable_grams = round(reading.grams, 2)
         if self._calibrating is not None:
             self._calibrate_on(reading, now)
             return
@@ -346,6 +357,8 @@ class ScaleBridge:
         backoff = self.settings.retry_seconds
         while not self._stop.is_set():
             self._wake.clear()
+            if self._health_due.is_set():
+                self._report_health()
             batch = self.spool.pending(self.settings.batch_size)
             if not batch:
                 self._wake.wait(0.5)
@@ -366,7 +379,8 @@ class ScaleBridge:
             self.spool.settle(outcome.results)
             for key, status, reason in outcome.results:
                 if status == "accepted":
-                    self._server.events_sent += 1
+                    with self._lock:
+                        self._server.events_sent += 1
                 elif status == "duplicate":
                     log.info("event %s: the server had it already (duplicate)", key)
                 else:
@@ -388,7 +402,8 @@ class ScaleBridge:
                 outcome.reason,
             )
             self.spool.settle([(key, "dropped", f"HTTP {outcome.status}: {outcome.reason}")])
-            self._server.events_dropped += 1
+            with self._lock:
+                self._server.events_dropped += 1
             return True
         self.fatal = outcome
         hint = {
@@ -471,8 +486,10 @@ class ScaleBridge:
                     "legend": reading.legend,
                     "age_seconds": round(now - (scale.last_reading_at or now), 3),
                 }
+            worst = "error" if problems.keys() & {"port", "silent", "unit"} else "warning"
             return {
                 "ok": not problems,
+                "status": worst if problems else "ok",
                 "problems": list(problems.values()),
                 "bridge_id": self.spool.bridge_id,
                 "session_id": self.poster.session_id,
@@ -481,6 +498,10 @@ class ScaleBridge:
                     "silent_seconds": round(now - heard, 3),
                     "unstable_seconds": round(unstable, 3),
                     "last_reading": last,
+                    "last_stable_grams": scale.last_stable_grams,
+                    "seconds_since_reading": None
+                    if scale.last_reading_at is None
+                    else round(now - scale.last_reading_at, 3),
                     "malformed_lines": scale.malformed_lines,
                     "last_malformed": scale.last_malformed,
                 },
@@ -503,7 +524,7 @@ class ScaleBridge:
             }
 
     def _watch(self, now: float) -> None:
-        """Log each problem when it starts and when it ends; call the health hook."""
+        """Log each problem when it starts and when it ends; have the health sent then too."""
         with self._lock:
             problems = self._problems_now(now)
         for kind, problem in problems.items():
@@ -512,15 +533,30 @@ class ScaleBridge:
         for kind, problem in self._problems.items():
             if kind not in problems:
                 log.info("health: resolved: %s", problem)
+        changed = problems.keys() != self._problems.keys()
         self._problems = problems
-        if self.on_health is not None and now - self._health_sent >= (
-            self.settings.health_every_seconds
-        ):
+        if changed or now - self._health_sent >= self.settings.health_every_seconds:
             self._health_sent = now
-            try:
-                self.on_health(self.health())
-            except Exception as exc:  # a dashboard hook must never stop the counting
-                log.warning("the health hook failed: %s", exc)
+            self._health_due.set()
+            self._wake.set()
+
+    def _report_health(self) -> None:
+        """Call the health hook (from the sender thread: a slow server never stalls reading)."""
+        self._health_due.clear()
+        if self.on_health is None:
+            return
+        self._send_health(self.health())
+
+    def _send_health(self, health: dict[str, Any]) -> None:
+        assert self.on_health is not None
+        try:
+            taken = self.on_health(health)
+        except Exception as exc:  # a dashboard hook must never stop the counting
+            log.warning("the health hook failed: %s", exc)
+            return
+        if taken is False:
+            why = getattr(self.poster, "health_error", None)
+            self._warnings.warn("health", self.clock(), "health report not taken: %s", why)
 
     def close(self) -> None:
         """Close the spool (rewritten with what is pending) and the server connection."""
@@ -557,7 +593,7 @@ def _server_url(text: str) -> str:
 
 def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``attune scale bridge``."""
-    parser.description = (
+    parser.description = parser.description or (
         "Read an OHAUS Scout Pro balance on RS232 and post each pencil dropped into the bin "
         "as an exercise of a session. Events wait in a spool file while the server cannot be "
         "reached. Exit codes: 0 stopped, 1 serial port failed, 2 bad arguments, 3 the server "
@@ -663,9 +699,10 @@ def open_bridge(args: argparse.Namespace) -> ScaleBridge:
         ),
         baseline=spool.baseline_grams,
     )
+    poster = ExercisePoster(args.server, args.session, args.token)
     bridge = ScaleBridge(
         open_port=lambda: open_port(args.serial, line),
-        poster=ExercisePoster(args.server, args.session, args.token),
+        poster=poster,
         spool=spool,
         counter=counter,
         settings=BridgeSettings(
@@ -675,6 +712,7 @@ def open_bridge(args: argparse.Namespace) -> ScaleBridge:
             silent_seconds=args.silent_after,
             unstable_seconds=args.unstable_after,
         ),
+        on_health=poster.post_health,
     )
     if args.calibrate:
         bridge.calibrate(args.calibrate)

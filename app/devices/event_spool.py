@@ -190,8 +190,7 @@ class EventSpool:
             return len(self._pending)
 
     def settle(self, outcomes: Iterable[tuple[str, str, str | None]]) -> None:
-        """Mark events answered: (id, status, reason) with status accepted/duplicate/rejected/
-        dropped; they leave the spool."""
+        """Events the server answered for, as (id, status, reason), leave the spool."""
         with self._lock:
             for key, status, reason in outcomes:
                 if status not in SETTLED:

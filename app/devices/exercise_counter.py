@@ -75,6 +75,7 @@ class Decision:
 
     @property
     def counted(self) -> int:
+        """Exercises this decision counts."""
         return self.pencils if self.kind == "counted" else 0
 
     def describe(self, pencil_grams: float) -> str:
@@ -103,6 +104,8 @@ class Decision:
 
 @dataclass
 class _Run:
+    """Consecutive stable readings within the band: a weight waiting to settle."""
+
     mean: float
     first_at: float
     readings: int = 1

@@ -5,6 +5,7 @@ falls into one of four outcomes the bridge acts on: Answered (200: one result pe
 Unreachable (no connection, a timeout, 408/425/429, 5xx: try again later), Refused (409/422
 and other client errors about the events: those events can never be stored) and Fatal
 (401/403 token wrong or expired, 404 session or server path wrong: retrying cannot help).
+The bridge's health goes to ``POST /api/sessions/{id}/scale-health`` for the dashboard.
 """
 
 from __future__ import annotations
@@ -53,6 +54,18 @@ class Fatal:
 Outcome = Answered | Unreachable | Refused | Fatal
 
 
+def health_report(health: dict[str, Any]) -> dict[str, Any]:
+    """The server's ScaleHealthIn body from the bridge's health() dict."""
+    scale = health["scale"]
+    return {
+        "status": health["status"],
+        "problems": [p[:200] for p in health["problems"][:20]],
+        "spool": health["spool"]["pending"],
+        "last_reading_grams": scale["last_stable_grams"],
+        "seconds_since_reading": scale["seconds_since_reading"],
+    }
+
+
 def _detail(response: httpx.Response) -> str:
     try:
         body = response.json()
@@ -77,6 +90,7 @@ class ExercisePoster:
     ) -> None:
         self.server = server.rstrip("/")
         self.session_id = session_id
+        self.health_error: str | None = None
         self.client = httpx.Client(
             base_url=self.server,
             headers={"Authorization": f"Bearer {token}"},
@@ -123,15 +137,18 @@ class ExercisePoster:
             return False
 
     def post_health(self, health: dict[str, Any]) -> bool:
-        """Send the bridge's health for the dashboard. NOT YET SERVED: the server has no
-        ``POST /api/sessions/{id}/scale-health`` endpoint; until it does this returns False."""
+        """Send the bridge's health (ScaleBridge.health()) to the dashboard; False if not taken."""
         try:
             response = self.client.post(
-                f"/api/sessions/{self.session_id}/scale-health", json=health
+                f"/api/sessions/{self.session_id}/scale-health", json=health_report(health)
             )
-        except httpx.TransportError:
+        except httpx.TransportError as exc:
+            self.health_error = f"{type(exc).__name__}: {exc}"
             return False
-        return response.status_code in (200, 201, 204)
+        self.health_error = (
+            None if response.is_success else f"HTTP {response.status_code}: {_detail(response)}"
+        )
+        return response.is_success
 
     def close(self) -> None:
         self.client.close()

@@ -262,6 +262,7 @@ class ScaleSimulator:
             return self.gross_grams - self.tare_grams
 
     def stable(self) -> bool:
+        """Whether the pan has settled since the last change."""
         with self._lock:
             return self.clock() - self._changed_at >= self.settings.settle_seconds
 
@@ -293,7 +294,10 @@ class ScaleSimulator:
             else:
                 value = grams / GRAMS_PER_UNIT[self.unit]
             weight = weight_text(value, DECIMALS[self.unit])
-            return format_reading(Reading(weight, self.unit, stable, legend)), stable
+            try:
+                return format_reading(Reading(weight, self.unit, stable, legend)), stable
+            except ScaleProtocolError:  # more digits than the display has
+                return f"{'OL':>12}", stable
 
     def mode_line(self) -> str:
         """The simulator's answer to ``?``: unit, auto-print and stable-only settings."""
@@ -502,6 +506,7 @@ def add_serial_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def serial_settings(args: argparse.Namespace) -> SerialSettings:
+    """The line settings the --baud/--bytesize/--parity/--stopbits options give."""
     stopbits = int(args.stopbits) if args.stopbits in (1, 2) else args.stopbits
     return SerialSettings(
         baudrate=args.baud, bytesize=args.bytesize, parity=args.parity, stopbits=stopbits
@@ -510,7 +515,7 @@ def serial_settings(args: argparse.Namespace) -> SerialSettings:
 
 def add_simulator_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``attune scale simulate``."""
-    parser.description = (
+    parser.description = parser.description or (
         "A simulated OHAUS Scout Pro balance on a serial line. Without --port or --listen it "
         "makes a pty pair and prints the path for the bridge's --serial. Type 'drop [N]', "
         "'remove [N]', 'tare', 'put GRAMS' or 'quit' on its standard input."

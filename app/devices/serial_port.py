@@ -47,11 +47,9 @@ def open_port(target: str, settings: SerialSettings | None = None) -> serial.Ser
 
 
 def open_pty_pair() -> tuple[int, int, str]:
-    """(master fd, slave fd, slave path): the simulator holds the master, the bridge the slave.
-
-    The slave is put in raw mode at once: a cooked pty would echo the balance's output back as
-    if it were commands and turn CR into LF before any client has opened it.
-    """
+    """(master fd, slave fd, slave path): the simulator holds the master, the bridge the slave."""
+    # Raw at once: a cooked pty would echo the balance's output back as if it were commands
+    # and turn CR into LF before any client has opened it.
     master, slave = os.openpty()
     tty.setraw(slave)
     os.set_blocking(master, False)

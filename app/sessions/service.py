@@ -7,7 +7,7 @@ import hmac
 import json
 import secrets
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import UTC, datetime
 from typing import Any
 
 from sqlalchemy import select
@@ -280,6 +280,10 @@ def _body_hash(event: ExerciseEventIn) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
+def _clock_of(machine: SessionMachine, default: datetime) -> datetime:
+    return default if machine.clock is None else datetime.fromtimestamp(machine.clock, UTC)
+
+
 def post_exercises(
     db: Session,
     *,
@@ -318,15 +322,24 @@ def post_exercises(
         seen[event.id] = digest
         at = event.occurred_at
         if session.clock == "live":
-            drift = (at - now).total_seconds()
-            if abs(drift) > settings.live_clock_tolerance_seconds:
+            ahead = (at - now).total_seconds()
+            if ahead > settings.live_clock_tolerance_seconds:
                 raise Invalid(
-                    f"event {event.id!r}: occurred_at {at.isoformat()} is {abs(drift):.0f} s "
-                    f"{'ahead of' if drift > 0 else 'behind'} the server's clock "
-                    f"(at most {settings.live_clock_tolerance_seconds:.0f} s allowed)"
+                    f"event {event.id!r}: occurred_at {at.isoformat()} is {ahead:.0f} s ahead "
+                    f"of the server's clock (at most {settings.live_clock_tolerance_seconds:.0f}"
+                    " s allowed): check the scale computer's clock"
                 )
-            if machine.clock is not None and at.timestamp() < machine.clock:
-                at = datetime.fromtimestamp(machine.clock, now.tzinfo)  # late: counts now
+            if machine.started is not None and at.timestamp() < machine.started:
+                results[i] = {
+                    "id": event.id,
+                    "status": "rejected",
+                    "reason": "it happened before the session started",
+                }
+                seen.pop(event.id)
+                continue
+            # A live session counts in the window running now: an event from a bridge's spool
+            # after an outage is late, not lost, and one slightly ahead is not yet due.
+            at = max(min(at, now), _clock_of(machine, now))
         try:
             entries, counted = machine.exercise(
                 at, event.count, event.weight_grams, event.occurred_at.isoformat()
@@ -373,8 +386,8 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
             session = db.scalar(_query(session_id, lock=True))
             if session is None or session.status != "running":
                 continue
-            when = now or utcnow()
             machine = machine_of(session)
+            when = max(now or utcnow(), _clock_of(machine, now or utcnow()))
             entries = machine.tick(when, source="server")
             if entries:
                 _append(db, session, machine, entries, now=when)

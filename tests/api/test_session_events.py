@@ -174,26 +174,32 @@ def test_a_simulated_event_before_the_sessions_clock_is_409(running):
     assert s.exercises(s.event("e2", 40))["results"][0]["status"] == "accepted"
 
 
-def test_live_events_must_be_near_the_servers_clock_and_late_ones_count_now(
+def test_live_events_must_not_be_ahead_of_the_servers_clock_and_late_ones_count_now(
     make_patient, make_session
 ):
     s = make_session(make_patient(), clock="live")
-    s.control("start")
+    started = datetime.fromisoformat(s.control("start")["started_at"])
 
     def live(key: str, offset: float, count: int = 1) -> dict:
         when = datetime.now(UTC) + timedelta(seconds=offset)
         return {"id": key, "occurred_at": when.isoformat(), "count": count}
 
-    for offset, word in ((-3600, "behind"), (3600, "ahead of")):
-        response = post(s, [live("far", offset)])
-        assert response.status_code == 422, response.text
-        detail = response.json()["detail"]
-        assert "'far'" in detail and word in detail and "server's clock" in detail
+    response = post(s, [live("far", 3600)])
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert "'far'" in detail and "ahead of the server's clock" in detail
+    before = s.exercises(live("early", -3600))["results"][0]
+    assert before["status"] == "rejected" and "before the session started" in before["reason"]
     assert s.read()["exercise_total"] == 0
     now = s.exercises(live("e1", 0))
     assert now["results"][0]["status"] == "accepted"
-    # Sent a minute late, so before the session's clock (and its start): counted all the same.
-    late = live("e2", -60, count=2)
+    # Behind the session's clock but after its start (a bridge's spool after an outage):
+    # counted all the same, in the window running now.
+    late = {
+        "id": "e2",
+        "occurred_at": (started + timedelta(milliseconds=1)).isoformat(),
+        "count": 2,
+    }
     result = s.exercises(late)
     assert result["results"][0]["status"] == "accepted"
     assert result["exercise_total"] == 3

@@ -1,0 +1,116 @@
+"""Helpers for the device tests: a clock to move by hand, polling waits, a clinic server handle."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import httpx
+
+HOST = "127.0.0.1"
+PASSWORD = "correct-horse-battery"
+
+
+class FakeClock:
+    """A monotonic clock that moves only when told; safe to read from any thread."""
+
+    def __init__(self, start: float = 1000.0) -> None:
+        self._now = start
+        self._lock = threading.Lock()
+
+    def __call__(self) -> float:
+        with self._lock:
+            return self._now
+
+    def advance(self, seconds: float) -> None:
+        with self._lock:
+            self._now += seconds
+
+
+def wait_for(
+    predicate: Callable[[], Any], *, timeout: float = 10.0, what: str = "the condition"
+) -> Any:
+    """Poll until ``predicate()`` is truthy; fail after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.005)
+
+
+@dataclass
+class Clinic:
+    """A clinic server on a loopback port with one clinician signed in; it can be restarted."""
+
+    settings: Any
+    port: int
+    url: str
+    client: httpx.Client
+
+    def new_session(self, **body: Any) -> dict[str, Any]:
+        """A live session for a new patient, started; returns it with its device tokens."""
+        number = len(self.client.get("/api/patients").json()) + 1
+        patient = self.client.post("/api/patients", json={"code": f"P-{number:04d}"})
+        patient.raise_for_status()
+        pid = patient.json()["id"]
+        self.client.post(
+            f"/api/patients/{pid}/intake",
+            json={"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}},
+        ).raise_for_status()
+        created = self.client.post(
+            "/api/sessions",
+            json={"patient_id": pid, "protocol": "tapus-exp1", "learner": "pgrl", "clock": "live"}
+            | body,
+        )
+        created.raise_for_status()
+        session = created.json()
+        self.client.post(f"/api/sessions/{session['id']}/start").raise_for_status()
+        return session
+
+    def total(self, session_id: int) -> int:
+        response = self.client.get(f"/api/sessions/{session_id}")
+        response.raise_for_status()
+        return response.json()["exercise_total"]
+
+    def counted(self, session_id: int) -> list[dict[str, Any]]:
+        """The session's exercise_counted log entries."""
+        response = self.client.get(f"/api/sessions/{session_id}/events", params={"limit": 5000})
+        response.raise_for_status()
+        return [e for e in response.json() if e["type"] == "exercise_counted"]
+
+
+class Running:
+    """A bridge's run() in a thread: ``finish()`` stops it, ``exit_code()`` waits for it."""
+
+    started: ClassVar[
+        list[Running]
+    ] = []  # stopped after each test by the conftest, even if it failed
+
+    def __init__(self, run: Callable[[threading.Event], int]) -> None:
+        Running.started.append(self)
+        self.stop = threading.Event()
+        self.code: int | None = None
+        self.thread = threading.Thread(target=self._main, args=(run,), daemon=True)
+        self.thread.start()
+
+    def _main(self, run: Callable[[threading.Event], int]) -> None:
+        self.code = run(self.stop)
+
+    def exit_code(self, timeout: float = 10.0) -> int | None:
+        self.thread.join(timeout)
+        assert not self.thread.is_alive(), "the bridge did not stop"
+        return self.code
+
+    def finish(self, timeout: float = 10.0) -> int | None:
+        self.stop.set()
+        return self.exit_code(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return self.thread.is_alive()

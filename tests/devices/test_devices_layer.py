@@ -1,0 +1,36 @@
+"""ARCHITECTURE.md: devices may import engine types, httpx and pyserial, never the database."""
+
+import ast
+import sys
+from pathlib import Path
+
+DEVICES = Path(__file__).resolve().parents[2] / "app" / "devices"
+ALLOWED = ("httpx", "serial", "app.devices", "app.adaptation")
+
+
+def imported(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module)
+    return names
+
+
+def test_devices_never_import_the_database_or_the_web_app():
+    files = sorted(DEVICES.glob("*.py"))
+    assert len(files) >= 7
+    offenders = [
+        f"{path.name} imports {name}"
+        for path in files
+        for name in imported(path)
+        if name.split(".")[0] not in sys.stdlib_module_names
+        and not any(name == a or name.startswith(a + ".") for a in ALLOWED)
+    ]
+    assert offenders == []
+
+
+def test_the_protocol_module_is_pure():
+    names = imported(DEVICES / "scout_pro.py")
+    assert not names & {"serial", "httpx", "os", "socket", "time", "threading"}, names
