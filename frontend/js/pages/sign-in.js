@@ -1,0 +1,56 @@
+// Signing in: the server answers with an HttpOnly cookie that every later request carries.
+
+import { api, clearErrors, formError, showError } from "../api.js";
+import { field, h } from "../dom.js";
+
+export function render(view, { next, notice, onSignedIn }) {
+  const username = h("input", { name: "username", autocomplete: "username", required: true, autofocus: true });
+  const password = h("input", {
+    name: "password",
+    type: "password",
+    autocomplete: "current-password",
+    required: true,
+  });
+  const button = h("button", { type: "submit", class: "primary" }, "Sign in");
+  const form = h(
+    "form",
+    { class: "card sign-in", "aria-labelledby": "sign-in-title" },
+    h("h1", { id: "sign-in-title" }, "Attune"),
+    h("p", { class: "lead" }, "Clinician dashboard for robot-assisted rehabilitation sessions."),
+    notice ? h("p", { class: "notice", role: "status" }, notice) : null,
+    field("Username", username),
+    field("Password", password),
+    h("div", { class: "actions" }, button, formError()),
+  );
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    clearErrors(form);
+    button.disabled = true;
+    try {
+      await api("POST", "/auth/token", undefined, {
+        form: { username: username.value.trim(), password: password.value },
+      });
+      let account;
+      try {
+        account = await api("GET", "/auth/me");
+      } catch (error) {
+        if (error.status !== 401) throw error;
+        // The password was right but the browser did not keep the sign-in cookie.
+        throw new Error(
+          "The password is right, but this browser did not keep the sign-in cookie: the server " +
+            "sends it over HTTPS only. Open the dashboard with https://, or (on a trusted network " +
+            "only) start the server with ATTUNE_COOKIE_SECURE=false.",
+        );
+      }
+      await onSignedIn(account, next);
+    } catch (error) {
+      showError(form, error, { 401: password });
+      password.select();
+    } finally {
+      button.disabled = false;
+    }
+  });
+  view.append(h("div", { class: "sign-in-page" }, form));
+  username.focus();
+  return null;
+}

@@ -1,0 +1,201 @@
+// The study view: for a group of patients, time per level in each one's latest finished session,
+// with each one's stated preference marked: Tapus 2008 Fig. 6-9 from our own data.
+
+import { api } from "../api.js";
+import { loadPlotly, purge, shares, studyChart } from "../charts.js";
+import { field, fill, h, uid } from "../dom.js";
+import { protocols as loadProtocols, protocolShort } from "../store.js";
+
+export async function render(view, _params, query) {
+  loadPlotly().catch(() => {}); // start fetching the chart library while the data loads
+  const [protocols, patients, sessions] = await Promise.all([loadProtocols(), api("GET", "/patients"), api("GET", "/sessions")]);
+  const protocol = h("select", { name: "protocol" }, protocols.map((p) => h("option", { value: p.name }, `Tapus ${protocolShort(p.name)}`)));
+  protocol.value = query.get("protocol") || protocols[0].name;
+  const parameter = h("select", { name: "parameter" });
+  const group = h("fieldset", { class: "patient-group" });
+  const results = h("div", { "aria-live": "polite" });
+  const status = h("p", { class: "hint", role: "status" });
+  const timelines = new Map(); // session id -> timeline, fetched once
+
+  const latestFinished = (patientId) =>
+    sessions.find((s) => s.patient_id === patientId && s.protocol === protocol.value && s.status === "finished");
+
+  function syncParameters() {
+    const p = protocols.find((x) => x.name === protocol.value);
+    const space = p.spaces.extrovert || Object.values(p.spaces)[0];
+    const keep = parameter.value;
+    fill(parameter, space.map((param) => h("option", { value: param.name }, param.title)));
+    if (space.some((param) => param.name === keep)) parameter.value = keep;
+  }
+
+  function drawGroup() {
+    const chosen = new Set(query.getAll("patient"));
+    const remembered = new Set([...group.querySelectorAll("input:checked")].map((i) => i.value));
+    const withSessions = patients
+      .filter((p) => latestFinished(p.id))
+      .sort((a, b) => a.code.localeCompare(b.code, undefined, { numeric: true }));
+    const anyChecked = remembered.size > 0 || chosen.size > 0;
+    fill(
+      group,
+      h("legend", {}, "Participants"),
+      withSessions.length
+        ? h(
+            "div",
+            { class: "check-grid" },
+            withSessions.map((p) => {
+              const id = uid("pt");
+              const checked = anyChecked ? remembered.has(String(p.id)) || chosen.has(String(p.id)) : true;
+              return h(
+                "span",
+                { class: "check" },
+                h("input", { type: "checkbox", id, value: p.id, checked }),
+                h("label", { for: id }, `${p.code} (${p.personality || "no intake"})`),
+              );
+            }),
+          )
+        : h("p", { class: "empty" }, "No patient has a finished session with this protocol yet."),
+      withSessions.length
+        ? h(
+            "div",
+            { class: "button-row" },
+            h("button", { type: "button", onclick: () => setAll(true) }, "Select all"),
+            h("button", { type: "button", onclick: () => setAll(false) }, "Select none"),
+          )
+        : null,
+    );
+  }
+
+  function setAll(on) {
+    for (const input of group.querySelectorAll("input[type=checkbox]")) input.checked = on;
+    show();
+  }
+
+  let asked = 0;
+  async function show() {
+    const mine = ++asked;
+    const picked = [...group.querySelectorAll("input:checked")].map((i) => patients.find((p) => String(p.id) === i.value));
+    const chosen = picked
+      .map((p) => ({ patient: p, session: latestFinished(p.id) }))
+      .filter((x) => x.session)
+      .sort((a, b) => a.patient.code.localeCompare(b.patient.code, undefined, { numeric: true }));
+    if (!chosen.length) {
+      const any = group.querySelector("input[type=checkbox]");
+      fill(results, any ? h("p", { class: "empty" }, "Choose at least one participant.") : null);
+      return;
+    }
+    status.textContent = "Loading the sessions' timelines…";
+    try {
+      await Promise.all(
+        chosen
+          .filter((c) => !timelines.has(c.session.id))
+          .map(async (c) => timelines.set(c.session.id, await api("GET", `/sessions/${c.session.id}/timeline`))),
+      );
+    } catch (error) {
+      if (mine === asked) fill(results, h("p", { class: "form-error", role: "alert" }, error.message));
+      status.textContent = "";
+      return;
+    }
+    if (mine !== asked) return;
+    status.textContent = "";
+    // Extroverts and introverts have different levels (Tapus 2008 Tables II-III): one chart each.
+    const groups = new Map();
+    for (const c of chosen) {
+      const personality = c.session.personality;
+      if (!groups.has(personality)) groups.set(personality, []);
+      groups.get(personality).push(c);
+    }
+    const blocks = [];
+    const charts = [];
+    for (const [personality, members] of [...groups].sort((a, b) => a[0].localeCompare(b[0]))) {
+      const t = timelines.get(members[0].session.id);
+      const param = t.parameters.find((p) => p.name === parameter.value);
+      if (!param) continue;
+      const rows = members.map((m) => {
+        const tl = timelines.get(m.session.id);
+        const survey = tl.survey;
+        return {
+          code: m.patient.code,
+          session: m.session.id,
+          pct: shares(tl.seconds_at_level[param.name], param.labels.length),
+          preferred: survey && survey.preferred ? survey.preferred[param.name] : null,
+        };
+      });
+      const el = h("div", { class: "chart", id: `study-${personality}` });
+      charts.push([el, param, rows]);
+      const matches = rows.filter((r) => r.preferred && r.pct.indexOf(Math.max(...r.pct)) === r.preferred - 1).length;
+      const stated = rows.filter((r) => r.preferred).length;
+      blocks.push(
+        h(
+          "section",
+          { class: "card", "aria-labelledby": `${el.id}-title` },
+          h("h2", { id: `${el.id}-title` }, `${param.title}: ${personality}s (${rows.length})`),
+          h(
+            "p",
+            { class: "hint" },
+            `Bars: the share of each participant's latest finished session spent at each level. Crosses: the level the participant said they preferred. `,
+            stated ? `The robot spent the most time at the stated preference for ${matches} of ${stated}.` : "No survey recorded yet.",
+          ),
+          el,
+          h(
+            "div",
+            { class: "table-wrap" },
+            h(
+              "table",
+              {},
+              h("caption", { class: "visually-hidden" }, `${param.title} per participant`),
+              h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Participant"), param.labels.map((l) => h("th", { scope: "col", class: "num" }, l)), h("th", { scope: "col" }, "Prefers"))),
+              h(
+                "tbody",
+                {},
+                rows.map((r) =>
+                  h(
+                    "tr",
+                    {},
+                    h("th", { scope: "row" }, r.code, " ", h("a", { href: `#/sessions/${r.session}`, class: "small-link" }, `session ${r.session}`)),
+                    r.pct.map((v) => h("td", { class: "num" }, `${Math.round(v)}%`)),
+                    h("td", {}, r.preferred ? param.labels[r.preferred - 1] : "—"),
+                  ),
+                ),
+              ),
+            ),
+          ),
+        ),
+      );
+    }
+    fill(results, blocks);
+    for (const [el, param, rows] of charts) {
+      studyChart(el, param, rows).catch((error) => fill(el, h("p", { class: "form-error", role: "alert" }, error.message)));
+    }
+  }
+
+  const form = h(
+    "form",
+    { class: "card study-form", "aria-label": "Choose the study's participants", onsubmit: (e) => e.preventDefault() },
+    h("div", { class: "row" }, field("Protocol", protocol), field("Parameter", parameter)),
+    group,
+    status,
+  );
+  protocol.addEventListener("change", () => {
+    syncParameters();
+    drawGroup();
+    show();
+  });
+  parameter.addEventListener("change", show);
+  group.addEventListener("change", show);
+
+  view.append(
+    h(
+      "div",
+      { class: "page-head" },
+      h("div", {}, h("h1", {}, "Study"), h("p", { class: "muted" }, "Time per level in each participant's latest finished session, with their stated preference: Tapus 2008 Fig. 6–9 from our own data.")),
+    ),
+    form,
+    results,
+  );
+  syncParameters();
+  drawGroup();
+  await show();
+  return () => {
+    for (const el of results.querySelectorAll(".chart")) purge(el);
+  };
+}

@@ -1,0 +1,127 @@
+// The post-session survey (Tapus 2008 Sec. IV-B): stated preferred levels and Likert ratings.
+
+import { api, clearErrors, formError, showError } from "./api.js";
+import { h, uid } from "./dom.js";
+import { SURVEY_RATINGS } from "./store.js";
+
+const LIKERT = ["strongly disagree", "disagree", "somewhat disagree", "neither", "somewhat agree", "agree", "strongly agree"];
+
+/** The survey form for a finished session; ``onSaved(session)`` gets the session as updated. */
+export function surveyForm(session, parameters, onSaved) {
+  const previous = session.survey || { preferred: {}, ratings: {} };
+  const preferred = parameters.map((p) => {
+    const name = uid(`pref-${p.name}`);
+    return h(
+      "fieldset",
+      { class: "radios preferred", dataset: { parameter: p.name } },
+      h("legend", {}, `Preferred ${p.title.toLowerCase()}`),
+      h(
+        "div",
+        { class: "choices" },
+        p.labels.map((label, k) => {
+          const id = uid("pref");
+          return h(
+            "span",
+            { class: "choice" },
+            h("input", {
+              type: "radio",
+              name,
+              id,
+              value: k + 1,
+              required: true,
+              checked: previous.preferred[p.name] === k + 1,
+              dataset: { apiField: `preferred.${p.name}` },
+            }),
+            h("label", { for: id }, label),
+          );
+        }),
+      ),
+    );
+  });
+  const ratings = SURVEY_RATINGS.map((item) => {
+    const name = uid(`rate-${item}`);
+    return h(
+      "fieldset",
+      { class: "likert", dataset: { rating: item } },
+      h("legend", {}, `The robot was ${item}`),
+      h(
+        "div",
+        { class: "choices" },
+        LIKERT.map((words, k) => {
+          const id = uid("rate");
+          return h(
+            "span",
+            { class: "choice" },
+            h("input", { type: "radio", name, id, value: k + 1, checked: previous.ratings[item] === k + 1 }),
+            h("label", { for: id, title: words }, String(k + 1), h("span", { class: "visually-hidden" }, ` ${words}`)),
+          );
+        }),
+      ),
+    );
+  });
+  const submit = h("button", { type: "submit", class: "primary" }, "Save the survey");
+  const form = h(
+    "form",
+    { class: "survey-form", novalidate: true, "aria-labelledby": "survey-title" },
+    h("h2", { id: "survey-title" }, "After the session: the patient's survey"),
+    h("p", { class: "hint" }, "Ask the patient which behaviour they preferred, and how much they agree that the robot was…"),
+    h("div", { class: "preferred-grid" }, preferred),
+    h(
+      "p",
+      { class: "hint likert-key" },
+      "Ratings: 1 strongly disagree · 4 neither agree nor disagree · 7 strongly agree. Leave out any the patient does not answer.",
+    ),
+    h("div", { class: "likert-grid" }, ratings),
+    h("div", { class: "actions" }, submit, formError()),
+  );
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    clearErrors(form);
+    const body = { preferred: {}, ratings: {} };
+    const missing = [];
+    parameters.forEach((p, i) => {
+      const checked = preferred[i].querySelector("input:checked");
+      if (checked) body.preferred[p.name] = Number(checked.value);
+      else missing.push(p.title.toLowerCase());
+    });
+    if (missing.length) {
+      const box = form.querySelector(".form-error");
+      box.textContent = `Choose the preferred ${missing.join(", ")}.`;
+      box.hidden = false;
+      preferred[parameters.findIndex((p) => !body.preferred[p.name])].querySelector("input").focus();
+      return;
+    }
+    SURVEY_RATINGS.forEach((item, i) => {
+      const checked = ratings[i].querySelector("input:checked");
+      if (checked) body.ratings[item] = Number(checked.value);
+    });
+    submit.disabled = true;
+    try {
+      const updated = await api("POST", `/sessions/${session.id}/survey`, body);
+      onSaved(updated);
+    } catch (error) {
+      showError(form, error);
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
+}
+
+/** The recorded survey in words. */
+export function surveySummary(survey, parameters) {
+  const label = (p) => p.labels[(survey.preferred[p.name] || 0) - 1] || "—";
+  const rated = Object.entries(survey.ratings || {});
+  return h(
+    "div",
+    { class: "survey-summary" },
+    h(
+      "dl",
+      { class: "pairs" },
+      parameters.map((p) => [h("dt", {}, `Preferred ${p.title.toLowerCase()}`), h("dd", {}, label(p))]),
+    ),
+    rated.length
+      ? h("p", { class: "muted" }, "Ratings (1–7): ", rated.map(([k, v]) => `${k} ${v}`).join(", "))
+      : h("p", { class: "muted" }, "No ratings given."),
+  );
+}
