@@ -34,6 +34,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     from app.accounts.router import router as accounts_router
     from app.intake.router import router as intake_router
     from app.patients.router import router as patients_router
+    from app.reports.router import router as reports_router
     from app.sessions.hub import Hub
     from app.sessions.router import router as sessions_router
     from app.sessions.service import tick_live_sessions
@@ -74,7 +75,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.reader = reader(engine)
     app.state.hub = Hub()
     install_error_handlers(app)
-    for router in (accounts_router, patients_router, intake_router, sessions_router):
+    for router in (
+        accounts_router,
+        patients_router,
+        intake_router,
+        sessions_router,
+        reports_router,
+    ):
         app.include_router(router, prefix="/api")
 
     @app.get("/api/health", tags=["health"], summary="Whether the server and database answer")

@@ -4,12 +4,14 @@ from app.accounts.models import AccessToken, Clinician
 from app.db import Base
 from app.intake.models import Intake
 from app.patients.models import Patient
+from app.reports.models import ExportRecord
 from app.sessions.models import SessionEvent, TherapySession
 
 __all__ = [
     "AccessToken",
     "Base",
     "Clinician",
+    "ExportRecord",
     "Intake",
     "Patient",
     "SessionEvent",

@@ -347,7 +347,13 @@ async def stream(
             batch = await run_in_threadpool(read, last)
             for event in batch:
                 last = event["seq"]
-                yield {"id": str(last), "event": event["type"], "data": json.dumps(event)}
+                # retry: after a server restart the browser comes back within a second.
+                yield {
+                    "id": str(last),
+                    "event": event["type"],
+                    "data": json.dumps(event),
+                    "retry": 1000,
+                }
             if len(batch) < 500:
                 # Woken at once by this process's changes; polls for other workers' changes.
                 await hub.wait(session_id, timeout=1.0)

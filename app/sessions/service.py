@@ -86,7 +86,11 @@ def create_session(
         "clock": data.clock,
         "intake_id": intake.id,
         "patient_id": patient.id,
-        "settings": {**settings.model_dump(exclude={"seed", "start"}), "seed": seed},
+        "settings": {
+            **settings.model_dump(exclude={"seed", "start"}),
+            "seed": seed,
+            "start": None if settings.start is None else space.as_dict(space.check(settings.start)),
+        },
     }
     machine = machine_for(created)
     scale_token, robot_token = new_token(), new_token()

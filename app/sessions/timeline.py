@@ -2,9 +2,46 @@
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any
 
 from app.adaptation.space import OrdinalParameter, Space
+
+MARKS = (
+    "clinician_override",
+    "override_cleared",
+    "learning_frozen",
+    "learning_unfrozen",
+    "note",
+    "paused",
+    "resumed",
+    "adaptation_gated",
+    "survey",
+)
+
+
+class _SessionClock:
+    """Session time (pauses left out) of the log's entries, followed entry by entry."""
+
+    def __init__(self) -> None:
+        self.started: datetime | None = None
+        self.paused_since: datetime | None = None
+        self.paused = 0.0
+
+    def see(self, entry: Any) -> None:
+        if entry.type == "started":
+            self.started = entry.at
+        elif entry.type == "paused":
+            self.paused_since = entry.at
+        elif entry.type == "resumed" and self.paused_since is not None:
+            self.paused += (entry.at - self.paused_since).total_seconds()
+            self.paused_since = None
+
+    def active(self, at: datetime) -> float | None:
+        if self.started is None:
+            return None
+        end = self.paused_since or at
+        return max(0.0, (end - self.started).total_seconds() - self.paused)
 
 
 def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
@@ -41,21 +78,14 @@ def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
         for e in events
         if e.type == "window_closed"
     ]
-    marks = [
-        {"type": e.type, "at": e.at, "data": e.data}
-        for e in events
-        if e.type
-        in (
-            "clinician_override",
-            "override_cleared",
-            "learning_frozen",
-            "learning_unfrozen",
-            "note",
-            "paused",
-            "resumed",
-            "adaptation_gated",
-        )
-    ]
+    marks = []
+    clock = _SessionClock()
+    for e in events:
+        clock.see(e)
+        if e.type in MARKS:
+            marks.append(
+                {"type": e.type, "at": e.at, "active_seconds": clock.active(e.at), "data": e.data}
+            )
     return {
         "elapsed": elapsed,
         "parameters": [

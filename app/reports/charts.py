@@ -1,0 +1,218 @@
+"""The report's charts as PNG images, drawn by matplotlib's Agg renderer (no browser)."""
+
+from __future__ import annotations
+
+import io
+import textwrap
+import threading
+from dataclasses import dataclass
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from app.adaptation.space import OrdinalParameter
+from app.reports.content import SessionContent
+
+LINE = "#1f4e79"
+TRIAL = "#f4b183"
+CONTROL = "#a6a6a6"
+BAR = "#9dc3e6"
+SETTLED = "#1f4e79"
+CROSS = "#c00000"
+DPI = 150
+# Figures are never shared, but matplotlib's font and text caches are global: requests
+# served on several threads draw one at a time.
+_DRAWING = threading.Lock()
+
+
+@dataclass(frozen=True)
+class Chart:
+    """A PNG image with the words that say what it shows."""
+
+    png: bytes
+    width_cm: float
+    height_cm: float
+    title: str
+    caption: str
+
+
+def _png(figure: Figure) -> bytes:
+    FigureCanvasAgg(figure)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=DPI)
+    return buffer.getvalue()
+
+
+def _figure(width_cm: float, height_cm: float) -> Figure:
+    return Figure(figsize=(width_cm / 2.54, height_cm / 2.54), layout="constrained")
+
+
+def _wrap(label: str, width: int = 12) -> str:
+    return "\n".join(textwrap.wrap(label, width)) or label
+
+
+def _stated(content: SessionContent) -> dict[str, int]:
+    return dict((content.survey or {}).get("preferred") or {})
+
+
+def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
+    """Each parameter's level over session time; trial windows and clinician control marked."""
+    parameters = content.space.parameters
+    height_cm = 2.0 + 3.2 * len(parameters)
+    figure = _figure(width_cm, height_cm)
+    axes = figure.subplots(len(parameters), 1, sharex=True, squeeze=False)[:, 0]
+    end = max(content.active_seconds, 1.0) / 60.0
+    stated = _stated(content)
+    for ax, parameter in zip(axes, parameters, strict=True):
+        xs = [s["start"] / 60.0 for s in content.segments]
+        ys = [s["behaviour"][parameter.name] for s in content.segments]
+        if xs:
+            xs.append(max(content.segments[-1]["end"] / 60.0, xs[-1]))
+            ys.append(ys[-1])
+            ax.step(xs, ys, where="post", color=LINE, linewidth=2.2, zorder=3)
+        for trial in content.trials:
+            ax.axvspan(trial.start / 60, trial.end / 60, color=TRIAL, alpha=0.45, lw=0, zorder=1)
+        for control in content.controls:
+            ax.axvspan(
+                control.start / 60,
+                control.end / 60,
+                facecolor="none",
+                edgecolor=CONTROL,
+                hatch="///",
+                lw=0,
+                zorder=2,
+            )
+        for pause in content.pauses:
+            ax.axvline(pause / 60, color="black", linestyle=":", linewidth=1.2, zorder=2)
+        if parameter.name in stated:
+            ax.plot(
+                [end], [stated[parameter.name]], marker="X", markersize=10, color=CROSS, zorder=4
+            )
+            ax.set_xlim(0, end * 1.02)
+        else:
+            ax.set_xlim(0, end)
+        if isinstance(parameter, OrdinalParameter):
+            ax.set_yticks(list(parameter.levels), [_wrap(lab, 16) for lab in parameter.labels])
+            ax.set_ylim(0.5, parameter.size + 0.5)
+        else:
+            ax.set_ylim(parameter.low, parameter.high)
+            if parameter.unit:
+                ax.set_ylabel(parameter.unit)
+        ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
+        ax.tick_params(labelsize=8)
+        ax.grid(axis="y", color="#dddddd", linewidth=0.6, zorder=0)
+    axes[-1].set_xlabel("session time, minutes (pauses left out)", fontsize=9)
+    handles = [
+        Line2D([], [], color=LINE, linewidth=2.2, label="robot's level"),
+        Patch(facecolor=TRIAL, alpha=0.45, label="trial window (learner exploring)"),
+    ]
+    if content.controls:
+        handles.append(
+            Patch(facecolor="none", edgecolor=CONTROL, hatch="///", label="clinician decided")
+        )
+    if content.pauses:
+        handles.append(Line2D([], [], color="black", linestyle=":", label="paused"))
+    if stated:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=CROSS,
+                marker="X",
+                linestyle="none",
+                markersize=8,
+                label="patient's stated preference",
+            )
+        )
+    figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
+    return Chart(
+        png=_png(figure),
+        width_cm=width_cm,
+        height_cm=height_cm,
+        title="How the robot's behaviour evolved",
+        caption="Each parameter's level over session time. Shaded: windows in which the "
+        "learner tried a behaviour (trials); unshaded: it held one. "
+        + ("Hatched: a clinician decided. " if content.controls else "")
+        + ("Dotted: a pause. " if content.pauses else "")
+        + ("Red cross: the level the patient said they preferred." if stated else ""),
+    )
+
+
+def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
+    """Minutes of session time at each level of each parameter; the stated preference crossed."""
+    parameters = [p for p in content.space.parameters if isinstance(p, OrdinalParameter)]
+    height_cm = 7.0
+    figure = _figure(width_cm, height_cm)
+    # Each parameter's panel as wide as its levels need, so that labels do not collide.
+    axes = figure.subplots(
+        1,
+        max(len(parameters), 1),
+        squeeze=False,
+        width_ratios=[p.size + 1 for p in parameters] or None,
+    )[0]
+    stated = _stated(content)
+    settled = content.settled_levels() or {}
+    top = max(
+        (v / 60.0 for by in content.seconds_at_level.values() for v in by.values()), default=1.0
+    )
+    top = max(top, 0.5)
+    for ax, parameter in zip(axes, parameters, strict=False):
+        seconds = content.seconds_at_level.get(parameter.name, {})
+        levels = list(parameter.levels)
+        minutes = [seconds.get(str(level), 0.0) / 60.0 for level in levels]
+        colours = [SETTLED if settled.get(parameter.name) == lv else BAR for lv in levels]
+        ax.bar(levels, minutes, color=colours, width=0.7, zorder=2)
+        for level, value in zip(levels, minutes, strict=True):
+            ax.text(level, value + top * 0.02, f"{value:.1f}", ha="center", va="bottom", fontsize=7)
+        if parameter.name in stated:
+            level = stated[parameter.name]
+            ax.plot(
+                [level],
+                [minutes[level - 1] + top * 0.2],
+                marker="X",
+                markersize=11,
+                color=CROSS,
+                zorder=3,
+            )
+        ax.set_xticks(levels, [_wrap(lab, 10) for lab in parameter.labels], fontsize=7)
+        ax.set_ylim(0, top * 1.35)
+        ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
+        ax.tick_params(axis="y", labelsize=8)
+        ax.grid(axis="y", color="#dddddd", linewidth=0.6, zorder=0)
+    axes[0].set_ylabel("minutes", fontsize=9)
+    handles = [
+        Patch(facecolor=BAR, label="minutes at the level"),
+        Patch(facecolor=SETTLED, label="the level the robot settled on"),
+    ]
+    if stated:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=CROSS,
+                marker="X",
+                linestyle="none",
+                markersize=8,
+                label="patient's stated preference",
+            )
+        )
+    figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
+    return Chart(
+        png=_png(figure),
+        width_cm=width_cm,
+        height_cm=height_cm,
+        title="Time at each level",
+        caption="Minutes of session time the robot spent at each level (pauses left out). "
+        "Dark bar: where it settled."
+        + (" Red cross: the level the patient said they preferred." if stated else ""),
+    )
+
+
+def charts(content: SessionContent, width_cm: float = 17.0) -> list[Chart]:
+    """The report's charts; none for a session that never ran."""
+    if not content.ran or content.active_seconds <= 0:
+        return []
+    with _DRAWING:
+        return [policy_evolution(content, width_cm), time_per_level(content, width_cm)]

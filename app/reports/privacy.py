@@ -1,0 +1,32 @@
+"""What leaves the clinic in shareable exports (CSV, study export, FHIR): no free text.
+
+Patients have no names in Attune, but clinicians type free text: notes, and the reason a
+session was stopped or aborted. That text can name or describe a person, so shareable
+exports carry a placeholder instead; the PDF, HTML and JSON, which go to the patient's
+file, keep it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+WITHHELD = "(free text withheld)"
+# Reasons the server writes itself; anything else was typed by a clinician.
+STANDARD_REASONS = frozenset(
+    {"session length reached", "stopped by the clinician", "aborted by the clinician"}
+)
+
+
+def shareable(type: str, data: dict[str, Any]) -> dict[str, Any]:
+    """A log entry's data with every clinician-typed text replaced by a placeholder."""
+    if type == "note":
+        return {**data, "text": WITHHELD}
+    if type in ("stopped", "aborted") and data.get("reason") not in STANDARD_REASONS:
+        return {**data, "reason": WITHHELD}
+    return data
+
+
+def shareable_reason(reason: str | None) -> str | None:
+    if reason is None or reason in STANDARD_REASONS:
+        return reason
+    return WITHHELD

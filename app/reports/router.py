@@ -1,0 +1,140 @@
+"""Report endpoints: one session in five formats, a study's sessions as CSVs, the record."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Query, Request, Response
+from sqlalchemy.orm import Session
+
+from app.accounts.models import Clinician
+from app.api.deps import CurrentClinician, DbSession
+from app.db import utcnow
+from app.errors import Invalid
+from app.reports import service
+from app.reports.schemas import ExportRecordRead, ReportFormat
+
+router = APIRouter(tags=["reports"])
+
+FORMAT_HELP = (
+    "pdf (a report to read or print), html (the same report as one page), csv (a zip of "
+    "sessions.csv, windows.csv, events.csv and data_dictionary.csv), json (the whole "
+    "session, importable with `attune session import`), fhir (a FHIR R4B Bundle)"
+)
+
+
+@contextlib.contextmanager
+def _writer(request: Request) -> Iterator[Session]:
+    """A write transaction of its own: report requests read through the read-only engine."""
+    factory = request.app.state.sessionmaker
+    with factory() as db, db.begin():
+        yield db
+
+
+# The HTML report loads nothing: only its own inline style and data: images.
+HTML_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
+
+
+def _send(export: service.Export) -> Response:
+    disposition = "inline" if export.inline else "attachment"
+    headers = {
+        "Content-Disposition": f'{disposition}; filename="{export.filename}"',
+        "Cache-Control": "no-store",  # a patient's data: not kept in shared caches
+        "X-Content-Type-Options": "nosniff",
+    }
+    if export.media_type.startswith("text/html"):
+        headers["Content-Security-Policy"] = HTML_POLICY
+    return Response(content=export.body, media_type=export.media_type, headers=headers)
+
+
+def _record(request: Request, clinician: Clinician, kind: str, format: str, export) -> None:
+    # Committed before the file is sent: no export leaves without its record.
+    with _writer(request) as db:
+        service.record_export(
+            db,
+            kind=kind,
+            format=format,
+            export=export,
+            clinician=clinician,
+            via="api",
+            now=utcnow(),
+        )
+
+
+@router.get(
+    "/sessions/{session_id}/report",
+    summary="A session's report or export in one format",
+    description="Formats: " + FORMAT_HELP + ". The file name holds the patient's code, the "
+    "session id and its date, never a name. Every export is recorded (GET /api/exports).",
+    response_class=Response,
+    responses={
+        200: {
+            "content": {media: {} for media in service.MEDIA_TYPES.values()},
+            "description": "the file, with a Content-Disposition file name",
+        }
+    },
+)
+def session_report(
+    request: Request,
+    session_id: Annotated[int, Path(description="the session's id")],
+    clinician: CurrentClinician,
+    db: DbSession,
+    format: Annotated[ReportFormat, Query(description=FORMAT_HELP)] = "pdf",
+) -> Response:
+    export = service.session_report(
+        db, clinician=clinician, session_id=session_id, format=format, now=utcnow()
+    )
+    _record(request, clinician, "session report", format, export)
+    return _send(export)
+
+
+def _ids(text: str | None) -> list[int] | None:
+    if text is None or not text.strip():
+        return None
+    try:
+        ids = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise Invalid(
+            f"patient_ids must be patient ids separated by commas, e.g. 1,2,3; not {text!r}"
+        ) from None
+    if any(i < 1 for i in ids):
+        raise Invalid("patient ids are whole numbers from 1")
+    return ids
+
+
+@router.get(
+    "/studies/export",
+    summary="Every session of some patients as tidy CSVs with their data dictionary (zip)",
+    description="sessions.csv, windows.csv and events.csv hold a session_id and a "
+    "patient_code column; data_dictionary.csv explains every column and unit. Notes and "
+    "other free text a clinician typed are left out. A clinician exports their own patients; "
+    "an admin anyone's.",
+    response_class=Response,
+    responses={200: {"content": {"application/zip": {}}, "description": "the zip"}},
+)
+def study_export(
+    request: Request,
+    clinician: CurrentClinician,
+    db: DbSession,
+    patient_ids: Annotated[
+        str | None,
+        Query(description="patient ids separated by commas; default every patient you see"),
+    ] = None,
+) -> Response:
+    export = service.study_export(
+        db, clinician=clinician, patient_ids=_ids(patient_ids), now=utcnow()
+    )
+    _record(request, clinician, "study export", "csv", export)
+    return _send(export)
+
+
+@router.get(
+    "/exports",
+    response_model=list[ExportRecordRead],
+    summary="The record of exports and imports, newest first",
+    description="An admin sees every record; a clinician their own.",
+)
+def list_exports(clinician: CurrentClinician, db: DbSession) -> list:
+    return service.list_exports(db, clinician=clinician)

@@ -1,0 +1,271 @@
+"""Reports and exports of sessions, and the record of every export. Services never commit."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.accounts.models import Clinician
+from app.adaptation.protocols import PROTOCOLS
+from app.errors import NotFound
+from app.intake.models import Intake
+from app.patients.models import Patient
+from app.patients.service import get_patient, list_patients
+from app.reports import attune_version, csv_export, fhir
+from app.reports.content import SessionContent, content_of, iso
+from app.reports.html import render_html
+from app.reports.models import ExportRecord
+from app.reports.pdf import render_pdf
+from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.service import events_of, get_session, machine_of
+
+SCHEMA_VERSION = 1
+DOCUMENT_KIND = "attune-session-export"
+FORMATS = ("pdf", "html", "csv", "json", "fhir")
+MEDIA_TYPES = {
+    "pdf": "application/pdf",
+    "html": "text/html; charset=utf-8",
+    "csv": "application/zip",
+    "json": "application/json",
+    "fhir": "application/fhir+json",
+}
+EXTENSIONS = {"pdf": "pdf", "html": "html", "csv": "csv.zip", "json": "json", "fhir": "fhir.json"}
+# The browser shows these in its tab; the others are saved as files.
+INLINE = ("pdf", "html")
+
+
+@dataclass(frozen=True)
+class Export:
+    """A file to hand over: its bytes, type and (pseudonymous) name."""
+
+    body: bytes
+    media_type: str
+    filename: str
+    inline: bool = False
+    session_ids: tuple[int, ...] = ()
+    patient_ids: tuple[int, ...] = ()
+
+
+# --- the session as a document -------------------------------------------------------------
+
+
+def _event(event: SessionEvent) -> dict[str, Any]:
+    return {
+        "seq": event.seq,
+        "type": event.type,
+        "at": iso(event.at),
+        "recorded_at": iso(event.recorded_at),
+        "data": event.data,
+        "idempotency_key": event.idempotency_key,
+        "body_hash": event.body_hash,
+    }
+
+
+def _intake(intake: Intake) -> dict[str, Any]:
+    return {
+        "instrument": intake.instrument,
+        "version": intake.version,
+        "answers": intake.answers,
+        "scores": intake.scores,
+        "extraversion": intake.extraversion,
+        "threshold": intake.threshold,
+        "personality": intake.personality,
+        "flags": intake.flags,
+        "created_at": iso(intake.created_at),
+    }
+
+
+def session_document(db: Session, *, session: TherapySession, now: datetime) -> dict[str, Any]:
+    """The whole session as JSON (schema_version 1): what format=json gives and import takes.
+
+    ``events`` is the log, the truth; ``state`` is the stored machine and learner snapshot
+    that replaying the log must give; ``summary`` holds the facts the reports show.
+    """
+    patient = db.get(Patient, session.patient_id)
+    intake = db.get(Intake, session.intake_id)
+    assert patient is not None and intake is not None
+    events = events_of(db, session_id=session.id)
+    machine = machine_of(session)
+    live = session.clock == "live"
+    elapsed = machine.elapsed(now.timestamp() if live else None)
+    survey = next((e for e in reversed(events) if e.type == "survey"), None)
+    protocol = PROTOCOLS.get(session.protocol)
+    document: dict[str, Any] = {
+        "schema_version": SCHEMA_VERSION,
+        "kind": DOCUMENT_KIND,
+        "exported_at": iso(now),
+        "attune_version": attune_version(),
+        "patient": {"code": patient.code, "birth_year": patient.birth_year},
+        "intake": _intake(intake),
+        "session": {
+            "id": session.id,
+            "protocol": session.protocol,
+            "protocol_title": protocol.title if protocol else None,
+            "learner": session.learner,
+            "clock": session.clock,
+            "personality": session.personality,
+            "status": session.status,
+            "settings": session.settings,
+            "seed": session.seed,
+            "created_at": iso(session.created_at),
+            "updated_at": iso(session.updated_at),
+            "exercise_total": session.exercise_total,
+            "last_seq": session.last_seq,
+            "active_seconds": elapsed,
+            "session_seconds": machine.session_seconds,
+        },
+        "events": [_event(e) for e in events],
+        "state": session.state,
+        "learner_summary": machine.engine.learner.summary(),
+        "survey": None if survey is None else {**survey.data, "at": iso(survey.at)},
+    }
+    # Through JSON once, so the facts below are computed from exactly what the file holds.
+    document = json.loads(json.dumps(document))
+    document["summary"] = content_of(document).summary()
+    return document
+
+
+def session_content(db: Session, *, session: TherapySession, now: datetime) -> SessionContent:
+    return content_of(session_document(db, session=session, now=now))
+
+
+# --- reports -------------------------------------------------------------------------------
+
+
+def filename(content: SessionContent, format: str) -> str:
+    """Patient code, session id and date: pseudonymous, never a name."""
+    on = content.started_at or content.created_at
+    return (
+        f"attune-{content.patient_code}-session-{content.session_id}-{on:%Y-%m-%d}"
+        f".{EXTENSIONS[format]}"
+    )
+
+
+def render(content: SessionContent, format: str, *, exported_at: datetime) -> bytes:
+    if format == "pdf":
+        return render_pdf(content, exported_at=exported_at)
+    if format == "html":
+        return render_html(content, exported_at=exported_at).encode("utf-8")
+    if format == "csv":
+        return csv_export.session_zip(content, exported_at=exported_at)
+    if format == "json":
+        return json.dumps(content.document, indent=2).encode("utf-8")
+    if format == "fhir":
+        return json.dumps(fhir.bundle(content, exported_at=exported_at), indent=2).encode("utf-8")
+    raise ValueError(f"unknown format {format!r}; the formats are {', '.join(FORMATS)}")
+
+
+def session_report(
+    db: Session, *, clinician: Clinician, session_id: int, format: str, now: datetime
+) -> Export:
+    """One session in one format, if ``clinician`` may see it (NotFound otherwise)."""
+    session = get_session(db, clinician=clinician, session_id=session_id)
+    content = session_content(db, session=session, now=now)
+    return Export(
+        body=render(content, format, exported_at=now),
+        media_type=MEDIA_TYPES[format],
+        filename=filename(content, format),
+        inline=format in INLINE,
+        session_ids=(session.id,),
+        patient_ids=(session.patient_id,),
+    )
+
+
+# --- study export --------------------------------------------------------------------------
+
+
+def study_patients(
+    db: Session, *, clinician: Clinician | None, patient_ids: list[int] | None
+) -> list[Patient]:
+    """The patients asked for, each one ``clinician`` may see (None: the command line, all)."""
+    if patient_ids is None:
+        if clinician is not None:
+            return sorted(list_patients(db, clinician=clinician), key=lambda p: p.id)
+        return list(db.scalars(select(Patient).order_by(Patient.id)))
+    patients = []
+    for patient_id in dict.fromkeys(patient_ids):
+        if clinician is not None:
+            patients.append(get_patient(db, clinician=clinician, patient_id=patient_id))
+            continue
+        patient = db.get(Patient, patient_id)
+        if patient is None:
+            raise NotFound(f"patient {patient_id} not found")
+        patients.append(patient)
+    return patients
+
+
+def study_export(
+    db: Session,
+    *,
+    clinician: Clinician | None,
+    patient_ids: list[int] | None,
+    now: datetime,
+) -> Export:
+    """Every session of the chosen patients as tidy CSVs and their data dictionary, zipped.
+
+    Without free text: notes and a clinician's own reasons are withheld (app/reports/privacy).
+    """
+    patients = study_patients(db, clinician=clinician, patient_ids=patient_ids)
+    query = (
+        select(TherapySession)
+        .where(TherapySession.patient_id.in_([p.id for p in patients]))
+        .order_by(TherapySession.patient_id, TherapySession.id)
+    )
+    if clinician is not None and not clinician.is_admin:
+        query = query.where(TherapySession.clinician_id == clinician.id)
+    sessions = list(db.scalars(query))
+    contents = [session_content(db, session=s, now=now) for s in sessions]
+    return Export(
+        body=csv_export.study_zip(contents, exported_at=now),
+        media_type=MEDIA_TYPES["csv"],
+        filename=f"attune-study-{now:%Y-%m-%d-%H%M%S}.zip",
+        session_ids=tuple(s.id for s in sessions),
+        patient_ids=tuple(p.id for p in patients),
+    )
+
+
+# --- the record ----------------------------------------------------------------------------
+
+
+def record_export(
+    db: Session,
+    *,
+    kind: str,
+    format: str,
+    export: Export | None = None,
+    clinician: Clinician | None,
+    via: str,
+    now: datetime,
+    system_user: str | None = None,
+    session_ids: tuple[int, ...] = (),
+    patient_ids: tuple[int, ...] = (),
+    details: dict[str, Any] | None = None,
+) -> ExportRecord:
+    """Write down who took (or brought) what, and when; in the caller's transaction."""
+    record = ExportRecord(
+        created_at=now,
+        clinician_id=None if clinician is None else clinician.id,
+        via=via,
+        system_user=system_user,
+        kind=kind,
+        format=format,
+        session_ids=list(export.session_ids if export else session_ids),
+        patient_ids=list(export.patient_ids if export else patient_ids),
+        details={**({"filename": export.filename} if export else {}), **(details or {})},
+    )
+    db.add(record)
+    db.flush()
+    return record
+
+
+def list_exports(db: Session, *, clinician: Clinician, limit: int = 200) -> list[ExportRecord]:
+    """The newest export records: an admin sees everyone's, a clinician their own."""
+    query = select(ExportRecord).order_by(ExportRecord.id.desc()).limit(limit)
+    if not clinician.is_admin:
+        query = query.where(ExportRecord.clinician_id == clinician.id)
+    return list(db.scalars(query))
