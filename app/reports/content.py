@@ -12,7 +12,7 @@ from typing import Any
 
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
-from app.adaptation.space import OrdinalParameter, Parameter, Space
+from app.adaptation.space import Parameter, Space
 from app.intake.instruments import INSTRUMENTS
 from app.sessions.machine import Entry, SessionMachine
 from app.sessions.timeline import timeline
@@ -144,7 +144,6 @@ class SessionContent:
     marks: list[Mark]
     learner_summary: dict[str, Any]
     survey: dict[str, Any] | None
-    timeline: dict[str, Any]
 
     # --- derived facts -------------------------------------------------------------------
 
@@ -391,9 +390,4 @@ def content_of(document: dict[str, Any]) -> SessionContent:
         ],
         learner_summary=document["learner_summary"],
         survey=survey,
-        timeline=drawn,
     )
-
-
-def ordinal_levels(parameter: Parameter) -> list[int]:
-    return list(parameter.levels) if isinstance(parameter, OrdinalParameter) else []

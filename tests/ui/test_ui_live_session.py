@@ -158,6 +158,9 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
     assert survey["ratings"] == {"friendly": 6}
     report = page.get_by_role("link", name="Open the session report")
     assert report.get_attribute("href") == f"/api/sessions/{session_id}/report?format=html"
+    for fmt in ("pdf", "csv", "json", "fhir"):
+        link = page.locator(f"a[data-format={fmt}]")
+        assert link.get_attribute("href") == f"/api/sessions/{session_id}/report?format={fmt}"
 
     # All of it without a reload.
     assert page.evaluate("window.__notReloaded") is True

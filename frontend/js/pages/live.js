@@ -8,6 +8,14 @@ import { follow } from "../stream.js";
 import { surveyForm, surveySummary } from "../survey.js";
 import { patientsById, protocols as loadProtocols } from "../store.js";
 
+// The formats GET /api/sessions/{id}/report gives, as the clinician reads them.
+const REPORT_FORMATS = [
+  ["pdf", "PDF"],
+  ["csv", "CSV tables (zip)"],
+  ["json", "JSON (for import)"],
+  ["fhir", "FHIR bundle"],
+];
+
 const REFRESH_DELAY_MS = 200; // gather a burst of events into one re-read
 const LIVE_POLL_MS = 5000; // a live session's time moves on without events
 
@@ -388,10 +396,15 @@ export async function render(view, { id }) {
     drawnSurvey = key;
     surveySlot.hidden = !show;
     report.hidden = !(s.status === "finished" || s.status === "aborted");
+    const url = (format) => `/api/sessions/${s.id}/report?format=${format}`;
     fill(
       report,
-      h("a", { href: `/api/sessions/${s.id}/report?format=html`, target: "_blank", rel: "noopener" }, "Open the session report"),
-      h("span", { class: "hint" }, " (opens in a new tab)"),
+      h("a", { href: url("html"), target: "_blank", rel: "noopener" }, "Open the session report"),
+      h("span", { class: "hint" }, " (opens in a new tab) · download: "),
+      ...REPORT_FORMATS.flatMap(([format, label], i) => [
+        i ? " · " : "",
+        h("a", { href: url(format), download: "", "data-format": format }, label),
+      ]),
     );
     if (!show) return;
     if (!s.survey || surveyOpen) {
