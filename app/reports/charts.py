@@ -38,6 +38,13 @@ class Chart:
     caption: str
 
 
+# The legend's entry for the red cross both charts draw at the patient's stated preference.
+_STATED_HANDLE = Line2D(
+    [], [], color=CROSS, marker="X", linestyle="none", markersize=8,
+    label="patient's stated preference",
+)  # fmt: skip
+
+
 def _png(figure: Figure) -> bytes:
     FigureCanvasAgg(figure)
     buffer = io.BytesIO()
@@ -115,17 +122,7 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
     if content.pauses:
         handles.append(Line2D([], [], color="black", linestyle=":", label="paused"))
     if stated:
-        handles.append(
-            Line2D(
-                [],
-                [],
-                color=CROSS,
-                marker="X",
-                linestyle="none",
-                markersize=8,
-                label="patient's stated preference",
-            )
-        )
+        handles.append(_STATED_HANDLE)
     figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     return Chart(
         png=_png(figure),
@@ -187,17 +184,7 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
         Patch(facecolor=SETTLED, label="the level the robot settled on"),
     ]
     if stated:
-        handles.append(
-            Line2D(
-                [],
-                [],
-                color=CROSS,
-                marker="X",
-                linestyle="none",
-                markersize=8,
-                label="patient's stated preference",
-            )
-        )
+        handles.append(_STATED_HANDLE)
     figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     return Chart(
         png=_png(figure),
