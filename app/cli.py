@@ -10,6 +10,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 from sqlalchemy.engine import make_url
 
 from app.accounts.service import create_clinician
@@ -27,11 +28,13 @@ from app.bench.adaptation import (
 )
 from app.db import make_engine, make_sessionmaker
 from app.devices.bridge import add_bridge_arguments, bridge_main
+from app.devices.robot_simulator import add_robot_arguments, robot_main
 from app.devices.scale_simulator import add_simulator_arguments, simulator_main
 from app.errors import DomainError
 from app.migrate import DatabaseNotMigrated, check_migrated, head_revision, upgrade
 from app.settings import Settings
 from app.simulation.cohorts import BUILTIN, Cohort, builtin_cohort, load_cohort_file
+from app.simulation.patient import SimulatedPatient
 from app.simulation.report import format_session
 from app.simulation.session import SessionSettings
 
@@ -85,6 +88,25 @@ def _seed(text: str) -> int:
     return value
 
 
+def _server_url(text: str) -> str:
+    if not text.startswith(("http://", "https://")) or not text.split("://", 1)[1]:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an http:// or https:// URL")
+    return text.rstrip("/")
+
+
+def _max_pencils(text: str) -> int:
+    value = _positive_int(text)
+    if value > 50:
+        raise argparse.ArgumentTypeError(f"{text} is more than 50 (the server's limit per event)")
+    return value
+
+
+def _add_cohort_options(parser: argparse.ArgumentParser) -> None:
+    cohort = parser.add_mutually_exclusive_group()
+    cohort.add_argument("--cohort", choices=BUILTIN, help="built-in cohort (default tapus2008)")
+    cohort.add_argument("--cohort-file", metavar="FILE", help="cohort described in a JSON file")
+
+
 def _add_session_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--protocol", default="tapus-exp1", choices=sorted(PROTOCOLS), help="protocol to run"
@@ -108,9 +130,7 @@ def _add_session_options(parser: argparse.ArgumentParser) -> None:
         type=_positive_float,
         help="exercises per minute at or above which a fixed gate holds the behaviour",
     )
-    cohort = parser.add_mutually_exclusive_group()
-    cohort.add_argument("--cohort", choices=BUILTIN, help="built-in cohort (default tapus2008)")
-    cohort.add_argument("--cohort-file", metavar="FILE", help="cohort described in a JSON file")
+    _add_cohort_options(parser)
 
 
 def _cohort(args: argparse.Namespace) -> Cohort:
@@ -158,6 +178,121 @@ def cmd_simulate_local(args: argparse.Namespace) -> int:
     session = simulate(args.protocol, args.learner, patient, seeds, _settings(args))
     print(format_session(session))
     return 0
+
+
+def _password() -> str:
+    password = os.environ.get("ATTUNE_PASSWORD")
+    if password is not None:
+        return password
+    if not sys.stdin.isatty():
+        raise CommandError("give the clinician's password in ATTUNE_PASSWORD, or run in a terminal")
+    return getpass.getpass("password: ")
+
+
+def _patient_for(cohort: Cohort, seed: int, personality: str) -> tuple[SimulatedPatient, int]:
+    """The first patient the seed draws from the cohort with the session's personality."""
+    rng = generator(np.random.SeedSequence([seed, 0]))
+    for draw in range(1, 1001):
+        patient = cohort.sample(rng)
+        if patient.personality == personality:
+            return patient, draw
+    raise CommandError(f"cohort {cohort.name} gives no {personality} in 1000 patients")
+
+
+def _configure_device_logging(verbose: bool) -> None:
+    import logging
+
+    if not logging.getLogger().handlers:
+        logging.basicConfig(format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("attune.simulate").setLevel(logging.INFO)
+    logging.getLogger("attune.scale").setLevel(logging.INFO if verbose else logging.WARNING)
+
+
+def cmd_simulate_session(args: argparse.Namespace) -> int:
+    from app.devices.closed_loop import (
+        ClosedLoop,
+        ClosedLoopError,
+        LoopSettings,
+        format_window,
+        sign_in,
+    )
+
+    if not args.token:
+        raise CommandError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
+    if not args.username:
+        raise CommandError("give the clinician's username with --username or $ATTUNE_USERNAME")
+    cohort = _cohort(args)
+    password = _password()
+    _configure_device_logging(args.verbose)
+    try:
+        client = sign_in(args.server, args.username, password)
+    except ClosedLoopError as exc:
+        raise CommandError(str(exc)) from None
+    try:
+        response = client.get(f"/api/sessions/{args.session}")
+        if response.status_code != 200:
+            detail = response.json().get("detail") if response.content else response.reason_phrase
+            raise CommandError(f"session {args.session}: {detail}")
+        session = response.json()
+        if session["clock"] != "simulated":
+            raise CommandError(
+                f"session {args.session} follows the live clock; attune simulate session needs "
+                "a simulated-clock session (a live one takes attune scale simulate and attune "
+                "scale bridge in real time)"
+            )
+        if session["status"] in ("paused", "finished", "aborted"):
+            hint = ": resume it first" if session["status"] == "paused" else ""
+            raise CommandError(f"session {args.session} is {session['status']}{hint}")
+        cohort.check_protocol(get_protocol(session["protocol"]))
+        patient, draw = _patient_for(cohort, args.patient_seed, session["personality"])
+        pace = "as fast as it goes" if not args.speed else f"{args.speed:g}x"
+        minutes = session["session_seconds"] / 60
+        print(
+            f"Session {args.session} ({session['protocol']}, {session['personality']}, learner "
+            f"{session['learner']}, {session['clock']} clock) on {args.server} at {pace}"
+            + (
+                f": {minutes:g} min in about {minutes * 60 / args.speed:.0f} s"
+                if args.speed
+                else ""
+            )
+        )
+        print(
+            f"  simulated patient {draw} of cohort {cohort.name} with seed {args.patient_seed}: "
+            f"E={patient.extraversion:.0f}, {patient.rate:.0f} exercises/min fresh, "
+            f"pencils of {patient.pencil_grams:.2f} g",
+            flush=True,
+        )
+        loop = ClosedLoop(
+            client=client,
+            session_id=args.session,
+            scale_token=args.token,
+            robot_token=args.robot_token,
+            patient=patient,
+            rng=generator(np.random.SeedSequence([args.patient_seed, 1])),
+            settings=LoopSettings(speed=args.speed, max_pencils=args.max_pencils),
+            on_ready=lambda lp: print(
+                f"  simulated Scout Pro on {lp.serial_port}; scale bridge "
+                f"{lp.bridge.spool.bridge_id} posts its pencils",
+                flush=True,
+            ),
+            on_window=lambda record: print(format_window(record), flush=True),
+        )
+        try:
+            result = loop.run()
+        except ClosedLoopError as exc:
+            print(f"attune: error: {exc}", file=sys.stderr)
+            return 1
+    finally:
+        client.close()
+    verdict = "equal" if result.ok else "NOT EQUAL"
+    replay = {True: "; the log replays consistently", False: "; the log does NOT replay"}
+    print(
+        f"Session {args.session} {result.status}: {result.pencils} pencils in the bin, the "
+        f"server's exercise_total {result.counted}"
+        + (f" (+{result.base_total} before)" if result.base_total else "")
+        + f": {verdict}{replay.get(result.consistent, '')}. {result.wall_seconds:.1f} s."
+    )
+    return 0 if result.ok and result.consistent is not False else 1
 
 
 def cmd_bench_adaptation(args: argparse.Namespace) -> int:
@@ -388,8 +523,9 @@ def build_parser() -> argparse.ArgumentParser:
         "demo",
         help="a demo clinic server with a simulated session to watch",
         description="Makes a fresh demo database (ATTUNE_DATA_DIR/demo.db) with a demo "
-        "clinician and patients, starts the server, plays a simulated-clock session fed by a "
-        "simulated patient through the API, prints the URL and credentials, and serves on.",
+        "clinician and patients, starts the server, plays a simulated-clock session in which a "
+        "simulated patient drops pencils on a simulated scale read by the scale bridge, prints "
+        "the URL and credentials, and serves on.",
     )
     demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
     demo.add_argument("--port", type=_port_or_zero, default=8000, help="port (0: any free one)")
@@ -422,6 +558,55 @@ def build_parser() -> argparse.ArgumentParser:
         "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
     )
     local.set_defaults(run=cmd_simulate_local)
+    closed = simulations.add_parser(
+        "session",
+        help="a simulated patient on a simulated scale, read by the bridge, in a server session",
+        description="The closed loop: a simulated patient reads the robot's behaviour from "
+        "robot-command and drops pencils onto a simulated Scout Pro on a pty, which the scale "
+        "bridge reads and posts to the session, whose engine adapts the robot. The session "
+        "must follow the simulated clock; it is started if it has not started. The clinician "
+        "signs in with --username (or $ATTUNE_USERNAME) and $ATTUNE_PASSWORD (or a prompt). "
+        "Exit codes: 0 the bin and the server's count agree, 1 they do not or the run "
+        "failed, 2 bad arguments.",
+    )
+    closed.add_argument("--server", required=True, type=_server_url, help="clinic server URL")
+    closed.add_argument("--session", required=True, type=_positive_int, help="session id")
+    closed.add_argument(
+        "--patient-seed", type=_seed, default=7, help="seed of the simulated patient (default 7)"
+    )
+    _add_cohort_options(closed)
+    closed.add_argument(
+        "--speed",
+        type=_non_negative_float,
+        default=60.0,
+        help="session seconds per real second (default 60: 15 min in 15 s; 0: as fast as it goes)",
+    )
+    closed.add_argument(
+        "--token",
+        default=os.environ.get("ATTUNE_SCALE_TOKEN"),
+        metavar="SCALE_TOKEN",
+        help="the session's scale token (default: $ATTUNE_SCALE_TOKEN)",
+    )
+    closed.add_argument(
+        "--robot-token",
+        default=os.environ.get("ATTUNE_ROBOT_TOKEN"),
+        metavar="ROBOT_TOKEN",
+        help="the session's robot token, to read robot-command as the robot does (default: "
+        "$ATTUNE_ROBOT_TOKEN; without it the clinician's sign-in reads it)",
+    )
+    closed.add_argument(
+        "--username",
+        default=os.environ.get("ATTUNE_USERNAME"),
+        help="the session's clinician (default: $ATTUNE_USERNAME)",
+    )
+    closed.add_argument(
+        "--max-pencils",
+        type=_max_pencils,
+        default=10,
+        help="the bridge counts at most this many pencils at once (default 10)",
+    )
+    closed.add_argument("--verbose", "-v", action="store_true", help="log the bridge's decisions")
+    closed.set_defaults(run=cmd_simulate_session)
 
     bench = commands.add_parser("bench", help="benchmarks that print figures")
     benches = bench.add_subparsers(dest="bench", metavar="BENCHMARK", required=True)
@@ -476,6 +661,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_bridge_arguments(bridge)
     bridge.set_defaults(run=bridge_main)
+
+    robot = commands.add_parser("robot", help="the robot: a simulator that follows a session")
+    robots = robot.add_subparsers(dest="robot", metavar="ACTION", required=True)
+    robot_simulator = robots.add_parser(
+        "simulate",
+        help="follow a session's robot command and log what the robot would do",
+    )
+    add_robot_arguments(robot_simulator)
+    robot_simulator.set_defaults(run=robot_main)
 
     user = commands.add_parser("user", help="clinicians' accounts")
     users = user.add_subparsers(dest="user", metavar="ACTION", required=True)

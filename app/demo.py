@@ -1,13 +1,18 @@
-"""`attune demo`: a clinic server with a demo clinician, patients and a simulated session."""
+"""`attune demo`: a clinic server with a demo clinician, patients and a simulated session.
+
+The session runs through the whole path a clinic's would: a simulated patient drops pencils on
+a simulated scale on a pty, the scale bridge posts them, the robot command adapts.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import socket
+import sys
 import threading
 import time
 from collections.abc import Iterator
-from datetime import UTC, datetime, timedelta
+from datetime import UTC, datetime
 from pathlib import Path
 
 import httpx
@@ -18,6 +23,7 @@ from app.accounts.service import create_clinician
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.db import make_engine, make_sessionmaker
+from app.devices.closed_loop import ClosedLoop, ClosedLoopError, LoopResult, LoopSettings
 from app.main import create_app
 from app.migrate import upgrade
 from app.settings import Settings
@@ -104,51 +110,30 @@ def play_session(
     rng: np.random.Generator,
     speed: float,
     start: datetime,
-) -> None:
-    """A simulated patient exercises under the robot's behaviour; the scale posts each pencil.
+    say=print,
+) -> LoopResult:
+    """A simulated patient exercises under the robot's behaviour through the whole path.
 
-    The clock is simulated: every window's events are posted with their times, then the
-    clock is moved to the window's end; with ``speed`` K, a session minute takes 60/K s.
+    The patient drops pencils on a simulated Scout Pro on a pty; the scale bridge reads it and
+    posts each pencil; the patient reads the robot command and moves the simulated clock at
+    each window's end (app/devices/closed_loop.py). With ``speed`` K, a session minute takes
+    60/K s; at 0 it goes as fast as the loop can.
     """
-    sid = session["id"]
-    scale = {"Authorization": f"Bearer {session['scale_token']}"}
-    robot = {"Authorization": f"Bearer {session['robot_token']}"}
-    space = get_protocol(session["protocol"]).space(session["personality"])
-    window = session["settings"]["window_seconds"]
-    length = session["settings"]["session_minutes"] * 60
-    client.post(f"/api/sessions/{sid}/start", json={"at": start.isoformat()}).raise_for_status()
-    version, changed_at, pencils, t = None, -1e9, 0, 0.0
-    while t < length:
-        command = client.get(f"/api/sessions/{sid}/robot-command", headers=robot).json()
-        behaviour = tuple(p["level"] for p in command["parameters"])
-        if version is not None and command["version"] != version:
-            changed_at = t
-        version = command["version"]
-        end = min(t + window, length)
-        count = patient.exercises(space, behaviour, t, end, changed_at, rng)
-        times = np.sort(rng.uniform(t, end, size=count))
-        events = []
-        for moment in times:
-            pencils += 1
-            events.append(
-                {
-                    "id": f"demo-{sid}-{pencils}",
-                    "occurred_at": (start + timedelta(seconds=float(moment))).isoformat(),
-                    "count": 1,
-                    "weight_grams": round(pencils * patient.pencil_grams, 1),
-                }
-            )
-        if events:
-            client.post(
-                f"/api/sessions/{sid}/exercise-events", json={"events": events}, headers=scale
-            ).raise_for_status()
-        if speed > 0:
-            time.sleep((end - t) / speed)
-        client.post(
-            f"/api/sessions/{sid}/clock",
-            json={"now": (start + timedelta(seconds=end)).isoformat()},
-        ).raise_for_status()
-        t = end
+    loop = ClosedLoop(
+        client=client,
+        session_id=session["id"],
+        scale_token=session["scale_token"],
+        robot_token=session["robot_token"],
+        patient=patient,
+        rng=rng,
+        settings=LoopSettings(speed=speed),
+        start=start,
+        on_ready=lambda lp: say(
+            f"  the patient drops pencils on a simulated Scout Pro on {lp.serial_port}; "
+            "the scale bridge reads it and posts them"
+        ),
+    )
+    return loop.run()
 
 
 def summary(client: httpx.Client, session_id: int) -> str:
@@ -208,7 +193,13 @@ def run_demo(
                 f"simulated clock at {speed:g}x" + (" (as fast as it goes)" if not speed else "")
             )
             start = datetime.now(UTC).replace(microsecond=0)
-            play_session(client, session, patient, rng=generator(seed), speed=speed, start=start)
+            try:
+                played = play_session(
+                    client, session, patient, rng=generator(seed), speed=speed, start=start, say=say
+                )
+            except ClosedLoopError as exc:
+                print(f"attune demo: error: {exc}", file=sys.stderr)
+                return 1
             # As in Tapus 2008, the patient states their preferences after the session.
             space = get_protocol(session["protocol"]).space(session["personality"])
             preferred = patient.preference(space)
@@ -221,6 +212,13 @@ def run_demo(
                 "The patient's stated preference: "
                 + ", ".join(d["label"] for d in space.describe(preferred))
             )
+            say(
+                f"Pencils in the simulated bin: {played.pencils}; counted by the server: "
+                f"{played.counted}"
+                + ("" if played.ok else " -- they differ: the scale path lost or added some")
+            )
+            if not played.ok:
+                return 1
         if keep_serving:
             say(f"Serving {url} until Ctrl-C")
             with contextlib.suppress(KeyboardInterrupt):

@@ -223,6 +223,22 @@ ARGPARSE_ERRORS = {
     ),
     "no command": ([], ["required", "COMMAND"]),
     "no benchmark": (["bench"], ["required", "BENCHMARK"]),
+    "simulate session without a server": (
+        ["simulate", "session", "--session", "1"],
+        ["--server", "required"],
+    ),
+    "simulate session speed -2": (
+        ["simulate", "session", "--server", "http://h", "--session", "1", "--speed", "-2"],
+        ["--speed", "-2", "positive"],
+    ),
+    "robot simulate without a session": (
+        ["robot", "simulate", "--server", "http://h"],
+        ["--session", "required"],
+    ),
+    "robot simulate poll 0": (
+        ["robot", "simulate", "--server", "http://h", "--session", "1", "--poll", "0"],
+        ["--poll", "positive"],
+    ),
     "unknown command": (["train"], ["invalid choice", "train"]),
 }
 
@@ -309,6 +325,11 @@ def test_demo_serves_a_finished_simulated_session(tmp_path, monkeypatch, capsys)
     assert "sign in as 'demo' with password 'attune-demo'" in out
     assert "Session 1 finished:" in out and "in 15 min" in out
     assert "The patient's stated preference:" in out
+    # The pencils went through the simulated scale and the bridge, and all of them counted.
+    assert "drops pencils on a simulated Scout Pro on /dev/pts/" in out
+    total = int(re.search(r"Session 1 finished: (\d+) exercises", out).group(1))
+    assert total > 0
+    assert f"Pencils in the simulated bin: {total}; counted by the server: {total}\n" in out
     assert (tmp_path / "demo.db").exists()
 
 

@@ -89,6 +89,39 @@ class SimulatedPatient:
             mean *= rng.gamma(1.0 / self.overdispersion, self.overdispersion)
         return int(rng.poisson(mean))
 
+    def exercise_times(
+        self,
+        space: Space,
+        behaviour: Behaviour,
+        start: float,
+        end: float,
+        changed_at: float,
+        rng: np.random.Generator,
+    ) -> list[float]:
+        """When the exercises between ``start`` and ``end`` are done, in order (seconds).
+
+        The count is ``exercises()``'s; given the count, the times of a Poisson process with
+        rate(t) are independent draws from the density rate(t) / ∫ rate, found here by
+        inverting the expected count ``expected(start, t)`` (the Gamma factor scales the
+        rate evenly, so it leaves the times' density alone).
+        """
+        count = self.exercises(space, behaviour, start, end, changed_at, rng)
+        if count == 0:
+            return []
+        total = self.expected(space, behaviour, start, end, changed_at)
+        times = []
+        for share in np.sort(rng.uniform(0.0, 1.0, size=count)):
+            target = float(share) * total
+            low, high = start, end
+            for _ in range(48):  # bisection: the expected count grows with t
+                middle = (low + high) / 2
+                if self.expected(space, behaviour, start, middle, changed_at) < target:
+                    low = middle
+                else:
+                    high = middle
+            times.append((low + high) / 2)
+        return times
+
     def to_json(self) -> dict[str, Any]:
         return {**asdict(self), "personality": self.personality}
 

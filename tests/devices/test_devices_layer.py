@@ -5,7 +5,8 @@ import sys
 from pathlib import Path
 
 DEVICES = Path(__file__).resolve().parents[2] / "app" / "devices"
-ALLOWED = ("httpx", "serial", "app.devices", "app.adaptation")
+# numpy is the engine's one dependency: its random Generator passes through the closed loop.
+ALLOWED = ("httpx", "serial", "numpy", "app.devices", "app.adaptation")
 
 
 def imported(path: Path) -> set[str]:
