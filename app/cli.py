@@ -19,6 +19,15 @@ from app.adaptation.gate import GATE_MODES
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS, get_protocol
 from app.adaptation.rng import generator
+from app.arguments import (
+    non_negative_float,
+    non_negative_int,
+    port,
+    port_or_zero,
+    positive_float,
+    positive_int,
+    server_url,
+)
 from app.bench.adaptation import (
     format_per_patient,
     format_table,
@@ -43,59 +52,8 @@ class CommandError(Exception):
     """A command that cannot run as asked; printed without a traceback, exit code 2."""
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
-    return value
-
-
-def _port(text: str) -> int:
-    value = _positive_int(text)
-    if value > 65535:
-        raise argparse.ArgumentTypeError(f"{text} is not a port (1-65535)")
-    return value
-
-
-def _port_or_zero(text: str) -> int:
-    return 0 if text.strip() == "0" else _port(text)
-
-
-def _non_negative_float(text: str) -> float:
-    return 0.0 if text.strip() in ("0", "0.0") else _positive_float(text)
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
-    return value
-
-
-def _server_url(text: str) -> str:
-    if not text.startswith(("http://", "https://")) or not text.split("://", 1)[1]:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an http:// or https:// URL")
-    return text.rstrip("/")
-
-
 def _max_pencils(text: str) -> int:
-    value = _positive_int(text)
+    value = positive_int(text)
     if value > 50:
         raise argparse.ArgumentTypeError(f"{text} is more than 50 (the server's limit per event)")
     return value
@@ -111,13 +69,13 @@ def _add_session_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--protocol", default="tapus-exp1", choices=sorted(PROTOCOLS), help="protocol to run"
     )
-    parser.add_argument("--seed", type=_seed, default=7, help="random seed (default 7)")
+    parser.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
     parser.add_argument(
-        "--minutes", type=_positive_float, default=15.0, help="session length (default 15)"
+        "--minutes", type=positive_float, default=15.0, help="session length (default 15)"
     )
     parser.add_argument(
         "--window",
-        type=_positive_float,
+        type=positive_float,
         default=30.0,
         metavar="SECONDS",
         help="adaptation window length in seconds (default 30)",
@@ -127,7 +85,7 @@ def _add_session_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--threshold",
-        type=_positive_float,
+        type=positive_float,
         help="exercises per minute at or above which a fixed gate holds the behaviour",
     )
     _add_cohort_options(parser)
@@ -463,7 +421,7 @@ def _patient_ids(values: list[str] | None) -> list[int] | None:
     for value in values:
         for part in value.split(","):
             if part.strip():
-                ids.append(_positive_int(part.strip()))
+                ids.append(positive_int(part.strip()))
     return ids
 
 
@@ -528,14 +486,14 @@ def build_parser() -> argparse.ArgumentParser:
         "the URL and credentials, and serves on.",
     )
     demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    demo.add_argument("--port", type=_port_or_zero, default=8000, help="port (0: any free one)")
+    demo.add_argument("--port", type=port_or_zero, default=8000, help="port (0: any free one)")
     demo.add_argument(
         "--speed",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=30.0,
         help="simulated minutes per real minute (default 30; 0: as fast as possible)",
     )
-    demo.add_argument("--seed", type=_seed, default=7, help="random seed (default 7)")
+    demo.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
     demo.add_argument(
         "--learner",
         default="thompson",
@@ -569,15 +527,18 @@ def build_parser() -> argparse.ArgumentParser:
         "Exit codes: 0 the bin and the server's count agree, 1 they do not or the run "
         "failed, 2 bad arguments.",
     )
-    closed.add_argument("--server", required=True, type=_server_url, help="clinic server URL")
-    closed.add_argument("--session", required=True, type=_positive_int, help="session id")
+    closed.add_argument("--server", required=True, type=server_url, help="clinic server URL")
+    closed.add_argument("--session", required=True, type=positive_int, help="session id")
     closed.add_argument(
-        "--patient-seed", type=_seed, default=7, help="seed of the simulated patient (default 7)"
+        "--patient-seed",
+        type=non_negative_int,
+        default=7,
+        help="seed of the simulated patient (default 7)",
     )
     _add_cohort_options(closed)
     closed.add_argument(
         "--speed",
-        type=_non_negative_float,
+        type=non_negative_float,
         default=60.0,
         help="session seconds per real second (default 60: 15 min in 15 s; 0: as fast as it goes)",
     )
@@ -624,7 +585,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="learner to measure, or all (default all)",
     )
     adaptation.add_argument(
-        "--patients", type=_positive_int, default=200, help="simulated patients (default 200)"
+        "--patients", type=positive_int, default=200, help="simulated patients (default 200)"
     )
     adaptation.add_argument("--json", action="store_true", help="print JSON instead of a table")
     adaptation.add_argument(
@@ -641,9 +602,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     serve = commands.add_parser("serve", help="run the clinic server")
     serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    serve.add_argument("--port", type=_port, default=8000, help="port (default 8000)")
+    serve.add_argument("--port", type=port, default=8000, help="port (default 8000)")
     serve.add_argument(
-        "--workers", type=_positive_int, default=1, help="worker processes (default 1)"
+        "--workers", type=positive_int, default=1, help="worker processes (default 1)"
     )
     serve.set_defaults(run=cmd_serve)
 

@@ -229,7 +229,7 @@ ARGPARSE_ERRORS = {
     ),
     "simulate session speed -2": (
         ["simulate", "session", "--server", "http://h", "--session", "1", "--speed", "-2"],
-        ["--speed", "-2", "positive"],
+        ["--speed", "-2", "0 or more"],
     ),
     "robot simulate without a session": (
         ["robot", "simulate", "--server", "http://h"],

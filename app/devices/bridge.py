@@ -41,6 +41,7 @@ from typing import Any
 
 import serial
 
+from app.arguments import server_url
 from app.devices.event_spool import EventSpool, SpoolError
 from app.devices.exercise_counter import CounterSettings, Decision, ExerciseCounter
 from app.devices.exercise_poster import (
@@ -585,12 +586,6 @@ def _number(kind: type, low: float, *, above: bool = False) -> Callable[[str], A
     return parse
 
 
-def _server_url(text: str) -> str:
-    if not text.startswith(("http://", "https://")) or len(text.split("://", 1)[1]) == 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an http:// or https:// URL")
-    return text.rstrip("/")
-
-
 def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``attune scale bridge``."""
     parser.description = parser.description or (
@@ -606,7 +601,7 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
         help="the balance's port: /dev/ttyUSB0, a pty, or a pyserial URL (socket://HOST:PORT)",
     )
     add_serial_arguments(parser)
-    parser.add_argument("--server", required=True, type=_server_url, help="clinic server URL")
+    parser.add_argument("--server", required=True, type=server_url, help="clinic server URL")
     parser.add_argument("--session", required=True, type=_number(int, 1), help="session id")
     parser.add_argument(
         "--token",

@@ -24,6 +24,8 @@ from typing import Any
 
 import httpx
 
+from app.arguments import positive_float, positive_int, server_url
+
 log = logging.getLogger("attune.robot")
 
 EXIT_OK = 0
@@ -205,32 +207,6 @@ class RobotSimulator:
 # Command line ----------------------------------------------------------------------------
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
-    return value
-
-
-def _session_id(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
-    return value
-
-
-def _server_url(text: str) -> str:
-    if not text.startswith(("http://", "https://")) or not text.split("://", 1)[1]:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an http:// or https:// URL")
-    return text.rstrip("/")
-
-
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``attune robot simulate``."""
     parser.description = parser.description or (
@@ -239,8 +215,8 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         "Exit codes: 0 the session ended (or Ctrl-C), 2 bad arguments, 3 the server refused "
         "the token or session."
     )
-    parser.add_argument("--server", required=True, type=_server_url, help="clinic server URL")
-    parser.add_argument("--session", required=True, type=_session_id, help="session id")
+    parser.add_argument("--server", required=True, type=server_url, help="clinic server URL")
+    parser.add_argument("--session", required=True, type=positive_int, help="session id")
     parser.add_argument(
         "--token",
         default=os.environ.get("ATTUNE_ROBOT_TOKEN"),
@@ -248,7 +224,7 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         "'-' is given as --token=TOKEN)",
     )
     parser.add_argument(
-        "--poll", type=_positive, default=1.0, help="seconds between reads (default 1)"
+        "--poll", type=positive_float, default=1.0, help="seconds between reads (default 1)"
     )
 
 

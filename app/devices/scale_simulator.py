@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from typing import Protocol
 
+from app.arguments import non_negative_float, positive_float
 from app.devices.scout_pro import (
     GRAMS_PER_UNIT,
     MAX_INTERVAL,
@@ -453,26 +454,6 @@ def pty_simulator(
 # Command line ----------------------------------------------------------------------------
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 <= value < float("inf"):
-        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
-    return value
-
-
 def _auto_print(text: str) -> AutoPrintMode:
     if text in ("off", "stable", "continuous"):
         return text
@@ -533,14 +514,14 @@ def add_simulator_arguments(parser: argparse.ArgumentParser) -> None:
     add_serial_arguments(parser)
     d = SimulatorSettings()
     parser.add_argument(
-        "--pencil-grams", type=_positive, default=d.pencil_grams, help="grams per pencil (6.2)"
+        "--pencil-grams", type=positive_float, default=d.pencil_grams, help="grams per pencil (6.2)"
     )
     parser.add_argument(
-        "--noise-sd", type=_non_negative, default=d.noise_sd, help="weight noise sd, g (0.02)"
+        "--noise-sd", type=non_negative_float, default=d.noise_sd, help="weight noise sd, g (0.02)"
     )
     parser.add_argument(
         "--settle-seconds",
-        type=_non_negative,
+        type=non_negative_float,
         default=d.settle_seconds,
         help="readings are unstable this long after a change (1.5)",
     )
@@ -554,9 +535,11 @@ def add_simulator_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--unit", choices=UNITS, default=d.unit, help="unit (default g)")
     parser.add_argument("--seed", type=int, default=None, help="noise seed")
     parser.add_argument(
-        "--drop-every", type=_positive, default=None, help="drop a pencil every S seconds"
+        "--drop-every", type=positive_float, default=None, help="drop a pencil every S seconds"
     )
-    parser.add_argument("--duration", type=_positive, default=None, help="stop after S seconds")
+    parser.add_argument(
+        "--duration", type=positive_float, default=None, help="stop after S seconds"
+    )
 
 
 def _console(simulator: ScaleSimulator, stop: threading.Event, say: Callable[[str], None]) -> None:

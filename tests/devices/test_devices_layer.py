@@ -6,7 +6,7 @@ from pathlib import Path
 
 DEVICES = Path(__file__).resolve().parents[2] / "app" / "devices"
 # numpy is the engine's one dependency: its random Generator passes through the closed loop.
-ALLOWED = ("httpx", "serial", "numpy", "app.devices", "app.adaptation")
+ALLOWED = ("httpx", "serial", "numpy", "app.devices", "app.adaptation", "app.arguments")
 
 
 def imported(path: Path) -> set[str]:
