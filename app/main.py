@@ -14,9 +14,16 @@ from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
+from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
 from app.db import make_engine, make_sessionmaker, reader
+from app.intake.router import router as intake_router
 from app.migrate import check_migrated
+from app.patients.router import router as patients_router
+from app.reports.router import router as reports_router
+from app.sessions.hub import Hub
+from app.sessions.router import router as sessions_router
+from app.sessions.service import tick_live_sessions
 from app.settings import Settings
 
 log = logging.getLogger("attune")
@@ -31,13 +38,6 @@ robot use the device tokens a session gives when it is created.
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The app for ``settings``; refuses a database that is not migrated."""
-    from app.accounts.router import router as accounts_router
-    from app.intake.router import router as intake_router
-    from app.patients.router import router as patients_router
-    from app.reports.router import router as reports_router
-    from app.sessions.hub import Hub
-    from app.sessions.router import router as sessions_router
-    from app.sessions.service import tick_live_sessions
 
     settings = settings or Settings()
     engine = make_engine(settings.resolved_database_url)

@@ -96,7 +96,7 @@ def create_session(
     scale_token, robot_token = new_token(), new_token()
     session = TherapySession(
         patient_id=patient.id,
-        clinician_id=clinician.id if patient.clinician_id == clinician.id else patient.clinician_id,
+        clinician_id=patient.clinician_id,  # an admin's session belongs to the patient's clinician
         intake_id=intake.id,
         protocol=protocol.name,
         learner=data.learner,
