@@ -106,11 +106,6 @@ def spool_records(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def keys(clinic, session_id: int) -> list[str]:
-    """The idempotency keys the server holds for the session, from its events' ids."""
-    return [e["data"]["occurred_at"] for e in clinic.counted(session_id)]
-
-
 def test_counts_pencils_and_ignores_tare_removal_noise_and_swaying(clinic_factory, scale, tmp_path):
     simulator, path = scale
     with clinic_factory() as clinic:
