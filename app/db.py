@@ -47,14 +47,45 @@ def utcnow() -> datetime:
     return datetime.now(UTC)
 
 
-def make_engine(url: str) -> Engine:
-    """An engine; SQLite gets WAL, foreign keys, and writers that queue instead of failing."""
+class DatabaseBusy(Exception):
+    """The database cannot take this request now (no slot, no connection, a lock held)."""
+
+
+def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float = 5.0) -> Engine:
+    """An engine; SQLite gets WAL, foreign keys, and writers that queue instead of failing.
+
+    Waits are bounded (a connection from the pool, a lock): past them the request fails
+    fast with a 503 the client retries, rather than piling up behind the database.
+    """
     parsed = make_url(url)
+    pool = {
+        "pool_size": connections,
+        "max_overflow": connections,
+        "pool_timeout": lock_timeout_seconds,
+    }
     if parsed.get_backend_name() != "sqlite":
-        return create_engine(url, pool_pre_ping=True)
+        milliseconds = int(lock_timeout_seconds * 1000)
+        return create_engine(
+            url,
+            pool_pre_ping=True,
+            **pool,
+            connect_args={
+                "connect_timeout": max(1, round(lock_timeout_seconds)),
+                # A transaction left open (a crashed request) must not hold its locks forever.
+                "options": f"-c lock_timeout={milliseconds} "
+                "-c idle_in_transaction_session_timeout=60000",
+            },
+        )
     if parsed.database and parsed.database != ":memory:":
         Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
-    engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+    else:
+        pool = {}  # an in-memory database lives in its one connection
+    busy_ms = int(lock_timeout_seconds * 1000)
+    engine = create_engine(
+        url,
+        connect_args={"check_same_thread": False, "timeout": lock_timeout_seconds},
+        **pool,
+    )
 
     @event.listens_for(engine, "connect")
     def _on_connect(dbapi_connection: Any, _record: Any) -> None:
@@ -64,7 +95,7 @@ def make_engine(url: str) -> Engine:
         cursor = dbapi_connection.cursor()
         cursor.execute("PRAGMA journal_mode=WAL")
         cursor.execute("PRAGMA foreign_keys=ON")
-        cursor.execute("PRAGMA busy_timeout=30000")
+        cursor.execute(f"PRAGMA busy_timeout={busy_ms}")
         cursor.close()
 
     @event.listens_for(engine, "begin")

@@ -16,6 +16,7 @@ from starlette.concurrency import run_in_threadpool
 
 from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
+from app.api.unit_of_work import DatabaseSlots
 from app.db import make_engine, make_sessionmaker, reader
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
@@ -40,7 +41,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The app for ``settings``; refuses a database that is not migrated."""
 
     settings = settings or Settings()
-    engine = make_engine(settings.resolved_database_url)
+    engine = make_engine(
+        settings.resolved_database_url,
+        connections=settings.database_slots + 2,  # the health check and the ticker never wait
+        lock_timeout_seconds=settings.database_lock_timeout_seconds,
+    )
     try:
         check_migrated(engine)
     except Exception:
@@ -53,7 +58,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             while True:
                 await asyncio.sleep(settings.live_tick_seconds)
                 try:
-                    changed = await run_in_threadpool(tick_live_sessions, app.state.sessionmaker)
+                    async with slots.slot(wait=True):
+                        changed = await run_in_threadpool(
+                            tick_live_sessions, app.state.sessionmaker
+                        )
                     for session_id in changed:
                         app.state.hub.notify(session_id)
                 except Exception:  # a failed tick must not stop the next one
@@ -74,6 +82,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sessionmaker = make_sessionmaker(engine)
     app.state.reader = reader(engine)
     app.state.hub = Hub()
+    slots = DatabaseSlots(settings.database_slots, settings.database_wait_seconds)
+    app.state.database_slots = slots
     install_error_handlers(app)
     for router in (
         accounts_router,

@@ -27,6 +27,15 @@ class Settings(BaseSettings):
     live_clock_tolerance_seconds: float = Field(
         300.0, gt=0, description="how far a live event's time may be from the server's clock"
     )
+    database_slots: int = Field(
+        8, ge=1, le=32, description="requests doing database work at once (others wait)"
+    )
+    database_wait_seconds: float = Field(
+        2.0, gt=0, description="how long a request waits for a database slot before a 503"
+    )
+    database_lock_timeout_seconds: float = Field(
+        5.0, gt=0, description="how long the database waits for a connection or a lock"
+    )
     epi_extraversion_threshold: float = Field(
         12.0, ge=0, le=24, description="EPI E score from which a patient counts as an extrovert"
     )

@@ -10,10 +10,17 @@ from fastapi.security import OAuth2PasswordRequestForm
 from app.accounts import service
 from app.accounts.models import Clinician
 from app.accounts.schemas import ClinicianCreate, ClinicianRead, MeRead, TokenRead
-from app.api.deps import TOKEN_COOKIE, CurrentClinician, DbSession, SettingsDep, SignInToken
+from app.api.deps import (
+    TOKEN_COOKIE,
+    CurrentClinician,
+    DbSession,
+    SettingsDep,
+    SignInToken,
+    UnitOfWorkRoute,
+)
 from app.db import utcnow
 
-router = APIRouter(tags=["accounts"])
+router = APIRouter(tags=["accounts"], route_class=UnitOfWorkRoute)
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
 ADMIN_ONLY = {**UNAUTHORIZED, 403: {"description": "the signed-in clinician is not an admin"}}

@@ -2,40 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Annotated
 
 from fastapi import Depends, Request
 from fastapi.security import OAuth2PasswordBearer
-from sqlalchemy.orm import Session
 
 from app.accounts import service as accounts
 from app.accounts.models import Clinician
+from app.api.unit_of_work import DbSession as DbSession
+from app.api.unit_of_work import UnitOfWorkRoute as UnitOfWorkRoute
+from app.api.unit_of_work import get_db as get_db
 from app.db import utcnow
 from app.errors import Unauthorized
 from app.settings import Settings
 
 TOKEN_COOKIE = "attune_token"
-
-
-def get_db(request: Request) -> Iterator[Session]:
-    """The request owns the transaction: commit when it succeeds, roll back when it fails."""
-    # GET requests only read: on SQLite they then need not queue behind writers.
-    factory = request.app.state.sessionmaker
-    db = factory(bind=request.app.state.reader) if request.method in ("GET", "HEAD") else factory()
-    try:
-        yield db
-        db.commit()
-    except BaseException:
-        db.rollback()
-        raise
-    finally:
-        db.close()
-
-
-# scope="function" commits before the response is sent, so a failed commit is a 500,
-# never a success the database did not keep.
-DbSession = Annotated[Session, Depends(get_db, scope="function")]
 
 
 def get_settings(request: Request) -> Settings:

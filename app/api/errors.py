@@ -5,11 +5,16 @@ from __future__ import annotations
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.adaptation.errors import AdaptationError
+from app.db import DatabaseBusy
 from app.errors import DomainError
 from app.intake.instruments import IntakeError
 from app.sessions.machine import SessionStateError
+
+RETRY_AFTER_SECONDS = 1
 
 
 def _status_of(exc: Exception) -> int:
@@ -44,6 +49,23 @@ def install_error_handlers(app: FastAPI) -> None:
         summary = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
         return JSONResponse({"detail": summary, "errors": errors}, status_code=422)
 
+    async def unavailable(_request: Request, exc: Exception) -> JSONResponse:
+        # Nothing was stored (the transaction rolled back): the client may send it again.
+        if isinstance(exc, DatabaseBusy):
+            detail = str(exc)
+        elif isinstance(exc, PoolTimeout):
+            detail = "the server is busy: no database connection freed in time"
+        else:
+            reason = str(getattr(exc, "orig", exc)).strip().splitlines()[0][:200]
+            detail = f"the database cannot answer now ({reason})"
+        return JSONResponse(
+            {"detail": f"{detail}; nothing was stored, try again shortly"},
+            status_code=503,
+            headers={"Retry-After": str(RETRY_AFTER_SECONDS)},
+        )
+
+    for cls in (DatabaseBusy, OperationalError, PoolTimeout):
+        app.add_exception_handler(cls, unavailable)
     for cls in (DomainError, AdaptationError, IntakeError):
         app.add_exception_handler(cls, domain)
     app.add_exception_handler(RequestValidationError, validation)

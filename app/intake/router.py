@@ -6,13 +6,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, status
 
-from app.api.deps import CurrentClinician, DbSession, SettingsDep
+from app.api.deps import CurrentClinician, DbSession, SettingsDep, UnitOfWorkRoute
 from app.intake import service
 from app.intake.instruments import INSTRUMENTS
 from app.intake.schemas import InstrumentRead, IntakeCreate, IntakeRead
 
 PatientId = Annotated[int, Path(description="the patient's id")]
-router = APIRouter(tags=["intake"])
+router = APIRouter(tags=["intake"], route_class=UnitOfWorkRoute)
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
 NOT_FOUND = {404: {"description": "no such patient, or not yours"}}

@@ -6,14 +6,14 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Query, status
 
-from app.api.deps import CurrentClinician, DbSession
+from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
 from app.intake import service as intakes
 from app.patients import service
 from app.patients.models import Patient
 from app.patients.schemas import PatientCreate, PatientRead
 
 PatientId = Annotated[int, Path(description="the patient's id")]
-router = APIRouter(tags=["patients"])
+router = APIRouter(tags=["patients"], route_class=UnitOfWorkRoute)
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
 

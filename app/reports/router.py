@@ -10,13 +10,13 @@ from fastapi import APIRouter, Path, Query, Request, Response
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.api.deps import CurrentClinician, DbSession
+from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
 from app.db import utcnow
 from app.errors import Invalid
 from app.reports import service
 from app.reports.schemas import ExportRecordRead, ReportFormat
 
-router = APIRouter(tags=["reports"])
+router = APIRouter(tags=["reports"], route_class=UnitOfWorkRoute)
 
 FORMAT_HELP = (
     "pdf (a report to read or print), html (the same report as one page), csv (a zip of "

@@ -19,6 +19,7 @@ from app.api.deps import (
     CurrentClinician,
     DbSession,
     SettingsDep,
+    UnitOfWorkRoute,
     current_clinician,
     sign_in_token,
 )
@@ -43,7 +44,7 @@ from app.sessions.schemas import (
     VerifyRead,
 )
 
-router = APIRouter(tags=["sessions"])
+router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
 device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
 DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
 SessionId = Annotated[int, Path(description="the session's id")]

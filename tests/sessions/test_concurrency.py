@@ -8,35 +8,25 @@ windows a test crosses are chosen by the timestamps it sends, not by waiting.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import socket
-import subprocess
-import sys
 import threading
-import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime, timedelta
-from pathlib import Path
 from typing import Any, TypeVar
 
 import httpx
 import pytest
-import uvicorn
+from servers import add_clinician, serve_in_processes, serve_in_thread, sign_in, start_session
 from sqlalchemy import select
 
-from app.accounts.service import create_clinician
-from app.db import make_engine, make_sessionmaker
+from app.db import make_engine
 from app.main import create_app
 from app.sessions.models import SessionEvent
 
 T = TypeVar("T")
 T0 = datetime(2026, 1, 5, 10, 0, tzinfo=UTC)
 WINDOW = 30
-PASSWORD = "correct-horse-battery"
-HEALTH_TIMEOUT = 30.0
 
 
 def at(seconds: float) -> str:
@@ -46,104 +36,6 @@ def at(seconds: float) -> str:
 
 def event(key: str, seconds: float, count: int = 1) -> dict[str, Any]:
     return {"id": key, "occurred_at": at(seconds), "count": count, "weight_grams": 6.1 * count}
-
-
-# --- servers -----------------------------------------------------------------------------
-
-
-def wait_until_healthy(base_url: str, alive: Callable[[], bool], log: Callable[[], str]) -> None:
-    """Poll the health endpoint until it answers; fail early if the server died."""
-    deadline = time.monotonic() + HEALTH_TIMEOUT
-    while time.monotonic() < deadline:
-        if not alive():
-            pytest.fail(f"the server at {base_url} stopped before it answered:\n{log()}")
-        with contextlib.suppress(httpx.TransportError):
-            if httpx.get(f"{base_url}/api/health", timeout=2).status_code == 200:
-                return
-        time.sleep(0.05)
-    pytest.fail(f"the server at {base_url} did not answer within {HEALTH_TIMEOUT} s:\n{log()}")
-
-
-@contextlib.contextmanager
-def serve_in_thread(app) -> Iterator[str]:
-    """uvicorn serving ``app`` on a free loopback port, in a background thread."""
-    with socket.socket() as sock:
-        # Bound here and handed to uvicorn, so no other process can take the port meanwhile.
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-        config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning")
-        server = uvicorn.Server(config)
-        thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-        thread.start()
-        try:
-            base_url = f"http://127.0.0.1:{port}"
-            wait_until_healthy(base_url, thread.is_alive, lambda: "(see the captured log)")
-            yield base_url
-        finally:
-            server.should_exit = True
-            thread.join(timeout=15)
-            assert not thread.is_alive(), "uvicorn did not stop"
-
-
-def free_ports(count: int) -> list[int]:
-    """Distinct loopback ports free now (held together, so none is handed out twice)."""
-    with contextlib.ExitStack() as stack:
-        socks = [stack.enter_context(socket.socket()) for _ in range(count)]
-        for sock in socks:
-            sock.bind(("127.0.0.1", 0))
-        return [sock.getsockname()[1] for sock in socks]
-
-
-@contextlib.contextmanager
-def serve_in_processes(database_url: str, tmp_path: Path, count: int) -> Iterator[list[str]]:
-    """``count`` uvicorn processes serving the same database; killed whatever happens."""
-    env = {
-        **os.environ,
-        "ATTUNE_DATABASE_URL": database_url,
-        "ATTUNE_DATA_DIR": str(tmp_path),
-        "ATTUNE_COOKIE_SECURE": "false",
-    }
-    processes: list[tuple[subprocess.Popen, Path]] = []
-    try:
-        urls = []
-        for n, port in enumerate(free_ports(count)):
-            log = tmp_path / f"uvicorn-{n}.log"
-            with log.open("wb") as out:
-                process = subprocess.Popen(
-                    [
-                        sys.executable,
-                        "-m",
-                        "uvicorn",
-                        "app.main:app_from_environment",
-                        "--factory",
-                        "--host",
-                        "127.0.0.1",
-                        "--port",
-                        str(port),
-                        "--log-level",
-                        "warning",
-                    ],
-                    env=env,
-                    cwd=tmp_path,  # so that no .env of the working copy is read
-                    stdout=out,
-                    stderr=subprocess.STDOUT,
-                )
-            processes.append((process, log))
-            urls.append(f"http://127.0.0.1:{port}")
-        for url, (process, log) in zip(urls, processes, strict=True):
-            wait_until_healthy(
-                url, lambda p=process: p.poll() is None, lambda log=log: log.read_text()
-            )
-        yield urls
-    finally:
-        for process, _ in processes:
-            process.terminate()
-        for process, _ in processes:
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
 
 
 # --- threads -----------------------------------------------------------------------------
@@ -173,51 +65,10 @@ def in_parallel(n: int, work: Callable[[int, threading.Barrier], T]) -> list[T]:
 # --- a running session -------------------------------------------------------------------
 
 
-def add_clinician(database_url: str, username: str = "alice") -> None:
-    engine = make_engine(database_url)
-    try:
-        with make_sessionmaker(engine)() as db, db.begin():
-            create_clinician(db, username=username, password=PASSWORD, role="clinician")
-    finally:
-        engine.dispose()
-
-
-def sign_in(client: httpx.Client, username: str = "alice") -> dict[str, str]:
-    response = client.post("/api/auth/token", data={"username": username, "password": PASSWORD})
-    assert response.status_code == 200, response.text
-    return {"Authorization": f"Bearer {response.json()['access_token']}"}
-
-
 def running_session(client: httpx.Client, clinician: dict[str, str]) -> tuple[int, dict]:
     """A started simulated session; returns its id and the scale's headers."""
-    patient = client.post("/api/patients", headers=clinician, json={"code": "P-1"})
-    assert patient.status_code == 201, patient.text
-    patient_id = patient.json()["id"]
-    intake = client.post(
-        f"/api/patients/{patient_id}/intake",
-        headers=clinician,
-        json={"instrument": "epi", "scores": {"E": 18, "N": 5, "L": 2}},
-    )
-    assert intake.status_code == 201, intake.text
-    created = client.post(
-        "/api/sessions",
-        headers=clinician,
-        json={
-            "patient_id": patient_id,
-            "protocol": "tapus-exp1",
-            "learner": "pgrl",
-            "clock": "simulated",
-            "settings": {"seed": 3, "window_seconds": WINDOW, "session_minutes": 15},
-        },
-    )
-    assert created.status_code == 201, created.text
-    session_id = created.json()["id"]
-    started = client.post(
-        f"/api/sessions/{session_id}/start", headers=clinician, json={"at": at(0)}
-    )
-    assert started.status_code == 200, started.text
-    assert started.json()["status"] == "running"
-    return session_id, {"Authorization": f"Bearer {created.json()['scale_token']}"}
+    settings = {"seed": 3, "window_seconds": WINDOW, "session_minutes": 15}
+    return start_session(client, clinician, at=at(0), learner="pgrl", settings=settings)
 
 
 def post_events(

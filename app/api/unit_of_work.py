@@ -1,0 +1,120 @@
+"""One unit of work per request, finished in the endpoint's own thread, in a bounded slot.
+
+A sync endpoint runs in a worker thread; FastAPI then validates its answer and closes its
+dependencies in other worker threads. Were the transaction committed there, a request would
+hold its connection (and SQLite's write lock) while queueing for a thread: with every thread
+waiting for a connection, no owner could finish (issue 11's deadlock). So the route commits
+the request's transaction in the endpoint's thread as soon as the endpoint returns, and at
+most ``database_slots`` requests (fewer than the pool's connections and the thread pool's
+threads) do database work at once; the others wait in the event loop, holding nothing, and
+answer 503 with Retry-After when no slot frees up in time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import functools
+import inspect
+from collections.abc import AsyncIterator, Callable
+from typing import Annotated, Any
+
+from fastapi import Depends, Request
+from fastapi.routing import APIRoute
+from sqlalchemy.orm import Session
+
+from app.db import DatabaseBusy
+
+
+class DatabaseSlots:
+    """At most ``size`` requests at once do database work; the rest wait, then give up."""
+
+    def __init__(self, size: int, wait_seconds: float) -> None:
+        self.size = size
+        self.wait_seconds = wait_seconds
+        self._semaphore: asyncio.Semaphore | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def _for_this_loop(self) -> asyncio.Semaphore:
+        # One semaphore per event loop: a test client may run the same app in several loops.
+        loop = asyncio.get_running_loop()
+        if self._semaphore is None or self._loop is not loop:
+            self._semaphore, self._loop = asyncio.Semaphore(self.size), loop
+        return self._semaphore
+
+    @contextlib.asynccontextmanager
+    async def slot(self, *, wait: bool = False) -> AsyncIterator[None]:
+        """Hold one slot; DatabaseBusy after ``wait_seconds`` unless ``wait`` (the ticker)."""
+        semaphore = self._for_this_loop()
+        if wait:
+            await semaphore.acquire()
+        else:
+            try:
+                await asyncio.wait_for(semaphore.acquire(), self.wait_seconds)
+            except TimeoutError:
+                raise DatabaseBusy(
+                    f"the server is busy: no database slot freed within {self.wait_seconds:g} s"
+                ) from None
+        try:
+            yield
+        finally:
+            semaphore.release()
+
+
+async def get_db(request: Request) -> AsyncIterator[Session]:
+    """The request's database session, in a slot; UnitOfWorkRoute commits it in its thread."""
+    state = request.app.state
+    async with state.database_slots.slot():
+        # GET requests only read: on SQLite they then need not queue behind writers.
+        bind = state.reader if request.method in ("GET", "HEAD") else None
+        db = state.sessionmaker(bind=bind) if bind is not None else state.sessionmaker()
+        try:
+            yield db
+        finally:
+            if db.in_transaction():
+                # Only when the endpoint never ran (a dependency failed) or read lazily after
+                # its commit: the rollback talks to the database, so it goes to a thread.
+                await asyncio.to_thread(db.close)
+            else:
+                db.close()
+
+
+# scope="function": the slot is given back before the response is sent.
+DbSession = Annotated[Session, Depends(get_db, scope="function")]
+
+_DB = "attune_unit_of_work"
+
+
+def finishing_unit_of_work(endpoint: Callable[..., Any]) -> Callable[..., Any]:
+    """``endpoint`` that commits the request's transaction (rolls back on error) itself."""
+
+    @functools.wraps(endpoint)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        db: Session = kwargs.pop(_DB)
+        try:
+            result = endpoint(*args, **kwargs)
+            db.commit()
+        except BaseException:
+            db.rollback()
+            raise
+        return result
+
+    signature = inspect.signature(endpoint)
+    # The same dependency as DbSession: FastAPI gives one request one instance of it.
+    extra = inspect.Parameter(_DB, inspect.Parameter.KEYWORD_ONLY, annotation=DbSession)
+    run.__signature__ = signature.replace(  # type: ignore[attr-defined]
+        parameters=[
+            *(p for p in signature.parameters.values() if p.kind != p.VAR_KEYWORD),
+            extra,
+        ]
+    )
+    return run
+
+
+class UnitOfWorkRoute(APIRoute):
+    """A route whose sync endpoint finishes the request's transaction in its own thread."""
+
+    def __init__(self, path: str, endpoint: Callable[..., Any], **kwargs: Any) -> None:
+        if not inspect.iscoroutinefunction(endpoint):
+            endpoint = finishing_unit_of_work(endpoint)
+        super().__init__(path, endpoint, **kwargs)
