@@ -273,12 +273,13 @@ def test_serve_refuses_an_unmigrated_data_dir_until_migrate_runs(tmp_path, monke
 def test_sqlite_runs_in_wal_mode_with_foreign_keys_on(sqlite_template, tmp_path):
     path = tmp_path / "attune.db"
     path.write_bytes(sqlite_template.read_bytes())
-    engine = make_engine(f"sqlite:///{path}")
+    engine = make_engine(f"sqlite:///{path}", lock_timeout_seconds=2.5)
     try:
         with engine.connect() as connection:
             assert connection.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
             assert connection.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
-            assert connection.exec_driver_sql("PRAGMA busy_timeout").scalar() == 30000
+            # Writers queue for the lock, but not for ever: then the request answers 503.
+            assert connection.exec_driver_sql("PRAGMA busy_timeout").scalar() == 2500
         # Foreign keys are enforced, not just declared: a patient of no clinician is refused.
         with pytest.raises(IntegrityError, match="FOREIGN KEY"), engine.begin() as connection:
             connection.execute(

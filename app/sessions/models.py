@@ -32,8 +32,15 @@ class TherapySession(Base):
     exercise_total: Mapped[int] = mapped_column(default=0)
     scale_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
     robot_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
-    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, index=True)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    # The summary the list shows, kept by the service beside the state (app/sessions/summary.py).
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    windows_closed: Mapped[int] = mapped_column(default=0)
+    behaviour: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    # When a running live session's window closes: the ticker visits only those now due.
+    window_ends_at: Mapped[datetime | None] = mapped_column(UTCDateTime, index=True)
 
 
 class SessionEvent(Base):

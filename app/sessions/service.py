@@ -17,10 +17,11 @@ from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
 from app.adaptation.learners import learner_class
 from app.adaptation.protocols import get_protocol
-from app.db import utcnow
+from app.db import reader, utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 from app.intake.service import latest_intake
 from app.patients.service import get_patient
+from app.sessions import summary
 from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for, replay
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import ExerciseEventIn, SessionCreate
@@ -119,11 +120,11 @@ def create_session(
     return CreatedSession(session, scale_token, robot_token)
 
 
-def _query(session_id: int, lock: bool):
+def _query(session_id: int, lock: bool, skip_locked: bool = False):
     query = select(TherapySession).where(TherapySession.id == session_id)
     # Rows are locked for the whole transaction on PostgreSQL; SQLite's writers are already
     # serialised by BEGIN IMMEDIATE (app/db.py).
-    return query.with_for_update() if lock else query
+    return query.with_for_update(skip_locked=skip_locked) if lock else query
 
 
 def get_session(
@@ -209,9 +210,13 @@ def _append(
         )
         db.add(event)
         events.append(event)
+        for column, value in summary.from_entry(entry.type, entry.at, entry.data).items():
+            setattr(session, column, value)
     session.state = machine.to_json()
     session.status = machine.status
     session.exercise_total = machine.exercise_total
+    for column, value in summary.from_state(session.state).items():
+        setattr(session, column, value)
     session.updated_at = now
     db.flush()
     return events
@@ -375,23 +380,32 @@ def post_exercises(
 
 
 def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> list[int]:
-    """Close the windows of live sessions whose time has passed; returns the changed ids."""
-    with factory() as db:
-        ids = list(
-            db.scalars(
-                select(TherapySession.id).where(
-                    TherapySession.clock == "live", TherapySession.status == "running"
-                )
-            )
+    """Close the windows of live sessions whose time has passed; returns the changed ids.
+
+    Only sessions whose running window has ended are visited: an idle session costs one
+    indexed look-up a tick. Workers tick side by side: a session another worker (or a
+    request) holds is skipped, and its window end is still due at the next tick.
+    """
+    now = now or utcnow()
+    due = (
+        select(TherapySession.id)
+        .where(
+            TherapySession.clock == "live",
+            TherapySession.status == "running",
+            TherapySession.window_ends_at <= now,
         )
+        .order_by(TherapySession.window_ends_at)
+    )
+    with factory(bind=reader(factory.kw["bind"])) as db:
+        ids = list(db.scalars(due))
     changed = []
     for session_id in ids:
         with factory() as db, db.begin():
-            session = db.scalar(_query(session_id, lock=True))
-            if session is None or session.status != "running":
-                continue
+            session = db.scalar(_query(session_id, lock=True, skip_locked=True))
+            if session is None or session.window_ends_at is None or session.window_ends_at > now:
+                continue  # skipped, or another worker closed it meanwhile
             machine = machine_of(session)
-            when = max(now or utcnow(), _clock_of(machine, now or utcnow()))
+            when = max(now, _clock_of(machine, now))
             entries = machine.tick(when, source="server")
             if entries:
                 _append(db, session, machine, entries, now=when)

@@ -4,11 +4,12 @@ import time
 from datetime import timedelta
 
 from app.db import utcnow
+from app.sessions import service
 from app.sessions.service import tick_live_sessions
 
 
-def live_session(client, headers, window_seconds=30):
-    patient = client.post("/api/patients", json={"code": "LIVE-1"}, headers=headers).json()
+def live_session(client, headers, window_seconds=30, code="LIVE-1"):
+    patient = client.post("/api/patients", json={"code": code}, headers=headers).json()
     client.post(
         f"/api/patients/{patient['id']}/intake",
         json={"instrument": "epi", "scores": {"E": 6, "N": 10, "L": 1}},
@@ -44,6 +45,22 @@ def test_a_tick_closes_exactly_the_windows_whose_time_has_passed(app, client, al
     assert all(w["exercises"] == 0 for w in read["windows"])  # empty windows are zeros
     verify = client.get(f"/api/sessions/{session['id']}/verify", headers=alice).json()
     assert verify["consistent"], verify
+
+
+def test_a_tick_rebuilds_only_the_sessions_whose_window_has_ended(app, client, alice, monkeypatch):
+    short = live_session(client, alice, window_seconds=10, code="LIVE-1")
+    long = live_session(client, alice, window_seconds=60, code="LIVE-2")
+    rebuilt = []
+    real = service.machine_of
+    monkeypatch.setattr(service, "machine_of", lambda s: rebuilt.append(s.id) or real(s))
+    factory = app.state.sessionmaker
+    assert tick_live_sessions(factory, now=utcnow() + timedelta(seconds=5)) == []
+    assert rebuilt == []  # nothing was due: no session loaded
+    assert tick_live_sessions(factory, now=utcnow() + timedelta(seconds=15)) == [short["id"]]
+    assert rebuilt == [short["id"]]
+    read = client.get(f"/api/sessions/{long['id']}", headers=alice).json()
+    assert read["windows"] == []
+    assert read["window"]["ends_at"] is not None
 
 
 def test_paused_live_sessions_are_not_ticked(app, client, alice):
