@@ -21,7 +21,7 @@ from app.db import reader, utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 from app.intake.service import latest_intake
 from app.patients.service import get_patient
-from app.sessions import summary
+from app.sessions import machines, summary
 from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for, replay
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import ExerciseEventIn, SessionCreate
@@ -170,6 +170,11 @@ def machine_of(session: TherapySession) -> SessionMachine:
     return SessionMachine.from_json(session.state)
 
 
+def machine_to_change(session: TherapySession) -> SessionMachine:
+    """The machine of a session this transaction has locked, to change and store."""
+    return machines.take(session, machine_of)
+
+
 def events_of(db: Session, *, session_id: int, after: int = 0, limit: int | None = None):
     query = (
         select(SessionEvent)
@@ -219,6 +224,7 @@ def _append(
         setattr(session, column, value)
     session.updated_at = now
     db.flush()
+    machines.keep(session, machine)
     return events
 
 
@@ -259,7 +265,7 @@ def act(
     """
     if action == "clock" and session.clock != "simulated":
         raise Conflict("only simulated sessions take clock calls; live ones follow the server")
-    machine = machine_of(session)
+    machine = machine_to_change(session)
     when = _time(session, machine, at, now, required=action in ("start", "stop", "clock"))
     handlers = {
         "start": lambda: machine.start(when),
@@ -302,7 +308,7 @@ def post_exercises(
     settings: Settings,
 ) -> list[dict[str, Any]]:
     """Count a scale's exercise events exactly once each; one result per event, in order."""
-    machine = machine_of(session)
+    machine = machine_to_change(session)
     keys = [e.id for e in events]
     stored = {
         e.idempotency_key: e
@@ -404,7 +410,7 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
             session = db.scalar(_query(session_id, lock=True, skip_locked=True))
             if session is None or session.window_ends_at is None or session.window_ends_at > now:
                 continue  # skipped, or another worker closed it meanwhile
-            machine = machine_of(session)
+            machine = machine_to_change(session)
             when = max(now, _clock_of(machine, now))
             entries = machine.tick(when, source="server")
             if entries:

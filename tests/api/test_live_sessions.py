@@ -47,15 +47,15 @@ def test_a_tick_closes_exactly_the_windows_whose_time_has_passed(app, client, al
     assert verify["consistent"], verify
 
 
-def test_a_tick_rebuilds_only_the_sessions_whose_window_has_ended(app, client, alice, monkeypatch):
+def test_a_tick_loads_only_the_sessions_whose_window_has_ended(app, client, alice, monkeypatch):
     short = live_session(client, alice, window_seconds=10, code="LIVE-1")
     long = live_session(client, alice, window_seconds=60, code="LIVE-2")
     rebuilt = []
-    real = service.machine_of
-    monkeypatch.setattr(service, "machine_of", lambda s: rebuilt.append(s.id) or real(s))
+    real = service.machine_to_change
+    monkeypatch.setattr(service, "machine_to_change", lambda s: rebuilt.append(s.id) or real(s))
     factory = app.state.sessionmaker
     assert tick_live_sessions(factory, now=utcnow() + timedelta(seconds=5)) == []
-    assert rebuilt == []  # nothing was due: no session loaded
+    assert rebuilt == []  # nothing was due: no session's machine loaded
     assert tick_live_sessions(factory, now=utcnow() + timedelta(seconds=15)) == [short["id"]]
     assert rebuilt == [short["id"]]
     read = client.get(f"/api/sessions/{long['id']}", headers=alice).json()
