@@ -29,7 +29,7 @@ from app.reports.schemas import SessionExportIn
 from app.reports.service import DOCUMENT_KIND, SCHEMA_VERSION
 from app.sessions.machine import INPUTS, Entry, SessionMachine, replay
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.service import verify
+from app.sessions.service import store_summary, verify
 
 
 class ImportRefused(Invalid):
@@ -291,6 +291,7 @@ def import_session(
             )
         )
     db.flush()
+    store_summary(db, session=session)
     verdict = verify(db, session=session)
     if not verdict["consistent"]:  # checked before storing; this would be a bug here
         raise ImportRefused(

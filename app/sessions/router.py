@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from datetime import date
 from typing import Annotated, Any
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Path, Query, Request, Response
@@ -25,7 +26,7 @@ from app.api.deps import (
 )
 from app.db import utcnow
 from app.errors import DomainError
-from app.sessions import service, views
+from app.sessions import listing, service, views
 from app.sessions.schemas import (
     At,
     ClockIn,
@@ -38,6 +39,7 @@ from app.sessions.schemas import (
     ScaleHealthIn,
     SessionCreate,
     SessionCreated,
+    SessionPage,
     SessionRead,
     StopIn,
     SurveyIn,
@@ -87,17 +89,45 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
     }
 
 
-@router.get("/sessions", response_model=list[SessionRead], summary="Sessions, newest first")
+@router.get(
+    "/sessions",
+    response_model=SessionPage,
+    summary="Sessions, newest first, a page at a time",
+    description="A summary of each session from its row (its time does not grow with "
+    "history). Filters combine; `total` counts every match; pass `next_cursor` as `cursor` "
+    "for the next page.",
+)
 def list_sessions(
     clinician: CurrentClinician,
     db: DbSession,
     patient_id: Annotated[int | None, Query(description="only this patient's sessions")] = None,
-) -> list[dict]:
-    now = utcnow()
-    return [
-        views.session_read(db, s, now=now)
-        for s in service.list_sessions(db, clinician=clinician, patient_id=patient_id)
-    ]
+    status: Annotated[
+        list[str] | None, Query(description="only sessions in these statuses (repeatable)")
+    ] = None,
+    created_from: Annotated[
+        date | None, Query(description="created on or after this day (ISO date, UTC)")
+    ] = None,
+    created_to: Annotated[
+        date | None, Query(description="created on or before this day (ISO date, UTC)")
+    ] = None,
+    q: Annotated[
+        str | None, Query(max_length=64, description="patient codes containing this text")
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=500, description="at most this many items")] = 50,
+    cursor: Annotated[
+        str | None, Query(max_length=200, description="next_cursor of the previous page")
+    ] = None,
+) -> dict:
+    filters = listing.Filters(
+        patient_id=patient_id,
+        statuses=tuple(status or ()),
+        created_from=created_from,
+        created_to=created_to,
+        q=q,
+    )
+    return listing.session_page(
+        db, clinician=clinician, filters=filters, limit=limit, cursor=cursor
+    )
 
 
 @router.get("/sessions/{session_id}", response_model=SessionRead, summary="One session")

@@ -298,3 +298,39 @@ class VerifyRead(BaseModel):
     entries: int = Field(description="entries in the log")
     consistent: bool = Field(description="replaying the log gave the stored state exactly")
     mismatches: list[str] = Field(description="where the replay differs, if anywhere")
+
+
+class SessionSummary(BaseModel):
+    """One row of the list of sessions: read from the session's row, not its log."""
+
+    id: int = Field(description="the session's id")
+    patient_id: int = Field(description="the patient of this visit")
+    patient_code: str = Field(description="the patient's code")
+    clinician_id: int = Field(description="the clinician whose patient it is")
+    protocol: str = Field(description="the protocol it runs")
+    learner: str = Field(description="the learner that adapts the robot")
+    clock: Literal["live", "simulated"] = Field(description="whose clock the session follows")
+    personality: Literal["extrovert", "introvert"] = Field(description="the parameter set")
+    status: Literal["created", "running", "paused", "finished", "aborted"] = Field(
+        description="where the session is in its life"
+    )
+    created_at: datetime = Field(description="server time it was created")
+    started_at: datetime | None = Field(description="session clock time of the start")
+    ended_at: datetime | None = Field(description="when it finished, stopped or was aborted")
+    updated_at: datetime = Field(description="server time of its last change")
+    session_seconds: float = Field(description="session length")
+    exercise_total: int = Field(description="exercises counted")
+    windows_closed: int = Field(description="windows closed so far")
+    behaviour: list[ParameterValue] | None = Field(
+        description="where the robot is (for an ended session: where it settled); "
+        "null before the start"
+    )
+    last_seq: int = Field(description="sequence number of the newest log entry")
+
+
+class SessionPage(BaseModel):
+    items: list[SessionSummary] = Field(description="sessions, newest first")
+    next_cursor: str | None = Field(
+        description="pass as ?cursor= for the next page; null on the last page"
+    )
+    total: int = Field(description="how many sessions match the filters, on every page")

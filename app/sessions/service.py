@@ -155,17 +155,6 @@ def session_for_device(
     return session
 
 
-def list_sessions(
-    db: Session, *, clinician: Clinician, patient_id: int | None = None
-) -> list[TherapySession]:
-    query = select(TherapySession).order_by(TherapySession.id.desc())
-    if not clinician.is_admin:
-        query = query.where(TherapySession.clinician_id == clinician.id)
-    if patient_id is not None:
-        query = query.where(TherapySession.patient_id == patient_id)
-    return list(db.scalars(query))
-
-
 def machine_of(session: TherapySession) -> SessionMachine:
     return SessionMachine.from_json(session.state)
 
@@ -417,6 +406,14 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
                 _append(db, session, machine, entries, now=when)
                 changed.append(session_id)
     return changed
+
+
+def store_summary(db: Session, *, session: TherapySession) -> None:
+    """Fill a session's summary columns from its log (for rows not made by _append)."""
+    log = ((e.type, e.at, e.data) for e in events_of(db, session_id=session.id))
+    for column, value in summary.summary_of_log(session.state, log).items():
+        setattr(session, column, value)
+    db.flush()
 
 
 # --- checking --------------------------------------------------------------------------

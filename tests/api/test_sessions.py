@@ -15,7 +15,7 @@ def test_a_session_needs_the_patients_intake(client, alice, make_patient):
     assert response.status_code == 409
     assert "P-0042" in response.json()["detail"]
     assert "intake" in response.json()["detail"]
-    assert client.get("/api/sessions", headers=alice).json() == []
+    assert client.get("/api/sessions", headers=alice).json()["items"] == []
 
 
 def test_the_newest_intake_picks_the_parameter_set(make_patient, make_session, record_intake):
@@ -88,7 +88,7 @@ def test_unknown_protocol_or_learner_is_422_listing_the_choices(client, alice, m
         assert named in detail
         for choice in choices:
             assert choice in detail, (body, detail)
-    assert client.get("/api/sessions", headers=alice).json() == []
+    assert client.get("/api/sessions", headers=alice).json()["items"] == []
 
 
 def test_bad_settings_are_422_naming_the_field(client, alice, make_patient):
@@ -120,7 +120,7 @@ def test_bad_settings_are_422_naming_the_field(client, alice, make_patient):
         )
         assert response.status_code == 422, (settings, response.text)
         assert field in response.json()["detail"], (settings, response.json())
-    assert client.get("/api/sessions", headers=alice).json() == []
+    assert client.get("/api/sessions", headers=alice).json()["items"] == []
     # The same settings made right are taken; learner 'fixed' runs the start behaviour.
     fixed = {"gate": "fixed", "threshold": 12, "start": {**full, "style": 4}}
     response = client.post(
@@ -151,7 +151,7 @@ def test_device_tokens_are_shown_once_and_stored_hashed(app, client, alice, make
     read = client.get(f"/api/sessions/{created['id']}", headers=alice).json()
     assert "scale_token" not in read and "robot_token" not in read
     assert {k: v for k, v in created.items() if not k.endswith("_token")} == read
-    listed = client.get("/api/sessions", headers=alice).json()
+    listed = client.get("/api/sessions", headers=alice).json()["items"]
     assert [s["id"] for s in listed] == [created["id"]]
     assert "scale_token" not in listed[0] and "robot_token" not in listed[0]
     events = client.get(f"/api/sessions/{created['id']}/events", headers=alice).json()
@@ -196,13 +196,15 @@ def test_another_clinicians_session_is_not_found_but_an_admin_sees_it(
         response = client.get(f"{url}{path}", headers=bob)
         assert response.status_code == 404, (path, response.text)
     assert client.delete(f"{url}/override", headers=bob).status_code == 404
-    assert client.get("/api/sessions", headers=bob).json() == []
+    assert client.get("/api/sessions", headers=bob).json()["items"] == []
     # Nothing bob sent reached the session.
     assert session.read()["status"] == "created"
     assert [e["type"] for e in session.events()] == ["created"]
     # An admin sees and controls it.
     assert client.get(url, headers=admin).status_code == 200
-    assert [s["id"] for s in client.get("/api/sessions", headers=admin).json()] == [session.id]
+    assert [s["id"] for s in client.get("/api/sessions", headers=admin).json()["items"]] == [
+        session.id
+    ]
     started = client.post(f"{url}/start", headers=admin, json={"at": session.at(0)})
     assert started.status_code == 200
     assert started.json()["status"] == "running"

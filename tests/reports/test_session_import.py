@@ -73,7 +73,7 @@ def test_an_exported_session_is_recreated_on_another_server_and_replays_the_same
     code, out, err = run(capsys, "session", "import", str(path), "--clinician", "alice")
     assert (code, err) == (0, "")
     source_id = document["session"]["id"]
-    sessions = client.get("/api/sessions", headers=alice).json()
+    sessions = client.get("/api/sessions", headers=alice).json()["items"]
     assert len(sessions) == 1
     imported = sessions[0]
     assert out.strip() == (
@@ -135,7 +135,7 @@ def test_an_import_attaches_to_the_patient_with_that_code(
     code, out, err = run(capsys, "session", "import", str(path), "--clinician", "alice")
     assert code == 0, err
     assert "for existing patient p-0001" in out
-    (session,) = client.get("/api/sessions", headers=alice).json()
+    (session,) = client.get("/api/sessions", headers=alice).json()["items"]
     assert session["patient_id"] == mine
     intakes = client.get(f"/api/patients/{mine}/intakes", headers=alice).json()
     assert len(intakes) == 2  # the patient's own, and the session's from the other clinic
@@ -173,7 +173,7 @@ def test_without_an_admin_the_clinician_must_be_named(exported, target, alice, c
 def test_with_one_admin_the_session_is_theirs(exported, target, client, admin, capsys):
     _, path, _ = exported
     assert run(capsys, "session", "import", str(path))[0] == 0
-    (session,) = client.get("/api/sessions", headers=admin).json()
+    (session,) = client.get("/api/sessions", headers=admin).json()["items"]
     assert session["clinician_id"] == client.get("/api/auth/me", headers=admin).json()["id"]
 
 
@@ -295,7 +295,7 @@ def test_an_aborted_session_with_no_exercises_round_trips(
     path = tmp_path / "aborted.json"
     path.write_text(json.dumps(document))
     assert run(capsys, "session", "import", str(path), "--clinician", "alice")[0] == 0
-    (session,) = client.get("/api/sessions", headers=alice).json()
+    (session,) = client.get("/api/sessions", headers=alice).json()["items"]
     assert session["status"] == "aborted"
     verdict = client.get(f"/api/sessions/{session['id']}/verify", headers=alice).json()
     assert verdict["consistent"] is True

@@ -55,7 +55,7 @@ def make_data(server: LiveServer) -> dict[str, str]:
         headers={"Authorization": f"Bearer {running['scale_token']}"},
     )  # fmt: skip
     fresh = add_patient(api, "P-0199", None)
-    with_survey = api.get(f"/api/sessions?patient_id={patients[3]['id']}").json()[0]
+    with_survey = api.get(f"/api/sessions?patient_id={patients[3]['id']}").json()["items"][0]
     return {
         "overview": "/",
         "patients": "/patients",

@@ -40,7 +40,8 @@ def test_new_session_errors_are_said_next_to_the_field_that_caused_them(page: Pa
     page.get_by_label("Threshold (exercises per minute)").fill("20")
     page.get_by_role("button", name="Create session").click()
     expect(page.get_by_text("Shown only now")).to_be_visible()
-    session = api.get("/api/sessions").json()[0]
+    newest = api.get("/api/sessions").json()["items"][0]
+    session = api.get(f"/api/sessions/{newest['id']}").json()
     assert session["settings"]["gate"] == "fixed" and session["settings"]["threshold"] == 20
 
 

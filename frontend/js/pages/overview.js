@@ -1,13 +1,15 @@
-// The sessions overview: what is running now (one click to watch it) and every session so far.
+// The sessions overview: what is running now (one click to watch it) and every session so far,
+// a page at a time from the list's summaries (GET /api/sessions: its time does not grow with history).
 
-import { api } from "../api.js";
 import { clock, fill, h, keepFocus, statusBadge, when } from "../dom.js";
-import { behaviourText, patientsById, protocolShort } from "../store.js";
+import { listed } from "../session-list.js";
+import { behaviourText, protocolShort } from "../store.js";
 
 const REFRESH_MS = 3000;
+const PAGE = 50;
 
-function runningCard(session, patient) {
-  const code = patient ? patient.code : `patient ${session.patient_id}`;
+function runningCard(session) {
+  const code = session.patient_code;
   return h(
     "article",
     { class: "card running-card" },
@@ -22,13 +24,14 @@ function runningCard(session, patient) {
       "p",
       { class: "muted" },
       `${protocolShort(session.protocol)} · ${session.learner} · ${session.clock} clock · `,
-      `${session.exercise_total} exercises · ${clock(session.active_seconds)} of ${clock(session.session_seconds)}`,
+      `${session.exercise_total} exercises · ${session.windows_closed} windows closed · `,
+      `${clock(session.session_seconds)} session`,
     ),
     h("a", { class: "button primary", href: `#/sessions/${session.id}` }, "Open live session"),
   );
 }
 
-function table(sessions, patients) {
+function table(sessions, total, more) {
   if (!sessions.length) {
     return h(
       "p",
@@ -44,14 +47,14 @@ function table(sessions, patients) {
     h(
       "table",
       {},
-      h("caption", { class: "visually-hidden" }, "All sessions, newest first"),
+      h("caption", { class: "visually-hidden" }, `All ${total} sessions, newest first`),
       h(
         "thead",
         {},
         h(
           "tr",
           {},
-          ["Session", "Patient", "Created", "Protocol", "Learner", "Status", "Exercises", "Time", "The robot's behaviour"].map(
+          ["Session", "Patient", "Created", "Protocol", "Learner", "Status", "Exercises", "Windows", "The robot's behaviour"].map(
             (t) => h("th", { scope: "col", class: t === "Learner" ? "wide-only" : null }, t),
           ),
         ),
@@ -59,24 +62,24 @@ function table(sessions, patients) {
       h(
         "tbody",
         {},
-        sessions.map((s) => {
-          const p = patients.get(s.patient_id);
-          return h(
+        sessions.map((s) =>
+          h(
             "tr",
             {},
             h("td", {}, h("a", { href: `#/sessions/${s.id}` }, `Session ${s.id}`)),
-            h("td", {}, p ? h("a", { href: `#/patients/${p.id}` }, p.code) : s.patient_id),
+            h("td", {}, h("a", { href: `#/patients/${s.patient_id}` }, s.patient_code)),
             h("td", {}, when(s.created_at)),
             h("td", {}, protocolShort(s.protocol)),
             h("td", { class: "wide-only" }, s.learner),
             h("td", {}, statusBadge(s.status)),
             h("td", { class: "num" }, s.exercise_total),
-            h("td", { class: "num" }, clock(s.active_seconds)),
-            h("td", {}, s.status === "created" ? "—" : behaviourText(s.behaviour)),
-          );
-        }),
+            h("td", { class: "num" }, s.windows_closed),
+            h("td", {}, s.behaviour ? behaviourText(s.behaviour) : "—"),
+          ),
+        ),
       ),
     ),
+    more,
   );
 }
 
@@ -93,27 +96,46 @@ export async function render(view) {
     running,
     all,
   );
-  const patients = await patientsById();
 
+  let wanted = PAGE; // grows by a page with each "Show more"
   let shown = "";
   async function draw() {
-    const sessions = await api("GET", "/sessions");
-    const key = JSON.stringify(sessions);
+    const [active, everything] = await Promise.all([
+      listed("status=running&status=paused", 500),
+      listed("", wanted),
+    ]);
+    const key = JSON.stringify([active.items, everything.items, everything.total]);
     if (key === shown) return;
     shown = key;
-    keepFocus(view, () => paint(sessions));
+    keepFocus(view, () => paint(active.items, everything));
   }
 
-  function paint(sessions) {
-    const active = sessions.filter((s) => s.status === "running" || s.status === "paused");
+  function paint(active, everything) {
     fill(
       running,
       h("h2", { id: "running-title" }, "Running now"),
       active.length
-        ? h("div", { class: "running-grid" }, active.map((s) => runningCard(s, patients.get(s.patient_id))))
+        ? h("div", { class: "running-grid" }, active.map((s) => runningCard(s)))
         : h("p", { class: "empty" }, "No session is running."),
     );
-    fill(all, h("h2", { id: "all-title" }, "All sessions"), table(sessions, patients));
+    const more = everything.cursor
+      ? h(
+          "div",
+          { class: "button-row" },
+          h(
+            "button",
+            {
+              type: "button",
+              onclick: () => {
+                wanted += PAGE;
+                draw().catch(() => {});
+              },
+            },
+            `Show ${Math.min(PAGE, everything.total - everything.items.length)} more of ${everything.total}`,
+          ),
+        )
+      : null;
+    fill(all, h("h2", { id: "all-title" }, "All sessions"), table(everything.items, everything.total, more));
   }
 
   await draw();

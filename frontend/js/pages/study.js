@@ -2,13 +2,20 @@
 // with each one's stated preference marked: Tapus 2008 Fig. 6-9 from our own data.
 
 import { api } from "../api.js";
+import { listed } from "../session-list.js";
 import { loadPlotly, purge, shares, studyChart } from "../charts.js";
 import { field, fill, h, uid } from "../dom.js";
 import { protocols as loadProtocols, protocolShort } from "../store.js";
 
 export async function render(view, _params, query) {
   loadPlotly().catch(() => {}); // start fetching the chart library while the data loads
-  const [protocols, patients, sessions] = await Promise.all([loadProtocols(), api("GET", "/patients"), api("GET", "/sessions")]);
+  // Finished sessions only, newest first: the study shows each patient's latest.
+  const [protocols, patients, finished] = await Promise.all([
+    loadProtocols(),
+    api("GET", "/patients"),
+    listed("status=finished", Number.MAX_SAFE_INTEGER),
+  ]);
+  const sessions = finished.items;
   const protocol = h("select", { name: "protocol" }, protocols.map((p) => h("option", { value: p.name }, `Tapus ${protocolShort(p.name)}`)));
   protocol.value = query.get("protocol") || protocols[0].name;
   const parameter = h("select", { name: "parameter" });
