@@ -23,6 +23,7 @@ from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
 from app.sessions.hub import Hub
+from app.sessions.notify import listen, listens
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
 from app.settings import Settings
@@ -67,13 +68,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 except Exception:  # a failed tick must not stop the next one
                     log.exception("live session tick failed")
 
-        task = asyncio.create_task(ticker())
+        tasks = [asyncio.create_task(ticker())]
+        if listens(settings.resolved_database_url):
+            tasks.append(asyncio.create_task(listen(settings.resolved_database_url, app.state.hub)))
         try:
             yield
         finally:
-            task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await task
+            for task in tasks:
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await task
             engine.dispose()
 
     app = FastAPI(title="Attune", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
@@ -81,7 +85,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = engine
     app.state.sessionmaker = make_sessionmaker(engine)
     app.state.reader = reader(engine)
-    app.state.hub = Hub()
+    # With LISTEN/NOTIFY the streams' poll is only a safety net; SQLite's workers rely on it.
+    app.state.hub = Hub(poll_seconds=10.0 if listens(settings.resolved_database_url) else 1.0)
     slots = DatabaseSlots(settings.database_slots, settings.database_wait_seconds)
     app.state.database_slots = slots
     install_error_handlers(app)

@@ -1,41 +1,132 @@
-"""Live fan-out within one process: wake the streams of a session when its log grows."""
+"""Live fan-out within one process: one database read per change, shared by every stream.
+
+A session with streams open has one Feed. A change (this worker's commit, another worker's
+NOTIFY, or a slow poll as a safety net) makes the feed read the log once from the last
+sequence number it holds; every stream of the session then takes the new entries from the
+feed's buffer. Notifications carry only ids: the log stays the truth, and a stream that has
+fallen behind the buffer (or resumes with Last-Event-ID) reads its own way back.
+"""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import json
 import threading
-from collections import defaultdict
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+BUFFER = 1000  # entries a feed keeps for its streams
+Reader = Callable[[int, int], Awaitable[list[dict[str, Any]]]]  # (session id, after) -> entries
+
+
+@dataclass
+class Sent:
+    """One log entry as a stream sends it: serialised once for all of its listeners."""
+
+    seq: int
+    type: str
+    data: str
+
+
+def sent(entry: dict[str, Any]) -> Sent:
+    return Sent(entry["seq"], entry["type"], json.dumps(entry))
+
+
+@dataclass
+class Feed:
+    """A session's new log entries, read once for all of its streams."""
+
+    session_id: int
+    seq: int
+    read: Reader
+    poll_seconds: float
+    buffer: list[Sent] = field(default_factory=list)
+    listeners: int = 0
+    _woken: asyncio.Event = field(default_factory=asyncio.Event)
+    _dirty: bool = False
+    _reading: bool = False
+    _poller: asyncio.Task | None = None
+
+    def start(self) -> None:
+        self._poller = asyncio.create_task(self._poll())
+
+    def stop(self) -> None:
+        if self._poller is not None:
+            self._poller.cancel()
+
+    async def _poll(self) -> None:
+        while True:
+            await asyncio.sleep(self.poll_seconds)
+            await self.refresh()
+
+    async def refresh(self) -> None:
+        """Read what the log gained; a change during the read makes one more read."""
+        if self._reading:
+            self._dirty = True
+            return
+        self._reading = True
+        try:
+            while True:
+                self._dirty = False
+                entries = await self.read(self.session_id, self.seq)
+                if entries:
+                    self.buffer.extend(sent(e) for e in entries)
+                    del self.buffer[:-BUFFER]
+                    self.seq = self.buffer[-1].seq
+                    woken, self._woken = self._woken, asyncio.Event()
+                    woken.set()
+                if not self._dirty and len(entries) < 500:
+                    return
+        finally:
+            self._reading = False
+
+    def after(self, last: int) -> list[Sent] | None:
+        """The buffered entries after ``last``; None when the buffer no longer reaches back."""
+        if self.seq <= last:
+            return []
+        if not self.buffer or self.buffer[0].seq > last + 1:
+            return None
+        return [s for s in self.buffer if s.seq > last]
+
+    async def wait(self) -> None:
+        """Until the feed has new entries (or its poll period has passed)."""
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self._woken.wait(), self.poll_seconds)
 
 
 class Hub:
-    """Streams wait on a session id; a committed change notifies it.
+    """The feeds of the sessions that have streams open in this process."""
 
-    Notifications carry only the id: a stream reads the new entries from the database,
-    which is also how it catches up after a reconnect or a change made by another worker
-    (streams poll as well, so nothing is missed across processes).
-    """
-
-    def __init__(self) -> None:
-        self._waiters: dict[int, set[tuple[asyncio.AbstractEventLoop, asyncio.Event]]] = (
-            defaultdict(set)
-        )
+    def __init__(self, poll_seconds: float = 1.0) -> None:
+        self.poll_seconds = poll_seconds
+        self._feeds: dict[int, Feed] = {}
+        self._loop: asyncio.AbstractEventLoop | None = None
         self._lock = threading.Lock()
 
     def notify(self, session_id: int) -> None:
+        """The session's log grew (committed); callable from any thread."""
         with self._lock:
-            waiters = list(self._waiters.get(session_id, ()))
-        for loop, event in waiters:
-            loop.call_soon_threadsafe(event.set)
+            feed, loop = self._feeds.get(session_id), self._loop
+        if feed is not None and loop is not None:
+            loop.call_soon_threadsafe(lambda: asyncio.ensure_future(feed.refresh()))
 
-    async def wait(self, session_id: int, timeout: float) -> None:
-        """Return when the session changes, or after ``timeout`` seconds."""
-        entry = (asyncio.get_running_loop(), asyncio.Event())
+    def join(self, session_id: int, seq: int, read: Reader) -> Feed:
+        """The session's feed for one more stream (made at ``seq`` if it is the first)."""
         with self._lock:
-            self._waiters[session_id].add(entry)
-        try:
-            await asyncio.wait_for(entry[1].wait(), timeout)
-        except TimeoutError:
-            pass
-        finally:
-            with self._lock:
-                self._waiters[session_id].discard(entry)
+            self._loop = asyncio.get_running_loop()
+            feed = self._feeds.get(session_id)
+            if feed is None:
+                feed = Feed(session_id, seq, read, self.poll_seconds)
+                self._feeds[session_id] = feed
+                feed.start()
+            feed.listeners += 1
+        return feed
+
+    def leave(self, feed: Feed) -> None:
+        with self._lock:
+            feed.listeners -= 1
+            if feed.listeners == 0 and self._feeds.get(feed.session_id) is feed:
+                del self._feeds[feed.session_id]
+                feed.stop()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from datetime import date
 from typing import Annotated, Any
@@ -27,6 +26,7 @@ from app.api.deps import (
 from app.db import utcnow
 from app.errors import DomainError
 from app.sessions import listing, service, views
+from app.sessions.hub import Sent, sent
 from app.sessions.schemas import (
     At,
     ClockIn,
@@ -358,36 +358,51 @@ async def stream(
         int, Query(ge=0, description="start after this seq (Last-Event-ID wins if sent)")
     ] = 0,
 ) -> EventSourceResponse:
-    service.get_session(db, clinician=clinician, session_id=session_id)
+    await run_in_threadpool(service.get_session, db, clinician=clinician, session_id=session_id)
     header = request.headers.get("last-event-id", "")
     last = int(header) if header.isdigit() else after
-    factory = request.app.state.sessionmaker
-    engine = request.app.state.reader
-    hub = request.app.state.hub
+    state = request.app.state
+    hub = state.hub
 
-    def read(since: int) -> list[dict]:
-        with factory(bind=engine) as reader:
+    def read_now(session_id: int, since: int) -> list[dict]:
+        with state.sessionmaker(bind=state.reader) as reader:
             return [
                 EventRead.model_validate(e, from_attributes=True).model_dump(mode="json")
                 for e in service.events_of(reader, session_id=session_id, after=since, limit=500)
             ]
 
+    async def read(session_id: int, since: int) -> list[dict]:
+        async with state.database_slots.slot(wait=True):
+            return await run_in_threadpool(read_now, session_id, since)
+
+    def message(entry: Sent) -> dict:
+        # retry: after a server restart the browser comes back within a second.
+        return {"id": str(entry.seq), "event": entry.type, "data": entry.data, "retry": 1000}
+
     async def events():
         nonlocal last
-        while not await request.is_disconnected():
-            batch = await run_in_threadpool(read, last)
-            for event in batch:
-                last = event["seq"]
-                # retry: after a server restart the browser comes back within a second.
-                yield {
-                    "id": str(last),
-                    "event": event["type"],
-                    "data": json.dumps(event),
-                    "retry": 1000,
-                }
+        # Its own way back to the present (a new page, Last-Event-ID), then the shared feed.
+        while True:
+            batch = [sent(e) for e in await read(session_id, last)]
+            for entry in batch:
+                last = entry.seq
+                yield message(entry)
             if len(batch) < 500:
-                # Woken at once by this process's changes; polls for other workers' changes.
-                await hub.wait(session_id, timeout=1.0)
+                break
+        feed = hub.join(session_id, last, read)
+        try:
+            await feed.refresh()  # what was committed between the read and joining
+            while not await request.is_disconnected():
+                new = feed.after(last)
+                if new is None:  # fell behind the feed's buffer: read back on its own
+                    new = [sent(e) for e in await read(session_id, last)]
+                for entry in new:
+                    last = entry.seq
+                    yield message(entry)
+                if not new:
+                    await feed.wait()
+        finally:
+            hub.leave(feed)
 
     return EventSourceResponse(events(), ping=15)
 

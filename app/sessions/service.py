@@ -24,6 +24,7 @@ from app.patients.service import get_patient
 from app.sessions import machines, summary
 from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for, replay
 from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.notify import announce
 from app.sessions.schemas import ExerciseEventIn, SessionCreate
 from app.settings import Settings
 
@@ -214,6 +215,8 @@ def _append(
     session.updated_at = now
     db.flush()
     machines.keep(session, machine)
+    if events:
+        announce(db, session_id=session.id, seq=session.last_seq)
     return events
 
 
