@@ -36,6 +36,7 @@ from app.bench.adaptation import (
     simulate,
 )
 from app.bench.ingest import add_commands as add_ingest_bench
+from app.bench.listing import add_commands as add_list_bench
 from app.db import make_engine, make_sessionmaker
 from app.devices.bridge import add_bridge_arguments, bridge_main
 from app.devices.robot_simulator import add_robot_arguments, robot_main
@@ -596,6 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     adaptation.set_defaults(run=cmd_bench_adaptation)
     add_ingest_bench(benches)
+    add_list_bench(benches)
 
     migrate = commands.add_parser(
         "migrate", help="bring the database (ATTUNE_DATABASE_URL) to the newest schema"

@@ -7,10 +7,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from app.reports.charts import Chart, charts
 from app.reports.content import SessionContent
+
+if TYPE_CHECKING:  # matplotlib is imported when a report is drawn, not when the server starts
+    from app.reports.charts import Chart
 
 EM_DASH = "\u2014"
 
@@ -399,6 +401,8 @@ def _marks(content: SessionContent) -> list[Block]:
 
 def report_blocks(content: SessionContent, width_cm: float = 17.0) -> list[Block]:
     """The whole report, in reading order: the headline first, the detail after."""
+    from app.reports.charts import charts
+
     drawn = charts(content, width_cm)
     return [
         Paragraph(

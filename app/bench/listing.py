@@ -1,0 +1,129 @@
+"""`attune bench list`: GET /api/sessions at a clinic's history of N finished sessions.
+
+Fills a fresh SQLite database with N copies of one played session (rows and logs), then
+times the list's first page, a patient's page and a code search, through the app in-process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from sqlalchemy import insert, select
+
+from app.arguments import positive_int
+
+PASSWORD = "bench-password-not-secret"
+
+
+def _fill(app, count: int) -> dict[str, str]:
+    """N finished sessions of N patients; returns the clinician's headers."""
+    from fastapi.testclient import TestClient
+
+    from app.accounts.service import create_clinician, new_token, token_hash
+    from app.patients.models import Patient
+    from app.sessions.models import SessionEvent, TherapySession
+
+    with app.state.sessionmaker() as db, db.begin():
+        create_clinician(db, username="bench", password=PASSWORD, role="clinician")
+    client = TestClient(app)
+    token = client.post("/api/auth/token", data={"username": "bench", "password": PASSWORD})
+    headers = {"Authorization": f"Bearer {token.json()['access_token']}"}
+    patient = client.post("/api/patients", headers=headers, json={"code": "H-0"}).json()["id"]
+    client.post(
+        f"/api/patients/{patient}/intake",
+        headers=headers,
+        json={"instrument": "epi", "scores": {"E": 16, "N": 8, "L": 2}},
+    ).raise_for_status()
+    body = {"patient_id": patient, "protocol": "tapus-exp1", "clock": "simulated"}
+    session = client.post("/api/sessions", headers=headers, json=body).json()["id"]
+    url = f"/api/sessions/{session}"
+    client.post(f"{url}/start", headers=headers, json={"at": "2026-01-05T10:00:00Z"})
+    client.post(f"{url}/clock", headers=headers, json={"now": "2026-01-05T10:15:00Z"})
+    with app.state.sessionmaker() as db, db.begin():
+        row = db.get(TherapySession, session)
+        columns = {c.key: getattr(row, c.key) for c in TherapySession.__table__.columns}
+        log = [
+            {c.key: getattr(e, c.key) for c in SessionEvent.__table__.columns if c.key != "id"}
+            for e in db.scalars(select(SessionEvent).where(SessionEvent.session_id == session))
+        ]
+        owner = db.get(Patient, patient)
+        for start in range(1, count, 1000):
+            chunk = range(start, min(count, start + 1000))
+            patients = db.execute(
+                insert(Patient).returning(Patient.id),
+                [{"code": f"H-{n}", "clinician_id": owner.clinician_id} for n in chunk],
+            ).scalars()
+            rows = [
+                {
+                    **{k: v for k, v in columns.items() if k != "id"},
+                    "patient_id": p,
+                    "scale_token_hash": token_hash(new_token()),
+                    "robot_token_hash": token_hash(new_token()),
+                }
+                for p in patients
+            ]
+            ids = db.execute(insert(TherapySession).returning(TherapySession.id), rows).scalars()
+            db.execute(insert(SessionEvent), [{**e, "session_id": i} for i in ids for e in log])
+    client.close()
+    return headers
+
+
+def _time(client, path: str, params: dict, repeat: int) -> tuple[float, float]:
+    """Median wall and CPU milliseconds of a request (CPU: this process's, client included)."""
+    wall, cpu = [], []
+    for _ in range(repeat):
+        began, began_cpu = time.perf_counter(), time.process_time()
+        response = client.get(path, params=params)
+        wall.append(time.perf_counter() - began)
+        cpu.append(time.process_time() - began_cpu)
+        response.raise_for_status()
+    return statistics.median(wall) * 1000, statistics.median(cpu) * 1000
+
+
+def run(args: argparse.Namespace) -> int:
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.migrate import upgrade
+    from app.settings import Settings
+
+    print(f"attune bench list: GET /api/sessions, median of {args.repeat}, in-process")
+    for count in args.sessions:
+        with tempfile.TemporaryDirectory(prefix="attune-bench-") as tmp:
+            url = f"sqlite:///{Path(tmp) / 'bench.db'}"
+            upgrade(url)
+            app = create_app(Settings(_env_file=None, database_url=url, data_dir=Path(tmp)))
+            headers = _fill(app, count)
+            with TestClient(app, headers=headers) as client:
+                first = client.get("/api/sessions").json()
+                patient = first["items"][-1]["patient_id"]
+                figures = {
+                    "first page of 50": _time(client, "/api/sessions", {}, args.repeat),
+                    "one patient's": _time(
+                        client, "/api/sessions", {"patient_id": patient}, args.repeat
+                    ),
+                    "code search": _time(client, "/api/sessions", {"q": "H-12"}, args.repeat),
+                    "a page of 500": _time(client, "/api/sessions", {"limit": 500}, args.repeat),
+                }
+            app.state.engine.dispose()
+            shown = ", ".join(
+                f"{name} {wall:.1f} ms ({cpu:.1f} ms CPU)" for name, (wall, cpu) in figures.items()
+            )
+            print(f"{first['total']:>6} sessions: {shown}")
+    return 0
+
+
+def add_commands(benches: argparse._SubParsersAction) -> None:
+    """`attune bench list`."""
+    listing = benches.add_parser(
+        "list", help="GET /api/sessions at N sessions of history (SQLite, in-process)"
+    )
+    listing.add_argument(
+        "--sessions", type=positive_int, nargs="+", default=[1000, 10000], help="history sizes"
+    )
+    listing.add_argument("--repeat", type=positive_int, default=20, help="requests per figure")
+    listing.set_defaults(run=run)
