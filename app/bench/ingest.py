@@ -199,6 +199,7 @@ class Phase:
     wall_seconds: float = 0.0
     stream_latencies: list[float] = field(default_factory=list)
     server_total: int | None = None
+    delivered_late: int = 0  # unanswered at first, answered when sent again
 
     @property
     def error_count(self) -> int:
@@ -233,6 +234,7 @@ class Phase:
             "stream_p99_ms": self.percentile(self.stream_latencies, 99),
             "stream_events": len(self.stream_latencies),
             "server_total": self.server_total,
+            "delivered_late": self.delivered_late,
         }
 
 
@@ -298,6 +300,7 @@ def drive(
     phase = Phase(target, len(sessions), rate, seconds)
     posters = [ExercisePoster(server.url, s.session_id, s.scale_token) for s in sessions]
     lock = threading.Lock()
+    unanswered: list[tuple[int, dict]] = []
     interval = 1.0 / rate
     start = time.perf_counter() + 0.2
     jobs = sorted(
@@ -315,7 +318,8 @@ def drive(
         sent = time.perf_counter()
         if streams is not None:
             streams.sent_at[(sessions[n].session_id, occurred)] = sent
-        outcome = posters[n].post([{"id": key, "occurred_at": occurred, "count": 1}])
+        event = {"id": key, "occurred_at": occurred, "count": 1}
+        outcome = posters[n].post([event])
         took = time.perf_counter() - sent
         with lock:
             phase.sent += 1
@@ -325,6 +329,7 @@ def drive(
             else:
                 kind = type(outcome).__name__
                 phase.errors[kind] = phase.errors.get(kind, 0) + 1
+                unanswered.append((n, event))
 
     cpu_before = server.cpu()
     began = time.perf_counter()
@@ -338,6 +343,14 @@ def drive(
     phase.wall_seconds = time.perf_counter() - began
     if cpu_before is not None:
         phase.cpu_seconds = (server.cpu() or 0.0) - cpu_before
+    # As a bridge does: what got no answer is sent again, the same event (the same id).
+    for n, event in unanswered:
+        for _attempt in range(20):
+            outcome = posters[n].post([event])
+            if isinstance(outcome, Answered):
+                phase.delivered_late += 1
+                break
+            time.sleep(0.5)
     for poster in posters:
         poster.close()
     if streams is not None:
@@ -401,7 +414,7 @@ def run(args: argparse.Namespace) -> int:
             headers = sign_in(attune.url, username, password)
             sessions = live_sessions(attune.url, headers, args.sessions)
             streams = stack.enter_context(Streams(attune.url, headers, sessions))
-            rate, phases, ok = args.rate, [], True
+            rate, phases = args.rate, []
             while True:
                 phase = drive(attune, sessions, rate, args.seconds, "attune", streams)
                 baseline = drive(bare, sessions, rate, args.seconds, "bare")
@@ -410,12 +423,13 @@ def run(args: argparse.Namespace) -> int:
                     break
                 rate *= 2
             total = server_total(attune.url, headers, sessions)
-        accepted = sum(p.accepted for p, _ in phases)
+        sent = sum(p.sent for p, _ in phases)
+        delivered = sum(p.accepted + p.delivered_late for p, _ in phases)
         last = phases[-1][0]
         last.server_total = total
         results = [[p.summary(), b.summary()] for p, b in phases]
         if args.json:
-            print(json.dumps({"phases": results, "server_total": total, "accepted": accepted}))
+            print(json.dumps({"phases": results, "server_total": total, "sent": sent}))
         else:
             where = args.server or args.database_url or "SQLite"
             print(
@@ -432,8 +446,8 @@ def run(args: argparse.Namespace) -> int:
                 if cpu and bare_cpu:
                     print(f"        CPU per request: {cpu / bare_cpu:.2f} x the bare endpoint")
             print(
-                f"server totals {total} = exercises accepted {accepted}: "
-                + ("yes" if total == accepted else "NO")
+                f"server totals {total} = exercises sent {sent} (those unanswered sent again, "
+                f"as a bridge does: {delivered} answered): " + ("yes" if total == sent else "NO")
             )
             if args.find_limit:
                 good = [p for p, _ in phases if not _broken(p)]
@@ -446,8 +460,7 @@ def run(args: argparse.Namespace) -> int:
                     )
                 else:
                     print(f"limit: below {args.sessions * args.rate:g} events/s")
-        ok = total == accepted
-    return 0 if ok else 1
+    return 0 if total == sent else 1
 
 
 def add_commands(benches: argparse._SubParsersAction) -> None:

@@ -1,8 +1,8 @@
 """Live fan-out within one process: one database read per change, shared by every stream.
 
 A session with streams open has one Feed. A change (this worker's commit, another worker's
-NOTIFY, or a slow poll as a safety net) makes the feed read the log once from the last
-sequence number it holds; every stream of the session then takes the new entries from the
+NOTIFY, or the hub's one poll query for all sessions) makes the feed read the log once from
+the last sequence number it holds; every stream of the session then takes the new entries from the
 feed's buffer. Notifications carry only ids: the log stays the truth, and a stream that has
 fallen behind the buffer (or resumes with Last-Event-ID) reads its own way back.
 """
@@ -19,6 +19,7 @@ from typing import Any
 
 BUFFER = 1000  # entries a feed keeps for its streams
 Reader = Callable[[int, int], Awaitable[list[dict[str, Any]]]]  # (session id, after) -> entries
+Latest = Callable[[list[int]], Awaitable[dict[int, int]]]  # session ids -> their last seq
 
 
 @dataclass
@@ -47,19 +48,6 @@ class Feed:
     _woken: asyncio.Event = field(default_factory=asyncio.Event)
     _dirty: bool = False
     _reading: bool = False
-    _poller: asyncio.Task | None = None
-
-    def start(self) -> None:
-        self._poller = asyncio.create_task(self._poll())
-
-    def stop(self) -> None:
-        if self._poller is not None:
-            self._poller.cancel()
-
-    async def _poll(self) -> None:
-        while True:
-            await asyncio.sleep(self.poll_seconds)
-            await self.refresh()
 
     async def refresh(self) -> None:
         """Read what the log gained; a change during the read makes one more read."""
@@ -97,30 +85,57 @@ class Feed:
 
 
 class Hub:
-    """The feeds of the sessions that have streams open in this process."""
+    """The feeds of the sessions that have streams open in this process.
+
+    Changes this worker commits, and (on PostgreSQL) other workers' NOTIFYs, wake feeds at
+    once. As a safety net, and for other workers on SQLite, one query every poll period
+    asks for the last sequence numbers of every watched session, and only feeds that fell
+    behind read their log.
+    """
 
     def __init__(self, poll_seconds: float = 1.0) -> None:
         self.poll_seconds = poll_seconds
         self._feeds: dict[int, Feed] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
         self._lock = threading.Lock()
+        self._poller: asyncio.Task | None = None
+        self._refreshing: set[asyncio.Task] = set()
+
+    def _refresh(self, feed: Feed) -> None:
+        # Held until done: the event loop keeps only weak references to its tasks.
+        task = asyncio.ensure_future(feed.refresh())
+        self._refreshing.add(task)
+        task.add_done_callback(self._refreshing.discard)
+
+    async def _poll(self, latest: Latest) -> None:
+        while True:
+            await asyncio.sleep(self.poll_seconds)
+            with self._lock:
+                feeds = dict(self._feeds)
+            if not feeds:
+                continue
+            with contextlib.suppress(Exception):  # the next period tries again
+                for session_id, seq in (await latest(list(feeds))).items():
+                    if seq > feeds[session_id].seq:
+                        self._refresh(feeds[session_id])
 
     def notify(self, session_id: int) -> None:
         """The session's log grew (committed); callable from any thread."""
         with self._lock:
             feed, loop = self._feeds.get(session_id), self._loop
         if feed is not None and loop is not None:
-            loop.call_soon_threadsafe(lambda: asyncio.ensure_future(feed.refresh()))
+            loop.call_soon_threadsafe(self._refresh, feed)
 
-    def join(self, session_id: int, seq: int, read: Reader) -> Feed:
+    def join(self, session_id: int, seq: int, read: Reader, latest: Latest) -> Feed:
         """The session's feed for one more stream (made at ``seq`` if it is the first)."""
         with self._lock:
-            self._loop = asyncio.get_running_loop()
+            loop = asyncio.get_running_loop()
+            if self._loop is not loop or self._poller is None or self._poller.done():
+                self._loop, self._poller = loop, loop.create_task(self._poll(latest))
             feed = self._feeds.get(session_id)
             if feed is None:
                 feed = Feed(session_id, seq, read, self.poll_seconds)
                 self._feeds[session_id] = feed
-                feed.start()
             feed.listeners += 1
         return feed
 
@@ -129,4 +144,3 @@ class Hub:
             feed.listeners -= 1
             if feed.listeners == 0 and self._feeds.get(feed.session_id) is feed:
                 del self._feeds[feed.session_id]
-                feed.stop()

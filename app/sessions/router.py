@@ -375,6 +375,14 @@ async def stream(
         async with state.database_slots.slot(wait=True):
             return await run_in_threadpool(read_now, session_id, since)
 
+    def latest_now(ids: list[int]) -> dict[int, int]:
+        with state.sessionmaker(bind=state.reader) as reader:
+            return service.last_seqs(reader, session_ids=ids)
+
+    async def latest(ids: list[int]) -> dict[int, int]:
+        async with state.database_slots.slot(wait=True):
+            return await run_in_threadpool(latest_now, ids)
+
     def message(entry: Sent) -> dict:
         # retry: after a server restart the browser comes back within a second.
         return {"id": str(entry.seq), "event": entry.type, "data": entry.data, "retry": 1000}
@@ -389,7 +397,7 @@ async def stream(
                 yield message(entry)
             if len(batch) < 500:
                 break
-        feed = hub.join(session_id, last, read)
+        feed = hub.join(session_id, last, read, latest)
         try:
             await feed.refresh()  # what was committed between the read and joining
             while not await request.is_disconnected():

@@ -176,6 +176,14 @@ def events_of(db: Session, *, session_id: int, after: int = 0, limit: int | None
     return list(db.scalars(query))
 
 
+def last_seqs(db: Session, *, session_ids: list[int]) -> dict[int, int]:
+    """Each session's newest sequence number, in one query (what streams poll)."""
+    query = select(TherapySession.id, TherapySession.last_seq).where(
+        TherapySession.id.in_(session_ids)
+    )
+    return {session_id: seq for session_id, seq in db.execute(query)}
+
+
 # --- appending -------------------------------------------------------------------------
 
 

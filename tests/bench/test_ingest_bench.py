@@ -15,6 +15,6 @@ def test_the_ingest_bench_drives_real_load_and_checks_the_totals(capsys, tmp_pat
     [[attune, bare]] = out["phases"]
     assert attune["sent"] == bare["sent"] == 8  # 2 sessions x 2/s x 2 s
     assert attune["errors"] == 0 and attune["accepted"] == 8
-    assert out["server_total"] == out["accepted"] == 8
+    assert out["server_total"] == out["sent"] == 8
     assert attune["stream_events"] == 8  # every event reached its dashboard stream
     assert attune["cpu_ms_per_request"] > 0 and bare["cpu_ms_per_request"] > 0
