@@ -21,6 +21,7 @@ from app.intake.router import router as intake_router
 from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
+from app.security import install_defences
 from app.sessions.hub import Hub
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
@@ -75,6 +76,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.reader = reader(engine)
     app.state.hub = Hub()
     install_error_handlers(app)
+    install_defences(app)
     for router in (
         accounts_router,
         patients_router,

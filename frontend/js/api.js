@@ -1,4 +1,6 @@
 // The public API over HTTP, as every other client uses it; the sign-in cookie does the auth.
+// X-Attune-CSRF: a page of another origin cannot send this header, so the server knows that a
+// cookie-signed request that changes something came from this dashboard (docs/security.md).
 
 import { h } from "./dom.js";
 
@@ -32,7 +34,7 @@ function detailOf(status, data, statusText) {
 
 /** api("POST", "/patients", {code}) -> the JSON answer; throws ApiError with the server's words. */
 export async function api(method, path, body, { form } = {}) {
-  const init = { method, credentials: "same-origin", headers: { Accept: "application/json" } };
+  const init = { method, credentials: "same-origin", headers: { Accept: "application/json", "X-Attune-CSRF": "1" } };
   if (form) {
     init.body = new URLSearchParams(form);
   } else if (body !== undefined) {

@@ -126,7 +126,7 @@ def test_logout_revokes_the_token_and_clears_the_cookie(app, client, make_user):
 def test_logout_with_the_cookie_revokes_that_token(client, make_user):
     make_user("alice")
     token = client.cookies[TOKEN_COOKIE]
-    assert client.post("/api/auth/logout").status_code == 204
+    assert client.post("/api/auth/logout", headers={"X-Attune-CSRF": "1"}).status_code == 204
     assert TOKEN_COOKIE not in client.cookies
     again = client.get("/api/auth/me", headers={"Authorization": f"Bearer {token}"})
     assert again.status_code == 401

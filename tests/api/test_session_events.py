@@ -33,6 +33,8 @@ def test_exercise_events_need_the_sessions_scale_token(alice, make_patient, make
     for s in (session, other):
         s.control("start", at=s.at(0))
     one = [session.event("e1", 5)]
+    # A cookie-signed POST must prove it is the dashboard's (see test_csrf.py): no cookie.
+    session.client.cookies.clear()
     refused = [
         ({}, 401, "scale token"),
         (session.robot, 403, f"session {session.id}'s scale token"),
