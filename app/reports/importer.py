@@ -20,20 +20,18 @@ from sqlalchemy.orm import Session
 from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
 from app.adaptation.errors import AdaptationError
-from app.errors import Conflict, Invalid
+from app.errors import Conflict
 from app.intake.instruments import IntakeError, score_intake
 from app.intake.models import Intake
 from app.patients.models import Patient
 from app.patients.service import create_patient
+from app.reports import import_rules
+from app.reports.import_rules import ImportRefused
 from app.reports.schemas import SessionExportIn
 from app.reports.service import DOCUMENT_KIND, SCHEMA_VERSION
 from app.sessions.machine import INPUTS, Entry, SessionMachine, replay
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.service import verify
-
-
-class ImportRefused(Invalid):
-    """A file that cannot be imported; the message says why. Nothing was stored."""
 
 
 @dataclass(frozen=True)
@@ -53,12 +51,7 @@ def _normal(data: Any) -> Any:
 
 def read_document(raw: bytes | str) -> dict[str, Any]:
     """The file as a session export, or ImportRefused saying what it is not."""
-    try:
-        document = json.loads(raw)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise ImportRefused(
-            f"the file is not JSON ({exc}); expected an Attune session export"
-        ) from None
+    document = import_rules.parse(raw)
     if not isinstance(document, dict) or document.get("kind") != DOCUMENT_KIND:
         raise ImportRefused(
             f'this is not an Attune session export: it has no "kind": "{DOCUMENT_KIND}" '
@@ -235,8 +228,11 @@ def import_session(
     """Recreate an exported session for ``clinician``; refuses (storing nothing) what does
     not replay exactly. The caller's transaction holds it all: commit, or roll back."""
     export = _checked(document)
+    import_rules.check_patient(export.patient.code, export.patient.birth_year)
+    import_rules.check_inputs(export.events, INPUTS)
     _check_intake(export)
     machine = check_replay(export)
+    import_rules.check_survey_levels(export.events, machine.engine.space)
     if export.session.clock == "live" and not machine.ended:
         raise ImportRefused(
             f"the session is {machine.status}: a live session can be imported once it has "

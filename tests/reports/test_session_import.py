@@ -299,3 +299,70 @@ def test_an_aborted_session_with_no_exercises_round_trips(
     assert session["status"] == "aborted"
     verdict = client.get(f"/api/sessions/{session['id']}/verify", headers=alice).json()
     assert verdict["consistent"] is True
+
+
+def hostile(document: dict, how: str) -> dict:
+    """An export changed as a hostile review changed it (issue 9): what the API would refuse."""
+    d = json.loads(json.dumps(document))
+    first = {e["type"]: e for e in reversed(d["events"])}
+    if how == "a survey level that is markup":
+        first["survey"]["data"]["preferred"]["style"] = "<script>"
+    elif how == "a negative count":
+        first["exercise_counted"]["data"]["count"] = -1
+    elif how == "a huge count":
+        first["exercise_counted"]["data"]["count"] = 10**15
+    elif how == "a microsecond window":
+        first["created"]["data"]["settings"]["window_seconds"] = 1e-6
+    elif how == "a note with extra keys":
+        first["note"]["data"]["extra"] = '=HYPERLINK("http://evil.example")'
+    elif how == "a birth year before 1900":
+        d["patient"]["birth_year"] = 1066
+    else:
+        raise AssertionError(how)
+    return d
+
+
+@pytest.mark.parametrize(
+    "how",
+    [
+        "a survey level that is markup",
+        "a negative count",
+        "a huge count",
+        "a microsecond window",
+        "a note with extra keys",
+        "a birth year before 1900",
+    ],
+)
+def test_an_import_takes_only_what_the_api_would_take(
+    exported, target, app, alice, capsys, tmp_path, how
+):
+    document, _, _ = exported
+    path = tmp_path / "hostile.json"
+    path.write_text(json.dumps(hostile(document, how)))
+    before = counts(app)
+    code, out, err = run(capsys, "session", "import", str(path), "--clinician", "alice")
+    assert (code, out) == (2, "")
+    assert "is not what the API accepts" in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert counts(app) == before
+
+
+@pytest.mark.parametrize(
+    ("content", "says"),
+    [
+        ("[" * 100_000 + "]" * 100_000, "nests deeper than"),
+        ('{"a": ' * 40 + "1" + "}" * 40, "nests deeper than"),
+        ('{"kind": "attune-session-export", "x": NaN}', "NaN, which is not standard JSON"),
+        ('{"kind": "attune-session-export", "x": -Infinity}', "-Infinity"),
+    ],
+)
+def test_deep_or_non_standard_json_is_refused_with_one_line(
+    target, app, alice, capsys, tmp_path, content, says
+):
+    path = tmp_path / "odd.json"
+    path.write_text(content)
+    before = counts(app)
+    code, out, err = run(capsys, "session", "import", str(path), "--clinician", "alice")
+    assert (code, out) == (2, "")
+    assert says in err and "Traceback" not in err
+    assert counts(app) == before
