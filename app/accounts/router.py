@@ -4,19 +4,26 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Response, status
+from fastapi import APIRouter, Depends, Request, Response, status
 from fastapi.security import OAuth2PasswordRequestForm
 
 from app.accounts import service
 from app.accounts.models import Clinician
 from app.accounts.schemas import ClinicianCreate, ClinicianRead, MeRead, TokenRead
+from app.accounts.throttle import SignInThrottle
 from app.api.deps import TOKEN_COOKIE, CurrentClinician, DbSession, SettingsDep, SignInToken
 from app.db import utcnow
+from app.errors import Unauthorized
 
 router = APIRouter(tags=["accounts"])
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
 ADMIN_ONLY = {**UNAUTHORIZED, 403: {"description": "the signed-in clinician is not an admin"}}
+
+
+def sign_in_throttle(request: Request) -> SignInThrottle:
+    """The server's one throttle, made with the app (app.security.install_defences)."""
+    return request.app.state.sign_in_throttle
 
 
 def admin_only(to: str):
@@ -35,23 +42,37 @@ def admin_only(to: str):
     description=(
         "Exchanges a username and password (an OAuth2 password form) for a bearer token. "
         "The token is also set as an HttpOnly, SameSite=strict cookie, so a browser can use "
-        "the cookie instead of the `Authorization` header. Wrong credentials are a 401."
+        "the cookie instead of the `Authorization` header. Wrong credentials are a 401. "
+        "After 5 failed sign-ins to one account, or 20 from one client, in 15 minutes, "
+        "sign-in is locked (429) until the time the message and `Retry-After` give."
     ),
-    responses={401: {"description": "wrong username or password"}},
+    responses={
+        401: {"description": "wrong username or password"},
+        429: {"description": "too many failed sign-ins: locked until the time given"},
+    },
 )
 def sign_in(
     form: Annotated[OAuth2PasswordRequestForm, Depends()],
+    request: Request,
     response: Response,
     db: DbSession,
     settings: SettingsDep,
 ) -> TokenRead:
-    token, access = service.sign_in(
-        db,
-        username=form.username,
-        password=form.password,
-        now=utcnow(),
-        hours=settings.token_hours,
-    )
+    throttle = sign_in_throttle(request)
+    who = {"username": form.username, "client": request.client.host if request.client else "-"}
+    throttle.check(**who)
+    try:
+        token, access = service.sign_in(
+            db,
+            username=form.username,
+            password=form.password,
+            now=utcnow(),
+            hours=settings.token_hours,
+        )
+    except Unauthorized:
+        throttle.failed(**who)
+        raise
+    throttle.succeeded(username=form.username)
     response.set_cookie(
         TOKEN_COOKIE,
         token,

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import os
 import re
 import secrets
+import threading
 from datetime import datetime, timedelta
 
 from argon2 import PasswordHasher
@@ -19,6 +22,24 @@ from app.errors import Conflict, Forbidden, Invalid, Unauthorized
 USERNAME = re.compile(r"^[a-z0-9][a-z0-9._-]{1,63}$")
 MIN_PASSWORD = 8
 _hasher = PasswordHasher()
+# Argon2 is meant to be costly: a few at a time, so a sign-in flood leaves CPU for the rest.
+_hashing = threading.BoundedSemaphore(max(1, (os.cpu_count() or 2) // 2))
+
+
+@functools.cache
+def _dummy_hash(hasher: PasswordHasher) -> str:
+    """What an unknown username's password is checked against, so it costs as much."""
+    return hasher.hash(secrets.token_urlsafe(16))
+
+
+def _password_matches(password_hash: str | None, password: str) -> bool:
+    with _hashing:
+        try:
+            return _hasher.verify(password_hash or _dummy_hash(_hasher), password) and bool(
+                password_hash
+            )
+        except (VerifyMismatchError, InvalidHashError):
+            return False
 
 
 def token_hash(token: str) -> str:
@@ -53,7 +74,9 @@ def create_clinician(db: Session, *, username: str, password: str, role: str) ->
         raise Invalid(f"password must be at least {MIN_PASSWORD} characters")
     if db.scalar(select(Clinician).where(Clinician.username == username)) is not None:
         raise Conflict(f"username {username!r} is taken")
-    clinician = Clinician(username=username, password_hash=_hasher.hash(password), role=role)
+    with _hashing:
+        password_hash = _hasher.hash(password)
+    clinician = Clinician(username=username, password_hash=password_hash, role=role)
     db.add(clinician)
     try:
         db.flush()
@@ -66,14 +89,17 @@ def create_clinician(db: Session, *, username: str, password: str, role: str) ->
 def sign_in(
     db: Session, *, username: str, password: str, now: datetime, hours: float
 ) -> tuple[str, AccessToken]:
-    """A new bearer token for the right username and password."""
-    clinician = db.scalar(select(Clinician).where(Clinician.username == username))
-    try:
-        if clinician is None:
-            raise VerifyMismatchError
-        _hasher.verify(clinician.password_hash, password)
-    except (VerifyMismatchError, InvalidHashError):
-        raise Unauthorized("wrong username or password") from None
+    """A new bearer token for the right username and password.
+
+    An unknown username (or one no account could have, such as one with a NUL byte) costs
+    the same argon2 check as a known one: the answer's timing does not tell them apart.
+    """
+    clinician = None
+    if USERNAME.fullmatch(username):
+        clinician = db.scalar(select(Clinician).where(Clinician.username == username))
+    if not _password_matches(clinician.password_hash if clinician else None, password):
+        raise Unauthorized("wrong username or password")
+    assert clinician is not None
     db.execute(delete(AccessToken).where(AccessToken.expires_at < now))
     token = new_token()
     access = AccessToken(

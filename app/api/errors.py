@@ -32,6 +32,8 @@ def install_error_handlers(app: FastAPI) -> None:
 
     async def domain(_request: Request, exc: Exception) -> JSONResponse:
         headers = {"WWW-Authenticate": "Bearer"} if _status_of(exc) == 401 else None
+        if getattr(exc, "retry_after", None):  # a lock-out says when to try again
+            headers = {"Retry-After": str(exc.retry_after)}
         return JSONResponse({"detail": str(exc)}, status_code=_status_of(exc), headers=headers)
 
     async def validation(_request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from fastapi import FastAPI
 
+from app.accounts.throttle import SignInThrottle
 from app.security.body_limit import BodyLimitMiddleware
 from app.security.csrf import CSRFMiddleware
 from app.security.headers import SecurityHeadersMiddleware
 
 
 def install_defences(app: FastAPI) -> None:
-    """Headers on every answer; then body size, then CSRF, before any route or sign-in check."""
+    """Headers, body size, CSRF before any route; the sign-in throttle."""
+    app.state.sign_in_throttle = SignInThrottle()
     # add_middleware puts each new one outside the last: added last runs first.
     app.add_middleware(CSRFMiddleware)
     app.add_middleware(BodyLimitMiddleware)

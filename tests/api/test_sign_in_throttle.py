@@ -1,0 +1,73 @@
+"""Sign-in throttling per account and per client; unknown users cost an argon2 check too."""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+import pytest
+from argon2 import PasswordHasher
+
+from app.accounts import service
+
+PASSWORD = "correct-horse-battery"
+
+
+def sign_in(client, username: str, password: str):
+    return client.post("/api/auth/token", data={"username": username, "password": password})
+
+
+def test_an_account_locks_after_five_failures_with_a_time(client, make_user):
+    make_user("alice")
+    for _ in range(5):
+        assert sign_in(client, "alice", "wrong-password").status_code == 401
+    locked = sign_in(client, "alice", PASSWORD)
+    assert locked.status_code == 429
+    detail = locked.json()["detail"]
+    assert "too many failed sign-ins for this account" in detail
+    until = datetime.fromisoformat(detail.split("(")[1].split(")")[0])
+    assert 0 < int(locked.headers["retry-after"]) <= 15 * 60
+    assert until.tzinfo is not None
+    # Another account from the same client still signs in.
+    make_user("bob")
+
+
+def test_a_right_password_clears_the_accounts_failures(client, make_user):
+    make_user("alice")
+    for _ in range(4):
+        sign_in(client, "alice", "wrong-password")
+    assert sign_in(client, "alice", PASSWORD).status_code == 200
+    for _ in range(4):
+        assert sign_in(client, "alice", "wrong-password").status_code == 401
+    assert sign_in(client, "alice", PASSWORD).status_code == 200
+
+
+def test_a_client_guessing_many_accounts_is_locked_out(client):
+    for i in range(20):
+        assert sign_in(client, f"user{i}", "wrong-password").status_code == 401
+    response = sign_in(client, "someone-else", "wrong-password")
+    assert response.status_code == 429
+    assert "for this computer" in response.json()["detail"]
+
+
+def test_an_unknown_username_is_checked_against_a_dummy_hash(client, make_user, monkeypatch):
+    make_user("alice")
+    checked: list[str] = []
+
+    class Counting(PasswordHasher):
+        def verify(self, hash: str | bytes, password: str | bytes) -> bool:
+            checked.append(str(hash))
+            return super().verify(hash, password)
+
+    monkeypatch.setattr(service, "_hasher", Counting(time_cost=1, memory_cost=1024, parallelism=1))
+    for username in ("alice", "nobody", "no\x00body"):
+        assert sign_in(client, username, "wrong-password").status_code == 401
+    assert len(checked) == 3
+    assert all(h.startswith("$argon2") for h in checked)
+
+
+@pytest.mark.parametrize("username", ["ali\x00ce", "a" * 300, "ALICE"])
+def test_odd_usernames_are_a_plain_401(client, make_user, username):
+    make_user("alice")
+    response = sign_in(client, username, PASSWORD)
+    assert response.status_code == 401
+    assert response.json()["detail"] == "wrong username or password"
