@@ -9,6 +9,7 @@ import re
 import secrets
 import threading
 from datetime import datetime, timedelta
+from typing import Any
 
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerifyMismatchError
@@ -17,6 +18,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.accounts.models import ROLES, AccessToken, Clinician
+from app.db import utcnow
 from app.errors import Conflict, Forbidden, Invalid, Unauthorized
 
 USERNAME = re.compile(r"^[a-z0-9][a-z0-9._-]{1,63}$")
@@ -127,3 +129,13 @@ def clinician_for_token(db: Session, *, token: str, now: datetime) -> Clinician:
 def sign_out(db: Session, *, token: str) -> None:
     """Revoke a sign-in token, so that neither the header nor the cookie works again."""
     db.execute(delete(AccessToken).where(AccessToken.token_hash == token_hash(token)))
+
+
+def still_signed_in(app: Any, token: str) -> bool:
+    """Whether ``token`` still signs someone in: what an open stream re-checks as it runs."""
+    with app.state.sessionmaker(bind=app.state.reader) as db:
+        try:
+            clinician_for_token(db, token=token, now=utcnow())
+        except Unauthorized:
+            return False
+    return True

@@ -13,12 +13,14 @@ from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
 
 from app.accounts.models import Clinician
+from app.accounts.service import still_signed_in
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import (
     CurrentClinician,
     DbSession,
     SettingsDep,
+    SignInToken,
     current_clinician,
     sign_in_token,
 )
@@ -322,6 +324,7 @@ async def stream(
     session_id: SessionId,
     request: Request,
     clinician: CurrentClinician,
+    token: SignInToken,
     db: DbSession,
     after: Annotated[
         int, Query(ge=0, description="start after this seq (Last-Event-ID wins if sent)")
@@ -344,6 +347,9 @@ async def stream(
     async def events():
         nonlocal last
         while not await request.is_disconnected():
+            # issue 9: the stream ends once its sign-in does (sign-out, expiry).
+            if not await run_in_threadpool(still_signed_in, request.app, token):
+                return
             batch = await run_in_threadpool(read, last)
             for event in batch:
                 last = event["seq"]
