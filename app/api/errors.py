@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DataError
 
 from app.adaptation.errors import AdaptationError
 from app.errors import DomainError
 from app.intake.instruments import IntakeError
 from app.sessions.machine import SessionStateError
+
+log = logging.getLogger("attune")
 
 
 def _status_of(exc: Exception) -> int:
@@ -46,6 +51,15 @@ def install_error_handlers(app: FastAPI) -> None:
         summary = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
         return JSONResponse({"detail": summary, "errors": errors}, status_code=422)
 
+    async def unstorable(_request: Request, exc: Exception) -> JSONResponse:
+        # The last line of defence (issue 9): a value the schemas let through but the database
+        # cannot hold (a NUL byte on PostgreSQL, a number past its range) is the client's.
+        log.warning("refused a value the database cannot store: %s", exc)
+        message = "a value in the request cannot be stored (a NUL byte, or a number out of range)"
+        return JSONResponse({"detail": message}, status_code=422)
+
     for cls in (DomainError, AdaptationError, IntakeError):
         app.add_exception_handler(cls, domain)
+    app.add_exception_handler(DataError, unstorable)
+    app.add_exception_handler(OverflowError, unstorable)
     app.add_exception_handler(RequestValidationError, validation)

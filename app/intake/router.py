@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated
-
-from fastapi import APIRouter, Path, status
+from fastapi import APIRouter, status
 
 from app.api.deps import CurrentClinician, DbSession, SettingsDep
+from app.api.ids import id_in_path
 from app.intake import service
 from app.intake.instruments import INSTRUMENTS
 from app.intake.schemas import InstrumentRead, IntakeCreate, IntakeRead
 
-PatientId = Annotated[int, Path(description="the patient's id")]
+PatientId = id_in_path("patient")
 router = APIRouter(tags=["intake"])
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}

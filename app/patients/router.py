@@ -4,15 +4,16 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Query, status
+from fastapi import APIRouter, Query, status
 
 from app.api.deps import CurrentClinician, DbSession
+from app.api.ids import id_in_path
 from app.intake import service as intakes
 from app.patients import service
 from app.patients.models import Patient
 from app.patients.schemas import PatientCreate, PatientRead
 
-PatientId = Annotated[int, Path(description="the patient's id")]
+PatientId = id_in_path("patient")
 router = APIRouter(tags=["patients"])
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}

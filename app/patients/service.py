@@ -8,7 +8,7 @@ from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
 from app.db import utcnow
-from app.errors import Conflict, NotFound
+from app.errors import Conflict, Invalid, NotFound
 from app.patients.models import Patient
 
 
@@ -50,6 +50,8 @@ def list_patients(db: Session, *, clinician: Clinician, search: str | None = Non
     if not clinician.is_admin:
         query = query.where(Patient.clinician_id == clinician.id)
     search = (search or "").strip()
+    if "\x00" in search:
+        raise Invalid("search must not contain a NUL byte")
     if search:
         # autoescape: '_' is allowed in codes and must not act as a LIKE wildcard.
         query = query.where(func.lower(Patient.code).contains(search.lower(), autoescape=True))

@@ -6,16 +6,18 @@ import contextlib
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Query, Request, Response
+from fastapi import APIRouter, Query, Request, Response
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
 from app.api.deps import CurrentClinician, DbSession
+from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import Invalid
 from app.reports import service
 from app.reports.schemas import ExportRecordRead, ReportFormat
 
+SessionId = id_in_path("session")
 router = APIRouter(tags=["reports"])
 
 FORMAT_HELP = (
@@ -78,7 +80,7 @@ def _record(request: Request, clinician: Clinician, kind: str, format: str, expo
 )
 def session_report(
     request: Request,
-    session_id: Annotated[int, Path(description="the session's id")],
+    session_id: SessionId,
     clinician: CurrentClinician,
     db: DbSession,
     format: Annotated[ReportFormat, Query(description=FORMAT_HELP)] = "pdf",
@@ -99,8 +101,8 @@ def _ids(text: str | None) -> list[int] | None:
         raise Invalid(
             f"patient_ids must be patient ids separated by commas, e.g. 1,2,3; not {text!r}"
         ) from None
-    if any(i < 1 for i in ids):
-        raise Invalid("patient ids are whole numbers from 1")
+    if any(not 1 <= i <= MAX_ID for i in ids):
+        raise Invalid(f"patient ids are whole numbers from 1 to {MAX_ID}")
     return ids
 
 

@@ -6,7 +6,7 @@ import json
 from dataclasses import dataclass
 from typing import Annotated, Any
 
-from fastapi import APIRouter, BackgroundTasks, Depends, Path, Query, Request, Response
+from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 from sse_starlette.sse import EventSourceResponse
@@ -24,6 +24,7 @@ from app.api.deps import (
     current_clinician,
     sign_in_token,
 )
+from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import DomainError
 from app.sessions import service, views
@@ -48,7 +49,7 @@ from app.sessions.schemas import (
 router = APIRouter(tags=["sessions"])
 device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
 DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
-SessionId = Annotated[int, Path(description="the session's id")]
+SessionId = id_in_path("session")
 
 
 def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
@@ -92,7 +93,9 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
 def list_sessions(
     clinician: CurrentClinician,
     db: DbSession,
-    patient_id: Annotated[int | None, Query(description="only this patient's sessions")] = None,
+    patient_id: Annotated[
+        int | None, Query(ge=1, le=MAX_ID, description="only this patient's sessions")
+    ] = None,
 ) -> list[dict]:
     now = utcnow()
     return [

@@ -9,7 +9,8 @@ from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validato
 
 from app.adaptation.gate import GATE_MODES
 
-Strict = ConfigDict(extra="forbid")
+# NaN and Infinity are no measurement: refused, as JSON itself refuses them.
+Strict = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class SessionSettingsIn(BaseModel):
@@ -62,7 +63,7 @@ class SessionSettingsIn(BaseModel):
 class SessionCreate(BaseModel):
     model_config = Strict
 
-    patient_id: int = Field(description="the patient of this visit")
+    patient_id: int = Field(ge=1, le=2**31 - 1, description="the patient of this visit")
     protocol: str = Field(description="'tapus-exp1' (therapy style) or 'tapus-exp2' (voice)")
     learner: str = Field(
         "thompson", description="'thompson' (Attune's), 'pgrl' (Tapus 2008), 'fixed' or 'random'"
