@@ -50,6 +50,17 @@ def differences(url: str, metadata: sa.MetaData) -> list[Any]:
         engine.dispose()
 
 
+def index_definitions(engine: sa.Engine) -> list[tuple[str, str]]:
+    """Every index as the database states it: the inspector skips expression indexes."""
+    query = (
+        "SELECT indexname, indexdef FROM pg_indexes WHERE schemaname = current_schema()"
+        if engine.dialect.name == "postgresql"
+        else "SELECT name, sql FROM sqlite_master WHERE type = 'index' AND sql IS NOT NULL"
+    )
+    with engine.connect() as connection:
+        return sorted(tuple(row) for row in connection.exec_driver_sql(query))
+
+
 def schema(url: str) -> dict[str, Any]:
     """Every table but alembic_version, with its columns, indexes, unique constraints and
     foreign keys; on PostgreSQL also the sequences."""
@@ -59,6 +70,7 @@ def schema(url: str) -> dict[str, Any]:
         found: dict[str, Any] = {}
         if engine.dialect.name == "postgresql":  # the sequences behind its SERIAL keys
             found["(sequences)"] = sorted(inspector.get_sequence_names())
+        found["(index definitions)"] = index_definitions(engine)
         return found | {
             table: {
                 "columns": sorted(

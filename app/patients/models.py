@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import ForeignKey, String
+from sqlalchemy import ForeignKey, Index, String, func
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
@@ -18,3 +18,8 @@ class Patient(Base):
     birth_year: Mapped[int | None]
     clinician_id: Mapped[int] = mapped_column(ForeignKey("clinician.id"), index=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+# Codes that differ only in case are one patient on paper: the database refuses a second, so
+# concurrent registrations cannot both pass the service's check (migration 0003).
+Index("uq_patient_code_folded", func.lower(Patient.code), unique=True)
