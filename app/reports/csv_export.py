@@ -35,16 +35,28 @@ class Column:
     value: Callable[..., Any]
 
 
+# A text cell starting with one of these is run as a formula by spreadsheets (OWASP, "CSV
+# Injection"): it is written after a single quote, which they show as plain text.
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def neutralised(text: str) -> str:
+    """``text`` as a spreadsheet shows it and never runs it: "'" before a formula's start."""
+    return "'" + text if text.startswith(FORMULA_STARTS) else text
+
+
 def _cell(value: Any) -> str:
     if value is None:
         return ""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, int | float):  # numbers are numbers, -1.5 included
+        return str(value)
     if isinstance(value, datetime):
         return value.isoformat()
     if isinstance(value, dict | list):
-        return json.dumps(value, sort_keys=True)
-    return str(value)
+        return neutralised(json.dumps(value, sort_keys=True))
+    return neutralised(str(value))
 
 
 # --- the parameters, as columns -----------------------------------------------------------
@@ -642,7 +654,7 @@ def data_dictionary(tables: dict[str, list[Column]]) -> str:
     writer.writerow(["file", "column", "type", "unit", "description"])
     for file, columns in tables.items():
         for c in columns:
-            writer.writerow([file, c.name, c.type, c.unit, c.description])
+            writer.writerow([_cell(v) for v in (file, c.name, c.type, c.unit, c.description)])
     writer.writerow(
         [
             "(all)",
@@ -651,7 +663,9 @@ def data_dictionary(tables: dict[str, list[Column]]) -> str:
             "",
             "UTF-8, comma-separated, one header row; an empty cell is a missing value; "
             "booleans are true/false; timestamps ISO 8601 in UTC; session time in seconds "
-            "with pauses left out",
+            "with pauses left out; a text cell that would start with = + - @, a tab or a "
+            "carriage return starts with a single quote instead, so that no spreadsheet runs it "
+            "as a formula (remove the quote to get the text as entered)",
         ]
     )
     return out.getvalue()
