@@ -142,10 +142,10 @@ def session_for_device(
     if not token:
         raise Unauthorized(f"send the session's {device} token as a bearer token")
     session = db.scalar(_query(session_id, lock))
-    if session is None:
-        raise NotFound(f"session {session_id} not found")
-    expected = session.scale_token_hash if device == "scale" else session.robot_token_hash
-    if not hmac.compare_digest(expected, token_hash(token)):
+    # A missing session answers as a wrong token does: a device token tells no one which
+    # session ids exist (issue 9).
+    expected = "" if session is None else getattr(session, f"{device}_token_hash")
+    if not hmac.compare_digest(expected, token_hash(token)) or session is None:
         raise Forbidden(f"this is not session {session_id}'s {device} token")
     if session.status in ("finished", "aborted"):
         raise Unauthorized(
