@@ -22,6 +22,7 @@ from app.intake.router import router as intake_router
 from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
+from app.security import install_defences
 from app.sessions.hub import Hub
 from app.sessions.notify import listen, listens
 from app.sessions.router import router as sessions_router
@@ -90,6 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     slots = DatabaseSlots(settings.database_slots, settings.database_wait_seconds)
     app.state.database_slots = slots
     install_error_handlers(app)
+    install_defences(app)
     for router in (
         accounts_router,
         patients_router,

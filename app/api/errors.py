@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import DataError, OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 
 from app.adaptation.errors import AdaptationError
@@ -15,6 +17,7 @@ from app.intake.instruments import IntakeError
 from app.sessions.machine import SessionStateError
 
 RETRY_AFTER_SECONDS = 1
+log = logging.getLogger("attune")
 
 
 def _status_of(exc: Exception) -> int:
@@ -37,6 +40,8 @@ def install_error_handlers(app: FastAPI) -> None:
 
     async def domain(_request: Request, exc: Exception) -> JSONResponse:
         headers = {"WWW-Authenticate": "Bearer"} if _status_of(exc) == 401 else None
+        if getattr(exc, "retry_after", None):  # a lock-out says when to try again
+            headers = {"Retry-After": str(exc.retry_after)}
         return JSONResponse({"detail": str(exc)}, status_code=_status_of(exc), headers=headers)
 
     async def validation(_request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -66,6 +71,16 @@ def install_error_handlers(app: FastAPI) -> None:
 
     for cls in (DatabaseBusy, OperationalError, PoolTimeout):
         app.add_exception_handler(cls, unavailable)
+
+    async def unstorable(_request: Request, exc: Exception) -> JSONResponse:
+        # The last line of defence (issue 9): a value the schemas let through but the database
+        # cannot hold (a NUL byte on PostgreSQL, a number past its range) is the client's.
+        log.warning("refused a value the database cannot store: %s", exc)
+        message = "a value in the request cannot be stored (a NUL byte, or a number out of range)"
+        return JSONResponse({"detail": message}, status_code=422)
+
     for cls in (DomainError, AdaptationError, IntakeError):
         app.add_exception_handler(cls, domain)
+    app.add_exception_handler(DataError, unstorable)
+    app.add_exception_handler(OverflowError, unstorable)
     app.add_exception_handler(RequestValidationError, validation)

@@ -2,27 +2,31 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from datetime import date
 from typing import Annotated, Any
 
-from fastapi import APIRouter, BackgroundTasks, Depends, Path, Query, Request, Response
+from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
 
 from app.accounts.models import Clinician
+from app.accounts.service import still_signed_in
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import (
     CurrentClinician,
     DbSession,
     SettingsDep,
+    SignInToken,
     UnitOfWorkRoute,
     current_clinician,
     sign_in_token,
 )
+from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import DomainError
 from app.sessions import listing, service, views
@@ -49,7 +53,7 @@ from app.sessions.schemas import (
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
 device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
 DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
-SessionId = Annotated[int, Path(description="the session's id")]
+SessionId = id_in_path("session")
 
 
 def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
@@ -100,7 +104,9 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
 def list_sessions(
     clinician: CurrentClinician,
     db: DbSession,
-    patient_id: Annotated[int | None, Query(description="only this patient's sessions")] = None,
+    patient_id: Annotated[
+        int | None, Query(ge=1, le=MAX_ID, description="only this patient's sessions")
+    ] = None,
     status: Annotated[
         list[str] | None, Query(description="only sessions in these statuses (repeatable)")
     ] = None,
@@ -353,6 +359,7 @@ async def stream(
     session_id: SessionId,
     request: Request,
     clinician: CurrentClinician,
+    token: SignInToken,
     db: DbSession,
     after: Annotated[
         int, Query(ge=0, description="start after this seq (Last-Event-ID wins if sent)")
@@ -387,10 +394,23 @@ async def stream(
         # retry: after a server restart the browser comes back within a second.
         return {"id": str(entry.seq), "event": entry.type, "data": entry.data, "retry": 1000}
 
+    checked = 0.0
+
+    async def signed_in() -> bool:
+        # The stream ends once its sign-in does (sign-out, expiry): checked at most once a second.
+        nonlocal checked
+        if time.monotonic() - checked < 1.0:
+            return True
+        checked = time.monotonic()
+        async with state.database_slots.slot(wait=True):
+            return await run_in_threadpool(still_signed_in, request.app, token)
+
     async def events():
         nonlocal last
         # Its own way back to the present (a new page, Last-Event-ID), then the shared feed.
         while True:
+            if not await signed_in():
+                return
             batch = [sent(e) for e in await read(session_id, last)]
             for entry in batch:
                 last = entry.seq
@@ -401,6 +421,8 @@ async def stream(
         try:
             await feed.refresh()  # what was committed between the read and joining
             while not await request.is_disconnected():
+                if not await signed_in():
+                    return
                 new = feed.after(last)
                 if new is None:  # fell behind the feed's buffer: read back on its own
                     new = [sent(e) for e in await read(session_id, last)]
