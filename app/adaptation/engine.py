@@ -10,6 +10,7 @@ import numpy as np
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
 from app.adaptation.learners import Learner, learner_from_json, make_learner
+from app.adaptation.learners.base import Counted
 from app.adaptation.reward import ExerciseRateReward
 from app.adaptation.space import Behaviour, Space
 
@@ -29,7 +30,7 @@ class WindowOutcome:
     trial: bool
     exercises: int
     rate: float
-    adjusted_rate: float
+    adjusted_rate: float  # equal to rate: nothing is compensated (kept for older readers)
     reward: float
     told: bool
     adapting: bool
@@ -91,7 +92,6 @@ class Engine:
         *,
         window_seconds: float,
         gate: Gate | None = None,
-        fatigue_compensation: bool = True,
         **learner_options: Any,
     ) -> Engine:
         return cls(
@@ -99,9 +99,7 @@ class Engine:
             make_learner(learner, space, rng, **learner_options),
             window_seconds=window_seconds,
             gate=gate,
-            reward=ExerciseRateReward(
-                window_seconds=float(window_seconds), fatigue_compensation=fatigue_compensation
-            ),
+            reward=ExerciseRateReward(window_seconds=float(window_seconds)),
         )
 
     @property
@@ -151,16 +149,17 @@ class Engine:
     def close_window(self, *, exercises: int, start: float, end: float) -> WindowOutcome:
         """Close the running window with the exercises counted between ``start`` and ``end``."""
         behaviour, trial = self.behaviour, self._trial
-        rate, adjusted, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        rate, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        counted = Counted(exercises=exercises, start=float(start), end=float(end))
         # Nobody learns from a window a clinician decided: it says what the clinician chose.
         told = not self._imposed and (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
         iteration = None
         if told:
             if trial:
-                iteration = self.learner.tell(reward)
+                iteration = self.learner.tell(reward, counted)
             else:
-                self.learner.observe(behaviour, reward)
-            self.gate.observe(adjusted)
+                self.learner.observe(behaviour, reward, counted)
+            self.gate.observe(rate, start, end)
         outcome = WindowOutcome(
             index=self.windows,
             start=start,
@@ -169,7 +168,7 @@ class Engine:
             trial=trial,
             exercises=exercises,
             rate=rate,
-            adjusted_rate=adjusted,
+            adjusted_rate=rate,
             reward=reward,
             told=told,
             adapting=self.gate.adapting,

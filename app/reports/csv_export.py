@@ -440,15 +440,16 @@ def window_columns(parameters: list[Parameter]) -> list[Column]:
             "adjusted_rate_per_min",
             "number",
             "exercises/min",
-            "rate_per_min corrected for fatigue (scaled back to the session's start)",
+            "equal to rate_per_min since rewards are counted, not compensated (sessions "
+            "recorded before then: scaled back to the session's start for fatigue)",
             w("adjusted_rate"),
         ),
         Column(
             "reward",
             "number",
             "exercises",
-            "what the learner was told: the fatigue-corrected exercises a full window would have "
-            "held",
+            "what the learner was told: the counted rate times the nominal window (a full "
+            "window's count; at most twice the count of a window cut short)",
             w("reward"),
         ),
         Column(

@@ -221,7 +221,7 @@ class WindowRead(BaseModel):
     trial: bool = Field(description="whether it was a learner's trial (else holding)")
     exercises: int = Field(description="exercises counted in it")
     rate: float = Field(description="exercises per minute")
-    reward: float = Field(description="fatigue-compensated exercises the learner was told")
+    reward: float = Field(description="what the learner was told: counted rate per nominal window")
     told: bool = Field(description="whether the learner learnt from it (not if cut short)")
     adapting: bool = Field(description="whether the gate let the learner adapt after it")
 

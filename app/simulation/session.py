@@ -25,7 +25,6 @@ class SessionSettings:
     gate_mode: str = "auto"
     threshold: float | None = None
     gate_fraction: float = 0.9
-    fatigue_compensation: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.minutes, int | float) and 0 < self.minutes <= 24 * 60):
@@ -126,7 +125,6 @@ def run_session(
         learner_rng,
         window_seconds=settings.window_seconds,
         gate=settings.gate(),
-        fatigue_compensation=settings.fatigue_compensation,
         **options,
     )
     total = settings.minutes * 60.0

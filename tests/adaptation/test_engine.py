@@ -1,4 +1,4 @@
-"""The engine: windows, the gate, fatigue compensation, exact state round trips."""
+"""The engine: windows, the gate and its fatigue allowance, honest rewards, state round trips."""
 
 import json
 import math
@@ -7,9 +7,8 @@ import pytest
 
 from app.adaptation.engine import Engine
 from app.adaptation.errors import AdaptationError
-from app.adaptation.gate import Gate
+from app.adaptation.gate import MAX_ALLOWANCE, FatigueTrend, Gate
 from app.adaptation.protocols import TAPUS_EXP1
-from app.adaptation.reward import FatigueTrend
 from app.adaptation.rng import generator
 
 SPACE = TAPUS_EXP1.space("extrovert")
@@ -80,13 +79,15 @@ def test_bad_windows_are_refused_and_change_nothing():
     assert json.dumps(e.to_json()) == before
 
 
-def test_fatigue_trend_recovers_the_decay():
+def test_fatigue_trend_recovers_a_mild_decay_and_bounds_a_steep_one():
     trend = FatigueTrend()
     for minute in range(15):
         trend.observe(minute + 0.25, 20 * math.exp(-0.04 * (minute + 0.25)), 0.5)
     assert trend.slope == pytest.approx(-0.04, abs=0.002)
-    # Compensation lifts a late window back to what the patient did when fresh.
-    assert 20 * math.exp(-0.04 * 10) * trend.compensation(10) == pytest.approx(20, rel=0.02)
+    steep = FatigueTrend()
+    for minute in range(15):
+        steep.observe(minute + 0.25, 20 * math.exp(-0.5 * (minute + 0.25)), 0.5)
+    assert steep.slope == -0.05  # never believed steeper than MAX_FATIGUE_PER_MIN
 
 
 def test_fatigue_trend_never_rewards_speeding_up():
@@ -94,7 +95,36 @@ def test_fatigue_trend_never_rewards_speeding_up():
     for minute in range(10):
         trend.observe(minute, 10 + minute, 0.5)
     assert trend.slope == 0.0
-    assert trend.compensation(9) == 1.0
+
+
+@pytest.mark.parametrize("learner", ["pgrl", "thompson"])
+def test_sparse_and_empty_windows_get_the_reward_that_was_counted(learner):
+    # The window counts of the issue: 10, 6, 0 and 1 exercise, then more sparse windows.
+    e = engine(learner, gate=Gate(mode="auto", warmup=2))
+    for i, count in enumerate((10, 6, 0, 1, 0, 1, 0, 0, 1, 0)):
+        out = close(e, i, count)
+        assert out.reward == count  # a full window's reward is its count
+        assert out.rate == out.adjusted_rate == count * 2.0  # per minute, as counted
+        # The gate speaks of counted rates; its fatigue allowance is labelled and bounded.
+        if out.threshold is not None:
+            assert "exercises/min counted" in out.gate_message
+            assert out.threshold >= (1 - MAX_ALLOWANCE) * 0.9 * e.gate.best
+            if "for fatigue" in out.gate_message:
+                assert out.threshold < 0.9 * e.gate.best
+
+
+def test_a_short_window_reward_is_bounded_by_twice_its_count():
+    e = engine()
+    out = close(e, 0, 3, length=15.0)  # half a window: the shortest a learner is told
+    assert out.told and out.reward == 6.0
+
+
+def test_the_fixed_threshold_is_lowered_for_fatigue_and_says_by_how_much():
+    gate = Gate(mode="fixed", threshold=20.0)
+    for minute in range(12):
+        gate.observe(24 * math.exp(-0.03 * minute), minute * 60.0, minute * 60.0 + 30)
+    assert 20 * (1 - MAX_ALLOWANCE) <= gate.current_threshold() < 20.0
+    assert "lowered" in gate.explain() and "% for fatigue" in gate.explain()
 
 
 @pytest.mark.parametrize("learner", ["pgrl", "thompson", "random", "fixed"])

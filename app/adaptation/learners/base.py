@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, ClassVar
 
@@ -12,6 +13,19 @@ import numpy as np
 from app.adaptation.errors import AdaptationError
 from app.adaptation.rng import rng_from_json, rng_to_json
 from app.adaptation.space import Behaviour, Space
+
+
+@dataclass(frozen=True)
+class Counted:
+    """What was counted in a closed window: exercises between ``start`` and ``end`` (seconds)."""
+
+    exercises: int
+    start: float
+    end: float
+
+    @property
+    def minutes(self) -> float:
+        return (self.end - self.start) / 60.0
 
 
 class Learner(ABC):
@@ -50,7 +64,9 @@ class Learner(ABC):
         """Pick the behaviour for the next window (called once per window)."""
 
     @abstractmethod
-    def _learn(self, behaviour: Behaviour, reward: float) -> dict[str, Any] | None:
+    def _learn(
+        self, behaviour: Behaviour, reward: float, counted: Counted | None
+    ) -> dict[str, Any] | None:
         """Take a closed window's reward; return an iteration record when one completes."""
 
     @abstractmethod
@@ -62,8 +78,12 @@ class Learner(ABC):
             self._pending = self._choose()
         return self._pending
 
-    def tell(self, reward: float) -> dict[str, Any] | None:
-        """Close the window opened by ``ask()``; returns an iteration record, if any."""
+    def tell(self, reward: float, counted: Counted | None = None) -> dict[str, Any] | None:
+        """Close the window opened by ``ask()``; returns an iteration record, if any.
+
+        ``counted`` (the count and the window's span) lets a model-based learner weigh
+        fatigue; without it the reward is taken as one window's count.
+        """
         if self._pending is None:
             raise AdaptationError("tell() without ask(): no window is open")
         reward = float(reward)
@@ -71,9 +91,11 @@ class Learner(ABC):
             raise AdaptationError(f"reward must be a finite number, not {reward!r}")
         behaviour, self._pending = self._pending, None
         self.windows_told += 1
-        return self._learn(behaviour, reward)
+        return self._learn(behaviour, reward, counted)
 
-    def observe(self, behaviour: Behaviour, reward: float) -> None:  # noqa: B027 - optional
+    def observe(  # noqa: B027 - optional
+        self, behaviour: Behaviour, reward: float, counted: Counted | None = None
+    ) -> None:
         """Take the reward of a window the learner did not choose (the robot was holding)."""
 
     def summary(self) -> dict[str, Any]:

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners.base import Learner
+from app.adaptation.learners.base import Counted, Learner
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 
 
@@ -21,7 +21,7 @@ class Fixed(Learner):
     def _choose(self) -> Behaviour:
         return self.start
 
-    def _learn(self, behaviour: Behaviour, reward: float) -> None:
+    def _learn(self, behaviour: Behaviour, reward: float, counted: Counted | None) -> None:
         return None
 
     def best(self) -> Behaviour:
@@ -48,7 +48,7 @@ class Random(Learner):
         self.last = tuple(values)
         return self.last
 
-    def _learn(self, behaviour: Behaviour, reward: float) -> None:
+    def _learn(self, behaviour: Behaviour, reward: float, counted: Counted | None) -> None:
         return None
 
     def best(self) -> Behaviour:
@@ -81,7 +81,7 @@ class Oracle(Learner):
     def _choose(self) -> Behaviour:
         return self.preferred
 
-    def _learn(self, behaviour: Behaviour, reward: float) -> None:
+    def _learn(self, behaviour: Behaviour, reward: float, counted: Counted | None) -> None:
         return None
 
     def best(self) -> Behaviour:

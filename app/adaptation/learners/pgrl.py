@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners.base import Learner
+from app.adaptation.learners.base import Counted, Learner
 from app.adaptation.space import Behaviour, Space
 
 
@@ -103,7 +103,9 @@ class PGRL(Learner):
             self.trials = self._perturb()
         return self.trials[len(self.rewards)]
 
-    def _learn(self, behaviour: Behaviour, reward: float) -> dict[str, Any] | None:
+    def _learn(
+        self, behaviour: Behaviour, reward: float, counted: Counted | None
+    ) -> dict[str, Any] | None:
         self.rewards.append(reward)
         if len(self.rewards) < self.k:
             return None

@@ -2,45 +2,69 @@
 
 from __future__ import annotations
 
-import string
+import math
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners.base import Learner
+from app.adaptation.learners.base import Counted, Learner
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 
-# Weak Gamma(shape, rate) prior on the patient's count per window at their preferred
-# behaviour: mean 100, so any real rate dominates it after one window.
+# Weak Gamma(shape, rate) prior on the patient's fresh exercises per minute at their
+# preferred behaviour: mean 100, so any real rate dominates it after one window. The base
+# rate is a session's own (a patient may be slower or faster today): it is integrated out
+# session by session and never carried over.
 BASE_SHAPE = 1.0
 BASE_RATE = 0.01
 # How much of the rate a patient may lose per level away from their preference: from "does
-# not care" to "strongly minds". The simulated cohorts lie in 0.03-0.35 (docs/simulation.md).
-SENSITIVITIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6)
+# not care" to "strongly minds". The simulated cohorts lie in 0.03-0.4 (docs/simulation.md);
+# a cohort's value between two grid points is learnt as a mixture of its neighbours.
+SENSITIVITIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6)
+# Fatigue f per minute: the rate at session minute t is exp(-f t) of the fresh one
+# (Tapus 2008, Sec. III: patients slow down whatever the robot does). 0.05 halves the rate
+# in 14 minutes, 0.07 in 10; the prior is uniform over the grid, fresh every session.
+FATIGUE = (0.0, 0.015, 0.035, 0.07)
+
+
+def exposure(counted: Counted) -> np.ndarray:
+    """Per fatigue hypothesis, the fresh-rate minutes a window holds: integral of exp(-f t)."""
+    a, b = counted.start / 60.0, counted.end / 60.0
+    f = np.array(FATIGUE)
+    safe = np.where(f > 0, f, 1.0)
+    decayed = (np.exp(-safe * a) - np.exp(-safe * b)) / safe
+    return np.where(f > 0, decayed, b - a)
 
 
 class Thompson(Learner):
-    """Model: count ~ Poisson(base * prod_i (1 - s_i) ** d_i(level_i, p_i)).
+    """Model: count ~ Poisson(base * exp(-f t) * prod_i (1 - s_i) ** d_i(level_i, p_i)).
 
     Each parameter i has an unknown preferred level p_i and sensitivity s_i; d_i counts the
-    steps between the level run and p_i (0 or 1 for unordered levels such as voices). The
-    structure is additive in log-rate, so a window informs every parameter at once. The
-    base rate has a Gamma prior and is integrated out (Gamma-Poisson conjugacy), leaving an
-    exact posterior over the finite grid of (p_i, s_i) hypotheses. Each window the learner
-    draws one hypothesis from that posterior and runs its preferred behaviour (Thompson
-    sampling); a parameter the draw says the patient does not mind (s_i = 0) stays where it
-    is, sparing the patient the distraction of a change. With ``gentle`` each parameter
-    moves at most one level per window.
+    steps between the level run and p_i (0 or 1 for unordered levels such as voices); f is
+    the session's fatigue. The structure is additive in log-rate, so a window informs every
+    parameter at once. The base rate has a Gamma prior and is integrated out (Gamma-Poisson
+    conjugacy), leaving an exact posterior over the finite grid of (p_i, s_i) and f
+    hypotheses. The evidence is kept as running sums per distinct behaviour run, so the
+    posterior costs the same after 30 windows as after 480.
+
+    Each window the learner draws one hypothesis from the posterior and runs its preferred
+    behaviour (Thompson sampling) if the change pays: under the draw, the gain in rate must
+    exceed ``change_cost``, the share of a window's exercises a change costs in
+    distraction (Tapus 2008, Sec. III). A patient who barely minds the behaviour is thus
+    left alone. With ``gentle`` each parameter moves at most one level per window.
+    ``prior`` (see ``app/adaptation/prior.py``) starts from what earlier sessions learnt.
     """
 
     name = "thompson"
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
-    # on every built-in cohort this beat plain Thompson sampling (temper 0) by 0.01-0.05 of
-    # the oracle's exercises in 15-minute sessions (docs/adaptation.md).
-    option_defaults = MappingProxyType({"gentle": False, "temper": 2.0})
+    # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
+    # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
+    # rate for 8 s) costs 8 % of a 30 s window.
+    option_defaults = MappingProxyType(
+        {"gentle": False, "temper": 2.0, "change_cost": 0.1, "prior": None}
+    )
 
     def __init__(self, space: Space, rng: np.random.Generator, **options: Any) -> None:
         super().__init__(space, rng, **options)
@@ -52,9 +76,10 @@ class Thompson(Learner):
             raise AdaptationError(
                 f"thompson: gentle must be true or false, not {self.options['gentle']!r}"
             )
-        temper = self.options["temper"]
-        if isinstance(temper, bool) or not isinstance(temper, int | float) or temper < 0:
-            raise AdaptationError(f"thompson: temper must be a number >= 0, not {temper!r}")
+        for option in ("temper", "change_cost"):
+            value = self.options[option]
+            if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+                raise AdaptationError(f"thompson: {option} must be a number >= 0, not {value!r}")
         self.parameters: list[OrdinalParameter] = list(space.parameters)  # type: ignore[arg-type]
         # Per parameter: hypotheses (peak, sensitivity), log factor table [hypothesis, level].
         self.peaks: list[np.ndarray] = []
@@ -70,40 +95,100 @@ class Thompson(Learner):
             self.peaks.append(peak)
             self.sensitivity.append(s)
             self.log_factor.append(steps * np.log1p(-s)[:, None])
+        self.factor = [np.exp(t) for t in self.log_factor]
         self.shape = tuple(len(h) for h in self.peaks)
-        self.levels: list[list[int]] = []
-        self.rewards: list[float] = []
+        self.log_prior = self._log_prior(self.options["prior"])
+        # Running sums of the evidence: per distinct behaviour, its count and its exposure
+        # per fatigue hypothesis; over all windows, sum of count * log(exposure).
+        self.behaviours: list[Behaviour] = []
+        self.counts: list[float] = []
+        self.exposures: list[list[float]] = []
+        self.count_log_exposure = np.zeros(len(FATIGUE))
+        self.windows = 0
         self.current: Behaviour = self.start
-        self.posterior = np.full(self.shape, 1.0 / np.prod(self.shape))
+        self._update_posterior()
 
-    def _update_posterior(self) -> None:
-        """Exact posterior over the hypothesis grid, base rate integrated out."""
-        y = np.array(self.rewards)
-        levels = np.array(self.levels, dtype=int).reshape(-1, len(self.parameters)) - 1
+    # --- the model --------------------------------------------------------------------
+
+    def _log_prior(self, prior: Any) -> np.ndarray:
+        """The log prior over the grid: a product of per-parameter priors over (p_i, s_i)."""
+        log_prior = np.zeros(self.shape)
+        if prior is None:
+            return log_prior
+        from app.adaptation.prior import check_prior  # the prior's format lives there
+
+        tables = check_prior(self.space, prior)
         n = len(self.parameters)
-        log_post = np.zeros(self.shape)
-        factors = []
-        for i, table in enumerate(self.log_factor):
-            column = table[:, levels[:, i]]  # [hypothesis, window]
+        for i, p in enumerate(self.parameters):
+            table = np.asarray(tables[p.name], dtype=float).ravel()
             shape = [1] * n
             shape[i] = -1
-            log_post = log_post + (column @ y).reshape(shape)
-            factors.append(np.exp(column))
-        letters = string.ascii_letters[:n]
-        exposure = np.einsum(",".join(f"{c}z" for c in letters) + "->" + letters, *factors)
-        log_post -= (BASE_SHAPE + y.sum()) * np.log(BASE_RATE + exposure)
-        log_post -= log_post.max()
-        posterior = np.exp(log_post)
-        self.posterior = posterior / posterior.sum()
+            logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
+            log_prior = log_prior + logs.reshape(shape)
+        return log_prior
+
+    def _update_posterior(self) -> None:
+        """Exact posterior over the hypothesis grid, the base rate integrated out."""
+        log_post = self.log_prior.copy()
+        if not self.behaviours:
+            posterior = np.exp(log_post - log_post.max())
+            self.posterior = posterior / posterior.sum()
+            self.fatigue_posterior = np.full(len(FATIGUE), 1.0 / len(FATIGUE))
+            return
+        n = len(self.parameters)
+        levels = np.array(self.behaviours, dtype=int) - 1  # [behaviour, parameter]
+        counts = np.array(self.counts)
+        columns = [self.factor[i][:, levels[:, i]] for i in range(n)]  # [hypothesis, behaviour]
+        # Expected fresh-rate minutes per (hypothesis, fatigue): sum over behaviours of
+        # prod_i factor_i * exposure, contracted one parameter at a time from the last, so
+        # the cost grows with the distinct behaviours run, never with the windows.
+        acc = np.array(self.exposures)  # [behaviour, fatigue]
+        for i in range(n - 1, 0, -1):
+            acc = (columns[i].T[:, :, None] * acc[:, None, :]).reshape(len(counts), -1)
+        exposed = np.einsum("hb,bx->hx", columns[0], acc).reshape(-1, len(FATIGUE))
+        for i, table in enumerate(self.log_factor):
+            shape = [1] * n
+            shape[i] = -1
+            log_post = log_post + np.einsum("hb,b->h", table[:, levels[:, i]], counts).reshape(
+                shape
+            )
+        # In place, and with einsum rather than BLAS products, whose threads only contend on
+        # a busy server: the grid is the learner's whole cost.
+        joint = np.log(BASE_RATE + exposed)
+        joint *= -(BASE_SHAPE + counts.sum())
+        joint += log_post.reshape(-1, 1)
+        joint += self.count_log_exposure
+        joint -= joint.max()
+        np.exp(joint, out=joint)
+        by_hypothesis = np.einsum("hf->h", joint)
+        total = by_hypothesis.sum()
+        self.posterior = (by_hypothesis / total).reshape(self.shape)
+        self.fatigue_posterior = np.einsum("hf->f", joint) / total
+
+    def _marginal(self, i: int) -> np.ndarray:
+        """Parameter i's posterior over its (peak, sensitivity) hypotheses."""
+        axes = tuple(j for j in range(len(self.parameters)) if j != i)
+        return self.posterior.sum(axis=axes)
 
     def _marginal_peaks(self) -> list[np.ndarray]:
         """Per parameter, the posterior probability that each level is the preferred one."""
-        result = []
-        for i, p in enumerate(self.parameters):
-            axes = tuple(j for j in range(len(self.parameters)) if j != i)
-            by_hypothesis = self.posterior.sum(axis=axes)
-            result.append(np.bincount(self.peaks[i] - 1, weights=by_hypothesis, minlength=p.size))
-        return result
+        return [
+            np.bincount(self.peaks[i] - 1, weights=self._marginal(i), minlength=p.size)
+            for i, p in enumerate(self.parameters)
+        ]
+
+    def marginals(self) -> dict[str, list[list[float]]]:
+        """Per parameter, the posterior over [preferred level][sensitivity]: a prior's input."""
+        return {
+            p.name: self._marginal(i).reshape(p.size, len(SENSITIVITIES)).tolist()
+            for i, p in enumerate(self.parameters)
+        }
+
+    def fatigue(self) -> float:
+        """The posterior mean fatigue, per minute."""
+        return float(np.dot(self.fatigue_posterior, FATIGUE))
+
+    # --- choosing ---------------------------------------------------------------------
 
     def _toward(self, i: int, target: int) -> int:
         here = int(self.current[i])
@@ -119,35 +204,61 @@ class Thompson(Learner):
             return flat
         # A session is short: the later the window, the less a new exploration can still
         # pay back, so the draw leans towards the most probable hypothesis.
-        power = 1.0 + len(self.rewards) / temper
+        power = 1.0 + self.windows / temper
         log_p = np.log(np.maximum(flat, np.finfo(float).tiny)) * power
         sharpened = np.exp(log_p - log_p.max())
         return sharpened / sharpened.sum()
 
     def _choose(self) -> Behaviour:
-        if not self.rewards:
-            # Nothing known yet: begin where the protocol says is acceptable for everyone
-            # (Tapus 2008, Table I), not at a random corner of the space.
+        if not self.windows:
+            # Nothing known this session: begin where earlier sessions say the patient does
+            # best, else where the protocol says is acceptable for everyone (Tapus 2008,
+            # Table I), not at a random corner of the space.
+            if self.options["prior"] is not None:
+                self.current = self.best()
             return self.current
         flat = self._sampling_distribution()
         drawn = np.unravel_index(int(self.rng.choice(flat.size, p=flat)), self.shape)
-        behaviour = []
+        target = []
+        log_gain = 0.0
         for i, h in enumerate(drawn):
-            if self.sensitivity[i][h] == 0.0:
-                behaviour.append(int(self.current[i]))
-            else:
-                behaviour.append(self._toward(i, int(self.peaks[i][h])))
-        self.current = tuple(behaviour)
+            level = int(self.current[i])
+            if self.sensitivity[i][h] > 0.0:
+                level = self._toward(i, int(self.peaks[i][h]))
+            target.append(level)
+            log_gain += (
+                self.log_factor[i][h, level - 1] - self.log_factor[i][h, int(self.current[i]) - 1]
+            )
+        # A change distracts the patient: make it only if, under the draw, it pays.
+        if math.expm1(log_gain) > self.options["change_cost"]:
+            self.current = tuple(target)
         return self.current
 
-    def observe(self, behaviour: Behaviour, reward: float) -> None:
+    # --- learning ---------------------------------------------------------------------
+
+    def observe(self, behaviour: Behaviour, reward: float, counted: Counted | None = None) -> None:
         """A held window is evidence like any other for this model."""
-        self.levels.append([int(v) for v in self.space.check(behaviour)])
-        self.rewards.append(max(float(reward), 0.0))
+        behaviour = self.space.check(behaviour)
+        if counted is None:
+            count, exposed = max(float(reward), 0.0), np.ones(len(FATIGUE))
+        else:
+            count, exposed = float(counted.exercises), exposure(counted)
+        if behaviour in self.behaviours:
+            index = self.behaviours.index(behaviour)
+            self.counts[index] += count
+            self.exposures[index] = (np.array(self.exposures[index]) + exposed).tolist()
+        else:
+            self.behaviours.append(behaviour)
+            self.counts.append(count)
+            self.exposures.append(exposed.tolist())
+        self.count_log_exposure = self.count_log_exposure + count * np.log(exposed)
+        self.windows += 1
         self._update_posterior()
 
-    def _learn(self, behaviour: Behaviour, reward: float) -> dict[str, Any]:
-        self.observe(behaviour, reward)
+    def _learn(
+        self, behaviour: Behaviour, reward: float, counted: Counted | None
+    ) -> dict[str, Any]:
+        self.observe(behaviour, reward, counted)
         return {
             "window": self.windows_told,
             "behaviour": list(behaviour),
@@ -165,23 +276,35 @@ class Thompson(Learner):
         chosen = []
         for i, marginal in enumerate(self._marginal_peaks()):
             here = int(self.current[i])
-            top = max(range(1, len(marginal) + 1), key=lambda lv: (marginal[lv - 1], lv == here))
+            top = max(
+                range(1, len(marginal) + 1),
+                key=lambda lv: (round(float(marginal[lv - 1]), 12), lv == here),
+            )
             chosen.append(self._toward(i, top))
         return tuple(chosen)
 
     def summary(self) -> dict[str, Any]:
-        return {**super().summary(), "preference": self._preference()}
+        return {
+            **super().summary(),
+            "preference": self._preference(),
+            "fatigue_per_min": round(self.fatigue(), 4),
+        }
 
     def _state(self) -> dict[str, Any]:
         return {
-            "levels": [list(row) for row in self.levels],
-            "rewards": list(self.rewards),
+            "behaviours": [list(b) for b in self.behaviours],
+            "counts": list(self.counts),
+            "exposures": [list(e) for e in self.exposures],
+            "count_log_exposure": self.count_log_exposure.tolist(),
+            "windows": self.windows,
             "current": list(self.current),
         }
 
     def _restore(self, state: dict[str, Any]) -> None:
-        self.levels = [[int(v) for v in row] for row in state["levels"]]
-        self.rewards = [float(r) for r in state["rewards"]]
+        self.behaviours = [self.space.check(b) for b in state["behaviours"]]
+        self.counts = [float(c) for c in state["counts"]]
+        self.exposures = [[float(x) for x in e] for e in state["exposures"]]
+        self.count_log_exposure = np.array(state["count_log_exposure"], dtype=float)
+        self.windows = int(state["windows"])
         self.current = self.space.check(state["current"])
-        if self.rewards:
-            self._update_posterior()
+        self._update_posterior()
