@@ -29,6 +29,8 @@ from app.arguments import (
     server_url,
 )
 from app.bench.adaptation import (
+    add_course_options,
+    course_arguments,
     format_per_patient,
     format_table,
     patient_seeds,
@@ -263,6 +265,7 @@ def cmd_bench_adaptation(args: argparse.Namespace) -> int:
         seed=args.seed,
         settings=_settings(args),
         per_patient=args.per_patient,
+        **course_arguments(args),
     )
     if args.json:
         print(json.dumps(results if args.learner == "all" else results[0], indent=2))
@@ -593,6 +596,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also show each patient's share of time per level (Tapus Fig. 6-9)",
     )
+    add_course_options(adaptation)
     adaptation.set_defaults(run=cmd_bench_adaptation)
 
     migrate = commands.add_parser(

@@ -114,7 +114,7 @@ class Engine:
             if self._forced is not None:
                 self._trial, self._current = False, self._forced
             else:
-                self._trial = self.gate.adapting or self._last is None
+                self._trial = self.gate.adapting or self._last is None or self.learner.surprised
                 self._current = self.learner.ask() if self._trial else self._last
         return self._current
 

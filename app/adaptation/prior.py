@@ -6,10 +6,13 @@ learner's grid, ``SENSITIVITIES``), in the form ``{"sensitivities": [...], "para
 posterior marginals it comes from; the base rate and the fatigue are never carried (a
 patient may be slower, faster or more tired today).
 
-- A patient's last session: its posterior marginals raised to the power ``DISCOUNT``
-  (each earlier window weighs half a window of today's; evidence k sessions old weighs
-  DISCOUNT**k), mixed with ``FLOOR`` of the uniform table so that a preference that has
-  changed is never ruled out and today's windows can overturn it within the session.
+- A patient's last session: its posterior marginals, aged by mixing in ``FLOOR`` of the
+  uniform table (a 5 % chance per session that the preference has changed, so evidence k
+  sessions old keeps 0.95**k of its weight and a changed preference is never ruled out),
+  and the last session's fresh rate: a patient doing much worse than that today makes the
+  learner explore on today's evidence alone (``Thompson.surprised``). Raising the
+  marginals to a power below 1 as well (0.5, 0.8) cost 0.02-0.03 of the oracle in the
+  second and third sessions on ``tapus2008`` without following drift any better.
 - The population: the mean of other patients' final marginals (an empirical-Bayes
   estimate of how preferred levels and sensitivities are spread among patients like this
   one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients.
@@ -26,20 +29,30 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners.thompson import SENSITIVITIES
+from app.adaptation.learners import Learner
+from app.adaptation.learners.thompson import SENSITIVITIES, Thompson
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 
-DISCOUNT = 0.5
 FLOOR = 0.05
 POPULATION_PSEUDO = 5.0
 
 
 def check_prior(space: Space, prior: Any) -> dict[str, np.ndarray]:
     """The prior's tables by parameter name, or an error that says what is wrong."""
-    if not isinstance(prior, dict) or set(prior) != {"sensitivities", "parameters"}:
+    if (
+        not isinstance(prior, dict)
+        or not {"sensitivities", "parameters"} <= set(prior)
+        or (set(prior) - {"sensitivities", "parameters", "rate"})
+    ):
         raise AdaptationError(
-            "a thompson prior is {'sensitivities': [...], 'parameters': {name: table}}"
+            "a thompson prior is {'sensitivities': [...], 'parameters': {name: table}, "
+            "'rate': fresh exercises per minute (optional)}"
         )
+    rate = prior.get("rate")
+    if rate is not None and (
+        isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate < 1e4
+    ):
+        raise AdaptationError(f"the prior's rate must be a positive number, not {rate!r}")
     if [float(s) for s in prior["sensitivities"]] != list(SENSITIVITIES):
         raise AdaptationError(
             f"the prior's sensitivities {prior['sensitivities']} are not the learner's "
@@ -77,15 +90,23 @@ def _as_prior(tables: dict[str, np.ndarray]) -> dict[str, Any]:
     }
 
 
-def carried_prior(space: Space, marginals: dict[str, Any]) -> dict[str, Any]:
-    """A patient's next-session prior from their last session's posterior marginals."""
+def carried_prior(
+    space: Space, marginals: dict[str, Any], rate: float | None = None
+) -> dict[str, Any]:
+    """A patient's next-session prior from their last session's posterior marginals.
+
+    ``rate``, the last session's fresh rate, is not a prior on today's (the base rate is
+    free); it tells the learner when the patient does much worse than expected.
+    """
     tables = check_prior(space, {"sensitivities": list(SENSITIVITIES), "parameters": marginals})
     aged = {}
     for p in space.parameters:
         assert isinstance(p, OrdinalParameter)
-        powered = tables[p.name] ** DISCOUNT
-        aged[p.name] = (1 - FLOOR) * powered / powered.sum() + FLOOR * _uniform(p)
-    return _as_prior(aged)
+        aged[p.name] = (1 - FLOOR) * tables[p.name] + FLOOR * _uniform(p)
+    prior = _as_prior(aged)
+    if rate is not None:
+        prior["rate"] = rate
+    return prior
 
 
 def population_prior(space: Space, finals: list[dict[str, Any]]) -> dict[str, Any]:
@@ -115,3 +136,33 @@ def population_start(space: Space, finals: list[Behaviour]) -> Behaviour:
         initial = p.initial
         chosen.append(max(counts, key=lambda v: (counts[v], v == initial)))
     return space.check(chosen)
+
+
+def learnt(learner: Learner) -> dict[str, Any]:
+    """What a finished session leaves for the next: where it settled, and the posterior."""
+    thompson = isinstance(learner, Thompson)
+    return {
+        "learner": learner.name,
+        "best": list(learner.best()),
+        "marginals": learner.marginals() if thompson else None,
+        "rate": learner.base_mean if thompson else None,
+    }
+
+
+def patient_options(learner: str, space: Space, last: dict[str, Any]) -> dict[str, Any]:
+    """Learner options for a patient's next session, from their last session's ``learnt``."""
+    if learner == "thompson" and last.get("marginals") is not None:
+        return {"prior": carried_prior(space, last["marginals"], last.get("rate"))}
+    if learner == "pgrl":
+        return {"start": space.check(last["best"])}
+    return {}
+
+
+def population_options(learner: str, space: Space, others: list[dict[str, Any]]) -> dict[str, Any]:
+    """Learner options for a first session, from other patients' finished ``learnt``."""
+    if learner == "thompson":
+        finals = [o["marginals"] for o in others if o.get("marginals") is not None]
+        return {"prior": population_prior(space, finals)} if finals else {}
+    if learner == "pgrl" and others:
+        return {"start": population_start(space, [space.check(o["best"]) for o in others])}
+    return {}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -10,13 +12,18 @@ import numpy as np
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import learner_class
+from app.adaptation.prior import patient_options, population_options
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
+from app.arguments import non_negative_int, positive_int
 from app.simulation.cohorts import Cohort
 from app.simulation.patient import SimulatedPatient
 from app.simulation.session import SessionSettings, SimulatedSession, run_session
 
 ORACLE = "oracle"
+# Between a patient's sessions the fresh rate varies by this log-normal spread (a patient
+# is slower or faster on another day); fatigue starts afresh each session.
+RATE_SPREAD_BETWEEN_SESSIONS = 0.15
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,87 @@ def simulate(
     )
 
 
+@dataclass(frozen=True)
+class Visit:
+    """One of a patient's sessions: who they are that day, and that session's seeds."""
+
+    patient: SimulatedPatient
+    seeds: PatientSeeds
+
+
+def _child(seed: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
+    # Derived without spawn(), which would move the parent on between learners.
+    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, key))
+
+
+def patient_visits(
+    cohort: Cohort, seeds: PatientSeeds, sessions: int, drift_after: int | None
+) -> list[Visit]:
+    """A patient's sessions in a row: stable preferences (unless they drift), a varying rate.
+
+    The first visit is exactly today's one-session patient; with ``drift_after`` d the
+    preferences are drawn afresh (same personality) for sessions d+1 onwards.
+    """
+    patient = cohort.sample(generator(seeds.patient))
+    visits = [Visit(patient, seeds)]
+    preferred = patient.preferred
+    for k in range(1, sessions):
+        rng = generator(_child(seeds.patient, k))
+        if drift_after is not None and k == drift_after:
+            for attempt in range(100):
+                other = cohort.sample(generator(_child(seeds.patient, 1000 + attempt)))
+                if other.personality == patient.personality and other.preferred != preferred:
+                    preferred = other.preferred
+                    break
+        rate = patient.rate * float(np.exp(rng.normal(0.0, RATE_SPREAD_BETWEEN_SESSIONS)))
+        day = dataclasses.replace(patient, rate=rate, preferred=preferred)
+        day_seeds = PatientSeeds(seeds.patient, _child(seeds.noise, k), _child(seeds.learner, k))
+        visits.append(Visit(day, day_seeds))
+    return visits
+
+
+def run_course(
+    protocol: str,
+    learner: str,
+    visits: list[Visit],
+    settings: SessionSettings,
+    options: dict[str, Any] | None,
+    first: dict[str, Any] | None = None,
+) -> list[SimulatedSession]:
+    """A patient's sessions in a row, each starting from what the one before learnt."""
+    space = get_protocol(protocol).space(visits[0].patient.personality)
+    carried = dict(first or {})
+    course = []
+    for visit in visits:
+        session = simulate(
+            protocol, learner, visit.patient, visit.seeds, settings, {**(options or {}), **carried}
+        )
+        course.append(session)
+        carried = patient_options(learner, space, session.learnt)
+    return course
+
+
+def population_first_options(
+    protocol: str,
+    learner: str,
+    cohort: Cohort,
+    seeds: list[PatientSeeds],
+    settings: SessionSettings,
+    options: dict[str, Any] | None,
+) -> dict[str, dict[str, Any]]:
+    """Per personality, the first-session options a population of finished sessions gives."""
+    learnt: dict[str, list[dict[str, Any]]] = {}
+    for s in seeds:
+        patient = cohort.sample(generator(s.patient))
+        session = simulate(protocol, learner, patient, s, settings, options)
+        learnt.setdefault(patient.personality, []).append(session.learnt)
+    prot = get_protocol(protocol)
+    return {
+        personality: population_options(learner, prot.space(personality), others)
+        for personality, others in learnt.items()
+    }
+
+
 def run_benchmark(
     *,
     protocol: str,
@@ -62,39 +150,92 @@ def run_benchmark(
     settings: SessionSettings,
     learner_options: dict[str, dict[str, Any]] | None = None,
     per_patient: bool = False,
+    sessions: int = 1,
+    population: int = 0,
+    drift_after: int | None = None,
 ) -> list[dict[str, Any]]:
-    """Simulate ``patients`` sessions per learner; one result object per learner."""
+    """Simulate ``patients`` courses of ``sessions`` per learner; one result per learner."""
     cohort.check_protocol(get_protocol(protocol))
     for name in learners:
         learner_class(name)
-    if isinstance(patients, bool) or not isinstance(patients, int) or patients < 1:
-        raise AdaptationError(f"patients must be a whole number >= 1, not {patients!r}")
+    for label, value, low in (("patients", patients, 1), ("sessions", sessions, 1)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise AdaptationError(f"{label} must be a whole number >= {low}, not {value!r}")
+    if isinstance(population, bool) or not isinstance(population, int) or population < 0:
+        raise AdaptationError(f"population must be a whole number >= 0, not {population!r}")
+    if drift_after is not None and not 1 <= drift_after < sessions:
+        raise AdaptationError(
+            f"drift after session {drift_after} needs --sessions above it (1 .. {sessions - 1})"
+        )
     options = learner_options or {}
-    seeds = patient_seeds(seed, patients)
-    cohort_patients = [cohort.sample(generator(s.patient)) for s in seeds]
+    # The population's patients are the next children of the same seed: the measured
+    # patients are the same with or without a population.
+    all_seeds = patient_seeds(seed, patients + population)
+    seeds, others = all_seeds[:patients], all_seeds[patients:]
+    courses = [patient_visits(cohort, s, sessions, drift_after) for s in seeds]
     oracle_started = time.perf_counter()
     oracle = [
-        simulate(protocol, ORACLE, p, s, settings)
-        for p, s in zip(cohort_patients, seeds, strict=True)
+        [simulate(protocol, ORACLE, v.patient, v.seeds, settings) for v in visits]
+        for visits in courses
     ]
     oracle_seconds = time.perf_counter() - oracle_started
     results = []
     for name in learners:
         started = time.perf_counter()
-        sessions = (
-            oracle
-            if name == ORACLE
-            else [
-                simulate(protocol, name, p, s, settings, options.get(name))
-                for p, s in zip(cohort_patients, seeds, strict=True)
-            ]
-        )
-        wall = time.perf_counter() - started + (oracle_seconds if name != ORACLE else 0.0)
-        results.append(
-            summarise(
-                protocol, name, cohort.name, seed, settings, sessions, oracle, wall, per_patient
+        if name == ORACLE:
+            runs = oracle
+        else:
+            firsts = (
+                population_first_options(
+                    protocol, name, cohort, others, settings, options.get(name)
+                )
+                if population
+                else {}
             )
+            runs = [
+                run_course(
+                    protocol,
+                    name,
+                    visits,
+                    settings,
+                    options.get(name),
+                    firsts.get(visits[0].patient.personality),
+                )
+                for visits in courses
+            ]
+        wall = time.perf_counter() - started + (oracle_seconds if name != ORACLE else 0.0)
+        result = summarise(
+            protocol,
+            name,
+            cohort.name,
+            seed,
+            settings,
+            [r[0] for r in runs],
+            [o[0] for o in oracle],
+            wall,
+            per_patient,
         )
+        if sessions > 1 or population:
+            by_session = [
+                summarise(
+                    protocol,
+                    name,
+                    cohort.name,
+                    seed,
+                    settings,
+                    [r[k] for r in runs],
+                    [o[k] for o in oracle],
+                    wall,
+                    False,
+                )
+                for k in range(sessions)
+            ]
+            result["sessions"] = sessions
+            result["population"] = population
+            result["drift_after"] = drift_after
+            result["efficiency_by_session"] = [b["efficiency"] for b in by_session]
+            result["final_match_rate_by_session"] = [b["final_match_rate"] for b in by_session]
+        results.append(result)
     return results
 
 
@@ -198,6 +339,26 @@ def format_table(results: list[dict[str, Any]]) -> str:
         "efficiency: exercises / the oracle's for the same patient and seed; final: share of "
         "patients who end at their preferred level; time: mean share of the session there"
     )
+    if "efficiency_by_session" in head:
+        lines[0] += (
+            f", {head['sessions']} sessions per patient"
+            + (
+                f", a population prior from {head['population']} patients"
+                if head["population"]
+                else ""
+            )
+            + (
+                f", preferences drift after session {head['drift_after']}"
+                if head["drift_after"]
+                else ""
+            )
+        )
+        lines.append("")
+        lines.append(f"{'learner':<10} efficiency by session (the row above is session 1)")
+        for r in results:
+            lines.append(
+                f"{r['learner']:<10} " + " ".join(f"{e:>6.3f}" for e in r["efficiency_by_session"])
+            )
     return "\n".join(lines)
 
 
@@ -218,3 +379,34 @@ def format_per_patient(result: dict[str, Any]) -> str:
             f" of {result['patients']} patients"
         )
     return "\n".join(lines)
+
+
+def add_course_options(parser: argparse.ArgumentParser) -> None:
+    """The options that run each simulated patient through several sessions."""
+    parser.add_argument(
+        "--sessions",
+        type=positive_int,
+        default=1,
+        help="sessions per patient in a row, each starting from the last (default 1)",
+    )
+    parser.add_argument(
+        "--population",
+        type=non_negative_int,
+        default=0,
+        metavar="N",
+        help="first run N other patients whose finished sessions give a population prior",
+    )
+    parser.add_argument(
+        "--drift-after",
+        type=positive_int,
+        metavar="S",
+        help="the patients' preferences change after session S",
+    )
+
+
+def course_arguments(args: argparse.Namespace) -> dict[str, Any]:
+    return {
+        "sessions": args.sessions,
+        "population": args.population,
+        "drift_after": args.drift_after,
+    }

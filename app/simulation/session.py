@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -11,6 +11,7 @@ import numpy as np
 from app.adaptation.engine import Engine, WindowOutcome
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
+from app.adaptation.prior import learnt
 from app.adaptation.protocol import Protocol
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 from app.simulation.patient import SimulatedPatient
@@ -50,6 +51,7 @@ class SimulatedSession:
     preferred: Behaviour
     windows: tuple[WindowOutcome, ...]
     final: Behaviour
+    learnt: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @property
     def exercises(self) -> int:
@@ -149,4 +151,5 @@ def run_session(
         preferred=preferred,
         windows=tuple(windows),
         final=engine.learner.best(),
+        learnt=learnt(engine.learner),
     )

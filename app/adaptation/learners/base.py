@@ -98,6 +98,11 @@ class Learner(ABC):
     ) -> None:
         """Take the reward of a window the learner did not choose (the robot was holding)."""
 
+    @property
+    def surprised(self) -> bool:
+        """Whether the learner wants to explore whatever the gate says (a changed patient)."""
+        return False
+
     def summary(self) -> dict[str, Any]:
         """A small, JSON-ready description of where the learner stands."""
         return {

@@ -26,6 +26,11 @@ SENSITIVITIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6)
 # (Tapus 2008, Sec. III: patients slow down whatever the robot does). 0.05 halves the rate
 # in 14 minutes, 0.07 in 10; the prior is uniform over the grid, fresh every session.
 FATIGUE = (0.0, 0.015, 0.035, 0.07)
+# A patient below this share of the fresh rate their last session showed, after this many
+# windows, is taken to have changed (see Thompson.surprised): the day-to-day spread of the
+# rate is about 15 %, a preferred style one level away costs 40 %.
+SURPRISE = 0.75
+SURPRISE_WINDOWS = 4
 
 
 def exposure(counted: Counted) -> np.ndarray:
@@ -133,6 +138,7 @@ class Thompson(Learner):
         if not self.behaviours:
             posterior = np.exp(log_post - log_post.max())
             self.posterior = posterior / posterior.sum()
+            self.base_mean = BASE_SHAPE / BASE_RATE
             self.fatigue_posterior = np.full(len(FATIGUE), 1.0 / len(FATIGUE))
             return
         n = len(self.parameters)
@@ -160,10 +166,13 @@ class Thompson(Learner):
         joint += self.count_log_exposure
         joint -= joint.max()
         np.exp(joint, out=joint)
+        # The posterior mean fresh rate (per minute) of the Gamma-Poisson model.
+        base = np.einsum("hf,hf->", joint, (BASE_SHAPE + counts.sum()) / (BASE_RATE + exposed))
         by_hypothesis = np.einsum("hf->h", joint)
         total = by_hypothesis.sum()
         self.posterior = (by_hypothesis / total).reshape(self.shape)
         self.fatigue_posterior = np.einsum("hf->f", joint) / total
+        self.base_mean = float(base / total)
 
     def _marginal(self, i: int) -> np.ndarray:
         """Parameter i's posterior over its (peak, sensitivity) hypotheses."""
@@ -196,16 +205,35 @@ class Thompson(Learner):
             return target
         return here + int(np.sign(target - here))
 
+    @property
+    def surprised(self) -> bool:
+        """Whether today's rate is far below what the patient's last session leads to expect.
+
+        The base rate is free each session, so running the old preferred behaviour cannot
+        by itself reveal that a preference has changed: a patient doing much worse than last
+        time (below SURPRISE of their carried fresh rate, after SURPRISE_WINDOWS windows) is
+        the sign, and the learner then explores as in a first session.
+        """
+        expected = None if self.options["prior"] is None else self.options["prior"].get("rate")
+        return (
+            expected is not None
+            and self.windows >= SURPRISE_WINDOWS
+            and self.base_mean < SURPRISE * expected
+        )
+
     def _sampling_distribution(self) -> np.ndarray:
         """The posterior, sharpened as windows accumulate (plain posterior with temper 0)."""
-        flat = self.posterior.ravel()
-        temper = self.options["temper"]
-        if not temper:
-            return flat
+        log_flat = np.log(np.maximum(self.posterior.ravel(), np.finfo(float).tiny))
+        windows = self.windows
+        if self.surprised:
+            # Today's evidence only, explored as from the start of a session.
+            log_flat = log_flat - self.log_prior.ravel()
+            windows -= SURPRISE_WINDOWS
         # A session is short: the later the window, the less a new exploration can still
         # pay back, so the draw leans towards the most probable hypothesis.
-        power = 1.0 + self.windows / temper
-        log_p = np.log(np.maximum(flat, np.finfo(float).tiny)) * power
+        temper = self.options["temper"]
+        power = 1.0 + windows / temper if temper else 1.0
+        log_p = log_flat * power
         sharpened = np.exp(log_p - log_p.max())
         return sharpened / sharpened.sum()
 

@@ -1,0 +1,120 @@
+"""Several sessions per patient, the population prior, drift: the benchmark and the engine."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.prior import population_options
+from app.adaptation.protocols import TAPUS_EXP1
+from app.bench.adaptation import PatientSeeds, Visit, run_benchmark, run_course
+from app.simulation.cohorts import builtin_cohort
+from app.simulation.patient import SimulatedPatient
+from app.simulation.session import SessionSettings
+
+
+def bench(cohort="tapus2008", patients=6, learners=("thompson", "fixed"), **kw):
+    return {
+        r["learner"]: r
+        for r in run_benchmark(
+            protocol="tapus-exp1",
+            learners=list(learners),
+            cohort=builtin_cohort(cohort),
+            patients=patients,
+            seed=kw.pop("seed", 3),
+            settings=SessionSettings(minutes=kw.pop("minutes", 8.0)),
+            **kw,
+        )
+    }
+
+
+def test_one_session_by_default_keeps_todays_output():
+    plain = bench(patients=3, minutes=3.0)
+    assert "efficiency_by_session" not in plain["thompson"]
+    course = bench(patients=3, minutes=3.0, sessions=2)
+    # The first session of a course is today's session, number for number.
+    assert course["thompson"]["efficiency_by_session"][0] == plain["thompson"]["efficiency"]
+    assert course["thompson"]["efficiency"] == plain["thompson"]["efficiency"]
+    assert len(course["fixed"]["final_match_rate_by_session"]) == 2
+
+
+def test_a_second_session_starts_from_the_first_and_does_better():
+    r = bench(sessions=3, patients=10)
+    first, second, third = r["thompson"]["efficiency_by_session"]
+    assert second > first and third > first
+    fixed = r["fixed"]["efficiency_by_session"]
+    assert all(t > f for t, f in zip(r["thompson"]["efficiency_by_session"], fixed, strict=True))
+
+
+def test_a_population_prior_starts_where_the_populations_patients_did_best():
+    space = TAPUS_EXP1.space("extrovert")
+    others = [
+        run_course("tapus-exp1", "thompson", [Visit(patient(style=3), seed)], SETTINGS, None)[0]
+        for seed in seeds(6, base=60)
+    ]
+    options = population_options("thompson", space, [o.learnt for o in others])
+    first = run_course(
+        "tapus-exp1", "thompson", [Visit(patient(3), seeds(1)[0])], SETTINGS, None, options
+    )
+    assert first[0].windows[0].behaviour[0] == 3  # the style the population preferred
+    r = bench(patients=4, learners=("thompson",), population=4, minutes=3.0)["thompson"]
+    assert r["population"] == 4 and len(r["efficiency_by_session"]) == 1
+
+
+def test_weak_preferences_not_worse_than_not_adapting():
+    # Where the behaviour barely matters, every change costs exercises: the learner must see
+    # that (the smoke test of the issue; the 200-patient figures are in docs/adaptation.md).
+    r = bench("weak-preferences", patients=12, minutes=15.0, seed=5)
+    assert r["thompson"]["efficiency"] >= r["fixed"]["efficiency"]
+
+
+def test_bad_course_arguments_are_refused():
+    with pytest.raises(AdaptationError, match="sessions"):
+        bench(sessions=0)
+    with pytest.raises(AdaptationError, match="population"):
+        bench(population=-1)
+    with pytest.raises(AdaptationError, match="drift after session 3"):
+        bench(sessions=3, drift_after=3)
+
+
+SETTINGS = SessionSettings()
+
+
+def seeds(n, base=40):
+    return [PatientSeeds(*np.random.SeedSequence(base + k).spawn(3)) for k in range(n)]
+
+
+def patient(style):
+    return SimulatedPatient(
+        extraversion=18,
+        preferred={"style": style, "distance": 1, "speed": 3},
+        sensitivity={"style": 0.4, "distance": 0.1, "speed": 0.2},
+        rate=30.0,
+        fatigue=0.015,
+        distraction_drop=0.3,
+        distraction_seconds=8,
+        overdispersion=0.02,
+        pencil_grams=6.0,
+    )
+
+
+def test_a_patient_whose_preferred_style_changes_is_followed_within_the_session():
+    before, after = patient(style=1), patient(style=4)
+    day = seeds(3)
+    visits = [
+        Visit(before, day[0]),
+        Visit(dataclasses.replace(before, rate=27.0), day[1]),
+        Visit(after, day[2]),  # between sessions 2 and 3 the style moved to the far end
+    ]
+    course = run_course("tapus-exp1", "thompson", visits, SETTINGS, None)
+    space = TAPUS_EXP1.space("extrovert")
+    assert course[1].final[0] == 1
+    third = course[2]
+    assert third.windows[0].behaviour[0] == 1  # it starts from what it learnt ...
+    assert third.final[0] == 4  # ... and ends at the new preference
+    late = [w.behaviour[0] for w in third.windows[-10:]]
+    assert late.count(4) >= 7
+    assert third.learnt["marginals"] is not None and space.names[0] == "style"
