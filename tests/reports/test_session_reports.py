@@ -195,10 +195,10 @@ def test_the_csv_zip_holds_tidy_tables_whose_sums_are_the_sessions_counts(played
     # Window 3 held a pause: its clock times are 60 s further apart than its session times.
     opened, closed = (datetime.fromisoformat(windows[3][k]) for k in ("started_at", "ended_at"))
     assert (closed - opened).total_seconds() == 90
-    # Physical values are the levels' (Tapus Table III, extrovert): 0.7/1.2/1.7 m, 0.1-0.3 m/s.
+    # Physical values are the levels' (Tapus Table III, introvert): 1.2/1.7/2.2 m, 0.1-0.2 m/s.
     for w in windows:
-        assert float(w["distance_m"]) == (0.7, 1.2, 1.7)[int(w["distance_level"]) - 1]
-        assert float(w["speed_m_per_s"]) == (0.1, 0.2, 0.3)[int(w["speed_level"]) - 1]
+        assert float(w["distance_m"]) == (1.2, 1.7, 2.2)[int(w["distance_level"]) - 1]
+        assert float(w["speed_m_per_s"]) == (0.1, 0.15, 0.2)[int(w["speed_level"]) - 1]
 
     events = rows(files["events.csv"])
     assert [int(e["seq"]) for e in events] == [e["seq"] for e in played.events()]

@@ -12,7 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.adaptation.errors import UnknownNameError
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.learners.thompson import SENSITIVITIES
+from app.adaptation.protocols import PROTOCOLS, TAPUS_EXP1
 from app.adaptation.rng import generator
 from app.simulation.cohorts import (
     BUILTIN,
@@ -452,3 +453,24 @@ def test_a_protocol_parameter_the_cohort_does_not_give_is_named():
 def test_builtin_cohorts_fit_every_protocol(name):
     for protocol in PROTOCOLS.values():
         builtin_cohort(name).check_protocol(protocol)
+
+
+def test_tapus2008_patients_all_prefer_a_personal_space_distance():
+    # Tapus 2008, Sec. V-B: both personalities chose a distance in personal, not social space.
+    cohort = builtin_cohort("tapus2008")
+    for k in range(300):
+        patient = cohort.sample(generator(k))
+        space = TAPUS_EXP1.space(patient.personality)
+        level = int(patient.preferred["distance"])
+        assert space["distance"].values[level - 1] <= 1.2
+
+
+def test_thompsons_sensitivity_grid_spans_every_builtin_cohort():
+    for name in BUILTIN:
+        cohort = builtin_cohort(name)
+        for spec in cohort.patient["sensitivity"].values():
+            values = spec["uniform"] if isinstance(spec, dict) else [spec]
+            assert all(min(SENSITIVITIES) <= v <= max(SENSITIVITIES) for v in values)
+    # tapus2008's own values lie on the grid (0.4 was missing before).
+    tapus = builtin_cohort("tapus2008").patient["sensitivity"]
+    assert set(tapus.values()) <= set(SENSITIVITIES)
