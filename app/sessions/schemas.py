@@ -49,6 +49,13 @@ class SessionSettingsIn(BaseModel):
         description="behaviour to start from, e.g. where the last session ended "
         "({parameter: level}); default the protocol's initial behaviour",
     )
+    prior: Literal["patient", "population", "none"] | None = Field(
+        None,
+        description="what the learner starts from: 'patient' (the patient's last finished "
+        "session with this protocol, personality and learner), 'population' (other patients' "
+        "as an aggregate) or 'none'; default 'patient' where there is one, else 'population' "
+        "from 20 patients on, else 'none' (docs/adaptation.md)",
+    )
 
     @model_validator(mode="after")
     def _threshold_goes_with_fixed(self) -> SessionSettingsIn:
@@ -266,6 +273,10 @@ class SessionRead(BaseModel):
     )
     survey: dict[str, Any] | None = Field(
         description="the patient's survey, if recorded: preferred levels and ratings"
+    )
+    prior: dict[str, Any] = Field(
+        description="where the learner started from: {source: patient|population|none, "
+        "sessions: [the patient's earlier session ids], patients: how many patients}"
     )
 
 

@@ -23,6 +23,7 @@ from app.intake.service import latest_intake
 from app.patients.service import get_patient
 from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for, replay
 from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.prior import choose_prior
 from app.sessions.schemas import ExerciseEventIn, SessionCreate
 from app.settings import Settings
 
@@ -76,6 +77,16 @@ def create_session(
     space = protocol.space(intake.personality)
     if settings.start is not None:
         options["start"] = list(space.check(settings.start))
+    prior_options, prior = choose_prior(
+        db,
+        patient_id=patient.id,
+        protocol=protocol.name,
+        personality=intake.personality,
+        learner=data.learner,
+        space=space,
+        requested=settings.prior,
+    )
+    options = {**prior_options, **options}  # a start given by hand wins
     seed = settings.seed if settings.seed is not None else secrets.randbelow(2**31)
     created = {
         "protocol": protocol.name,
@@ -88,6 +99,7 @@ def create_session(
         "patient_id": patient.id,
         "settings": {
             **settings.model_dump(exclude={"seed", "start"}),
+            "prior": prior,
             "seed": seed,
             "start": None if settings.start is None else space.as_dict(space.check(settings.start)),
         },

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from app.adaptation.protocols import get_protocol
 from app.sessions.machine import SessionMachine
 from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.prior import prior_of
 from app.sessions.service import events_of, machine_of
 from app.sessions.timeline import timeline
 
@@ -83,6 +84,7 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "last_seq": session.last_seq,
         "scale_health": _latest(events, "scale_health"),
         "survey": _latest(events, "survey"),
+        "prior": prior_of(session.settings),
     }
 
 

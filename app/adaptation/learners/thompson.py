@@ -71,8 +71,10 @@ class Thompson(Learner):
         {"gentle": False, "temper": 2.0, "change_cost": 0.1, "prior": None}
     )
 
-    def __init__(self, space: Space, rng: np.random.Generator, **options: Any) -> None:
-        super().__init__(space, rng, **options)
+    def __init__(
+        self, space: Space, rng: np.random.Generator, *, start: Any = None, **options: Any
+    ) -> None:
+        super().__init__(space, rng, start=start, **options)
         if not space.ordinal:
             raise AdaptationError(
                 "learner 'thompson' needs ordinal parameters; use 'pgrl' for continuous ones"
@@ -112,6 +114,9 @@ class Thompson(Learner):
         self.windows = 0
         self.current: Behaviour = self.start
         self._update_posterior()
+        if start is None and self.options["prior"] is not None:
+            # Begin where earlier sessions say the patient does best.
+            self.start = self.current = self.best()
 
     # --- the model --------------------------------------------------------------------
 
@@ -239,11 +244,8 @@ class Thompson(Learner):
 
     def _choose(self) -> Behaviour:
         if not self.windows:
-            # Nothing known this session: begin where earlier sessions say the patient does
-            # best, else where the protocol says is acceptable for everyone (Tapus 2008,
-            # Table I), not at a random corner of the space.
-            if self.options["prior"] is not None:
-                self.current = self.best()
+            # Nothing known this session: begin at the start (the protocol's, acceptable for
+            # everyone, Tapus 2008 Table I; or the prior's best), not at a random corner.
             return self.current
         flat = self._sampling_distribution()
         drawn = np.unravel_index(int(self.rng.choice(flat.size, p=flat)), self.shape)

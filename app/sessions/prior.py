@@ -1,0 +1,107 @@
+"""Where a new session's learner starts from: the patient's last session, the clinic, or nothing.
+
+``settings.prior`` is ``"patient"`` (the patient's latest finished session with the same
+protocol, personality and learner), ``"population"`` (other patients' latest finished
+sessions with the same protocol, personality and learner, across the clinic, as an
+aggregate) or ``"none"``. Left out, it is ``"patient"`` where such a session exists, else
+``"population"`` once ``POPULATION_DEFAULT`` other patients have one, else ``"none"``.
+
+Privacy: a population prior is a mean over at least ``POPULATION_MINIMUM`` patients'
+posteriors, shrunk towards the uniform (``app/adaptation/prior.py``); the session records
+only how many patients it came from, never their sessions, ids or clinicians.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.adaptation.engine import Engine
+from app.adaptation.prior import learnt, patient_options, population_options
+from app.adaptation.space import Space
+from app.errors import Invalid
+from app.sessions.models import TherapySession
+
+# Fewer patients than this could let one patient's preferences be read off the aggregate.
+POPULATION_MINIMUM = 5
+# By default only from 20 patients on: the mean of 20 posteriors gives each preferred
+# style's share within about 0.1 (binomial sd of 0.3 over 20), and the shrinkage towards
+# the uniform (5 pseudo-patients) keeps 80 % of it.
+POPULATION_DEFAULT = 20
+LEARNING = ("thompson", "pgrl")
+NO_PRIOR = {"source": "none", "sessions": [], "patients": 0}
+
+
+def _finished(db: Session, *, protocol: str, personality: str, learner: str):
+    return (
+        select(TherapySession)
+        .where(
+            TherapySession.status == "finished",
+            TherapySession.protocol == protocol,
+            TherapySession.personality == personality,
+            TherapySession.learner == learner,
+        )
+        .order_by(TherapySession.id.desc())
+    )
+
+
+def _learnt(session: TherapySession) -> dict[str, Any]:
+    return learnt(Engine.from_json(session.state["engine"]).learner)
+
+
+def _population(db: Session, query, patient_id: int) -> list[TherapySession]:
+    """The latest finished session of every other patient: each patient counts once."""
+    latest: dict[int, TherapySession] = {}
+    for session in db.scalars(query.where(TherapySession.patient_id != patient_id)):
+        latest.setdefault(session.patient_id, session)
+    return list(latest.values())
+
+
+def choose_prior(
+    db: Session,
+    *,
+    patient_id: int,
+    protocol: str,
+    personality: str,
+    learner: str,
+    space: Space,
+    requested: str | None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The learner options a prior gives, and the record of where it came from."""
+    if learner not in LEARNING:
+        if requested in ("patient", "population"):
+            raise Invalid(f"settings.prior {requested!r}: learner {learner!r} learns nothing")
+        return {}, NO_PRIOR
+    if requested == "none":
+        return {}, NO_PRIOR
+    query = _finished(db, protocol=protocol, personality=personality, learner=learner)
+    last = db.scalars(query.where(TherapySession.patient_id == patient_id).limit(1)).first()
+    if requested == "patient" or (requested is None and last is not None):
+        if last is None:
+            raise Invalid(
+                f"settings.prior 'patient': the patient has no finished {learner} session "
+                f"with protocol {protocol} as an {personality}; choose 'population' or 'none'"
+            )
+        before = last.settings.get("prior") or NO_PRIOR
+        chain = [*before["sessions"], last.id] if before["source"] == "patient" else [last.id]
+        record = {"source": "patient", "sessions": chain, "patients": 1}
+        return patient_options(learner, space, _learnt(last)), record
+    others = _population(db, query, patient_id)
+    needed = POPULATION_MINIMUM if requested == "population" else POPULATION_DEFAULT
+    if len(others) < needed:
+        if requested is None:
+            return {}, NO_PRIOR
+        raise Invalid(
+            f"settings.prior 'population' needs finished {learner} sessions with protocol "
+            f"{protocol} of at least {POPULATION_MINIMUM} other {personality} patients; "
+            f"the clinic has {len(others)}"
+        )
+    options = population_options(learner, space, [_learnt(s) for s in others])
+    return options, {"source": "population", "sessions": [], "patients": len(others)}
+
+
+def prior_of(settings: dict[str, Any]) -> dict[str, Any]:
+    """The prior a session started from, as ``GET /api/sessions/{id}`` shows it."""
+    return settings.get("prior") or NO_PRIOR
