@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from report_helpers import Played, add_patient, add_session, as_json, at
+from report_helpers import Played, add_patient, as_json, at
 
 from app.accounts.models import Clinician
 from app.db import utcnow
