@@ -11,6 +11,7 @@ from typing import Any
 
 from app.reports.charts import Chart, charts
 from app.reports.content import SessionContent
+from app.sessions.prior import describe_prior, prior_of
 
 EM_DASH = "\u2014"
 
@@ -138,6 +139,7 @@ def settings_words(content: SessionContent) -> list[tuple[str, str]]:
     rows.append(
         ("Starting behaviour", _levels(content, dict(zip(content.space.names, start, strict=True))))
     )
+    rows.append(("Learner started from", describe_prior(prior_of(s))))
     rows.append(("Seed", f"{s['seed']} (reproduces the learner's choices)"))
     rows.append(("Clock", "live (the server's)" if content.clock == "live" else "simulated"))
     return rows

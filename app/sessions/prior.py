@@ -18,10 +18,15 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.accounts.models import Clinician
 from app.adaptation.engine import Engine
+from app.adaptation.learners import learner_class
 from app.adaptation.prior import learnt, patient_options, population_options
+from app.adaptation.protocols import get_protocol
 from app.adaptation.space import Space
-from app.errors import Invalid
+from app.errors import Conflict, Invalid
+from app.intake.service import latest_intake
+from app.patients.service import get_patient
 from app.sessions.models import TherapySession
 
 # Fewer patients than this could let one patient's preferences be read off the aggregate.
@@ -105,3 +110,40 @@ def choose_prior(
 def prior_of(settings: dict[str, Any]) -> dict[str, Any]:
     """The prior a session started from, as ``GET /api/sessions/{id}`` shows it."""
     return settings.get("prior") or NO_PRIOR
+
+
+def priors(
+    db: Session, *, clinician: Clinician, patient_id: int, protocol: str, learner: str
+) -> dict[str, Any]:
+    """What a new session of one of the clinician's patients could start from, or why not."""
+    patient = get_patient(db, clinician=clinician, patient_id=patient_id)
+    intake = latest_intake(db, patient_id=patient.id)
+    if intake is None:
+        raise Conflict(f"patient {patient.code} has no personality intake yet")
+    learner_class(learner)
+    space = get_protocol(protocol).space(intake.personality)
+    where = {
+        "patient_id": patient.id,
+        "protocol": protocol,
+        "personality": intake.personality,
+        "learner": learner,
+        "space": space,
+    }
+    choices: dict[str, Any] = {}
+    for source in ("patient", "population"):
+        try:
+            _, record = choose_prior(db, **where, requested=source)
+            choices[source] = {"available": True, **record, "why": None}
+        except Invalid as exc:
+            choices[source] = {"available": False, "why": str(exc)}
+    return {"default": choose_prior(db, **where, requested=None)[1], **choices}
+
+
+def describe_prior(record: dict[str, Any]) -> str:
+    """Where a session's learner started from, in words (reports, the live page's twin)."""
+    if record["source"] == "patient":
+        many = "s" if len(record["sessions"]) > 1 else ""
+        return f"this patient's session{many} {', '.join(map(str, record['sessions']))}"
+    if record["source"] == "population":
+        return f"the clinic's {record['patients']} other patients (an aggregate)"
+    return "nothing (a fresh start)"

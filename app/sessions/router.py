@@ -24,7 +24,7 @@ from app.api.deps import (
 )
 from app.db import utcnow
 from app.errors import DomainError
-from app.sessions import service, views
+from app.sessions import prior, service, views
 from app.sessions.schemas import (
     At,
     ClockIn,
@@ -97,6 +97,19 @@ def list_sessions(
         views.session_read(db, s, now=now)
         for s in service.list_sessions(db, clinician=clinician, patient_id=patient_id)
     ]
+
+
+@router.get("/priors", summary="What a new session of a patient could start from")
+def list_priors(
+    clinician: CurrentClinician,
+    db: DbSession,
+    patient_id: Annotated[int, Query(description="the patient of the new session")],
+    protocol: Annotated[str, Query(description="the protocol it would run")],
+    learner: Annotated[str, Query(description="the learner it would use")] = "thompson",
+) -> dict[str, Any]:
+    return prior.priors(
+        db, clinician=clinician, patient_id=patient_id, protocol=protocol, learner=learner
+    )
 
 
 @router.get("/sessions/{session_id}", response_model=SessionRead, summary="One session")

@@ -44,6 +44,13 @@ def test_the_next_session_starts_from_the_last_and_says_so(client, alice):
     first = finish(session(client, alice, patient))
     assert first.read()["prior"] == {"source": "none", "sessions": [], "patients": 0}
     learnt = first.read()["learner_summary"]["best"]
+    # What the new-session page shows before the clinician chooses.
+    query = {"patient_id": patient, "protocol": "tapus-exp1", "learner": "thompson"}
+    choices = client.get("/api/priors", params=query, headers=alice).json()
+    assert choices["default"] == {"source": "patient", "sessions": [first.id], "patients": 1}
+    assert choices["patient"]["available"] is True
+    assert choices["population"]["available"] is False
+    assert "at least 5 other introvert patients" in choices["population"]["why"]
     second = session(client, alice, patient)
     read = second.read()
     assert read["prior"] == {"source": "patient", "sessions": [first.id], "patients": 1}

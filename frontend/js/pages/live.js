@@ -8,6 +8,14 @@ import { follow } from "../stream.js";
 import { surveyForm, surveySummary } from "../survey.js";
 import { patientsById, protocols as loadProtocols } from "../store.js";
 
+// Where the learner started from (GET /api/sessions/{id}: prior).
+const priorLine = (p) =>
+  !p || p.source === "none"
+    ? "nothing (a fresh start)"
+    : p.source === "patient"
+      ? `this patient's session${p.sessions.length > 1 ? "s" : ""} ${p.sessions.join(", ")}`
+      : `the clinic's ${p.patients} other patients (an aggregate)`;
+
 // The formats GET /api/sessions/{id}/report gives, as the clinician reads them.
 const REPORT_FORMATS = [
   ["pdf", "PDF"],
@@ -127,6 +135,7 @@ export async function render(view, { id }) {
           "p",
           { class: "muted" },
           `${protocol ? protocol.title : first.protocol} · ${first.personality} · learner ${first.learner} · ${first.clock} clock · created ${when(first.created_at)}`,
+          ` · started from ${priorLine(first.prior)}`,
         ),
       ),
       h("div", { class: "head-controls" }, toolbar, toolbarError),

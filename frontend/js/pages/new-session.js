@@ -1,4 +1,5 @@
-// A new session: protocol, learner, length, window, gate, clock; then the device tokens, once.
+// A new session: protocol, learner, length, window, gate, clock, what the learner starts from;
+// then the device tokens, once.
 
 import { api, clearErrors, formError, showError } from "../api.js";
 import { copyText, field, fill, h, uid } from "../dom.js";
@@ -154,6 +155,7 @@ export async function render(view, _params, query) {
   );
   const seed = h("input", { type: "number", name: "seed", min: 0, step: 1, inputmode: "numeric" });
   const startSlot = h("fieldset", { class: "start-from" });
+  const priorSlot = h("fieldset", { class: "radios prior-from" });
   const submit = h("button", { type: "submit", class: "primary" }, "Create session");
   const form = h(
     "form",
@@ -181,6 +183,7 @@ export async function render(view, _params, query) {
     pgrlFields,
     thompsonFields,
     clockChoice,
+    priorSlot,
     startSlot,
     h("div", { class: "row" }, field("Random seed (optional)", seed, { apiField: "settings.seed", hint: "To reproduce a session exactly." })),
     h("div", { class: "actions" }, submit, formError()),
@@ -234,19 +237,62 @@ export async function render(view, _params, query) {
     );
   }
 
+  // What the learner starts from: the server says what each choice would give, or why not.
+  const priorText = (p) =>
+    p.source === "patient"
+      ? `what session${p.sessions.length > 1 ? "s" : ""} ${p.sessions.join(", ")} of this patient learnt`
+      : p.source === "population"
+        ? `what the clinic learnt from ${p.patients} other patients like this one (an aggregate)`
+        : "nothing: a fresh start";
+  async function syncPrior() {
+    const query = new URLSearchParams({ patient_id: patient.value, protocol: protocolOf().name, learner: learner.value });
+    let choices;
+    try {
+      choices = await api("GET", `/priors?${query}`);
+    } catch {
+      fill(priorSlot);
+      return;
+    }
+    const option = (value, label, choice) => {
+      const id = uid("prior");
+      return h(
+        "div",
+        { class: "radio" },
+        h("input", { type: "radio", name: "prior", id, value, checked: value === "", disabled: choice && !choice.available }),
+        h("label", { for: id }, label, h("span", { class: "hint" }, ` ${choice ? (choice.available ? priorText(choice) : choice.why) : ""}`)),
+      );
+    };
+    fill(
+      priorSlot,
+      h("legend", {}, "Learner starts from"),
+      h("p", { class: "hint", dataset: { apiField: "settings.prior" } }, `By default: ${priorText(choices.default)}.`),
+      option("", "Default", null),
+      option("patient", "This patient's last session", choices.patient),
+      option("population", "The clinic's other patients", choices.population),
+      option("none", "Nothing", { available: true, source: "none" }),
+    );
+  }
+
   for (const input of form.querySelectorAll('input[name="protocol"]')) {
     input.addEventListener("change", () => {
       syncDefaults(true);
       syncStart();
+      syncPrior();
     });
   }
-  patient.addEventListener("change", syncStart);
+  patient.addEventListener("change", () => {
+    syncStart();
+    syncPrior();
+  });
   gate.addEventListener("change", syncGate);
-  learner.addEventListener("change", syncLearner);
+  learner.addEventListener("change", () => {
+    syncLearner();
+    syncPrior();
+  });
   syncDefaults(false);
   syncGate();
   syncLearner();
-  await syncStart();
+  await Promise.all([syncStart(), syncPrior()]);
 
   form.addEventListener("submit", async (event) => {
     event.preventDefault();
@@ -264,6 +310,8 @@ export async function render(view, _params, query) {
     }
     if (learner.value === "thompson" && gentle.checked) settings.gentle = true;
     if (seed.value !== "") settings.seed = Number(seed.value);
+    const prior = checkedValue(form, "prior");
+    if (prior) settings.prior = prior;
     // A start names every parameter: the ones left at "initial" take the protocol's initial level.
     const chosen = [...startSlot.querySelectorAll("select")].filter((select) => select.value);
     if (chosen.length) {
