@@ -30,6 +30,7 @@ from app.arguments import (
 )
 from app.bench.adaptation import (
     add_course_options,
+    add_paper_check,
     course_arguments,
     format_per_patient,
     format_table,
@@ -598,6 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_course_options(adaptation)
     adaptation.set_defaults(run=cmd_bench_adaptation)
+    add_paper_check(benches, _add_session_options)
 
     migrate = commands.add_parser(
         "migrate", help="bring the database (ATTUNE_DATABASE_URL) to the newest schema"

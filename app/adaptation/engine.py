@@ -17,6 +17,10 @@ from app.adaptation.space import Behaviour, Space
 # A window shorter than this share of the nominal length (cut by a pause or by the end of
 # the session) is recorded but too short to judge a behaviour by; its trial runs again.
 MIN_WINDOW_SHARE = 0.5
+# What the robot runs while the gate holds: the last window's behaviour (the one that just
+# worked), or the learner's own best, e.g. PGRL's policy rather than its last perturbed
+# trial, which is the closest reading of Tapus 2008 (Sec. IV-B).
+HOLDS = ("last", "policy")
 
 
 @dataclass(frozen=True)
@@ -68,9 +72,13 @@ class Engine:
         window_seconds: float,
         gate: Gate | None = None,
         reward: ExerciseRateReward | None = None,
+        hold: str = "last",
     ) -> None:
         if isinstance(window_seconds, bool) or not window_seconds > 0:
             raise AdaptationError(f"window length must be positive, not {window_seconds!r}")
+        if hold not in HOLDS:
+            raise AdaptationError(f"hold must be one of {', '.join(HOLDS)}, not {hold!r}")
+        self.hold = hold
         self.space = space
         self.learner = learner
         self.window_seconds = float(window_seconds)
@@ -92,6 +100,7 @@ class Engine:
         *,
         window_seconds: float,
         gate: Gate | None = None,
+        hold: str = "last",
         **learner_options: Any,
     ) -> Engine:
         return cls(
@@ -99,6 +108,7 @@ class Engine:
             make_learner(learner, space, rng, **learner_options),
             window_seconds=window_seconds,
             gate=gate,
+            hold=hold,
             reward=ExerciseRateReward(window_seconds=float(window_seconds)),
         )
 
@@ -115,7 +125,8 @@ class Engine:
                 self._trial, self._current = False, self._forced
             else:
                 self._trial = self.gate.adapting or self._last is None or self.learner.surprised
-                self._current = self.learner.ask() if self._trial else self._last
+                held = self.learner.best() if self.hold == "policy" else self._last
+                self._current = self.learner.ask() if self._trial else held
         return self._current
 
     @property
@@ -204,6 +215,7 @@ class Engine:
             "learner": self.learner.to_json(),
             "gate": self.gate.to_json(),
             "reward": self.reward.to_json(),
+            "hold": self.hold,
         }
 
     @classmethod
@@ -215,6 +227,7 @@ class Engine:
             window_seconds=data["window_seconds"],
             gate=Gate.from_json(data["gate"]),
             reward=ExerciseRateReward.from_json(data["reward"]),
+            hold=data.get("hold", "last"),
         )
         engine.windows = int(data["windows"])
         engine._current = None if data["current"] is None else space.check(data["current"])

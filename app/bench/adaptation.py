@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from app.adaptation.engine import HOLDS
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import learner_class
 from app.adaptation.prior import patient_options, population_options
@@ -410,3 +411,87 @@ def course_arguments(args: argparse.Namespace) -> dict[str, Any]:
         "population": args.population,
         "drift_after": args.drift_after,
     }
+
+
+PAPER_PATIENTS = 11  # Tapus 2008's pilot participants
+
+
+def paper_check(
+    *,
+    protocol: str,
+    learner: str,
+    cohort: Cohort,
+    seeds: int,
+    first_seed: int,
+    settings: SessionSettings,
+) -> dict[str, Any]:
+    """Tapus Fig. 6 over many seeds: how often the preferred style has the most time for
+    at least 10 of 11 patients (the paper's count), instead of one seed's count."""
+    counts = []
+    for seed in range(first_seed, first_seed + seeds):
+        result = run_benchmark(
+            protocol=protocol,
+            learners=[learner],
+            cohort=cohort,
+            patients=PAPER_PATIENTS,
+            seed=seed,
+            settings=settings,
+        )[0]
+        counts.append(result["mostly_preferred"][result_parameter(result)])
+    return {
+        "protocol": protocol,
+        "learner": learner,
+        "cohort": cohort.name,
+        "seeds": seeds,
+        "first_seed": first_seed,
+        "gate": settings.gate_mode,
+        "hold": settings.hold,
+        "counts": {str(k): counts.count(k) for k in range(PAPER_PATIENTS + 1) if k in counts},
+        "probability_10_of_11": sum(c >= 10 for c in counts) / seeds,
+        "mean_count": float(np.mean(counts)),
+    }
+
+
+def result_parameter(result: dict[str, Any]) -> str:
+    """The parameter Fig. 6 is about: the style (exp1) or the voice (exp2), the first one."""
+    return next(iter(result["mostly_preferred"]))
+
+
+def cmd_paper_check(args: argparse.Namespace) -> int:
+    from app.cli import _cohort, _settings  # the shared session options
+
+    settings = dataclasses.replace(_settings(args), hold=args.hold)
+    result = paper_check(
+        protocol=args.protocol,
+        learner=args.learner,
+        cohort=_cohort(args),
+        seeds=args.seeds,
+        first_seed=args.seed,
+        settings=settings,
+    )
+    print(
+        f"{result['learner']} (gate {result['gate']}, holding the {result['hold']}), "
+        f"{result['cohort']}, {args.seeds} seeds of {PAPER_PATIENTS} patients from seed "
+        f"{args.seed}: the preferred level had the most time for >= 10 of 11 patients in "
+        f"{result['probability_10_of_11']:.0%} of them (mean {result['mean_count']:.1f} of 11; "
+        "Tapus 2008 Fig. 6: 10 of 11)"
+    )
+    print("patients per seed: " + ", ".join(f"{k}: {n}" for k, n in result["counts"].items()))
+    return 0
+
+
+def add_paper_check(benches: Any, add_session_options: Any) -> None:
+    """`attune bench paper-check`: Tapus Fig. 6 as a probability over seeds."""
+    check = benches.add_parser(
+        "paper-check", help="how often a learner reproduces Tapus Fig. 6 (10 of 11), over seeds"
+    )
+    add_session_options(check)
+    check.add_argument("--learner", default="pgrl", choices=["pgrl", "thompson", "fixed", "random"])
+    check.add_argument("--seeds", type=positive_int, default=100, help="seeds to run (default 100)")
+    check.add_argument(
+        "--hold",
+        choices=HOLDS,
+        default="last",
+        help="while the gate holds, run the last window's behaviour or the learner's policy",
+    )
+    check.set_defaults(run=cmd_paper_check)

@@ -26,6 +26,7 @@ class SessionSettings:
     gate_mode: str = "auto"
     threshold: float | None = None
     gate_fraction: float = 0.9
+    hold: str = "last"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.minutes, int | float) and 0 < self.minutes <= 24 * 60):
@@ -127,6 +128,7 @@ def run_session(
         learner_rng,
         window_seconds=settings.window_seconds,
         gate=settings.gate(),
+        hold=settings.hold,
         **options,
     )
     total = settings.minutes * 60.0

@@ -118,3 +118,39 @@ def test_a_patient_whose_preferred_style_changes_is_followed_within_the_session(
     late = [w.behaviour[0] for w in third.windows[-10:]]
     assert late.count(4) >= 7
     assert third.learnt["marginals"] is not None and space.names[0] == "style"
+
+
+def test_the_paper_check_is_a_probability_over_seeds():
+    from app.bench.adaptation import paper_check
+
+    result = paper_check(
+        protocol="tapus-exp1",
+        learner="pgrl",
+        cohort=builtin_cohort("tapus2008"),
+        seeds=3,
+        first_seed=1,
+        settings=SessionSettings(minutes=3.0, hold="policy"),
+    )
+    assert sum(result["counts"].values()) == 3
+    assert 0.0 <= result["probability_10_of_11"] <= 1.0 and result["hold"] == "policy"
+
+
+def test_holding_the_policy_runs_pgrls_policy_not_its_last_trial():
+    from app.adaptation.engine import Engine
+    from app.adaptation.gate import Gate
+    from app.adaptation.rng import generator
+
+    space = TAPUS_EXP1.space("extrovert")
+    engine = Engine.create(
+        space,
+        "pgrl",
+        generator(3),
+        window_seconds=30,
+        gate=Gate(mode="fixed", threshold=1.0),
+        hold="policy",
+    )
+    assert engine.behaviour == (2, 1, 1)  # PGRL's first perturbed trial
+    engine.close_window(exercises=20, start=0, end=30)  # far above the threshold: hold
+    assert not engine.trial
+    # The policy has not moved (an iteration is 3 trials): the robot holds it, not the trial.
+    assert engine.behaviour == engine.learner.best() == space.initial() == (1, 1, 1)
