@@ -2,17 +2,18 @@
 
 A Thompson prior is, per parameter, a table over [preferred level][sensitivity] (the
 learner's grid, ``SENSITIVITIES``), in the form ``{"sensitivities": [...], "parameters":
-{name: [[...], ...]}}``. It is a product of per-parameter tables, like the learner's
-posterior marginals it comes from; the base rate and the fatigue are never carried (a
-patient may be slower, faster or more tired today).
+{name: [[...], ...]}, "rate": fresh exercises per minute (optional)}``. It is a
+product of per-parameter tables, like the learner's posterior marginals it comes from;
+the base rate and the fatigue are never carried (a patient may be slower, faster or more
+tired today: ``rate`` only tells the learner when the patient does much worse).
 
 - A patient's last session: its posterior marginals, aged by mixing in ``FLOOR`` of the
   uniform table (a 5 % chance per session that the preference has changed, so evidence k
   sessions old keeps 0.95**k of its weight and a changed preference is never ruled out),
   and the last session's fresh rate: a patient doing much worse than that today makes the
   learner explore on today's evidence alone (``Thompson.surprised``). Raising the
-  marginals to a power below 1 as well (0.5, 0.8) cost 0.02-0.03 of the oracle in the
-  second and third sessions on ``tapus2008`` without following drift any better.
+  marginals to a power below 1 as well (0.5, 0.8) cost 0.02-0.05 of the oracle in the
+  second and third sessions on ``tapus2008`` (30 patients, seed 3).
 - The population: the mean of other patients' final marginals (an empirical-Bayes
   estimate of how preferred levels and sensitivities are spread among patients like this
   one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients.
