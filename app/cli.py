@@ -29,6 +29,9 @@ from app.arguments import (
     server_url,
 )
 from app.bench.adaptation import (
+    add_course_options,
+    add_paper_check,
+    course_arguments,
     format_per_patient,
     format_table,
     patient_seeds,
@@ -265,6 +268,7 @@ def cmd_bench_adaptation(args: argparse.Namespace) -> int:
         seed=args.seed,
         settings=_settings(args),
         per_patient=args.per_patient,
+        **course_arguments(args),
     )
     if args.json:
         print(json.dumps(results if args.learner == "all" else results[0], indent=2))
@@ -595,9 +599,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also show each patient's share of time per level (Tapus Fig. 6-9)",
     )
+    add_course_options(adaptation)
     adaptation.set_defaults(run=cmd_bench_adaptation)
     add_ingest_bench(benches)
     add_list_bench(benches)
+    add_paper_check(benches, _add_session_options)
 
     migrate = commands.add_parser(
         "migrate", help="bring the database (ATTUNE_DATABASE_URL) to the newest schema"

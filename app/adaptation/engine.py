@@ -10,12 +10,17 @@ import numpy as np
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
 from app.adaptation.learners import Learner, learner_from_json, make_learner
+from app.adaptation.learners.base import Counted
 from app.adaptation.reward import ExerciseRateReward
 from app.adaptation.space import Behaviour, Space
 
 # A window shorter than this share of the nominal length (cut by a pause or by the end of
 # the session) is recorded but too short to judge a behaviour by; its trial runs again.
 MIN_WINDOW_SHARE = 0.5
+# What the robot runs while the gate holds: the last window's behaviour (the one that just
+# worked), or the learner's own best, e.g. PGRL's policy rather than its last perturbed
+# trial, which is the closest reading of Tapus 2008 (Sec. IV-B).
+HOLDS = ("last", "policy")
 
 
 @dataclass(frozen=True)
@@ -29,7 +34,7 @@ class WindowOutcome:
     trial: bool
     exercises: int
     rate: float
-    adjusted_rate: float
+    adjusted_rate: float  # equal to rate: nothing is compensated (kept for older readers)
     reward: float
     told: bool
     adapting: bool
@@ -67,9 +72,13 @@ class Engine:
         window_seconds: float,
         gate: Gate | None = None,
         reward: ExerciseRateReward | None = None,
+        hold: str = "last",
     ) -> None:
         if isinstance(window_seconds, bool) or not window_seconds > 0:
             raise AdaptationError(f"window length must be positive, not {window_seconds!r}")
+        if hold not in HOLDS:
+            raise AdaptationError(f"hold must be one of {', '.join(HOLDS)}, not {hold!r}")
+        self.hold = hold
         self.space = space
         self.learner = learner
         self.window_seconds = float(window_seconds)
@@ -91,7 +100,7 @@ class Engine:
         *,
         window_seconds: float,
         gate: Gate | None = None,
-        fatigue_compensation: bool = True,
+        hold: str = "last",
         **learner_options: Any,
     ) -> Engine:
         return cls(
@@ -99,9 +108,8 @@ class Engine:
             make_learner(learner, space, rng, **learner_options),
             window_seconds=window_seconds,
             gate=gate,
-            reward=ExerciseRateReward(
-                window_seconds=float(window_seconds), fatigue_compensation=fatigue_compensation
-            ),
+            hold=hold,
+            reward=ExerciseRateReward(window_seconds=float(window_seconds)),
         )
 
     @property
@@ -116,8 +124,9 @@ class Engine:
             if self._forced is not None:
                 self._trial, self._current = False, self._forced
             else:
-                self._trial = self.gate.adapting or self._last is None
-                self._current = self.learner.ask() if self._trial else self._last
+                self._trial = self.gate.adapting or self._last is None or self.learner.surprised
+                held = self.learner.best() if self.hold == "policy" else self._last
+                self._current = self.learner.ask() if self._trial else held
         return self._current
 
     @property
@@ -151,16 +160,17 @@ class Engine:
     def close_window(self, *, exercises: int, start: float, end: float) -> WindowOutcome:
         """Close the running window with the exercises counted between ``start`` and ``end``."""
         behaviour, trial = self.behaviour, self._trial
-        rate, adjusted, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        rate, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        counted = Counted(exercises=exercises, start=float(start), end=float(end))
         # Nobody learns from a window a clinician decided: it says what the clinician chose.
         told = not self._imposed and (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
         iteration = None
         if told:
             if trial:
-                iteration = self.learner.tell(reward)
+                iteration = self.learner.tell(reward, counted)
             else:
-                self.learner.observe(behaviour, reward)
-            self.gate.observe(adjusted)
+                self.learner.observe(behaviour, reward, counted)
+            self.gate.observe(rate, start, end)
         outcome = WindowOutcome(
             index=self.windows,
             start=start,
@@ -169,7 +179,7 @@ class Engine:
             trial=trial,
             exercises=exercises,
             rate=rate,
-            adjusted_rate=adjusted,
+            adjusted_rate=rate,
             reward=reward,
             told=told,
             adapting=self.gate.adapting,
@@ -205,6 +215,7 @@ class Engine:
             "learner": self.learner.to_json(),
             "gate": self.gate.to_json(),
             "reward": self.reward.to_json(),
+            "hold": self.hold,
         }
 
     @classmethod
@@ -216,6 +227,7 @@ class Engine:
             window_seconds=data["window_seconds"],
             gate=Gate.from_json(data["gate"]),
             reward=ExerciseRateReward.from_json(data["reward"]),
+            hold=data.get("hold", "last"),
         )
         engine.windows = int(data["windows"])
         engine._current = None if data["current"] is None else space.check(data["current"])

@@ -10,6 +10,7 @@ from datetime import datetime
 from typing import TYPE_CHECKING, Any
 
 from app.reports.content import SessionContent
+from app.sessions.prior import describe_prior, prior_of
 
 if TYPE_CHECKING:  # matplotlib is imported when a report is drawn, not when the server starts
     from app.reports.charts import Chart
@@ -140,6 +141,7 @@ def settings_words(content: SessionContent) -> list[tuple[str, str]]:
     rows.append(
         ("Starting behaviour", _levels(content, dict(zip(content.space.names, start, strict=True))))
     )
+    rows.append(("Learner started from", describe_prior(prior_of(s))))
     rows.append(("Seed", f"{s['seed']} (reproduces the learner's choices)"))
     rows.append(("Clock", "live (the server's)" if content.clock == "live" else "simulated"))
     return rows

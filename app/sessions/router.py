@@ -29,7 +29,7 @@ from app.api.deps import (
 from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import DomainError
-from app.sessions import listing, service, views
+from app.sessions import listing, prior, service, views
 from app.sessions.hub import Sent, sent
 from app.sessions.schemas import (
     At,
@@ -133,6 +133,21 @@ def list_sessions(
     )
     return listing.session_page(
         db, clinician=clinician, filters=filters, limit=limit, cursor=cursor
+    )
+
+
+@router.get("/priors", summary="What a new session of a patient could start from")
+def list_priors(
+    clinician: CurrentClinician,
+    db: DbSession,
+    patient_id: Annotated[
+        int, Query(ge=1, le=MAX_ID, description="the patient of the new session")
+    ],
+    protocol: Annotated[str, Query(description="the protocol it would run")],
+    learner: Annotated[str, Query(description="the learner it would use")] = "thompson",
+) -> dict[str, Any]:
+    return prior.priors(
+        db, clinician=clinician, patient_id=patient_id, protocol=protocol, learner=learner
     )
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -11,6 +11,7 @@ import numpy as np
 from app.adaptation.engine import Engine, WindowOutcome
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
+from app.adaptation.prior import learnt
 from app.adaptation.protocol import Protocol
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 from app.simulation.patient import SimulatedPatient
@@ -25,7 +26,7 @@ class SessionSettings:
     gate_mode: str = "auto"
     threshold: float | None = None
     gate_fraction: float = 0.9
-    fatigue_compensation: bool = True
+    hold: str = "last"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.minutes, int | float) and 0 < self.minutes <= 24 * 60):
@@ -51,6 +52,7 @@ class SimulatedSession:
     preferred: Behaviour
     windows: tuple[WindowOutcome, ...]
     final: Behaviour
+    learnt: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @property
     def exercises(self) -> int:
@@ -126,7 +128,7 @@ def run_session(
         learner_rng,
         window_seconds=settings.window_seconds,
         gate=settings.gate(),
-        fatigue_compensation=settings.fatigue_compensation,
+        hold=settings.hold,
         **options,
     )
     total = settings.minutes * 60.0
@@ -151,4 +153,5 @@ def run_session(
         preferred=preferred,
         windows=tuple(windows),
         final=engine.learner.best(),
+        learnt=learnt(engine.learner),
     )

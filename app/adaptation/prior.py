@@ -1,0 +1,169 @@
+"""Priors from earlier sessions: the patient's own, aged, or the clinic population's.
+
+A Thompson prior is, per parameter, a table over [preferred level][sensitivity] (the
+learner's grid, ``SENSITIVITIES``), in the form ``{"sensitivities": [...], "parameters":
+{name: [[...], ...]}, "rate": fresh exercises per minute (optional)}``. It is a
+product of per-parameter tables, like the learner's posterior marginals it comes from;
+the base rate and the fatigue are never carried (a patient may be slower, faster or more
+tired today: ``rate`` only tells the learner when the patient does much worse).
+
+- A patient's last session: its posterior marginals, aged by mixing in ``FLOOR`` of the
+  uniform table (a 5 % chance per session that the preference has changed, so evidence k
+  sessions old keeps 0.95**k of its weight and a changed preference is never ruled out),
+  and the last session's fresh rate: a patient doing much worse than that today makes the
+  learner explore on today's evidence alone (``Thompson.surprised``). Raising the
+  marginals to a power below 1 as well (0.5, 0.8) cost 0.02-0.05 of the oracle in the
+  second and third sessions on ``tapus2008`` (30 patients, seed 3).
+- The population: the mean of other patients' final marginals (an empirical-Bayes
+  estimate of how preferred levels and sensitivities are spread among patients like this
+  one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients.
+
+A PGRL prior is the behaviour to start from (its ``start`` option): the patient's last
+policy, or per parameter the level most patients ended at.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.learners import Learner
+from app.adaptation.learners.thompson import SENSITIVITIES, Thompson
+from app.adaptation.space import Behaviour, OrdinalParameter, Space
+
+FLOOR = 0.05
+POPULATION_PSEUDO = 5.0
+
+
+def check_prior(space: Space, prior: Any) -> dict[str, np.ndarray]:
+    """The prior's tables by parameter name, or an error that says what is wrong."""
+    if (
+        not isinstance(prior, dict)
+        or not {"sensitivities", "parameters"} <= set(prior)
+        or (set(prior) - {"sensitivities", "parameters", "rate"})
+    ):
+        raise AdaptationError(
+            "a thompson prior is {'sensitivities': [...], 'parameters': {name: table}, "
+            "'rate': fresh exercises per minute (optional)}"
+        )
+    rate = prior.get("rate")
+    if rate is not None and (
+        isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate < 1e4
+    ):
+        raise AdaptationError(f"the prior's rate must be a positive number, not {rate!r}")
+    if [float(s) for s in prior["sensitivities"]] != list(SENSITIVITIES):
+        raise AdaptationError(
+            f"the prior's sensitivities {prior['sensitivities']} are not the learner's "
+            f"grid {list(SENSITIVITIES)}"
+        )
+    tables = prior["parameters"]
+    if not isinstance(tables, dict) or set(tables) != set(space.names):
+        raise AdaptationError(f"the prior needs a table for each of {', '.join(space.names)}")
+    result = {}
+    for p in space.parameters:
+        assert isinstance(p, OrdinalParameter)
+        try:
+            table = np.array(tables[p.name], dtype=float)
+        except (TypeError, ValueError):
+            raise AdaptationError(f"the prior's {p.name} table is not numbers") from None
+        if table.shape != (p.size, len(SENSITIVITIES)):
+            raise AdaptationError(
+                f"the prior's {p.name} table must be {p.size} levels x "
+                f"{len(SENSITIVITIES)} sensitivities"
+            )
+        if not np.all(np.isfinite(table)) or np.any(table < 0) or not table.sum() > 0:
+            raise AdaptationError(f"the prior's {p.name} table must be >= 0 and not all 0")
+        result[p.name] = table / table.sum()
+    return result
+
+
+def _uniform(p: OrdinalParameter) -> np.ndarray:
+    return np.full((p.size, len(SENSITIVITIES)), 1.0 / (p.size * len(SENSITIVITIES)))
+
+
+def _as_prior(tables: dict[str, np.ndarray]) -> dict[str, Any]:
+    return {
+        "sensitivities": list(SENSITIVITIES),
+        "parameters": {name: table.tolist() for name, table in tables.items()},
+    }
+
+
+def carried_prior(
+    space: Space, marginals: dict[str, Any], rate: float | None = None
+) -> dict[str, Any]:
+    """A patient's next-session prior from their last session's posterior marginals.
+
+    ``rate``, the last session's fresh rate, is not a prior on today's (the base rate is
+    free); it tells the learner when the patient does much worse than expected.
+    """
+    tables = check_prior(space, {"sensitivities": list(SENSITIVITIES), "parameters": marginals})
+    aged = {}
+    for p in space.parameters:
+        assert isinstance(p, OrdinalParameter)
+        aged[p.name] = (1 - FLOOR) * tables[p.name] + FLOOR * _uniform(p)
+    prior = _as_prior(aged)
+    if rate is not None:
+        prior["rate"] = rate
+    return prior
+
+
+def population_prior(space: Space, finals: list[dict[str, Any]]) -> dict[str, Any]:
+    """A first-session prior from other patients' last posterior marginals."""
+    if not finals:
+        raise AdaptationError("a population prior needs at least one finished session")
+    n = len(finals)
+    shrink = POPULATION_PSEUDO / (n + POPULATION_PSEUDO)
+    tables = [
+        check_prior(space, {"sensitivities": list(SENSITIVITIES), "parameters": m}) for m in finals
+    ]
+    mixed = {}
+    for p in space.parameters:
+        assert isinstance(p, OrdinalParameter)
+        mean = sum(t[p.name] for t in tables) / n
+        mixed[p.name] = (1 - shrink) * mean + shrink * _uniform(p)
+    return _as_prior(mixed)
+
+
+def population_start(space: Space, finals: list[Behaviour]) -> Behaviour:
+    """Per parameter, the level most of the other patients ended at (PGRL's start)."""
+    if not finals:
+        raise AdaptationError("a population start needs at least one finished session")
+    chosen = []
+    for i, p in enumerate(space.parameters):
+        counts = Counter(b[i] for b in finals)
+        initial = p.initial
+        chosen.append(max(counts, key=lambda v: (counts[v], v == initial)))
+    return space.check(chosen)
+
+
+def learnt(learner: Learner) -> dict[str, Any]:
+    """What a finished session leaves for the next: where it settled, and the posterior."""
+    thompson = isinstance(learner, Thompson)
+    return {
+        "learner": learner.name,
+        "best": list(learner.best()),
+        "marginals": learner.marginals() if thompson else None,
+        "rate": learner.base_mean if thompson else None,
+    }
+
+
+def patient_options(learner: str, space: Space, last: dict[str, Any]) -> dict[str, Any]:
+    """Learner options for a patient's next session, from their last session's ``learnt``."""
+    if learner == "thompson" and last.get("marginals") is not None:
+        return {"prior": carried_prior(space, last["marginals"], last.get("rate"))}
+    if learner == "pgrl":
+        return {"start": space.check(last["best"])}
+    return {}
+
+
+def population_options(learner: str, space: Space, others: list[dict[str, Any]]) -> dict[str, Any]:
+    """Learner options for a first session, from other patients' finished ``learnt``."""
+    if learner == "thompson":
+        finals = [o["marginals"] for o in others if o.get("marginals") is not None]
+        return {"prior": population_prior(space, finals)} if finals else {}
+    if learner == "pgrl" and others:
+        return {"start": population_start(space, [space.check(o["best"]) for o in others])}
+    return {}
