@@ -16,11 +16,13 @@ from starlette.concurrency import run_in_threadpool
 
 from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
+from app.api.server_time import router as server_time_router
 from app.db import make_engine, make_sessionmaker, reader
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
+from app.sessions.held_router import router as held_router
 from app.sessions.hub import Hub
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
@@ -81,6 +83,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         intake_router,
         sessions_router,
         reports_router,
+        held_router,
+        server_time_router,
     ):
         app.include_router(router, prefix="/api")
 

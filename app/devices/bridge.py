@@ -9,16 +9,26 @@ units count nothing) and posts them as exercise events.
 
 Nothing lost, nothing counted twice: each exercise is first written to the spool
 (app/devices/event_spool.py) under a key ``<bridge id>-<seq>`` that is never reused, then
-posted in order; it leaves the spool only when the server has answered for it (accepted,
-duplicate or rejected). While the server cannot be reached (no connection, a timeout, 5xx)
-the events wait in the spool and are resent with backoff; a restarted bridge resends what
-its spool holds. 409/422 for an event: logged, the event is dropped from the spool. 401/403/
-404 (token wrong or expired, session gone): logged and the bridge stops, exit code 3.
+posted in order; it leaves the spool only when the server has answered for it (accepted or
+duplicate). While the server cannot be reached (no connection, a timeout, 5xx) the events
+wait in the spool and are resent with backoff; a restarted bridge resends what its spool
+holds. 401/403/404 (token wrong or expired, session gone): logged and the bridge stops, exit
+code 3.
+
+No event lost to a wrong clock: events are stamped in the server's time
+(app/devices/server_clock.py: learned from ``GET /api/time`` before the first post and
+every ``clock_sync_seconds``, carried on by the monotonic clock), never by this computer's
+wall clock; one counted before the server's time is known is stamped locally and restamped
+(the measured offset applied) before it is posted. An event the server will not count
+(rejected: before the start, while paused; or refused, 409/422) is *held* in the spool with
+the server's reason, reported to ``/held-events`` for a clinician to accept or discard on the
+dashboard, and leaves the spool only when the server says which.
 
 Health (``ScaleBridge.health()``, and logged when a problem starts or ends): the scale silent,
-readings unstable for too long, the server unreachable, events waiting in the spool, the last
-reading. It goes to the ``on_health`` hook (the command line's posts it to the server's
-``/scale-health`` for the dashboard) when a problem starts or ends and every minute.
+readings unstable for too long, the server unreachable, events waiting in the spool, events
+held, this computer's clock offset from the server's, the last reading. It goes to the
+``on_health`` hook (the command line's posts it to the server's ``/scale-health`` for the
+dashboard) when a problem starts or ends and every minute.
 """
 
 from __future__ import annotations
@@ -62,6 +72,7 @@ from app.devices.scout_pro import (
     parse_reading,
 )
 from app.devices.serial_port import open_port
+from app.devices.server_clock import ClockUnknown, ServerClock
 
 log = logging.getLogger("attune.scale.bridge")
 
@@ -90,6 +101,8 @@ class BridgeSettings:
     silent_seconds: float = 5.0
     unstable_seconds: float = 30.0
     health_every_seconds: float = 60.0
+    clock_sync_seconds: float = 300.0
+    held_report_seconds: float = 10.0
 
 
 @dataclass
@@ -117,7 +130,9 @@ class _Server:
     last_error: str | None = None
     exercise_total: int | None = None
     events_sent: int = 0
-    events_dropped: int = 0
+    events_held: int = 0
+    clock_synced_at: float | None = None
+    held_reported_at: float | None = None
 
 
 @dataclass
@@ -151,8 +166,11 @@ class ScaleBridge:
         settings: BridgeSettings | None = None,
         clock: Callable[[], float] = time.monotonic,
         wall: Callable[[], datetime] = lambda: datetime.now(UTC),
+        server_clock: ServerClock | None = None,
         on_health: Callable[[dict[str, Any]], None] | None = None,
     ) -> None:
+        """``server_clock``: stamp events in the server's time (``wall`` only until it is
+        known). Without one, ``wall`` is trusted as the session's clock (a simulated one)."""
         self.open_port = open_port
         self.poster = poster
         self.spool = spool
@@ -160,6 +178,7 @@ class ScaleBridge:
         self.settings = settings or BridgeSettings()
         self.clock = clock
         self.wall = wall
+        self.server_clock = server_clock
         self.on_health = on_health
         self.exercises_counted = 0
         self.decisions: deque[Decision] = deque(maxlen=1000)
@@ -334,8 +353,9 @@ class ScaleBridge:
     def _decided(self, decision: Decision) -> None:
         text = decision.describe(self.counter.pencil_grams)
         if decision.kind == "counted":
+            at, clock = self._stamp()
             event = self.spool.add(
-                occurred_at=self.wall(), count=decision.pencils, weight_grams=decision.grams
+                occurred_at=at, count=decision.pencils, weight_grams=decision.grams, clock=clock
             )
             self.exercises_counted += decision.pencils
             log.info("%s (event %s)", text, event["id"])
@@ -352,7 +372,47 @@ class ScaleBridge:
                 self.spool.note(baseline_grams=after)
         self.decisions.append(decision)
 
+    def _stamp(self) -> tuple[datetime, str]:
+        """Now, in the server's time if known: (time, which clock stamped it)."""
+        if self.server_clock is None:
+            return self.wall(), "server"
+        now = self.server_clock.now()
+        return (now, "server") if now is not None else (self.wall(), "local")
+
     # The server --------------------------------------------------------------------------
+
+    def _sync_clock(self) -> bool:
+        """Learn the server's clock when due; False while it has never been learned."""
+        clock = self.server_clock
+        if clock is None:
+            return True
+        due = self._server.clock_synced_at
+        if due is not None and self.clock() - due < self.settings.clock_sync_seconds:
+            return True
+        try:
+            sample = clock.sync(self.poster.client)
+        except ClockUnknown as exc:
+            if not clock.synced:
+                self._unreachable(str(exc))
+                return False
+            log.debug("the server's clock stays as last measured: %s", exc)
+            return True
+        first = due is None
+        with self._lock:
+            self._server.clock_synced_at = self.clock()
+        self._reachable(None)
+        if first or abs(sample.wall_offset) > 1:
+            log.info(
+                "server clock learned: this computer's clock is %+.3f s off the server's "
+                "(± %.3f s); events are stamped in the server's time",
+                -sample.wall_offset,
+                sample.round_trip / 2,
+            )
+        for event in self.spool.unstamped():
+            at = clock.from_wall(datetime.fromisoformat(event["occurred_at"]))
+            assert at is not None
+            self.spool.restamp(event["id"], at)
+        return True
 
     def _deliver(self) -> None:
         backoff = self.settings.retry_seconds
@@ -360,6 +420,12 @@ class ScaleBridge:
             self._wake.clear()
             if self._health_due.is_set():
                 self._report_health()
+            if not self._sync_clock():
+                if self._stop.wait(backoff):
+                    return
+                backoff = min(backoff * 2, self.settings.max_retry_seconds)
+                continue
+            self._report_held()
             batch = self.spool.pending(self.settings.batch_size)
             if not batch:
                 self._wake.wait(0.5)
@@ -377,15 +443,16 @@ class ScaleBridge:
         outcome: Outcome = self.poster.post(batch)
         if isinstance(outcome, Answered):
             self._reachable(outcome.exercise_total)
-            self.spool.settle(outcome.results)
             for key, status, reason in outcome.results:
                 if status == "accepted":
+                    self.spool.settle([(key, status, reason)])
                     with self._lock:
                         self._server.events_sent += 1
                 elif status == "duplicate":
+                    self.spool.settle([(key, status, reason)])
                     log.info("event %s: the server had it already (duplicate)", key)
                 else:
-                    log.warning("event %s rejected by the server: %s", key, reason)
+                    self._held(key, reason or "rejected")
             return True
         if isinstance(outcome, Unreachable):
             self._unreachable(outcome.reason)
@@ -395,16 +462,7 @@ class ScaleBridge:
             if len(batch) > 1:
                 # One bad event refuses the whole request: find it by sending one at a time.
                 return all(self._send([event]) for event in batch)
-            key = batch[0]["id"]
-            log.warning(
-                "event %s refused by the server (HTTP %d: %s); dropped from the spool",
-                key,
-                outcome.status,
-                outcome.reason,
-            )
-            self.spool.settle([(key, "dropped", f"HTTP {outcome.status}: {outcome.reason}")])
-            with self._lock:
-                self._server.events_dropped += 1
+            self._held(batch[0]["id"], f"HTTP {outcome.status}: {outcome.reason}")
             return True
         self.fatal = outcome
         hint = {
@@ -422,6 +480,55 @@ class ScaleBridge:
         )
         self._stop.set()
         return False
+
+    def _held(self, key: str, reason: str) -> None:
+        """An event the server will not count: kept in the spool for a clinician to decide."""
+        log.warning(
+            "event %s not counted by the server (%s); held in the spool for a clinician "
+            "to accept or discard on the dashboard",
+            key,
+            reason,
+        )
+        self.spool.hold(key, reason)
+        with self._lock:
+            self._server.events_held += 1
+            self._server.held_reported_at = None  # report it at once
+        self._wake.set()
+
+    def _held_report(self) -> list[dict[str, Any]]:
+        """The held events as the server's /held-events takes them, with a better time."""
+        report = []
+        for event, reason in self.spool.held():
+            estimate = None
+            if self.server_clock is not None and self.spool.clock_of(event["id"]) != "server":
+                # Stamped by this computer's clock (an older bridge's): corrected by the offset.
+                estimate = self.server_clock.from_wall(datetime.fromisoformat(event["occurred_at"]))
+            report.append(
+                {
+                    **event,
+                    "reason": reason[:300],
+                    "estimated_at": None if estimate is None else estimate.isoformat(),
+                }
+            )
+        return report
+
+    def _report_held(self) -> None:
+        """Tell the server which events are held; let go of those a clinician has decided."""
+        last = self._server.held_reported_at
+        if last is not None and self.clock() - last < self.settings.held_report_seconds:
+            return
+        report = self._held_report()
+        if not report:
+            return
+        with self._lock:
+            self._server.held_reported_at = self.clock()
+        answers = self.poster.post_held(report[:500])
+        if answers is None:
+            return
+        decided = [(key, status, None) for key, status in answers.items() if status != "held"]
+        for key, status, _ in decided:
+            log.info("held event %s was %s by a clinician", key, status)
+        self.spool.settle(decided)
 
     def _reachable(self, total: int | None) -> None:
         with self._lock:
@@ -465,6 +572,12 @@ class ScaleBridge:
         if server.reachable is False and server.unreachable_since is not None:
             down = now - server.unreachable_since
             problems["server"] = f"server unreachable for {_seconds(down)}: {server.last_error}"
+        held = self.spool.held()
+        if held:
+            problems["held"] = (
+                f"{len(held)} event(s) the server did not count, held for a clinician to "
+                f"accept or discard (the last: {held[-1][1]})"
+            )
         return problems
 
     def health(self) -> dict[str, Any]:
@@ -513,9 +626,14 @@ class ScaleBridge:
                     "last_error": server.last_error,
                     "exercise_total": server.exercise_total,
                     "events_accepted": server.events_sent,
-                    "events_dropped": server.events_dropped,
+                    "events_held": server.events_held,
+                    "clock": None if self.server_clock is None else self.server_clock.describe(),
                 },
-                "spool": {"path": str(self.spool.path), "pending": len(self.spool)},
+                "spool": {
+                    "path": str(self.spool.path),
+                    "pending": len(self.spool),
+                    "held": len(self.spool.held()),
+                },
                 "counting": {
                     "pencil_grams": self.counter.pencil_grams,
                     "baseline_grams": self.counter.baseline,
@@ -707,6 +825,7 @@ def open_bridge(args: argparse.Namespace) -> ScaleBridge:
             silent_seconds=args.silent_after,
             unstable_seconds=args.unstable_after,
         ),
+        server_clock=ServerClock(),
         on_health=poster.post_health,
     )
     if args.calibrate:

@@ -1,20 +1,28 @@
 """The bridge's spool: exercise events kept on disk until the server has answered for each.
 
 A JSON-lines file, appended to (and fsynced) as things happen; it is rewritten only when it
-is opened and closed, atomically (a temporary file renamed over it), keeping what is pending.
+is opened and closed, atomically (a temporary file renamed over it), keeping what is pending
+and what is held.
 
     {"type": "spool", "version": 1, "bridge_id": "scale-1f2e3d4c", "session_id": 7, ...}
-    {"type": "event", "seq": 1, "event": {"id": "scale-1f2e3d4c-1", "occurred_at": "...",
-                                          "count": 1, "weight_grams": 6.21}}
+    {"type": "event", "seq": 1, "clock": "server", "event": {"id": "scale-1f2e3d4c-1",
+                                  "occurred_at": "...", "count": 1, "weight_grams": 6.21}}
+    {"type": "restamp", "id": "scale-1f2e3d4c-1", "occurred_at": "..."}
+    {"type": "held", "id": "scale-1f2e3d4c-1", "reason": "HTTP 422: ...", "at": "..."}
     {"type": "done", "id": "scale-1f2e3d4c-1", "status": "accepted", "reason": null, "at": ...}
     {"type": "state", "next_seq": 2, "baseline_grams": 6.21, "pencil_grams": 6.2}
 
-An event is pending until a ``done`` line names it: the server answered accepted, duplicate
-or rejected, or refused it (409/422: status ``dropped``). Keys ``<bridge_id>-<seq>`` are never
-reused: the bridge id is made once per spool and ``next_seq`` survives the rewrite, so a
-restarted bridge resends what is pending under the same keys and the server answers
-``duplicate`` for those it already has. ``baseline_grams`` is the last settled weight (also
-each event's ``weight_grams``), so a restarted bridge counts pencils moved while it was down.
+An event is stamped in the server's time (``clock`` "server"), or with the bridge's own
+clock (``clock`` "local") while the server's time is not yet known; a local one is restamped
+in server time before it is first posted. An event is pending until the server answers. One
+it would not count (rejected, or refused with 409/422) is never deleted: it is ``held``, no
+longer posted, until a clinician accepts or discards it on the server. It leaves the spool
+when a ``done`` line names it (accepted, duplicate, discarded). Keys ``<bridge_id>-<seq>``
+are never reused: the bridge id is made once per spool and ``next_seq`` survives the
+rewrite, so a restarted bridge resends what is pending under the same keys and the server
+answers ``duplicate`` for those it already has. ``baseline_grams`` is the last settled
+weight (also each event's ``weight_grams``), so a restarted bridge counts pencils moved
+while it was down.
 """
 
 from __future__ import annotations
@@ -33,7 +41,9 @@ from typing import Any
 
 log = logging.getLogger("attune.scale.spool")
 VERSION = 1
-SETTLED = ("accepted", "duplicate", "rejected", "dropped")
+# "rejected" and "dropped" settled events in spools written before events were held.
+SETTLED = ("accepted", "duplicate", "discarded", "rejected", "dropped")
+CLOCKS = ("server", "local")
 
 
 class SpoolError(Exception):
@@ -42,6 +52,10 @@ class SpoolError(Exception):
 
 def _now() -> datetime:
     return datetime.now(UTC)
+
+
+def _seq(key: str) -> int:
+    return int(key.rsplit("-", 1)[1])
 
 
 class EventSpool:
@@ -55,6 +69,10 @@ class EventSpool:
         self._now = now
         self._lock = threading.Lock()
         self._pending: dict[str, dict[str, Any]] = {}
+        self._held: dict[str, dict[str, Any]] = {}
+        self._reasons: dict[str, str] = {}
+        # Which clock stamped each event; None: a spool written before stamps were marked.
+        self._clocks: dict[str, str | None] = {}
         self.next_seq = 1
         self.baseline_grams: float | None = None
         self.pencil_grams: float | None = None
@@ -102,11 +120,19 @@ class EventSpool:
             if kind == "event":
                 event = record["event"]
                 self._pending[event["id"]] = event
+                self._clocks[event["id"]] = record.get("clock")
+                if record.get("held"):
+                    self._hold(event["id"], record["held"])
                 self.next_seq = max(self.next_seq, int(record["seq"]) + 1)
                 if event.get("weight_grams") is not None:
                     self.baseline_grams = event["weight_grams"]
+            elif kind == "restamp" and record["id"] in self._pending:
+                self._pending[record["id"]]["occurred_at"] = record["occurred_at"]
+                self._clocks[record["id"]] = "server"
+            elif kind == "held" and record["id"] in self._pending:
+                self._hold(record["id"], record["reason"])
             elif kind == "done":
-                self._pending.pop(record["id"], None)
+                self._forget(record["id"])
             elif kind == "state":
                 self.next_seq = max(self.next_seq, int(record.get("next_seq", 1)))
                 if "baseline_grams" in record:
@@ -140,9 +166,16 @@ class EventSpool:
             "created_at": self.created_at,
         }
         records = [header, self._state()]
+        kept = {**self._held, **self._pending}
         records += [
-            {"type": "event", "seq": int(key.rsplit("-", 1)[1]), "event": event}
-            for key, event in self._pending.items()
+            {
+                "type": "event",
+                "seq": _seq(key),
+                "event": event,
+                "clock": self._clocks.get(key),
+                **({"held": self._reasons[key]} if key in self._held else {}),
+            }
+            for key, event in sorted(kept.items(), key=lambda item: _seq(item[0]))
         ]
         temporary = self.path.with_name(f".{self.path.name}.tmp")
         with temporary.open("w", encoding="utf-8") as out:
@@ -162,8 +195,30 @@ class EventSpool:
         self._file.flush()
         os.fsync(self._file.fileno())
 
-    def add(self, *, occurred_at: datetime, count: int, weight_grams: float | None) -> dict:
-        """Spool a counted exercise under a new key; returns the event as it will be posted."""
+    def _hold(self, key: str, reason: str) -> None:
+        self._held[key] = self._pending.pop(key)
+        self._reasons[key] = reason
+
+    def _forget(self, key: str) -> None:
+        self._pending.pop(key, None)
+        self._held.pop(key, None)
+        self._reasons.pop(key, None)
+        self._clocks.pop(key, None)
+
+    def add(
+        self,
+        *,
+        occurred_at: datetime,
+        count: int,
+        weight_grams: float | None,
+        clock: str = "server",
+    ) -> dict:
+        """Spool a counted exercise under a new key; returns the event as it will be posted.
+
+        ``clock`` "local": stamped by the bridge's own clock, to be restamped before posting.
+        """
+        if clock not in CLOCKS:
+            raise ValueError(f"clock is one of {CLOCKS}, not {clock!r}")
         with self._lock:
             seq = self.next_seq
             event = {
@@ -172,9 +227,10 @@ class EventSpool:
                 "count": count,
                 "weight_grams": None if weight_grams is None else round(weight_grams, 2),
             }
-            self._append({"type": "event", "seq": seq, "event": event})
+            self._append({"type": "event", "seq": seq, "clock": clock, "event": event})
             self.next_seq = seq + 1
             self._pending[event["id"]] = event
+            self._clocks[event["id"]] = clock
             if weight_grams is not None:
                 self.baseline_grams = event["weight_grams"]
             return dict(event)
@@ -189,18 +245,52 @@ class EventSpool:
         with self._lock:
             return len(self._pending)
 
+    def unstamped(self) -> list[dict[str, Any]]:
+        """Pending events stamped by the bridge's own clock: never posted, to be restamped."""
+        with self._lock:
+            return [dict(e) for k, e in self._pending.items() if self._clocks.get(k) == "local"]
+
+    def restamp(self, key: str, occurred_at: datetime) -> None:
+        """Give a locally stamped pending event its time in the server's clock."""
+        with self._lock:
+            if self._clocks.get(key) != "local" or key not in self._pending:
+                raise ValueError(f"event {key!r} is not a locally stamped pending event")
+            stamp = occurred_at.isoformat()
+            self._append({"type": "restamp", "id": key, "occurred_at": stamp})
+            self._pending[key]["occurred_at"] = stamp
+            self._clocks[key] = "server"
+
+    def clock_of(self, key: str) -> str | None:
+        """Which clock stamped an event: "server", "local", or None (an older spool's)."""
+        with self._lock:
+            return self._clocks.get(key)
+
+    def hold(self, key: str, reason: str) -> None:
+        """The server would not count this event: keep it, marked, and stop posting it."""
+        with self._lock:
+            if key not in self._pending:
+                return
+            at = self._now().isoformat()
+            self._append({"type": "held", "id": key, "reason": reason, "at": at})
+            self._hold(key, reason)
+
+    def held(self) -> list[tuple[dict[str, Any], str]]:
+        """The held events, oldest first, each with the reason the server gave."""
+        with self._lock:
+            return [(dict(e), self._reasons[k]) for k, e in self._held.items()]
+
     def settle(self, outcomes: Iterable[tuple[str, str, str | None]]) -> None:
         """Events the server answered for, as (id, status, reason), leave the spool."""
         with self._lock:
             for key, status, reason in outcomes:
                 if status not in SETTLED:
                     raise ValueError(f"{status!r} does not settle an event")
-                if key in self._pending:
+                if key in self._pending or key in self._held:
                     at = self._now().isoformat()
                     self._append(
                         {"type": "done", "id": key, "status": status, "reason": reason, "at": at}
                     )
-                    del self._pending[key]
+                    self._forget(key)
 
     def note(
         self, *, baseline_grams: float | None = None, pencil_grams: float | None = None

@@ -5,7 +5,8 @@ falls into one of four outcomes the bridge acts on: Answered (200: one result pe
 Unreachable (no connection, a timeout, 408/425/429, 5xx: try again later), Refused (409/422
 and other client errors about the events: those events can never be stored) and Fatal
 (401/403 token wrong or expired, 404 session or server path wrong: retrying cannot help).
-The bridge's health goes to ``POST /api/sessions/{id}/scale-health`` for the dashboard.
+The bridge's health goes to ``POST /api/sessions/{id}/scale-health`` for the dashboard, the
+events the server would not count to ``POST /api/sessions/{id}/held-events``.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ def health_report(health: dict[str, Any]) -> dict[str, Any]:
         "status": health["status"],
         "problems": [p[:200] for p in health["problems"][:20]],
         "spool": health["spool"]["pending"],
+        "held": health["spool"].get("held", 0),
         "last_reading_grams": scale["last_stable_grams"],
         "seconds_since_reading": scale["seconds_since_reading"],
     }
@@ -149,6 +151,18 @@ class ExercisePoster:
             None if response.is_success else f"HTTP {response.status_code}: {_detail(response)}"
         )
         return response.is_success
+
+    def post_held(self, events: list[dict[str, Any]]) -> dict[str, str] | None:
+        """Report held events; {id: held|accepted|discarded}, or None if not answered."""
+        try:
+            response = self.client.post(
+                f"/api/sessions/{self.session_id}/held-events", json={"events": events}
+            )
+            if response.status_code == 200:
+                return {r["id"]: r["status"] for r in response.json()["results"]}
+        except (httpx.TransportError, ValueError, KeyError, TypeError):
+            return None
+        return None
 
     def close(self) -> None:
         self.client.close()

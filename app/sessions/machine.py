@@ -42,7 +42,13 @@ INPUTS = (
     "stopped",
     "aborted",
     "scale_health",
+    "exercise_held",
+    "held_resolved",
 )
+# Events the server would not count, kept for a clinician to accept or discard
+# (app/sessions/held.py); recorded like notes, even before the start.
+HELD = ("exercise_held", "held_resolved")
+RECORDS = ("note", "survey", "scale_health", *HELD)
 
 
 class SessionStateError(AdaptationError):
@@ -423,7 +429,7 @@ class SessionMachine:
     def record(self, at: datetime, type: str, data: dict[str, Any]) -> list[Entry]:
         """An entry with no effect on the robot: a note, a survey, the scale's health."""
         if self.status == "aborted" or (
-            self.status == "created" and type not in ("note", "scale_health")
+            self.status == "created" and type not in ("note", "scale_health", *HELD)
         ):
             raise SessionStateError(f"cannot record a {type}: the session is {self.status}")
         t = _seconds(at)
@@ -531,7 +537,7 @@ def apply_input(machine: SessionMachine, type: str, at: datetime, data: dict) ->
         return machine.freeze(at)
     if type == "learning_unfrozen":
         return machine.unfreeze(at)
-    if type in ("note", "survey", "scale_health"):
+    if type in RECORDS:
         return machine.record(at, type, data)
     raise AdaptationError(f"{type!r} is not an input entry")
 

@@ -199,6 +199,9 @@ class ScaleHealthIn(BaseModel):
         description="what is wrong, in words: e.g. 'scale silent for 12 s'",
     )
     spool: int = Field(0, ge=0, description="events waiting in the bridge's spool")
+    held: int = Field(
+        0, ge=0, description="events the server did not count, held for a clinician to decide"
+    )
     last_reading_grams: float | None = Field(None, description="the last stable weight")
     seconds_since_reading: float | None = Field(
         None, ge=0, description="seconds since the balance last sent a reading"

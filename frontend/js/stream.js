@@ -17,6 +17,8 @@ export const EVENT_TYPES = [
   "note",
   "survey",
   "scale_health",
+  "exercise_held",
+  "held_resolved",
   "stopped",
   "aborted",
   "behaviour_changed",

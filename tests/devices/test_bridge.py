@@ -7,6 +7,7 @@ import dataclasses
 import json
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -37,6 +38,7 @@ from app.devices.scale_simulator import (
     TcpListenLink,
     pty_simulator,
 )
+from app.devices.server_clock import ServerClock
 
 PENCIL = 6.2
 
@@ -64,7 +66,9 @@ def arguments(
 def start(args: argparse.Namespace, **tweaks: Any) -> tuple[ScaleBridge, Running]:
     """Open a bridge as the command line would, retrying fast, and run it in a thread."""
     bridge = open_bridge(args)
-    bridge.settings = dataclasses.replace(bridge.settings, max_retry_seconds=0.1, **tweaks)
+    bridge.settings = dataclasses.replace(
+        bridge.settings, max_retry_seconds=0.1, held_report_seconds=0.05, **tweaks
+    )
 
     def run(stop):
         try:
@@ -405,9 +409,7 @@ def test_an_expired_token_stops_the_bridge(clinic_factory, scale, tmp_path, capl
     assert "HTTP 401" in caplog.text and "expired" in caplog.text
 
 
-def test_refused_events_are_dropped_and_the_others_delivered(
-    clinic_factory, scale, tmp_path, caplog
-):
+def test_refused_events_are_held_until_a_clinician_decides(clinic_factory, scale, tmp_path, caplog):
     caplog.set_level(logging.INFO, logger="attune.scale")
     simulator, path = scale
     spool_path = tmp_path / "spool.jsonl"
@@ -419,7 +421,7 @@ def test_refused_events_are_dropped_and_the_others_delivered(
         conflicting = spool.add(occurred_at=now, count=1, weight_grams=6.2)
         spool.add(occurred_at=now, count=1, weight_grams=12.4)
         # Ahead of the server's clock by hours (a wrong computer clock): 422.
-        spool.add(occurred_at=now + timedelta(hours=2), count=1, weight_grams=18.6)
+        ahead = spool.add(occurred_at=now + timedelta(hours=2), count=1, weight_grams=18.6)
         spool.add(occurred_at=now, count=1, weight_grams=24.8)
         spool.close()
         # Someone else used the first key for another event: the server has it (409 for ours).
@@ -431,13 +433,81 @@ def test_refused_events_are_dropped_and_the_others_delivered(
         bridge, running = start(arguments(path, clinic.url, sid, token, spool_path))
         wait_for(lambda: bridge.health()["spool"]["pending"] == 0, what="the spool to empty")
         assert clinic.total(sid) == 1 + 2
-        assert bridge.health()["server"]["events_dropped"] == 2
+        # Nothing refused is lost: both wait in the spool, and the dashboard shows them.
+        assert bridge.health()["spool"]["held"] == 2
+        assert any("held for a clinician" in p for p in bridge.health()["problems"])
+        held_url = f"/api/sessions/{sid}/held-events"
+        wait_for(lambda: len(clinic.client.get(held_url).json()) == 2, what="the held report")
+        held = {e["id"]: e for e in clinic.client.get(held_url).json()}
+        assert "different body" in held[conflicting["id"]]["reason"]
+        assert "ahead of the server's clock" in held[ahead["id"]]["reason"]
+        # The clock of the bridge that wrote these was its own: no better estimate known.
+        assert held[ahead["id"]]["status"] == "held"
+        refused = clinic.client.post(f"{held_url}/{conflicting['id']}/accept")
+        assert refused.status_code == 409 and "discard" in refused.json()["detail"]
+        discarded = clinic.client.post(f"{held_url}/{conflicting['id']}/discard")
+        assert discarded.json()["status"] == "discarded"
+        assert discarded.json()["resolved_by"] == "therapist"
+        accepted = clinic.client.post(f"{held_url}/{ahead['id']}/accept")
+        assert accepted.status_code == 200, accepted.text
+        assert clinic.total(sid) == 4
+        again = clinic.client.post(f"{held_url}/{ahead['id']}/accept")
+        assert again.status_code == 409 and "already accepted" in again.json()["detail"]
+        wait_for(lambda: bridge.health()["spool"]["held"] == 0, what="the bridge to let go")
         settled(bridge, simulator)
         step(bridge, simulator.drop, "counted")
-        wait_for(lambda: clinic.total(sid) == 4, what="the next pencil")
+        wait_for(lambda: clinic.total(sid) == 5, what="the next pencil")
         assert running.finish() == EXIT_OK
     assert "HTTP 409" in caplog.text and "HTTP 422" in caplog.text
-    assert caplog.text.count("dropped from the spool") == 2
+    assert caplog.text.count("held in the spool") == 2
+    assert f"held event {ahead['id']} was accepted" in caplog.text
+    assert spool_records(spool_path)[2:] == []  # rewritten on close: nothing kept
+
+
+@pytest.mark.parametrize("skew_minutes", [10, -10], ids=["10-min-ahead", "10-min-behind"])
+def test_a_bridge_clock_10_minutes_off_loses_no_pencil(
+    clinic_factory, scale, tmp_path, caplog, skew_minutes
+):
+    """Once 10 pencils counted by the bridge were 0 on the server: refused as future or past."""
+    caplog.set_level(logging.INFO, logger="attune.scale")
+    simulator, path = scale
+    skew = timedelta(minutes=skew_minutes)
+
+    def skewed() -> datetime:
+        return datetime.now(UTC) + skew
+
+    with clinic_factory() as clinic:
+        session = clinic.new_session()
+    sid, token = session["id"], session["scale_token"]
+    bridge, running = start(arguments(path, clinic_factory.url, sid, token, tmp_path / "s"))
+    bridge.wall = skewed
+    bridge.server_clock = ServerClock(wall=skewed)
+    settled(bridge, simulator)
+    # The server is down: the server's time is unknown, so these are stamped locally (wrong).
+    for _ in range(4):
+        step(bridge, simulator.drop, "counted")
+    assert bridge.health()["server"]["clock"]["offset_seconds"] is None
+    with clinic_factory() as clinic:
+        wait_for(lambda: clinic.total(sid) == 4, what="the pencils counted while it was down")
+        for _ in range(6):
+            step(bridge, simulator.drop, "counted")
+        wait_for(lambda: clinic.total(sid) == 10, what="every pencil")
+        assert bridge.exercises_counted == 10
+        health = bridge.health()
+        assert health["spool"] == {**health["spool"], "pending": 0, "held": 0}
+        assert health["server"]["clock"]["offset_seconds"] == pytest.approx(
+            -skew.total_seconds(), abs=2
+        )
+        counted = clinic.counted(sid)
+        assert running.finish() == EXIT_OK
+    # Each stamped in the server's time: within seconds of when the server stored it.
+    for entry in counted:
+        occurred = datetime.fromisoformat(entry["data"]["occurred_at"])
+        recorded = datetime.fromisoformat(entry["recorded_at"])
+        assert abs((recorded - occurred).total_seconds()) < 30, entry
+    assert "not counted by the server" not in caplog.text
+    said = re.search(r"this computer's clock is ([-+][\d.]+) s off", caplog.text)
+    assert said and float(said.group(1)) == pytest.approx(skew.total_seconds(), abs=2)
 
 
 def test_calibration_learns_the_pencil_weight(clinic_factory, tmp_path, caplog):

@@ -104,3 +104,28 @@ def test_only_a_servers_answer_settles_an_event(tmp_path):
         spool.settle([(event["id"], "pending", None)])
     assert len(spool) == 1
     spool.close()
+
+
+def test_held_and_restamped_events_survive_a_restart_and_leave_only_when_decided(tmp_path):
+    path = tmp_path / "spool.jsonl"
+    spool = EventSpool(path, session_id=3)
+    local = spool.add(occurred_at=AT, count=1, weight_grams=6.2, clock="local")
+    refused = add(spool, 12.4)
+    assert [e["id"] for e in spool.unstamped()] == [local["id"]]
+    server_time = AT.replace(minute=10)
+    spool.restamp(local["id"], server_time)
+    spool.hold(refused["id"], "HTTP 422: ahead of the server's clock")
+    assert [e["id"] for e in spool.pending()] == [local["id"]]
+    spool.close()
+    again = EventSpool(path, session_id=3)
+    assert again.pending() == [{**local, "occurred_at": server_time.isoformat()}]
+    assert again.unstamped() == [] and again.clock_of(local["id"]) == "server"
+    assert again.held() == [(refused, "HTTP 422: ahead of the server's clock")]
+    assert len(again) == 1  # held events are not pending: never posted again
+    again.settle([(refused["id"], "discarded", "by alice")])
+    again.close()
+    last = EventSpool(path, session_id=3)
+    assert last.held() == [] and len(last) == 1
+    with pytest.raises(ValueError, match="not a locally stamped"):
+        last.restamp(local["id"], AT)
+    last.close()

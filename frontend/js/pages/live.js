@@ -4,6 +4,7 @@
 import { api, formError, showIn } from "../api.js";
 import { clock, field, fill, h, keepFocus, statusBadge, timeOfDay, when } from "../dom.js";
 import { activeSecondsAt, levelHistogram, loadPlotly, policyChart, purge } from "../charts.js";
+import { changesHeld, heldPanel } from "../held.js";
 import { follow } from "../stream.js";
 import { surveyForm, surveySummary } from "../survey.js";
 import { patientsById, protocols as loadProtocols } from "../store.js";
@@ -62,6 +63,7 @@ function healthView(health) {
       ),
       h("dt", {}, "Waiting to send"),
       h("dd", {}, `${health.spool} event${health.spool === 1 ? "" : "s"}`),
+      health.held ? [h("dt", {}, "Not counted, held"), h("dd", {}, `${health.held} event${health.held === 1 ? "" : "s"}`)] : null,
       h("dt", {}, "Reported"),
       h("dd", {}, timeOfDay(health.at)),
     ),
@@ -101,6 +103,7 @@ export async function render(view, { id }) {
   const learnerText = h("p", {});
   const controlText = h("p", { class: "muted" });
   const scale = h("div");
+  const held = heldPanel(id);
   // The session's own controls sit in the page's head, where they are always in sight.
   const toolbar = h("div", { class: "button-row toolbar", role: "group", "aria-label": "Session controls" });
   const toolbarError = formError();
@@ -148,7 +151,7 @@ export async function render(view, { id }) {
       ),
       h("section", { class: "card", "aria-labelledby": "ex-title" }, h("h2", { id: "ex-title" }, "Exercises"), total, windowLine, progress, timeLine),
       h("section", { class: "card", "aria-labelledby": "ad-title" }, h("h2", { id: "ad-title" }, "Adaptation"), adaptState, gateLine, learnerText, controlText),
-      h("section", { class: "card", "aria-labelledby": "scale-title" }, h("h2", { id: "scale-title" }, "Scale"), scale),
+      h("section", { class: "card", "aria-labelledby": "scale-title" }, h("h2", { id: "scale-title" }, "Scale"), scale, held.panel),
       h("section", { class: "card notes", "aria-labelledby": "log-title" }, h("h2", { id: "log-title" }, "Clinician's log"), noteSlot, noteError, log),
     ),
     h("section", { class: "card", "aria-labelledby": "policy-title" }, h("h2", { id: "policy-title" }, "Policy evolution"), h("p", { class: "hint" }, "Each parameter's level over session time; shaded: the learner's trial (perturbed) windows. Bars: exercises per window; triangles: your actions and notes."), policy),
@@ -490,6 +493,7 @@ export async function render(view, { id }) {
   state.command = await api("GET", `/sessions/${id}/robot-command`);
   state.commandVersion = state.command.version;
   draw();
+  held.update().catch(() => {});
 
   const stop = follow(id, {
     after: first.last_seq,
@@ -498,6 +502,7 @@ export async function render(view, { id }) {
       if (entry.type === "exercise_counted" && entry.data && entry.data.exercise_total != null) {
         total.textContent = String(entry.data.exercise_total);
       }
+      if (changesHeld(entry)) held.update().catch(() => {});
       schedule();
     },
     onConnection(how) {

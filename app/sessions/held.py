@@ -1,0 +1,151 @@
+"""Held events: exercises the server would not count, kept until a clinician accepts or discards.
+
+A scale bridge whose events are refused (stamped ahead of the server's clock, before the
+start, while paused...) keeps them in its spool and reports them here; each is logged once
+as ``exercise_held``. A clinician sees them on the dashboard and accepts one (it is counted
+now, in the window running, under its own idempotency key, so the bridge's copy comes back a
+duplicate) or discards it; either way a ``held_resolved`` entry says who decided, and the
+bridge learns the outcome the next time it reports. Nothing here is ever deleted.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.accounts.models import Clinician
+from app.errors import Conflict, NotFound
+from app.sessions.machine import HELD
+from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.schemas import ExerciseEventIn
+from app.sessions.service import _append, _body_hash, _clock_of, machine_of
+
+RESOLUTIONS = ("accepted", "discarded")
+
+
+def _log(db: Session, session_id: int) -> list[SessionEvent]:
+    query = (
+        select(SessionEvent)
+        .where(SessionEvent.session_id == session_id, SessionEvent.type.in_(HELD))
+        .order_by(SessionEvent.seq)
+    )
+    return list(db.scalars(query))
+
+
+def held_events(db: Session, *, session: TherapySession) -> list[dict[str, Any]]:
+    """Every event reported held in this session, oldest first, with what became of it."""
+    held: dict[str, dict[str, Any]] = {}
+    for entry in _log(db, session.id):
+        data = entry.data
+        if entry.type == "exercise_held" and data["id"] not in held:
+            held[data["id"]] = {**data, "held_at": entry.recorded_at, "status": "held"}
+        elif entry.type == "held_resolved" and data["id"] in held:
+            held[data["id"]].update(
+                status=data["resolution"], resolved_by=data["by"], resolved_at=entry.recorded_at
+            )
+    return list(held.values())
+
+
+def _when(session: TherapySession, now: datetime) -> datetime:
+    """A record's time: the server's for live sessions, the session's clock for simulated."""
+    if session.clock == "live":
+        return now
+    return machine_of(session).clock_time() or now
+
+
+def _record(db: Session, session: TherapySession, type: str, data: dict, now: datetime) -> None:
+    machine = machine_of(session)
+    _append(db, session, machine, machine.record(_when(session, now), type, data), now=now)
+
+
+def report_held(
+    db: Session, *, session: TherapySession, events: list[dict[str, Any]], now: datetime
+) -> list[dict[str, str]]:
+    """The bridge's held events: log the new ones; answer held, accepted or discarded for each."""
+    known = {e["id"]: e for e in held_events(db, session=session)}
+    rows = db.execute(
+        select(SessionEvent.idempotency_key, SessionEvent.body_hash).where(
+            SessionEvent.session_id == session.id,
+            SessionEvent.idempotency_key.in_([e["id"] for e in events]),
+        )
+    )
+    counted = {key: digest for key, digest in rows}
+    results = []
+    for event in events:
+        key = event["id"]
+        if key in known:
+            results.append({"id": key, "status": known[key]["status"]})
+            continue
+        if counted.get(key) == _digest(event):
+            # Counted after all (a resend got through): nothing is held.
+            results.append({"id": key, "status": "accepted"})
+            continue
+        _record(db, session, "exercise_held", event, now)
+        known[key] = {**event, "status": "held"}
+        results.append({"id": key, "status": "held"})
+    return results
+
+
+def resolve_held(
+    db: Session,
+    *,
+    session: TherapySession,
+    event_id: str,
+    resolution: str,
+    clinician: Clinician,
+    now: datetime,
+) -> dict[str, Any]:
+    """Accept a held event (count it now) or discard it; each held event is decided once."""
+    held = {e["id"]: e for e in held_events(db, session=session)}
+    event = held.get(event_id)
+    if event is None:
+        raise NotFound(f"session {session.id} holds no event {event_id!r}")
+    if event["status"] != "held":
+        raise Conflict(f"event {event_id!r} was already {event['status']}")
+    resolved = {"id": event_id, "resolution": resolution, "by": clinician.username}
+    if resolution == "accepted":
+        _count(db, session, event, now)
+    _record(db, session, "held_resolved", resolved, now)
+    return next(e for e in held_events(db, session=session) if e["id"] == event_id)
+
+
+def _body(event: dict[str, Any]) -> ExerciseEventIn:
+    """The event as the bridge posted it (its body hash identifies it)."""
+    return ExerciseEventIn.model_validate(
+        {k: event[k] for k in ("id", "occurred_at", "count", "weight_grams")}
+    )
+
+
+def _digest(event: dict[str, Any]) -> str:
+    return _body_hash(_body(event))
+
+
+def _count(db: Session, session: TherapySession, event: dict[str, Any], now: datetime) -> None:
+    """Count a held event in the window running now; its best-known time stays in the log."""
+    body = _body(event)
+    digest = _body_hash(body)
+    taken = db.scalar(
+        select(SessionEvent.body_hash).where(
+            SessionEvent.session_id == session.id, SessionEvent.idempotency_key == body.id
+        )
+    )
+    if taken is not None:
+        raise Conflict(
+            f"another event is already counted under id {body.id!r}: discard this one instead"
+        )
+    machine = machine_of(session)
+    if machine.status not in ("running", "paused"):
+        raise Conflict(f"cannot count it: the session is {machine.status}")
+    if machine.status == "paused":
+        raise Conflict("the session is paused: resume it, then accept the event")
+    # Like a late event from a spool: closed windows stay closed, it counts in the running one.
+    occurred = datetime.fromisoformat(event.get("estimated_at") or event["occurred_at"])
+    ceiling = now if session.clock == "live" else _clock_of(machine, now)
+    at = max(min(occurred, ceiling), _clock_of(machine, now))
+    entries, counted = machine.exercise(at, body.count, body.weight_grams, occurred.isoformat())
+    if not counted:
+        raise Conflict(f"not counted: the session is {machine.status}")
+    _append(db, session, machine, entries, now=now, key=body.id, body_hash=digest)

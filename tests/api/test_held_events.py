@@ -1,0 +1,135 @@
+"""Held events: what the server would not count waits for a clinician, and is never lost."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime, timedelta
+
+from app.db import utcnow
+
+
+def live(make_patient, make_session):
+    session = make_session(make_patient(), learner="pgrl", clock="live", settings={"seed": 2})
+    session.control("start")
+    return session
+
+
+def held_event(key: str, occurred: datetime, reason: str, **fields) -> dict:
+    return {
+        "id": key,
+        "occurred_at": occurred.isoformat(),
+        "count": 1,
+        "weight_grams": 6.2,
+        "reason": reason,
+        **fields,
+    }
+
+
+def report(session, *events, headers=None):
+    response = session.client.post(
+        session.url("/held-events"),
+        headers=headers or session.scale,
+        json={"events": list(events)},
+    )
+    assert response.status_code == 200, response.text
+    return {r["id"]: r["status"] for r in response.json()["results"]}
+
+
+def held(session, headers=None):
+    response = session.client.get(session.url("/held-events"), headers=headers or session.clinician)
+    assert response.status_code == 200, response.text
+    return {e["id"]: e for e in response.json()}
+
+
+def decide(session, key, resolution, expect=200, headers=None):
+    response = session.client.post(
+        session.url(f"/held-events/{key}/{resolution}"), headers=headers or session.clinician
+    )
+    assert response.status_code == expect, response.text
+    return response.json()
+
+
+def test_a_clinician_accepts_a_held_event_at_its_corrected_time(make_patient, make_session):
+    session = live(make_patient, make_session)
+    now = utcnow()
+    wrong = now + timedelta(minutes=10)  # the bridge's clock was 10 minutes ahead
+    estimate = now - timedelta(seconds=3)
+    event = held_event("b-1", wrong, "HTTP 422: ahead", estimated_at=estimate.isoformat())
+    assert report(session, event) == {"b-1": "held"}
+    assert report(session, event) == {"b-1": "held"}  # reported again: logged once
+    assert [e["type"] for e in session.events()].count("exercise_held") == 1
+    listed = held(session)["b-1"]
+    assert listed["status"] == "held" and listed["reason"] == "HTTP 422: ahead"
+    assert session.read()["exercise_total"] == 0
+
+    accepted = decide(session, "b-1", "accept")
+    assert accepted["status"] == "accepted" and accepted["resolved_by"] == "alice"
+    assert session.read()["exercise_total"] == 1
+    counted = [e for e in session.events() if e["type"] == "exercise_counted"]
+    assert datetime.fromisoformat(counted[0]["data"]["occurred_at"]) == estimate
+    # The bridge learns it and lets go; its own resend of the event is a duplicate.
+    assert report(session, event) == {"b-1": "accepted"}
+    body = {k: event[k] for k in ("id", "occurred_at", "count", "weight_grams")}
+    again = session.client.post(
+        session.url("/exercise-events"), headers=session.scale, json={"events": [body]}
+    )
+    assert again.json()["results"][0]["status"] == "duplicate"
+    assert session.read()["exercise_total"] == 1
+    verified = session.client.get(session.url("/verify"), headers=session.clinician).json()
+    assert verified["consistent"], verified
+
+
+def test_discarded_events_are_never_counted_and_each_is_decided_once(make_patient, make_session):
+    session = live(make_patient, make_session)
+    early = utcnow() - timedelta(hours=1)
+    report(session, held_event("b-1", early, "it happened before the session started"))
+    assert decide(session, "b-1", "discard")["status"] == "discarded"
+    assert report(session, held_event("b-1", early, "x")) == {"b-1": "discarded"}
+    conflict = decide(session, "b-1", "accept", expect=409)
+    assert "already discarded" in conflict["detail"]
+    assert decide(session, "b-9", "accept", expect=404)["detail"].endswith("no event 'b-9'")
+    assert session.read()["exercise_total"] == 0
+
+
+def test_a_paused_session_takes_a_held_event_once_resumed(make_patient, make_session):
+    session = live(make_patient, make_session)
+    report(session, held_event("b-1", utcnow(), "not counted: the session is paused"))
+    session.control("pause")
+    assert "resume" in decide(session, "b-1", "accept", expect=409)["detail"]
+    session.control("resume")
+    decide(session, "b-1", "accept")
+    assert session.read()["exercise_total"] == 1
+
+
+def test_held_events_before_the_start_can_be_reported_and_discarded(make_patient, make_session):
+    session = make_session(make_patient(), learner="pgrl", clock="live")
+    report(session, held_event("b-1", datetime(2025, 1, 1, tzinfo=UTC), "not started"))
+    assert "created" in decide(session, "b-1", "accept", expect=409)["detail"]
+    decide(session, "b-1", "discard")
+
+
+def test_only_the_sessions_scale_and_clinician_see_its_held_events(
+    make_patient, make_session, bob, client
+):
+    session = live(make_patient, make_session)
+    event = held_event("b-1", utcnow(), "why")
+    wrong = client.post(
+        session.url("/held-events"),
+        headers={"Authorization": "Bearer not-a-token"},
+        json={"events": [event]},
+    )
+    assert wrong.status_code == 403
+    assert client.get(session.url("/held-events"), headers=bob).status_code == 404
+    report(session, event)
+    assert decide(session, "b-1", "accept", expect=404, headers=bob)
+    bad = client.post(
+        session.url("/held-events"), headers=session.scale, json={"events": [{"id": "b-2"}]}
+    )
+    assert bad.status_code == 422 and "occurred_at" in bad.json()["detail"]
+
+
+def test_the_server_time_endpoint_gives_microseconds_without_sign_in(client):
+    before = utcnow()
+    answer = client.get("/api/time")
+    assert answer.status_code == 200
+    now = datetime.fromisoformat(answer.json()["now"])
+    assert before <= now <= utcnow()

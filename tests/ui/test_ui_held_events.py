@@ -1,0 +1,36 @@
+"""Pencils the server would not count: the clinician sees them on the live page and decides."""
+
+from __future__ import annotations
+
+from harness import add_patient, create_session, sign_in
+from playwright.sync_api import Page, expect
+
+
+def test_held_pencils_are_shown_and_counted_or_discarded(page: Page, server, api):
+    patient = add_patient(api, "P-HELD", "extrovert")
+    session = create_session(api, patient["id"], clock="live", settings={"seed": 3})
+    sid = session["id"]
+    api.post(f"/api/sessions/{sid}/start").raise_for_status()
+    now = api.get("/api/time").json()["now"]
+    scale = {"Authorization": f"Bearer {session['scale_token']}"}
+    held = [
+        {"id": "b-1", "occurred_at": now, "count": 2, "reason": "HTTP 422: ahead of the clock"},
+        {"id": "b-2", "occurred_at": now, "count": 1, "reason": "before the session started"},
+    ]
+    sign_in(page)
+    page.goto(f"/#/sessions/{sid}")
+    expect(page.locator(".connection")).to_have_text("Live")
+    expect(page.get_by_text("Pencils not counted")).to_be_hidden()
+    api.post(f"/api/sessions/{sid}/held-events", json={"events": held}, headers=scale)
+    # Arrives over the stream: no reload.
+    rows = page.locator(".held-events li")
+    expect(rows).to_have_count(2)
+    expect(rows.first).to_contain_text("2 pencils at")
+    expect(rows.first).to_contain_text("ahead of the clock")
+    rows.first.get_by_role("button", name="Count it").click()
+    expect(page.locator("#exercise-total")).to_have_text("2")
+    expect(rows).to_have_count(1)
+    rows.first.get_by_role("button", name="Discard").click()
+    expect(page.get_by_text("Pencils not counted")).to_be_hidden()
+    decided = {e["id"]: e["status"] for e in api.get(f"/api/sessions/{sid}/held-events").json()}
+    assert decided == {"b-1": "accepted", "b-2": "discarded"}
