@@ -2,16 +2,50 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any, Literal
 
 from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic.fields import FieldInfo
+from pydantic_settings import (
+    BaseSettings,
+    EnvSettingsSource,
+    PydanticBaseSettingsSource,
+    SettingsConfigDict,
+)
+
+PREFIX = "ATTUNE_"
+
+
+class SettingsFileError(ValueError):
+    """An ATTUNE_X_FILE that cannot be read, or given beside ATTUNE_X."""
+
+
+class FileSecretsSource(EnvSettingsSource):
+    """``ATTUNE_X_FILE=/run/secrets/x``: the setting X is that file's content (Docker secrets)."""
+
+    def get_field_value(self, field: FieldInfo, field_name: str) -> tuple[Any, str, bool]:
+        name = f"{PREFIX}{field_name.upper()}"
+        path = os.environ.get(f"{name}_FILE")
+        if not path:
+            return None, field_name, False
+        if os.environ.get(name) is not None:
+            raise SettingsFileError(f"set {name} or {name}_FILE, not both")
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise SettingsFileError(f"{name}_FILE={path}: {exc.strerror}") from None
+        return text.rstrip("\r\n"), field_name, False
 
 
 class Settings(BaseSettings):
-    """Every setting Attune reads; `.env.example` documents each one."""
+    """Every setting Attune reads; `.env.example` documents each one (a test checks)."""
 
-    model_config = SettingsConfigDict(env_prefix="ATTUNE_", env_file=".env", extra="ignore")
+    # An empty value (ATTUNE_PUBLIC_URL=) means the default, as in .env.example.
+    model_config = SettingsConfigDict(
+        env_prefix=PREFIX, env_file=".env", extra="ignore", env_ignore_empty=True
+    )
 
     data_dir: Path = Field(Path("data"), description="folder for the SQLite database and logs")
     database_url: str | None = Field(
@@ -30,6 +64,42 @@ class Settings(BaseSettings):
     epi_extraversion_threshold: float = Field(
         12.0, ge=0, le=24, description="EPI E score from which a patient counts as an extrovert"
     )
+    mode: Literal["development", "production"] = Field(
+        "development",
+        description="production refuses to start with a default secret or over plain HTTP",
+    )
+    public_url: str | None = Field(
+        None, description="the address tablets open, e.g. https://attune.clinic.local"
+    )
+    tls: Literal["off", "proxy", "direct"] = Field(
+        "off",
+        description="who speaks HTTPS: off (plain HTTP), proxy (a reverse proxy in front), "
+        "direct (attune serve itself, with tls_cert_file and tls_key_file)",
+    )
+    tls_cert_file: Path | None = Field(None, description="PEM certificate (chain) for tls=direct")
+    tls_key_file: Path | None = Field(None, description="PEM private key for tls=direct")
+    forwarded_allow_ips: str = Field(
+        "127.0.0.1",
+        description="addresses of the reverse proxy whose X-Forwarded-* headers are trusted",
+    )
+    admin_username: str | None = Field(
+        None, description="attune start creates this admin if it does not exist"
+    )
+    admin_password: str | None = Field(
+        None, description="the first admin's password (ATTUNE_ADMIN_PASSWORD_FILE to read it)"
+    )
+
+    @classmethod
+    def settings_customise_sources(
+        cls,
+        settings_cls: type[BaseSettings],
+        init_settings: PydanticBaseSettingsSource,
+        env_settings: PydanticBaseSettingsSource,
+        dotenv_settings: PydanticBaseSettingsSource,
+        file_secret_settings: PydanticBaseSettingsSource,
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        files = FileSecretsSource(settings_cls, env_prefix=PREFIX)
+        return init_settings, env_settings, files, dotenv_settings
 
     @property
     def resolved_database_url(self) -> str:
