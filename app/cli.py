@@ -41,6 +41,8 @@ from app.devices.robot_simulator import add_robot_arguments, robot_main
 from app.devices.scale_simulator import add_simulator_arguments, simulator_main
 from app.errors import DomainError
 from app.migrate import DatabaseNotMigrated, check_migrated, head_revision, upgrade
+from app.operations import commands as operations
+from app.operations.production import ProductionRefused, check_production
 from app.settings import Settings
 from app.simulation.cohorts import BUILTIN, Cohort, builtin_cohort, load_cohort_file
 from app.simulation.patient import SimulatedPatient
@@ -293,6 +295,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     settings = Settings()
+    try:
+        check_production(settings)
+    except ProductionRefused as exc:
+        raise CommandError(str(exc)) from None
     engine = make_engine(settings.resolved_database_url)
     try:
         check_migrated(engine)
@@ -676,6 +682,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="patient ids (space or comma separated); default every patient",
     )
     study.set_defaults(run=cmd_export_study)
+    operations.add_commands(commands)
     return parser
 
 

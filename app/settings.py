@@ -30,7 +30,7 @@ class FileSecretsSource(EnvSettingsSource):
         path = os.environ.get(f"{name}_FILE")
         if not path:
             return None, field_name, False
-        if os.environ.get(name) is not None:
+        if os.environ.get(name):  # empty means unset, as everywhere (env_ignore_empty)
             raise SettingsFileError(f"set {name} or {name}_FILE, not both")
         try:
             text = Path(path).read_text(encoding="utf-8")

@@ -1,0 +1,82 @@
+"""``attune start``, ``attune healthcheck`` and ``attune db``: running a clinic's server."""
+
+from __future__ import annotations
+
+import argparse
+import ssl
+import sys
+import urllib.error
+import urllib.request
+
+from app.arguments import port, positive_int
+from app.operations.startup import StartError, load_settings, prepare, server_options
+
+
+def _fail(message: str) -> int:
+    print(f"attune: error: {message}", file=sys.stderr)
+    return 2
+
+
+def cmd_start(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    try:
+        settings = load_settings()
+        for line in prepare(settings):
+            print(line, flush=True)
+        options = server_options(settings)
+    except StartError as exc:
+        return _fail(str(exc))
+    if args.workers > 1 and settings.resolved_database_url.startswith("sqlite"):
+        return _fail("SQLite takes one worker process; use PostgreSQL for --workers above 1")
+    uvicorn.run(
+        "app.main:app_from_environment",
+        factory=True,
+        host=args.host,
+        port=args.port,
+        workers=args.workers,
+        log_level="info",
+        **options,
+    )
+    return 0
+
+
+def cmd_healthcheck(args: argparse.Namespace) -> int:
+    context = None
+    scheme = "http"
+    if load_settings().tls == "direct":
+        # Its own loopback address: the certificate names the clinic's host, not 127.0.0.1.
+        scheme, context = "https", ssl._create_unverified_context()
+    url = f"{scheme}://127.0.0.1:{args.port}/api/health"
+    try:
+        with urllib.request.urlopen(url, timeout=5, context=context) as answer:
+            ok = answer.status == 200
+    except (urllib.error.URLError, OSError) as exc:
+        print(f"attune: unhealthy: {url}: {exc}", file=sys.stderr)
+        return 1
+    return 0 if ok else 1
+
+
+def add_commands(commands: argparse._SubParsersAction) -> None:
+    """Register this module's commands on ``attune``."""
+    start = commands.add_parser(
+        "start",
+        help="what a container runs: check the settings, migrate, create the first admin, serve",
+        description="Refuses unsafe settings in production mode (ATTUNE_MODE=production), "
+        "brings the database to the newest migration, creates ATTUNE_ADMIN_USERNAME with "
+        "ATTUNE_ADMIN_PASSWORD(_FILE) if it does not exist, and serves (TLS as ATTUNE_TLS "
+        "says). Exit code 2 with a message when it cannot start.",
+    )
+    start.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    start.add_argument("--port", type=port, default=8000, help="port (default 8000)")
+    start.add_argument(
+        "--workers", type=positive_int, default=1, help="worker processes (default 1)"
+    )
+    start.set_defaults(run=cmd_start)
+
+    health = commands.add_parser(
+        "healthcheck",
+        help="exit 0 if this computer's server answers /api/health (Docker's health check)",
+    )
+    health.add_argument("--port", type=port, default=8000, help="its port here (default 8000)")
+    health.set_defaults(run=cmd_healthcheck)

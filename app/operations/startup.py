@@ -1,0 +1,85 @@
+"""The start-up sequence the container runs: check, migrate, first admin, serve."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic_settings import SettingsError
+from sqlalchemy import select
+from sqlalchemy.engine import make_url
+
+from app.accounts.models import Clinician
+from app.accounts.service import create_clinician
+from app.db import make_engine, make_sessionmaker
+from app.errors import DomainError
+from app.migrate import head_revision, upgrade
+from app.operations.production import ProductionRefused, check_production
+from app.settings import Settings
+
+
+class StartError(Exception):
+    """The server cannot start as configured; the message says what to change."""
+
+
+def load_settings() -> Settings:
+    """Settings from the environment, with a one-line reason when they cannot be read."""
+    try:
+        return Settings()
+    except SettingsError as exc:
+        raise StartError(str(exc.__cause__ or exc)) from None
+    except ValueError as exc:  # pydantic's validation error: a value of the wrong kind
+        raise StartError(f"the settings are not valid: {exc}") from None
+
+
+def ensure_admin(settings: Settings) -> str | None:
+    """Create ATTUNE_ADMIN_USERNAME as an admin if no account has that name; what was done."""
+    username = settings.admin_username
+    if not username:
+        return None
+    if not settings.admin_password:
+        raise StartError(
+            f"ATTUNE_ADMIN_USERNAME={username} needs ATTUNE_ADMIN_PASSWORD or "
+            "ATTUNE_ADMIN_PASSWORD_FILE"
+        )
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        with make_sessionmaker(engine)() as db, db.begin():
+            existing = db.scalar(select(Clinician).where(Clinician.username == username))
+            if existing is not None:
+                # A restart must not reset a password the admin has changed since.
+                return f"admin {username!r} exists; left as it is"
+            create_clinician(db, username=username, password=settings.admin_password, role="admin")
+            return f"created admin {username!r}"
+    except DomainError as exc:
+        raise StartError(f"cannot create the admin {username!r}: {exc}") from None
+    finally:
+        engine.dispose()
+
+
+def prepare(settings: Settings) -> list[str]:
+    """Everything before serving: the production check, migrations, the first admin."""
+    try:
+        check_production(settings)
+    except ProductionRefused as exc:
+        raise StartError(str(exc)) from None
+    url = settings.resolved_database_url
+    upgrade(url)
+    said = [
+        f"{make_url(url).render_as_string(hide_password=True)} is at migration {head_revision()}"
+    ]
+    admin = ensure_admin(settings)
+    if admin:
+        said.append(admin)
+    return said
+
+
+def server_options(settings: Settings) -> dict[str, Any]:
+    """uvicorn's TLS and proxy options for these settings."""
+    options: dict[str, Any] = {"forwarded_allow_ips": settings.forwarded_allow_ips}
+    options["proxy_headers"] = settings.tls == "proxy"
+    if settings.tls == "direct":
+        if not (settings.tls_cert_file and settings.tls_key_file):
+            raise StartError("ATTUNE_TLS=direct needs ATTUNE_TLS_CERT_FILE and ATTUNE_TLS_KEY_FILE")
+        options["ssl_certfile"] = str(settings.tls_cert_file)
+        options["ssl_keyfile"] = str(settings.tls_key_file)
+    return options
