@@ -7,6 +7,7 @@ import ssl
 import sys
 import urllib.error
 import urllib.request
+from pathlib import Path
 
 from app.arguments import port, positive_int
 from app.operations.startup import StartError, load_settings, prepare, server_options
@@ -57,6 +58,28 @@ def cmd_healthcheck(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def cmd_db_backup(args: argparse.Namespace) -> int:
+    from app.operations.backup import BackupError, backup
+
+    try:
+        summary = backup(load_settings().resolved_database_url, Path(args.file))
+    except (BackupError, StartError) as exc:
+        return _fail(str(exc))
+    print(f"wrote {args.file}: {summary.describe()}")
+    return 0
+
+
+def cmd_db_restore(args: argparse.Namespace) -> int:
+    from app.operations.backup import BackupError, restore
+
+    try:
+        summary = restore(load_settings().resolved_database_url, Path(args.file), force=args.force)
+    except (BackupError, StartError) as exc:
+        return _fail(str(exc))
+    print(f"restored {args.file}: {summary.describe()}")
+    return 0
+
+
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """Register this module's commands on ``attune``."""
     start = commands.add_parser(
@@ -80,3 +103,25 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     )
     health.add_argument("--port", type=port, default=8000, help="its port here (default 8000)")
     health.set_defaults(run=cmd_healthcheck)
+
+    db = commands.add_parser("db", help="back up and restore the database (ATTUNE_DATABASE_URL)")
+    actions = db.add_subparsers(dest="db", metavar="ACTION", required=True)
+    made = actions.add_parser(
+        "backup",
+        help="write a backup of the database to a new FILE, while the server runs",
+        description="SQLite: a copy made with SQLite's online backup API. PostgreSQL: a "
+        "logical export (gzipped JSON lines) of one consistent moment. Never overwrites FILE.",
+    )
+    made.add_argument("file", metavar="FILE", help="the backup file to write (must not exist)")
+    made.set_defaults(run=cmd_db_backup)
+    back = actions.add_parser(
+        "restore",
+        help="replace the database with a backup (refuses a non-empty database without --force)",
+        description="Restores a backup made by attune db backup, from either database into "
+        "either, all or nothing, and brings it to the newest migration. Stop the server first.",
+    )
+    back.add_argument("file", metavar="FILE", help="the backup file")
+    back.add_argument(
+        "--force", action="store_true", help="replace a database that holds data (all of it)"
+    )
+    back.set_defaults(run=cmd_db_restore)
