@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pydantic import ValidationError
 from pydantic_settings import SettingsError
 from sqlalchemy import select
 from sqlalchemy.engine import make_url
@@ -27,8 +28,11 @@ def load_settings() -> Settings:
         return Settings()
     except SettingsError as exc:
         raise StartError(str(exc.__cause__ or exc)) from None
-    except ValueError as exc:  # pydantic's validation error: a value of the wrong kind
-        raise StartError(f"the settings are not valid: {exc}") from None
+    except ValidationError as exc:
+        wrong = "; ".join(
+            f"ATTUNE_{'_'.join(map(str, e['loc'])).upper()}: {e['msg']}" for e in exc.errors()
+        )
+        raise StartError(f"the settings are not valid: {wrong}") from None
 
 
 def ensure_admin(settings: Settings) -> str | None:

@@ -89,3 +89,16 @@ def test_production_refuses_unsafe_settings_and_says_how_to_fix_them(change, say
         check_production(Settings(_env_file=None, **{**SAFE, **change}))
     message = str(refused.value)
     assert "refuses to start" in message and says in message
+
+
+def test_a_wrong_value_is_named_by_its_variable_in_one_line(monkeypatch, tmp_path):
+    from app.operations.startup import StartError, load_settings
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ATTUNE_TLS", "bogus")
+    monkeypatch.setenv("ATTUNE_TOKEN_HOURS", "-1")
+    with pytest.raises(StartError) as wrong:
+        load_settings()
+    message = str(wrong.value)
+    assert "ATTUNE_TLS: Input should be 'off', 'proxy' or 'direct'" in message
+    assert "ATTUNE_TOKEN_HOURS" in message and "\n" not in message
