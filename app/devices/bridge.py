@@ -131,7 +131,7 @@ class _Server:
     exercise_total: int | None = None
     events_sent: int = 0
     events_held: int = 0
-    clock_synced_at: float | None = None
+    clock_due_at: float | None = None
     held_reported_at: float | None = None
 
 
@@ -386,20 +386,23 @@ class ScaleBridge:
         clock = self.server_clock
         if clock is None:
             return True
-        due = self._server.clock_synced_at
-        if due is not None and self.clock() - due < self.settings.clock_sync_seconds:
+        due = self._server.clock_due_at
+        if due is not None and self.clock() < due:
             return True
+        first = not clock.synced
         try:
             sample = clock.sync(self.poster.client)
         except ClockUnknown as exc:
-            if not clock.synced:
+            if first:
                 self._unreachable(str(exc))
                 return False
+            # The last measurement holds (monotonic time drifts by parts per million).
             log.debug("the server's clock stays as last measured: %s", exc)
+            with self._lock:
+                self._server.clock_due_at = self.clock() + self.settings.max_retry_seconds
             return True
-        first = due is None
         with self._lock:
-            self._server.clock_synced_at = self.clock()
+            self._server.clock_due_at = self.clock() + self.settings.clock_sync_seconds
         self._reachable(None)
         if first or abs(sample.wall_offset) > 1:
             log.info(
