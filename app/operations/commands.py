@@ -45,7 +45,12 @@ def cmd_start(args: argparse.Namespace) -> int:
 def cmd_healthcheck(args: argparse.Namespace) -> int:
     context = None
     scheme = "http"
-    if load_settings().tls == "direct":
+    try:
+        direct = load_settings().tls == "direct"
+    except StartError as exc:
+        print(f"attune: unhealthy: {exc}", file=sys.stderr)
+        return 1
+    if direct:
         # Its own loopback address: the certificate names the clinic's host, not 127.0.0.1.
         scheme, context = "https", ssl._create_unverified_context()
     url = f"{scheme}://127.0.0.1:{args.port}/api/health"
