@@ -132,6 +132,8 @@ def _count(db: Session, session: TherapySession, event: dict[str, Any], now: dat
             SessionEvent.session_id == session.id, SessionEvent.idempotency_key == body.id
         )
     )
+    if taken == digest:
+        return  # the bridge's resend got through meanwhile: counted once already
     if taken is not None:
         raise Conflict(
             f"another event is already counted under id {body.id!r}: discard this one instead"

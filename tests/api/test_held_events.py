@@ -133,3 +133,15 @@ def test_the_server_time_endpoint_gives_microseconds_without_sign_in(client):
     assert answer.status_code == 200
     now = datetime.fromisoformat(answer.json()["now"])
     assert before <= now <= utcnow()
+
+
+def test_an_event_counted_meanwhile_is_accepted_without_counting_it_twice(
+    make_patient, make_session
+):
+    session = live(make_patient, make_session)
+    event = held_event("b-1", utcnow(), "HTTP 503 once")
+    report(session, event)
+    body = {k: event[k] for k in ("id", "occurred_at", "count", "weight_grams")}
+    session.exercises(body)  # a resend got through before the clinician looked
+    assert decide(session, "b-1", "accept")["status"] == "accepted"
+    assert session.read()["exercise_total"] == 1
