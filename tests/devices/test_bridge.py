@@ -63,9 +63,13 @@ def arguments(
     return parser.parse_args([*where, f"--token={token}", "--spool", str(spool), *fast, *extra])
 
 
-def start(args: argparse.Namespace, **tweaks: Any) -> tuple[ScaleBridge, Running]:
+def start(
+    args: argparse.Namespace, *, server_clock: ServerClock | None = None, **tweaks: Any
+) -> tuple[ScaleBridge, Running]:
     """Open a bridge as the command line would, retrying fast, and run it in a thread."""
     bridge = open_bridge(args)
+    if server_clock is not None:
+        bridge.server_clock = server_clock
     bridge.settings = dataclasses.replace(
         bridge.settings, max_retry_seconds=0.1, held_report_seconds=0.05, **tweaks
     )
@@ -508,6 +512,42 @@ def test_a_bridge_clock_10_minutes_off_loses_no_pencil(
     assert "not counted by the server" not in caplog.text
     said = re.search(r"this computer's clock is ([-+][\d.]+) s off", caplog.text)
     assert said and float(said.group(1)) == pytest.approx(skew.total_seconds(), abs=2)
+
+
+def test_an_old_bridges_events_stamped_10_minutes_ahead_are_accepted_at_the_corrected_time(
+    clinic_factory, scale, tmp_path
+):
+    """The spool of a bridge that trusted its own clock: held, then counted when it happened."""
+    _, path = scale
+    skew = timedelta(minutes=10)
+    spool_path = tmp_path / "spool.jsonl"
+    with clinic_factory() as clinic:
+        session = clinic.new_session()
+        sid, token = session["id"], session["scale_token"]
+        spool = EventSpool(spool_path, session_id=sid)
+        wrong = datetime.now(UTC) + skew
+        old = spool.add(occurred_at=wrong, count=3, weight_grams=18.6)
+        spool.close()
+        # Written before stamps were marked: which clock made it is unknown.
+        records = spool_records(spool_path)
+        for record in records:
+            record.pop("clock", None)
+        spool_path.write_text("".join(json.dumps(r) + "\n" for r in records))
+        this_computer = ServerClock(wall=lambda: datetime.now(UTC) + skew)
+        bridge, running = start(
+            arguments(path, clinic.url, sid, token, spool_path), server_clock=this_computer
+        )
+        held_url = f"/api/sessions/{sid}/held-events"
+        wait_for(lambda: clinic.client.get(held_url).json(), what="the held report")
+        held = clinic.client.get(held_url).json()[0]
+        estimate = datetime.fromisoformat(held["estimated_at"])
+        assert abs((estimate - (wrong - skew)).total_seconds()) < 5
+        clinic.client.post(f"{held_url}/{old['id']}/accept").raise_for_status()
+        assert clinic.total(sid) == 3
+        wait_for(lambda: bridge.health()["spool"]["held"] == 0, what="the bridge to let go")
+        counted = clinic.counted(sid)[0]
+        assert datetime.fromisoformat(counted["data"]["occurred_at"]) == estimate
+        assert running.finish() == EXIT_OK
 
 
 def test_calibration_learns_the_pencil_weight(clinic_factory, tmp_path, caplog):
