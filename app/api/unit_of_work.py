@@ -118,3 +118,18 @@ class UnitOfWorkRoute(APIRoute):
         if not inspect.iscoroutinefunction(endpoint):
             endpoint = finishing_unit_of_work(endpoint)
         super().__init__(path, endpoint, **kwargs)
+
+
+def _uses_db(dependant: Any) -> bool:
+    return any(d.call is get_db or _uses_db(d) for d in dependant.dependencies)
+
+
+def check_routes(routes: list[Any]) -> None:
+    """Refuse to start if a route takes the request's database session but would never commit it."""
+    for route in routes:
+        plain = isinstance(route, APIRoute) and not isinstance(route, UnitOfWorkRoute)
+        if plain and _uses_db(route.dependant):
+            raise RuntimeError(
+                f"route {route.path} uses the request's database session: its router needs "
+                "route_class=UnitOfWorkRoute, or its transaction is never committed"
+            )
