@@ -24,31 +24,37 @@ class ProxemicGridEnv(gym.Env):
         self.grid = g.Grid(**grid)
         self.observation_space = spaces.Discrete(self.grid.states)
         self.action_space = spaces.Discrete(len(g.ACTIONS))
-        self._cell = np.array([self.grid.start])
+        self._state = self.grid.index(np.array([self.grid.start]))
         self._pings = np.zeros(1, dtype=int)
 
     def _info(self) -> dict[str, Any]:
+        state = int(self._state[0])
         return {
-            "cell": tuple(int(v) for v in self._cell[0]),
-            "region": str(self.grid.ring(self._cell)[0]),
+            "cell": divmod(state, self.grid.cols),
+            "region": str(g.REGIONS[self.grid.regions[state]]),
             "pings_outside": int(self._pings[0]),
         }
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self._cell = np.array([self.grid.start])
+        self._state = self.grid.index(np.array([self.grid.start]))
         self._pings = np.zeros(1, dtype=int)
-        return int(self.grid.index(self._cell)[0]), self._info()
+        return int(self._state[0]), self._info()
 
     def step(self, action):
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not one of 0-4 ({', '.join(g.ACTIONS)})")
         out = g.step(
-            self.grid, self.scenario, self._cell, self._pings, np.array([action]), self.np_random
+            self.grid, self.scenario, self._state, self._pings, np.array([action]), self.np_random
         )
-        self._cell, self._pings = out.cells, out.pings_outside
-        obs = int(self.grid.index(self._cell)[0])
-        return obs, float(out.reward[0]), bool(out.terminated[0]), False, self._info()
+        self._state, self._pings = out.states, out.pings_outside
+        return (
+            int(self._state[0]),
+            float(out.reward[0]),
+            bool(out.terminated[0]),
+            False,
+            self._info(),
+        )
 
 
 class _RobotEnv(gym.Env):

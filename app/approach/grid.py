@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -12,6 +13,7 @@ ACTIONS = ("UP", "DOWN", "LEFT", "RIGHT", "PING")
 MOVES = np.array([[-1, 0], [1, 0], [0, -1], [0, 1], [0, 0]])
 SCENARIOS = ("S1", "S2", "S3")
 REGIONS = np.array(["issuer", "uncomfortable", "target", "outside"])
+ISSUER, UNCOMFORTABLE, TARGET, OUTSIDE = range(4)
 
 # Eq. (15), the environment's reward.
 REWARD_END_BADLY = -1.0  # C1 (reached the issuer) or C2 (fifth PING outside the target region)
@@ -63,21 +65,26 @@ class Grid:
     def chebyshev(self, cells: np.ndarray) -> np.ndarray:
         return np.abs(cells - np.asarray(self.issuer)).max(axis=-1)
 
-    def in_target(self, cells: np.ndarray) -> np.ndarray:
+    def region_codes(self, cells: np.ndarray) -> np.ndarray:
+        """ISSUER, UNCOMFORTABLE, TARGET or OUTSIDE for each cell."""
         d = self.chebyshev(cells)
-        return (d > self.uncomfortable) & (d <= self.uncomfortable + self.target)
-
-    def in_uncomfortable(self, cells: np.ndarray) -> np.ndarray:
-        d = self.chebyshev(cells)
-        return (d >= 1) & (d <= self.uncomfortable)
+        inner, outer = self.uncomfortable, self.uncomfortable + self.target
+        return (d > 0).astype(int) + (d > inner) + (d > outer)
 
     def ring(self, cells: np.ndarray) -> np.ndarray:
         """'issuer', 'uncomfortable', 'target' or 'outside' for each cell."""
-        d = self.chebyshev(cells)
-        code = (
-            (d > 0).astype(int) + (d > self.uncomfortable) + (d > self.uncomfortable + self.target)
-        )
-        return REGIONS[code]
+        return REGIONS[self.region_codes(cells)]
+
+    @cached_property
+    def regions(self) -> np.ndarray:
+        """The region code of every state."""
+        return self.region_codes(self.cells())
+
+    @cached_property
+    def moves(self) -> np.ndarray:
+        """The state each action leads to from every state (S, 5); walls stop a move."""
+        cells = self.cells()[:, None, :] + MOVES[None, :, :]
+        return self.index(np.clip(cells, 0, [self.rows - 1, self.cols - 1]))
 
     def l1_to_issuer(self, cells: np.ndarray) -> np.ndarray:
         return np.abs(cells - np.asarray(self.issuer)).sum(axis=-1)
@@ -101,7 +108,7 @@ def issuer_reward(
 class GridStep:
     """What one step did to every agent."""
 
-    cells: np.ndarray
+    states: np.ndarray
     pings_outside: np.ndarray
     reward: np.ndarray
     terminated: np.ndarray
@@ -110,28 +117,37 @@ class GridStep:
 def step(
     grid: Grid,
     scenario: str,
-    cells: np.ndarray,
+    states: np.ndarray,
     pings_outside: np.ndarray,
     actions: np.ndarray,
     rng: np.random.Generator,
 ) -> GridStep:
     """One step for each agent: move (walls stop it), or PING; reward eq. (14)-(15), C1-C3."""
     actions = np.asarray(actions)
-    moved = np.clip(cells + MOVES[actions], 0, [grid.rows - 1, grid.cols - 1])
+    moved = grid.moves[states, actions]
+    region = grid.regions[moved]
     ping = actions == PING
-    target = grid.in_target(moved)
-    ping_outside = ping & ~target
+    ping_outside = ping & (region != TARGET)
     pings = pings_outside + ping_outside
-    c1 = grid.chebyshev(moved) == 0
     c2 = ping_outside & (pings >= grid.max_pings_outside)
-    c3 = ping & target
+    c3 = ping & (region == TARGET)
+    ends_badly = (region == ISSUER) | c2  # C1 or C2
     # Eq. (15): the first case that holds, in the paper's order.
-    reward = np.select(
-        [c1 | c2, grid.in_uncomfortable(moved), ping_outside, c3],
-        [REWARD_END_BADLY, REWARD_UNCOMFORTABLE, REWARD_PING_OUTSIDE, REWARD_PING_IN_TARGET],
-        REWARD_STEP,
+    reward = np.where(
+        ends_badly,
+        REWARD_END_BADLY,
+        np.where(
+            region == UNCOMFORTABLE,
+            REWARD_UNCOMFORTABLE,
+            np.where(
+                ping_outside,
+                REWARD_PING_OUTSIDE,
+                np.where(c3, REWARD_PING_IN_TARGET, REWARD_STEP),
+            ),
+        ),
     )
     # Eq. (14): the issuer adds its answer to every PING.
     if ping.any():
-        reward = reward + np.where(ping, issuer_reward(grid, scenario, moved, rng), 0.0)
-    return GridStep(moved, pings, reward, c1 | c2 | c3)
+        answer = issuer_reward(grid, scenario, grid.cells()[moved], rng)
+        reward = reward + np.where(ping, answer, 0.0)
+    return GridStep(moved, pings, reward, ends_badly | c3)

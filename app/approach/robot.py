@@ -105,14 +105,13 @@ def approach_step(approach: Approach, states: np.ndarray, actions: np.ndarray) -
         np.asarray(approach.issuer),
         approach.uncomfortable_radius,
     )
-    new[c3] = states[c3]
-    out &= ~c3
-    intruded &= ~c3
+    new = np.where(c3[:, None], states, new)
+    out, intruded = out & ~c3, intruded & ~c3
     k = d / approach.issuer_norm
-    reward = np.select(
-        [out | intruded, c3, ping],
-        [REWARD_FAIL, REWARD_PING_IN_TARGET, -PING_PENALTY * k],
-        REWARD_STEP,
+    reward = np.where(
+        out | intruded,
+        REWARD_FAIL,
+        np.where(c3, REWARD_PING_IN_TARGET, np.where(ping, -PING_PENALTY * k, REWARD_STEP)),
     )
     return Outcome(new, reward, out | intruded | c3, out, intruded, ping)
 
@@ -150,13 +149,17 @@ def disagreement_step(approach: Approach, states: np.ndarray, actions: np.ndarra
         np.asarray(approach.issuer),
         approach.stop_radius,
     )
-    new[stop] = states[stop]
-    out &= ~stop
-    intruded &= ~stop
-    reward = np.select(
-        [out | intruded, stop, disagreement(approach, new) == 1],
-        [REWARD_FAIL, stop_reward(approach, states), REWARD_DISAGREEMENT],
-        REWARD_STEP,
+    new = np.where(stop[:, None], states, new)
+    out, intruded = out & ~stop, intruded & ~stop
+    in_area = disagreement(approach, new) == 1
+    reward = np.where(
+        out | intruded,
+        REWARD_FAIL,
+        np.where(
+            stop,
+            stop_reward(approach, states),
+            np.where(in_area, REWARD_DISAGREEMENT, REWARD_STEP),
+        ),
     )
     return Outcome(new, reward, out | intruded | stop, out, intruded, stop)
 

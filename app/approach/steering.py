@@ -43,27 +43,37 @@ def steer(
     A robot stops at the first Euler step that leaves the field (clamped to its edge) or
     comes within ``keep_out`` of the issuer; returns the new states and those two masks.
     """
-    rate = np.clip(asked_rate, -steering.max_turn_rate, steering.max_turn_rate)
-    states = np.array(states, dtype=float)
-    out = np.zeros(len(states), dtype=bool)
-    intruded = np.zeros(len(states), dtype=bool)
+    rate = np.minimum(np.maximum(asked_rate, -steering.max_turn_rate), steering.max_turn_rate)
+    states = np.asarray(states, dtype=float)
+    # Positions as complex numbers: one exp gives both the cosine and the sine.
+    z, heading, turn = states[:, 0] + 1j * states[:, 1], states[:, 2], states[:, 3]
+    step, lag, dt = steering.speed * steering.dt, steering.dt / steering.time_constant, steering.dt
+    zs, headings, turns = [], [], []
+    # Explicit Euler, in MushroomRL's order: position from the old heading, heading from the
+    # old turning rate. All substeps are computed; a robot keeps the first one that ends it.
     for _ in range(steering.substeps):
-        moving = ~(out | intruded)
-        if not moving.any():
-            break
-        s = states[moving]
-        nxt = np.empty_like(s)
-        nxt[:, X] = s[:, X] + steering.speed * np.cos(s[:, HEADING]) * steering.dt
-        nxt[:, Y] = s[:, Y] + steering.speed * np.sin(s[:, HEADING]) * steering.dt
-        nxt[:, HEADING] = wrap_angle(s[:, HEADING] + s[:, TURN_RATE] * steering.dt)
-        nxt[:, TURN_RATE] = (
-            s[:, TURN_RATE]
-            + (rate[moving] - s[:, TURN_RATE]) * steering.dt / steering.time_constant
-        )
-        left = (nxt[:, :2] < 0).any(axis=1) | (nxt[:, :2] > steering.field).any(axis=1)
-        nxt[:, :2] = np.clip(nxt[:, :2], 0.0, steering.field)
-        near = np.hypot(*(nxt[:, :2] - issuer).T) < keep_out
-        states[moving] = nxt
-        out[moving] = left
-        intruded[moving] = near & ~left
-    return states, out, intruded
+        z = z + step * np.exp(1j * heading)
+        heading = heading + turn * dt
+        turn = turn + (rate - turn) * lag
+        zs.append(z)
+        headings.append(heading)
+        turns.append(turn)
+    zs = np.array(zs)
+    half = steering.field / 2
+    left = (np.abs(zs.real - half) > half) | (np.abs(zs.imag - half) > half)
+    near = np.abs(zs - complex(*issuer)) < keep_out
+    ends = left | near
+    ended = ends.any(axis=0)
+    k = np.where(ended, ends.argmax(axis=0), steering.substeps - 1)
+    rows = np.arange(len(states))
+    z = zs[k, rows]
+    out = left[k, rows]
+    new = np.column_stack(
+        [
+            np.minimum(np.maximum(z.real, 0.0), steering.field),
+            np.minimum(np.maximum(z.imag, 0.0), steering.field),
+            wrap_angle(np.array(headings)[k, rows]),
+            np.array(turns)[k, rows],
+        ]
+    )
+    return new, out, near[k, rows] & ~out

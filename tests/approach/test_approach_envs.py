@@ -29,7 +29,7 @@ def grid_env(scenario="S3", cell=None, pings=0):
     env = gym.make("attune/ProxemicGrid-v0", scenario=scenario).unwrapped
     env.reset(seed=0)
     if cell is not None:
-        env._cell = np.array([cell])
+        env._state = env.grid.index(np.array([cell]))
         env._pings = np.array([pings])
     return env
 
@@ -101,11 +101,10 @@ def test_scenario_s2_answers_at_random_in_minus_one_one_and_is_seeded():
     def rewards(seed):
         env = gym.make("attune/ProxemicGrid-v0", scenario="S2").unwrapped
         env.reset(seed=seed)
-        env._cell = np.array([(4, 6)])
         out = []
         for _ in range(50):
+            env._state = env.grid.index(np.array([(4, 6)]))
             out.append(env.step(g.PING)[1] - 1.0)
-            env._cell = np.array([(4, 6)])
         return np.array(out)
 
     a, b, c = rewards(1), rewards(1), rewards(2)
