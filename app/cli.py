@@ -19,6 +19,7 @@ from app.adaptation.gate import GATE_MODES
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS, get_protocol
 from app.adaptation.rng import generator
+from app.approach.cli import add_commands as add_approach_commands
 from app.arguments import (
     non_negative_float,
     non_negative_int,
@@ -476,6 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="attune", description="Socially assistive robot therapy that adapts to each patient."
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    add_approach_commands(commands)
 
     demo = commands.add_parser(
         "demo",

@@ -216,16 +216,18 @@ def train(
 
 def rollouts(
     agents: A2C, agent: int, states: np.ndarray, steps: int = EPISODE_STEPS
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One agent's mean policy from many start states at once (Fig. 9-10, 12-13).
 
     Returns the positions (steps + 1, starts, 2), the probability that the stochastic policy
-    sends its PING or STOP at each of them, and each start's outcome (1, -1 or 0).
+    sends its PING or STOP at each of them, each start's outcome (1, -1 or 0) and how many
+    steps it took (positions after its end repeat its last one).
     """
     n = len(states)
     states = np.array(states, dtype=float)
     done = np.zeros(n, dtype=bool)
     outcome = np.zeros(n)
+    length = np.zeros(n, dtype=int)
     path, prob = [states[:, :2].copy()], []
     for _ in range(steps):
         obs = observe(agents.problem, agents.approach, states)
@@ -233,6 +235,7 @@ def rollouts(
         prob.append(probability_positive(mean[:, 1], agents.std[1]))
         out = robot_step(agents.problem, agents.approach, states, mean)
         live = ~done
+        length += live
         ended = out.terminated & live
         outcome[ended] = np.where(out.out_of_field | out.intruded, -1.0, 1.0)[ended]
         states = np.where(live[:, None], out.states, states)
@@ -241,4 +244,4 @@ def rollouts(
         if done.all():
             break
     prob.append(prob[-1])
-    return np.stack(path), np.stack(prob), outcome
+    return np.stack(path), np.stack(prob), outcome, length

@@ -109,7 +109,8 @@ def test_rollouts_follow_the_mean_policy_from_many_starts():
     )
     starts = Approach().start_states(3)
     starts[1, :2] = (50.0, 20.0)
-    path, prob, outcome = a2c.rollouts(agents, 1, starts, steps=30)
+    path, prob, outcome, length = a2c.rollouts(agents, 1, starts, steps=30)
     assert path.shape[1:] == (3, 2) and prob.shape == path.shape[:2]
     assert ((prob >= 0) & (prob <= 1)).all() and set(outcome) <= {-1.0, 0.0, 1.0}
     assert np.array_equal(path[0], starts[:, :2])
+    assert ((length >= 1) & (length <= 30)).all() and (length[outcome == 0] == 30).all()

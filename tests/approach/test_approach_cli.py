@@ -1,0 +1,141 @@
+"""`attune approach grid|train`: results JSON and figures, refusals with exit code 2."""
+
+import json
+
+import pytest
+
+from app.approach.experiments import grid_experiment
+from app.cli import main
+
+
+def run(capsys, *argv):
+    code = main(["approach", *argv])
+    return code, capsys.readouterr()
+
+
+def exits_2(capsys, *argv):
+    with pytest.raises(SystemExit) as exc:
+        main(["approach", *argv])
+    assert exc.value.code == 2
+    return capsys.readouterr().err
+
+
+def test_grid_writes_its_results_and_the_fig_7_figures(tmp_path, capsys):
+    code, out = run(
+        capsys,
+        "grid",
+        "--scenario",
+        "S3",
+        "--agents",
+        "4",
+        "--steps",
+        "400",
+        "--seed",
+        "3",
+        "--out",
+        str(tmp_path),
+    )
+    assert code == 0
+    summary = json.loads((tmp_path / "grid-S3.json").read_text())
+    assert summary["settings"]["agents"] == 4 and len(summary["max_q"]["mean"]) == 400
+    assert set(summary["final_q"]) == {"UP", "DOWN", "LEFT", "RIGHT", "PING"}
+    for name in summary["figures"].values():
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+        assert f"wrote {tmp_path / name}" in out.out
+    assert "100%" in out.err  # the progress bar
+    # The same seed gives the same results.
+    again, _ = grid_experiment("S3", agents=4, steps=400, seed=3)
+    assert json.loads(json.dumps(again)) == {k: v for k, v in summary.items() if k != "figures"}
+
+
+def test_train_writes_its_results_and_figures(tmp_path, capsys):
+    code, _ = run(
+        capsys,
+        "train",
+        "--env",
+        "disagreement",
+        "--agents",
+        "2",
+        "--episodes",
+        "2",
+        "--episode-steps",
+        "30",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--inside-k",
+        "1/r_d",
+    )
+    assert code == 0
+    summary = json.loads((tmp_path / "train-disagreement.json").read_text())
+    assert len(summary["returns"]["validation"]["mean"]) == 2
+    assert summary["approach"]["inside_k"] == "1/r_d" and summary["rollouts"]["signal"] == "STOP"
+    assert 0 <= summary["rollouts"]["compliance"] <= 1
+    assert set(summary["figures"]) == {"returns", "trajectories", "signal"}
+    assert all((tmp_path / name).exists() for name in summary["figures"].values())
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["grid", "--scenario", "S4", "--seed", "1", "--out", "x"], "invalid choice"),
+        (["grid", "--scenario", "S1", "--agents", "0", "--seed", "1", "--out", "x"], "at least 1"),
+        (["grid", "--scenario", "S1", "--out", "x"], "--seed"),
+        (["train", "--env", "crowd", "--seed", "1", "--out", "x"], "invalid choice"),
+        (
+            ["train", "--env", "uncomfortable", "--episodes", "2.5", "--seed", "1", "--out", "x"],
+            "not a whole number",
+        ),
+        (
+            [
+                "train",
+                "--env",
+                "uncomfortable",
+                "--target-radius",
+                "-3",
+                "--seed",
+                "1",
+                "--out",
+                "x",
+            ],
+            "positive",
+        ),
+    ],
+)
+def test_bad_arguments_exit_2_with_a_message(capsys, argv, message):
+    assert message in exits_2(capsys, *argv)
+
+
+def test_impossible_radii_and_unwritable_folders_exit_2(tmp_path, capsys):
+    code, out = run(
+        capsys,
+        "train",
+        "--env",
+        "uncomfortable",
+        "--target-radius",
+        "5",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+    )
+    assert code == 2 and "uncomfortable radius < target radius" in out.err
+    assert list(tmp_path.iterdir()) == []
+    blocker = tmp_path / "file"
+    blocker.write_text("keep me")
+    code, out = run(
+        capsys,
+        "grid",
+        "--scenario",
+        "S1",
+        "--agents",
+        "1",
+        "--steps",
+        "5",
+        "--seed",
+        "1",
+        "--out",
+        str(blocker),
+    )
+    assert code == 2 and "cannot write" in out.err and blocker.read_text() == "keep me"
