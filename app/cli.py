@@ -36,6 +36,7 @@ from app.bench.adaptation import (
     run_benchmark,
     simulate,
 )
+from app.bench.approach import add_bench as add_approach_bench
 from app.db import make_engine, make_sessionmaker
 from app.devices.bridge import add_bridge_arguments, bridge_main
 from app.devices.robot_simulator import add_robot_arguments, robot_main
@@ -596,6 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="also show each patient's share of time per level (Tapus Fig. 6-9)",
     )
     adaptation.set_defaults(run=cmd_bench_adaptation)
+    add_approach_bench(benches)
 
     migrate = commands.add_parser(
         "migrate", help="bring the database (ATTUNE_DATABASE_URL) to the newest schema"

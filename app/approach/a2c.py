@@ -150,10 +150,11 @@ class A2C:
         grad_mean = -advantage[..., None] * (actions - mean) / self.std**2
         self._rmsprop(self.actor, backward(self.actor, x, h_actor, grad_mean))
 
-    def episode(self, learn: bool) -> tuple[np.ndarray, np.ndarray]:
+    def episode(self, learn: bool, count_steps: bool = False):
         """One episode for every agent from the start; its discounted return and outcome.
 
-        Outcome: 1 success (C3), -1 failure (C1 or C2), 0 still going after ``steps``.
+        Outcome: 1 success (C3), -1 failure (C1 or C2), 0 still going after ``steps``. With
+        ``count_steps``, the number of environment steps the agents took instead.
         """
         s, n = self.settings, self.settings.agents
         states = self.approach.start_states(n)
@@ -161,6 +162,7 @@ class A2C:
         outcome = np.zeros(n)
         returns, discount = np.zeros(n), 1.0
         buffer: list[tuple[np.ndarray, ...]] = []
+        taken = 0
         for t in range(s.steps):
             obs = observe(self.problem, self.approach, states)
             mean = self.mean_action(obs[:, None, :])[:, 0]
@@ -181,9 +183,10 @@ class A2C:
                     last = observe(self.problem, self.approach, states)
                     self.update(o, a, r, v, last, ~done)
                     buffer = []
+            taken += int(live.sum())
             if done.all():
                 break
-        return returns, outcome
+        return taken if count_steps else (returns, outcome)
 
 
 @dataclass(frozen=True)
