@@ -16,6 +16,7 @@ from starlette.concurrency import run_in_threadpool
 
 from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
+from app.approach.router import router as approach_router
 from app.db import make_engine, make_sessionmaker, reader
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
@@ -81,6 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         intake_router,
         sessions_router,
         reports_router,
+        approach_router,
     ):
         app.include_router(router, prefix="/api")
 

@@ -184,4 +184,42 @@ def train_figures(
         fontsize=9,
     )
     files["signal"] = _save(fig, out / f"train-{env}-{signal.lower()}-probability.png")
+    files["compliance"] = compliance_figure(summary, arrays, out)
     return files
+
+
+def compliance_figure(summary: dict[str, Any], arrays: dict[str, np.ndarray], out: Path) -> str:
+    """Distance to the issuer along every path of the best agent, with the keep-out radius."""
+    a, r = summary["approach"], summary["rollouts"]
+    patient = summary.get("patient")
+    scale = patient["metres_per_unit"] if patient else 1.0
+    unit = "m" if patient else "field units"
+    path, length = arrays["path"], arrays["length"]
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for k in range(path.shape[1]):
+        d = np.hypot(
+            path[: length[k] + 1, k, 0] - a["issuer"][0],
+            path[: length[k] + 1, k, 1] - a["issuer"][1],
+        )
+        ax.plot(d * scale, lw=0.5, alpha=0.5, color="tab:blue")
+    ax.axhline(r["keep_out_radius"] * scale, color="red", label="personal space (keep-out radius)")
+    if summary["env"] == "uncomfortable":
+        ax.axhline(a["target_radius"] * scale, color="blue", ls="--", label="target radius")
+    ax.set_ylim(0, None)
+    who = (
+        f"patient {patient['patient_code']} at {patient['distance_m']:g} m"
+        if patient
+        else summary["env"]
+    )
+    ax.set(
+        xlabel="step",
+        ylabel=f"distance to the issuer ({unit})",
+        title=f"Personal-space compliance, {who}: {r['compliance']:.1%} of steps outside",
+    )
+    ax.title.set_fontsize(9)
+    ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out / f"train-{env_name(summary)}-compliance.png")
+
+
+def env_name(summary: dict[str, Any]) -> str:
+    return summary["env"]

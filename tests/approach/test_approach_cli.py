@@ -72,7 +72,7 @@ def test_train_writes_its_results_and_figures(tmp_path, capsys):
     assert len(summary["returns"]["validation"]["mean"]) == 2
     assert summary["approach"]["inside_k"] == "1/r_d" and summary["rollouts"]["signal"] == "STOP"
     assert 0 <= summary["rollouts"]["compliance"] <= 1
-    assert set(summary["figures"]) == {"returns", "trajectories", "signal"}
+    assert set(summary["figures"]) == {"returns", "trajectories", "signal", "compliance"}
     assert all((tmp_path / name).exists() for name in summary["figures"].values())
 
 
