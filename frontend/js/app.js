@@ -11,6 +11,7 @@ import * as patient from "./pages/patient.js";
 import * as newSession from "./pages/new-session.js";
 import * as live from "./pages/live.js";
 import * as study from "./pages/study.js";
+import * as approach from "./pages/approach.js";
 
 const SIGNED_IN_HINT = "attune.signedIn";
 const main = document.getElementById("main");
@@ -25,6 +26,7 @@ const ROUTES = [
   [/^\/patients$/, patients, "patients"],
   [/^\/patients\/(?<id>\d+)$/, patient, "patients"],
   [/^\/study$/, study, "study"],
+  [/^\/approach$/, approach, "approach"],
 ];
 
 let me = null;
