@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Path, Request, status
@@ -53,10 +54,15 @@ class PatientPlanCreate(BaseModel):
     seed: int = Field(7, ge=0, le=2**32 - 1, description="random seed")
 
 
+_made = threading.Lock()
+
+
 def store(request: Request) -> RunStore:
+    """The app's one run store (made on first use, under a lock: one run at a time)."""
     state = request.app.state
-    if not hasattr(state, "approach_runs"):
-        state.approach_runs = RunStore(state.settings.data_dir / "approach")
+    with _made:
+        if not hasattr(state, "approach_runs"):
+            state.approach_runs = RunStore(state.settings.data_dir / "approach")
     return state.approach_runs
 
 
