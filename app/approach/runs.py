@@ -101,7 +101,7 @@ class RunStore:
                 target=self._execute, args=(run,), name=f"approach-run-{run_id}", daemon=True
             )
             self._thread.start()
-            return run
+            return dict(run)  # the thread goes on changing its own
 
     def wait(self, timeout: float | None = None) -> None:
         """For tests and shutdown: let the running run finish."""
