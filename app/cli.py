@@ -19,6 +19,7 @@ from app.adaptation.gate import GATE_MODES
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS, get_protocol
 from app.adaptation.rng import generator
+from app.approach.cli import add_commands as add_approach_commands
 from app.arguments import (
     non_negative_float,
     non_negative_int,
@@ -38,6 +39,7 @@ from app.bench.adaptation import (
     run_benchmark,
     simulate,
 )
+from app.bench.approach import add_bench as add_approach_bench
 from app.bench.ingest import add_commands as add_ingest_bench
 from app.bench.listing import add_commands as add_list_bench
 from app.db import make_engine, make_sessionmaker
@@ -488,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="attune", description="Socially assistive robot therapy that adapts to each patient."
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    add_approach_commands(commands)
 
     demo = commands.add_parser(
         "demo",
@@ -610,6 +613,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_ingest_bench(benches)
     add_list_bench(benches)
     add_paper_check(benches, _add_session_options)
+    add_approach_bench(benches)
 
     migrate = commands.add_parser(
         "migrate", help="bring the database (ATTUNE_DATABASE_URL) to the newest schema"

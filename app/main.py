@@ -18,6 +18,7 @@ from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
 from app.api.server_time import router as server_time_router
 from app.api.unit_of_work import DatabaseSlots, check_routes
+from app.approach.router import router as approach_router
 from app.db import make_engine, make_sessionmaker, reader
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
@@ -102,6 +103,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         reports_router,
         held_router,
         server_time_router,
+        approach_router,
     ):
         app.include_router(router, prefix="/api")
     check_routes(app.routes)
