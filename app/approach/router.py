@@ -10,6 +10,7 @@ from fastapi.responses import FileResponse
 from pydantic import BaseModel, Field, model_validator
 
 from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
+from app.api.ids import id_in_path
 from app.approach.patient import settled_distance
 from app.approach.runs import RunStore
 from app.errors import Invalid, NotFound
@@ -68,7 +69,7 @@ def store(request: Request) -> RunStore:
 
 RunId = Annotated[int, Path(ge=1, description="the run's id")]
 FigureName = Annotated[str, Path(description="a figure's file name, from the run's figures")]
-PatientId = Annotated[int, Path(description="the patient's id")]
+PatientId = id_in_path("patient")
 
 
 def visible(run: dict[str, Any], clinician) -> bool:
