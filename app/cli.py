@@ -35,6 +35,7 @@ from app.bench.adaptation import (
     run_benchmark,
     simulate,
 )
+from app.bench.proxemics import bench_main as proxemics_bench_main
 from app.db import make_engine, make_sessionmaker
 from app.devices.bridge import add_bridge_arguments, bridge_main
 from app.devices.robot_simulator import add_robot_arguments, robot_main
@@ -254,6 +255,8 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_adaptation(args: argparse.Namespace) -> int:
+    if get_protocol(args.protocol).reward == "pose":  # Mitsunaga 2008: Table II's figures
+        return proxemics_bench_main(args)
     learners = list(LEARNERS) if args.learner == "all" else [args.learner]
     results = run_benchmark(
         protocol=args.protocol,

@@ -149,8 +149,7 @@ def summary(client: httpx.Client, session_id: int) -> str:
     for parameter in timeline["parameters"]:
         seconds = timeline["seconds_at_level"][parameter["name"]]
         shares = [
-            f"{label} {seconds[str(level)] / timeline['elapsed']:.0%}"
-            for level, label in enumerate(parameter["labels"], start=1)
+            f"{b['label']} {seconds[b['key']] / timeline['elapsed']:.0%}" for b in parameter["bins"]
         ]
         lines.append(f"  {parameter['title']}: " + ", ".join(shares))
     return "\n".join(lines)

@@ -22,6 +22,7 @@ from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
 from app.sessions.hub import Hub
+from app.sessions.mocap import router as mocap_router
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
 from app.settings import Settings
@@ -80,6 +81,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         patients_router,
         intake_router,
         sessions_router,
+        mocap_router,
         reports_router,
     ):
         app.include_router(router, prefix="/api")

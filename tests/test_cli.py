@@ -10,7 +10,7 @@ from importlib import resources
 import pytest
 
 from app.adaptation.learners import LEARNERS
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS
 from app.cli import main
 
 BENCH = ["bench", "adaptation", "--patients", "3", "--seed", "1"]
@@ -48,7 +48,7 @@ def tapus2008() -> dict:
 # --- demo --------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+@pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_simulate_local_prints_time_per_level_and_exits_0(capsys, protocol):
     assert main(["simulate", "local", "--protocol", protocol, "--minutes", "3"]) == 0
     out, err = capsys.readouterr()

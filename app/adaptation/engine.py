@@ -148,12 +148,29 @@ class Engine:
         self.behaviour  # noqa: B018 - opens the window if needed
         return self._trial
 
-    def close_window(self, *, exercises: int, start: float, end: float) -> WindowOutcome:
-        """Close the running window with the exercises counted between ``start`` and ``end``."""
+    def close_window(
+        self,
+        *,
+        exercises: int,
+        start: float,
+        end: float,
+        score: float | None = None,
+        scored: bool = True,
+    ) -> WindowOutcome:
+        """Close the running window with the exercises counted between ``start`` and ``end``.
+
+        A protocol that scores windows itself (Mitsunaga 2008's body signals) gives the
+        ``score``; ``scored=False`` says it had nothing to judge the window by.
+        """
         behaviour, trial = self.behaviour, self._trial
-        rate, adjusted, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        if score is None:
+            rate, adjusted, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
+        else:
+            rate, adjusted, reward = 0.0, float(score), float(score)
         # Nobody learns from a window a clinician decided: it says what the clinician chose.
-        told = not self._imposed and (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
+        told = (
+            scored and not self._imposed and (end - start) >= MIN_WINDOW_SHARE * self.window_seconds
+        )
         iteration = None
         if told:
             if trial:

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 
 PERSONALITIES = ("extrovert", "introvert")
-REWARDS = ("exercise-rate",)
+# exercise-rate: Tapus 2008's exercises per window; pose: Mitsunaga 2008's movement and gaze
+# from motion capture (app/sessions/pose.py).
+REWARDS = ("exercise-rate", "pose")
 ALL_LEVELS = "*"
 
 
@@ -32,6 +35,12 @@ class Protocol:
     reward: str = "exercise-rate"
     window_seconds: float = 30.0
     session_minutes: float = 15.0
+    # A session's gate and learner options unless its settings say otherwise.
+    gate: str = "auto"
+    learner_defaults: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # What the robot performs in window k of a session seeded s, for protocols with a
+    # repertoire of interaction behaviours (Mitsunaga 2008, Fig. 3(b)); None: the script.
+    schedule: Callable[[int, int], dict[str, Any]] | None = None
 
     def __post_init__(self) -> None:
         if set(self.spaces) != set(PERSONALITIES):
@@ -84,6 +93,8 @@ class Protocol:
             "script_parameter": self.script_parameter,
             "window_seconds": self.window_seconds,
             "session_minutes": self.session_minutes,
+            "gate": self.gate,
+            "learner_defaults": self.learner_defaults,
             "spaces": {k: s.to_json() for k, s in self.spaces.items()},
             "scripts": {k: {lk: list(v) for lk, v in s.items()} for k, s in self.scripts.items()},
         }

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from app.adaptation import scripts
 from app.adaptation.errors import UnknownNameError
+from app.adaptation.mitsunaga import MITSUNAGA_PROXEMICS
 from app.adaptation.protocol import ALL_LEVELS, Protocol
 from app.adaptation.space import OrdinalParameter, Space
 
@@ -97,7 +98,9 @@ TAPUS_EXP2 = Protocol(
     },
 )
 
-PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (TAPUS_EXP1, TAPUS_EXP2)}
+PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (TAPUS_EXP1, TAPUS_EXP2, MITSUNAGA_PROXEMICS)}
+# The protocols a simulated exercising patient (app/simulation/patient.py) can run.
+EXERCISE_PROTOCOLS = tuple(n for n, p in PROTOCOLS.items() if p.reward == "exercise-rate")
 
 
 def get_protocol(name: str) -> Protocol:

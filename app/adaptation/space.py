@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -27,6 +28,30 @@ def _check_name(name: str) -> None:
             f"parameter name {name!r} must start with a lowercase letter and hold only "
             "lowercase letters, digits and underscores"
         )
+
+
+# A histogram of time at each value has at most this many bars.
+MAX_BINS = 24
+
+
+def _decimals(x: float) -> int:
+    for d in range(4):
+        if abs(round(x, d) - x) < 1e-9:
+            return d
+    return 3
+
+
+@dataclass(frozen=True)
+class Bin:
+    """One bar of a histogram of time per value: values from ``low`` up to ``high``."""
+
+    key: str
+    label: str
+    low: float
+    high: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"key": self.key, "label": self.label, "low": self.low, "high": self.high}
 
 
 @dataclass(frozen=True)
@@ -116,9 +141,44 @@ class OrdinalParameter:
         return {
             "name": self.name,
             "level": level,
-            "label": self.labels[level - 1],
+            "label": self.format(level),
             "value": None if self.values is None else self.values[level - 1],
             "unit": self.unit,
+        }
+
+    # --- how the parameter shows itself (ARCHITECTURE principle 9) -----------------------
+
+    trace = "steps"  # the robot moves from level to level: a policy chart draws steps
+
+    def format(self, level: float) -> str:
+        """The level's label, e.g. 'Coach-like' or '0.7 m'."""
+        return self.labels[round_half_up(self.clip(level)) - 1]
+
+    def bins(self) -> list[Bin]:
+        """One histogram bin per level, centred on its Id."""
+        return [Bin(str(lv), self.format(lv), lv - 0.5, lv + 0.5) for lv in self.levels]
+
+    def bin_key(self, level: float) -> str:
+        return str(round_half_up(self.clip(level)))
+
+    def axis(self) -> dict[str, Any]:
+        """Where a chart puts the parameter: its levels as ticks, labelled."""
+        return {
+            "range": [0.5, self.size + 0.5],
+            "ticks": [{"value": lv, "label": self.format(lv)} for lv in self.levels],
+        }
+
+    def recorded_as(self) -> tuple[str, str, str]:
+        """How a table records a value: its data type, unit and what it is, in words."""
+        return "integer", "level Id", "as the level Id of the paper's tables (1 = first level)"
+
+    def entry(self) -> dict[str, Any]:
+        """How a person enters a value by hand (override, survey): a choice of levels."""
+        return {
+            "input": "choice",
+            "label": "Level",
+            "choices": [{"value": lv, "label": self.format(lv)} for lv in self.levels],
+            "hint": "one of the levels",
         }
 
     def to_json(self) -> dict[str, Any]:
@@ -186,13 +246,80 @@ class ContinuousParameter:
         return abs(a - b) / self.step
 
     def describe(self, value: float) -> dict[str, Any]:
-        unit = f" {self.unit}" if self.unit else ""
         return {
             "name": self.name,
             "level": None,
-            "label": f"{value:.3g}{unit}",
+            "label": self.format(value),
             "value": value,
             "unit": self.unit,
+        }
+
+    # --- how the parameter shows itself (ARCHITECTURE principle 9) -----------------------
+
+    trace = "line"  # a value that moves by fractions of a step: a policy chart draws a trace
+
+    @property
+    def decimals(self) -> int:
+        """Enough decimals to tell the bounds, the start and a step apart (at most 3)."""
+        return max(_decimals(x) for x in (self.low, self.high, self.step, self.initial))
+
+    def format(self, value: float) -> str:
+        """The value with its unit, e.g. '0.65 m'."""
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{float(value):.{self.decimals}f}{unit}"
+
+    def bins(self) -> list[Bin]:
+        """Histogram bins one step epsilon wide from the lower bound (wider if they would
+        be more than MAX_BINS): the unit the learner moves in and deviations are told in
+        (Mitsunaga 2008, Table II)."""
+        count = math.ceil((self.high - self.low) / self.step - 1e-9)
+        width = self.step * math.ceil(count / MAX_BINS)
+        count = math.ceil((self.high - self.low) / width - 1e-9)
+        edges = [round(min(self.low + k * width, self.high), 9) for k in range(count)]
+        edges.append(self.high)
+        number = f"{{:.{self.decimals}f}}"
+        unit = f" {self.unit}" if self.unit else ""
+        return [
+            Bin(number.format(lo), f"{number.format(lo)}\u2013{number.format(hi)}{unit}", lo, hi)
+            for lo, hi in itertools.pairwise(edges)
+        ]
+
+    def bin_key(self, value: float) -> str:
+        bins = self.bins()
+        for b in bins:
+            if float(value) < b.high:
+                return b.key
+        return bins[-1].key
+
+    def axis(self) -> dict[str, Any]:
+        """Where a chart puts the parameter: its bounds, with a few round ticks."""
+        margin = 0.04 * (self.high - self.low)
+        bins = self.bins()
+        every = max(1, math.ceil(len(bins) / 6))
+        ticks = [b.low for b in bins[::every]]
+        # The upper bound is a tick unless it would crowd the last one.
+        if self.high - ticks[-1] > 0.5 * every * (bins[0].high - bins[0].low):
+            ticks.append(self.high)
+        return {
+            "range": [self.low - margin, self.high + margin],
+            "ticks": [{"value": t, "label": self.format(t)} for t in ticks],
+        }
+
+    def recorded_as(self) -> tuple[str, str, str]:
+        """How a table records a value: its data type, unit and what it is, in words."""
+        words = f"as a value in {self.unit}" if self.unit else "as a value"
+        return "number", self.unit or "", words
+
+    def entry(self) -> dict[str, Any]:
+        """How a person enters a value by hand (override, survey): a number within bounds."""
+        return {
+            "input": "number",
+            "label": f"Value ({self.unit})" if self.unit else "Value",
+            "min": self.low,
+            "max": self.high,
+            "step": 10.0**-self.decimals,
+            "unit": self.unit,
+            "hint": f"{self.format(self.low)} to {self.format(self.high)}",
         }
 
     def to_json(self) -> dict[str, Any]:
@@ -209,6 +336,17 @@ class ContinuousParameter:
 
 
 Parameter = OrdinalParameter | ContinuousParameter
+
+
+def display(parameter: Parameter) -> dict[str, Any]:
+    """What a client needs to show, chart and enter a parameter, served by the API."""
+    return {
+        **parameter.to_json(),
+        "trace": parameter.trace,
+        "axis": parameter.axis(),
+        "bins": [b.to_json() for b in parameter.bins()],
+        "entry": parameter.entry(),
+    }
 
 
 def parameter_from_json(data: dict[str, Any]) -> Parameter:
@@ -290,6 +428,13 @@ class Space:
 
     def to_json(self) -> list[dict[str, Any]]:
         return [p.to_json() for p in self.parameters]
+
+    def display(self) -> list[dict[str, Any]]:
+        return [display(p) for p in self.parameters]
+
+    def labels(self, behaviour: dict[str, int | float]) -> dict[str, str]:
+        """Each parameter of a {name: value} behaviour in words."""
+        return {p.name: p.format(behaviour[p.name]) for p in self.parameters if p.name in behaviour}
 
     @classmethod
     def from_json(cls, data: list[dict[str, Any]]) -> Space:

@@ -12,7 +12,6 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from app.adaptation.space import OrdinalParameter
 from app.reports.content import SessionContent
 
 LINE = "#1f4e79"
@@ -75,10 +74,15 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
     for ax, parameter in zip(axes, parameters, strict=True):
         xs = [s["start"] / 60.0 for s in content.segments]
         ys = [s["behaviour"][parameter.name] for s in content.segments]
-        if xs:
+        if xs and parameter.trace == "steps":
             xs.append(max(content.segments[-1]["end"] / 60.0, xs[-1]))
             ys.append(ys[-1])
             ax.step(xs, ys, where="post", color=LINE, linewidth=2.2, zorder=3)
+        elif xs:
+            # A continuous value moves by fractions of a step: a trace through each
+            # behaviour's middle, as Mitsunaga 2008 Fig. 6-7 draw them.
+            mids = [(s["start"] + s["end"]) / 120.0 for s in content.segments]
+            ax.plot(mids, ys, color=LINE, linewidth=1.4, marker=".", markersize=3, zorder=3)
         for trial in content.trials:
             ax.axvspan(trial.start / 60, trial.end / 60, color=TRIAL, alpha=0.45, lw=0, zorder=1)
         for control in content.controls:
@@ -100,13 +104,10 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
             ax.set_xlim(0, end * 1.02)
         else:
             ax.set_xlim(0, end)
-        if isinstance(parameter, OrdinalParameter):
-            ax.set_yticks(list(parameter.levels), [_wrap(lab, 16) for lab in parameter.labels])
-            ax.set_ylim(0.5, parameter.size + 0.5)
-        else:
-            ax.set_ylim(parameter.low, parameter.high)
-            if parameter.unit:
-                ax.set_ylabel(parameter.unit)
+        axis = parameter.axis()
+        ticks = axis["ticks"]
+        ax.set_yticks([t["value"] for t in ticks], [_wrap(t["label"], 16) for t in ticks])
+        ax.set_ylim(*axis["range"])
         ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
         ax.tick_params(labelsize=8)
         ax.grid(axis="y", color="#dddddd", linewidth=0.6, zorder=0)
@@ -139,7 +140,7 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
 
 def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
     """Minutes of session time at each level of each parameter; the stated preference crossed."""
-    parameters = [p for p in content.space.parameters if isinstance(p, OrdinalParameter)]
+    parameters = content.space.parameters
     height_cm = 7.0
     figure = _figure(width_cm, height_cm)
     # Each parameter's panel as wide as its levels need, so that labels do not collide.
@@ -147,7 +148,7 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
         1,
         max(len(parameters), 1),
         squeeze=False,
-        width_ratios=[p.size + 1 for p in parameters] or None,
+        width_ratios=[len(p.bins()) + 1 for p in parameters] or None,
     )[0]
     stated = _stated(content)
     settled = content.settled_levels() or {}
@@ -157,23 +158,27 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
     top = max(top, 0.5)
     for ax, parameter in zip(axes, parameters, strict=False):
         seconds = content.seconds_at_level.get(parameter.name, {})
-        levels = list(parameter.levels)
-        minutes = [seconds.get(str(level), 0.0) / 60.0 for level in levels]
-        colours = [SETTLED if settled.get(parameter.name) == lv else BAR for lv in levels]
-        ax.bar(levels, minutes, color=colours, width=0.7, zorder=2)
-        for level, value in zip(levels, minutes, strict=True):
-            ax.text(level, value + top * 0.02, f"{value:.1f}", ha="center", va="bottom", fontsize=7)
+        bins = parameter.bins()
+        keys = [b.key for b in bins]
+        places = list(range(1, len(bins) + 1))
+        minutes = [seconds.get(key, 0.0) / 60.0 for key in keys]
+        here = settled.get(parameter.name)
+        settled_key = None if here is None else parameter.bin_key(here)
+        colours = [SETTLED if key == settled_key else BAR for key in keys]
+        ax.bar(places, minutes, color=colours, width=0.7, zorder=2)
+        for place, value in zip(places, minutes, strict=True):
+            ax.text(place, value + top * 0.02, f"{value:.1f}", ha="center", va="bottom", fontsize=7)
         if parameter.name in stated:
-            level = stated[parameter.name]
+            k = keys.index(parameter.bin_key(stated[parameter.name]))
             ax.plot(
-                [level],
-                [minutes[level - 1] + top * 0.2],
+                [places[k]],
+                [minutes[k] + top * 0.2],
                 marker="X",
                 markersize=11,
                 color=CROSS,
                 zorder=3,
             )
-        ax.set_xticks(levels, [_wrap(lab, 10) for lab in parameter.labels], fontsize=7)
+        ax.set_xticks(places, [_wrap(b.label, 10) for b in bins], fontsize=7)
         ax.set_ylim(0, top * 1.35)
         ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
         ax.tick_params(axis="y", labelsize=8)

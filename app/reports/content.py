@@ -220,10 +220,12 @@ class SessionContent:
                 "settled": settled.get(p.name),
                 "learner_preferred": learned.get(p.name),
             }
+            # Agreeing is landing in the stated value's bin: the same level, or within the
+            # same step-wide range of a continuous parameter.
             row["agrees"] = (
                 None
                 if row["stated"] is None or row["settled"] is None
-                else row["stated"] == row["settled"]
+                else p.bin_key(row["stated"]) == p.bin_key(row["settled"])
             )
             rows.append(row)
         return rows

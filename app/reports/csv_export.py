@@ -17,7 +17,7 @@ from datetime import datetime
 from typing import Any
 
 from app.adaptation.protocols import PROTOCOLS
-from app.adaptation.space import OrdinalParameter, Parameter
+from app.adaptation.space import Parameter
 from app.reports.content import SessionClock, SessionContent, Window
 from app.reports.privacy import shareable, shareable_reason
 
@@ -105,13 +105,13 @@ def _behaviour_columns(
 
     columns = []
     for p in parameters:
-        ordinal = isinstance(p, OrdinalParameter)
+        kind, unit, words = p.recorded_as()
         columns.append(
             Column(
                 f"{prefix}{p.name}_level",
-                "integer" if ordinal else "number",
-                "level Id" if ordinal else (p.unit or ""),
-                f"{p.title}: {what}, as the level Id of the paper's tables (1 = first level); "
+                kind,
+                unit,
+                f"{p.title}: {what}, {words}; "
                 "empty if the session's protocol has no such parameter",
                 level(p.name),
             )
@@ -121,9 +121,7 @@ def _behaviour_columns(
                 f"{prefix}{p.name}_label",
                 "text",
                 "",
-                f"{p.title}: {what}, the level's name (e.g. '{p.describe(1)['label']}')"
-                if ordinal
-                else f"{p.title}: {what}, as words",
+                f"{p.title}: {what}, in words (e.g. '{p.format(p.initial)}')",
                 label(p.name),
             )
         )

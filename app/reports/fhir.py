@@ -18,7 +18,6 @@ import uuid
 from datetime import datetime
 from typing import Any
 
-from app.adaptation.space import OrdinalParameter
 from app.intake.instruments import INSTRUMENTS
 from app.reports.content import SessionContent, Window
 
@@ -241,7 +240,7 @@ def _parameter(
             "system": UCUM,
             "code": ucum,
         }
-    elif isinstance(parameter, OrdinalParameter):
+    elif described["level"] is not None:
         fields["valueCodeableConcept"] = {
             "coding": [
                 {

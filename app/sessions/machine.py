@@ -23,6 +23,7 @@ from app.adaptation.gate import Gate
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.adaptation.space import Behaviour
+from app.sessions.pose import BehaviourScore, Sample
 
 STATUSES = ("created", "running", "paused", "finished", "aborted")
 # Entries that come from outside; every other entry is derived from these by the machine.
@@ -42,6 +43,7 @@ INPUTS = (
     "stopped",
     "aborted",
     "scale_health",
+    "pose_sampled",
 )
 
 
@@ -99,6 +101,10 @@ class SessionMachine:
     exercise_total: int = 0
     behaviour_version: int = 0
     control: str = "learner"  # or "override", "frozen"
+    # Mitsunaga 2008: windows are scored from motion capture, not from exercises.
+    scored_by_pose: bool = False
+    window_pose: dict[str, Any] = field(default_factory=lambda: BehaviourScore().to_json())
+    last_pose: list[float] | None = None  # the last 5 Hz point, [t, hx, hy, hh, rx, ry, rh]
     entries: list[Entry] = field(default_factory=list, repr=False)
 
     # --- building --------------------------------------------------------------------
@@ -131,6 +137,7 @@ class SessionMachine:
             window_seconds=float(window_seconds),
             session_seconds=float(session_minutes) * 60.0,
             engine=engine,
+            scored_by_pose=get_protocol(protocol).reward == "pose",
         )
 
     # --- time ------------------------------------------------------------------------
@@ -205,13 +212,30 @@ class SessionMachine:
     def _close_window(self, start: float, end: float, at: float) -> None:
         before = self.engine.behaviour
         adapting = self.engine.gate.adapting
-        outcome = self.engine.close_window(exercises=self.window_exercises, start=start, end=end)
+        score: dict[str, Any] = {}
+        if self.scored_by_pose:
+            pose = BehaviourScore.from_json(self.window_pose)
+            scored = pose.covers(end - start)
+            outcome = self.engine.close_window(
+                exercises=0, start=start, end=end, score=pose.reward() or 0.0, scored=scored
+            )
+            score = {
+                "movement_mm": pose.movement_mm,
+                "gaze_fraction": pose.gaze_fraction,
+                "pose_points": pose.points,
+            }
+            self.window_pose = BehaviourScore().to_json()
+        else:
+            outcome = self.engine.close_window(
+                exercises=self.window_exercises, start=start, end=end
+            )
         self._emit(
             "window_closed",
             at,
             {
                 **outcome.to_json(),
                 "behaviour": self.engine.space.as_dict(outcome.behaviour),
+                **score,
             },
         )
         if outcome.iteration is not None:
@@ -286,6 +310,33 @@ class SessionMachine:
             input=True,
         )
         return self._take(), True
+
+    @_atomic
+    def pose(self, at: datetime, data: dict[str, Any]) -> list[Entry]:
+        """Motion capture's 5 Hz points (app/sessions/pose.py): each counts for the behaviour
+        running at its time; ``data["points"]`` are [t, hx, hy, hh, rx, ry, rh], in order."""
+        self._require("running", doing="take motion-capture samples")
+        if not self.scored_by_pose:
+            raise SessionStateError(f"protocol {self.protocol} is not scored by motion capture")
+        t = _seconds(at)
+        self._check_time(t)
+        for point in data["points"]:
+            if self.status != "running":
+                break
+            if point[0] < (self.clock or point[0]) - 1e-6:
+                raise SessionStateError("motion-capture points must come in time order")
+            if self._past_end(point[0]):
+                break  # the session ended before it: the end closes the last behaviour
+            self._advance(point[0])
+            before = None if self.last_pose is None else Sample.from_point(self.last_pose)
+            score = BehaviourScore.from_json(self.window_pose)
+            score.add(Sample.from_point(point), before)
+            self.window_pose, self.last_pose = score.to_json(), list(point)
+            self.clock = max(self.clock or point[0], point[0])
+        self._advance(t)
+        self.clock = max(self.clock or t, t)
+        self._emit("pose_sampled", t, data, input=True)
+        return self._take()
 
     @_atomic
     def tick(self, at: datetime, *, source: str) -> list[Entry]:
@@ -450,6 +501,9 @@ class SessionMachine:
             "exercise_total": self.exercise_total,
             "behaviour_version": self.behaviour_version,
             "control": self.control,
+            "scored_by_pose": self.scored_by_pose,
+            "window_pose": self.window_pose,
+            "last_pose": self.last_pose,
             "engine": self.engine.to_json(),
         }
 
@@ -533,6 +587,8 @@ def apply_input(machine: SessionMachine, type: str, at: datetime, data: dict) ->
         return machine.unfreeze(at)
     if type in ("note", "survey", "scale_health"):
         return machine.record(at, type, data)
+    if type == "pose_sampled":
+        return machine.pose(at, data)
     raise AdaptationError(f"{type!r} is not an input entry")
 
 

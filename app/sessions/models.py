@@ -32,6 +32,8 @@ class TherapySession(Base):
     exercise_total: Mapped[int] = mapped_column(default=0)
     scale_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
     robot_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    # Only sessions of a protocol scored by motion capture have one (Mitsunaga 2008).
+    mocap_token_hash: Mapped[str | None] = mapped_column(String(64), unique=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
 

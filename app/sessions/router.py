@@ -56,7 +56,11 @@ def _notify(request: Request, background: BackgroundTasks, session_id: int) -> N
 
 @router.get("/protocols", summary="The protocols a session can run")
 def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
-    return [p.to_json() for p in PROTOCOLS.values()]
+    # Each parameter as a client shows it: kind, unit, bounds, labels, axis, bins, entry.
+    return [
+        {**p.to_json(), "spaces": {k: s.display() for k, s in p.spaces.items()}}
+        for p in PROTOCOLS.values()
+    ]
 
 
 @router.get("/learners", summary="The learners a session can use")
@@ -83,6 +87,7 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
         **views.session_read(db, created.session, now=now),
         "scale_token": created.scale_token,
         "robot_token": created.robot_token,
+        "mocap_token": created.mocap_token,
     }
 
 

@@ -17,14 +17,20 @@ class SessionSettingsIn(BaseModel):
 
     model_config = Strict
 
-    session_minutes: float = Field(15.0, gt=0, le=240, description="session length, minutes")
-    window_seconds: float = Field(
-        30.0, ge=5, le=1800, description="adaptation window: one reward per window, seconds"
+    session_minutes: float | None = Field(
+        None, gt=0, le=240, description="session length, minutes (default: the protocol's)"
     )
-    gate: Literal[GATE_MODES] = Field(  # type: ignore[valid-type]
-        "auto",
+    window_seconds: float | None = Field(
+        None,
+        ge=5,
+        le=1800,
+        description="adaptation window: one reward per window, seconds (default: the "
+        "protocol's; for mitsunaga-proxemics one interaction behaviour)",
+    )
+    gate: Literal[GATE_MODES] | None = Field(  # type: ignore[valid-type]
+        None,
         description="adapt only below a threshold: 'auto' (0.9 of the patient's own best), "
-        "'fixed' (the threshold below) or 'off'",
+        "'fixed' (the threshold below) or 'off' (default: the protocol's)",
     )
     threshold: float | None = Field(
         None, gt=0, le=600, description="exercises per minute at which a fixed gate holds"
@@ -63,7 +69,10 @@ class SessionCreate(BaseModel):
     model_config = Strict
 
     patient_id: int = Field(description="the patient of this visit")
-    protocol: str = Field(description="'tapus-exp1' (therapy style) or 'tapus-exp2' (voice)")
+    protocol: str = Field(
+        description="'tapus-exp1' (therapy style), 'tapus-exp2' (voice) or "
+        "'mitsunaga-proxemics' (distances, gaze, timing and speed from motion capture)"
+    )
     learner: str = Field(
         "thompson", description="'thompson' (Attune's), 'pgrl' (Tapus 2008), 'fixed' or 'random'"
     )
@@ -137,7 +146,9 @@ class OverrideIn(BaseModel):
     model_config = Strict
 
     parameters: dict[str, int | float] = Field(
-        min_length=1, description="{parameter: level Id} to set by hand, e.g. {'style': 2}"
+        min_length=1,
+        description="{parameter: level Id} to set by hand, e.g. {'style': 2}; a continuous "
+        "parameter takes a value in its unit, e.g. {'social_distance': 1.3}",
     )
 
 
@@ -164,9 +175,10 @@ class SurveyIn(BaseModel):
 
     model_config = Strict
 
-    preferred: dict[str, int] = Field(
-        description="the patient's stated preferred level Id per parameter, e.g. "
-        "{'style': 3, 'distance': 1, 'speed': 2}"
+    preferred: dict[str, int | float] = Field(
+        description="the patient's stated preference per parameter: a level Id for a "
+        "parameter with levels, e.g. {'style': 3, 'distance': 1, 'speed': 2}, a value in the "
+        "parameter's unit for a continuous one, e.g. {'personal_distance': 0.65}"
     )
     ratings: dict[str, int] = Field(
         default_factory=dict,
@@ -223,6 +235,12 @@ class WindowRead(BaseModel):
     rate: float = Field(description="exercises per minute")
     reward: float = Field(description="fatigue-compensated exercises the learner was told")
     told: bool = Field(description="whether the learner learnt from it (not if cut short)")
+    movement_mm: float | None = Field(
+        None, description="motion capture: the person's movement in it, mm (Mitsunaga 2008)"
+    )
+    gaze_fraction: float | None = Field(
+        None, description="motion capture: share of it the person looked at the robot"
+    )
     adapting: bool = Field(description="whether the gate let the learner adapt after it")
 
 
@@ -272,6 +290,11 @@ class SessionRead(BaseModel):
 class SessionCreated(SessionRead):
     scale_token: str = Field(description="the scale's device token; shown only now")
     robot_token: str = Field(description="the robot's device token; shown only now")
+    mocap_token: str | None = Field(
+        None,
+        description="the motion-capture device's token, for a protocol scored by it "
+        "(mitsunaga-proxemics); shown only now",
+    )
 
 
 class RobotCommand(BaseModel):
@@ -282,6 +305,11 @@ class RobotCommand(BaseModel):
     personality: str = Field(description="the patient's personality, extrovert or introvert")
     parameters: list[ParameterValue] = Field(description="the behaviour to perform now")
     script: list[str] = Field(description="lines to say in this style or voice")
+    interaction: dict[str, Any] | None = Field(
+        None,
+        description="mitsunaga-proxemics: the interaction behaviour to perform now (key, "
+        "title, distance_class, active_parameters, lines); one per window",
+    )
     trial: bool = Field(description="whether this is a learner's trial")
     adapting: bool = Field(description="whether the gate lets the learner adapt")
 

@@ -35,6 +35,7 @@ class CreatedSession:
     session: TherapySession
     scale_token: str
     robot_token: str
+    mocap_token: str | None = None
 
 
 def _as_entry(event: SessionEvent) -> Entry:
@@ -64,8 +65,15 @@ def create_session(
     learner_class(data.learner)
     if data.learner == "oracle":
         raise Invalid("learner 'oracle' needs a simulated patient's preference; pick another")
-    settings = data.settings
-    options: dict[str, Any] = {}
+    # What the settings leave out, the protocol decides (Mitsunaga's: 10 s behaviours, no gate).
+    settings = data.settings.model_copy(
+        update={
+            "session_minutes": data.settings.session_minutes or protocol.session_minutes,
+            "window_seconds": data.settings.window_seconds or protocol.window_seconds,
+            "gate": data.settings.gate or protocol.gate,
+        }
+    )
+    options: dict[str, Any] = dict(protocol.learner_defaults.get(data.learner, {}))
     for option, learner in LEARNER_OPTIONS.items():
         value = getattr(settings, option)
         if value is None:
@@ -94,6 +102,7 @@ def create_session(
     }
     machine = machine_for(created)
     scale_token, robot_token = new_token(), new_token()
+    mocap_token = new_token() if protocol.reward == "pose" else None
     session = TherapySession(
         patient_id=patient.id,
         clinician_id=patient.clinician_id,  # an admin's session belongs to the patient's clinician
@@ -110,13 +119,14 @@ def create_session(
         exercise_total=0,
         scale_token_hash=token_hash(scale_token),
         robot_token_hash=token_hash(robot_token),
+        mocap_token_hash=None if mocap_token is None else token_hash(mocap_token),
         created_at=now,
         updated_at=now,
     )
     db.add(session)
     db.flush()
     _append(db, session, machine, [Entry("created", now, created, True)], now=now)
-    return CreatedSession(session, scale_token, robot_token)
+    return CreatedSession(session, scale_token, robot_token, mocap_token)
 
 
 def _query(session_id: int, lock: bool):
@@ -144,7 +154,13 @@ def session_for_device(
     session = db.scalar(_query(session_id, lock))
     if session is None:
         raise NotFound(f"session {session_id} not found")
-    expected = session.scale_token_hash if device == "scale" else session.robot_token_hash
+    expected = {
+        "scale": session.scale_token_hash,
+        "robot": session.robot_token_hash,
+        "mocap": session.mocap_token_hash,
+    }[device]
+    if expected is None:
+        raise Forbidden(f"session {session_id} has no {device}: its protocol does not use one")
     if not hmac.compare_digest(expected, token_hash(token)):
         raise Forbidden(f"this is not session {session_id}'s {device} token")
     if session.status in ("finished", "aborted"):
@@ -215,6 +231,10 @@ def _append(
     session.updated_at = now
     db.flush()
     return events
+
+
+# Device modules of their own (app/sessions/mocap.py) append through the same path.
+append_entries = _append
 
 
 def _time(

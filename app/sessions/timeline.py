@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from app.adaptation.space import OrdinalParameter, Space
+from app.adaptation.space import Space
 
 MARKS = (
     "clinician_override",
@@ -62,19 +62,24 @@ def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
                 "reason": change["reason"],
             }
         )
+    for s in segments:
+        s["labels"] = space.labels(s["behaviour"])
+    # Seconds per histogram bin: a level of an ordinal parameter, a step-wide range of a
+    # continuous one; every bin is present, so an empty bar shows as 0.
     seconds: dict[str, dict[str, float]] = {}
     for p in space.parameters:
-        levels = p.levels if isinstance(p, OrdinalParameter) else []
-        seconds[p.name] = {str(level): 0.0 for level in levels}
+        seconds[p.name] = {b.key: 0.0 for b in p.bins()}
         for s in segments:
-            key = str(s["behaviour"][p.name])
-            seconds[p.name][key] = seconds[p.name].get(key, 0.0) + (s["end"] - s["start"])
+            key = p.bin_key(s["behaviour"][p.name])
+            seconds[p.name][key] += s["end"] - s["start"]
     windows = [
         {
             k: e.data[k]
             for k in ("index", "start", "end", "behaviour", "trial", "exercises", "rate", "reward")
         }
         | {"told": e.data["told"], "adapting": e.data["adapting"]}
+        # Scored from motion capture (Mitsunaga 2008): the body signals behind the reward.
+        | {k: e.data[k] for k in ("movement_mm", "gaze_fraction", "pose_points") if k in e.data}
         for e in events
         if e.type == "window_closed"
     ]
@@ -88,16 +93,7 @@ def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
             )
     return {
         "elapsed": elapsed,
-        "parameters": [
-            {
-                "name": p.name,
-                "title": p.title,
-                "labels": list(p.labels) if isinstance(p, OrdinalParameter) else [],
-                "values": list(p.values or []) if isinstance(p, OrdinalParameter) else [],
-                "unit": p.unit,
-            }
-            for p in space.parameters
-        ],
+        "parameters": space.display(),
         "segments": segments,
         "windows": windows,
         "seconds_at_level": seconds,

@@ -27,6 +27,9 @@ def robot_command(session: TherapySession) -> dict[str, Any]:
     machine = machine_of(session)
     protocol = get_protocol(session.protocol)
     behaviour = machine.current_behaviour()
+    interaction = (
+        None if protocol.schedule is None else protocol.schedule(session.seed, machine.window_index)
+    )
     return {
         "session_id": session.id,
         "status": session.status,
@@ -34,7 +37,10 @@ def robot_command(session: TherapySession) -> dict[str, Any]:
         "protocol": session.protocol,
         "personality": session.personality,
         "parameters": machine.engine.space.describe(behaviour),
-        "script": list(protocol.script_lines(session.personality, behaviour)),
+        "script": list(protocol.script_lines(session.personality, behaviour))
+        if interaction is None
+        else interaction["lines"],
+        "interaction": interaction,
         "trial": machine.current_trial(),
         "adapting": machine.engine.gate.adapting,
     }

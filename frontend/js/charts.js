@@ -1,5 +1,7 @@
 // The dashboard's charts, drawn with plotly.js (served by the app at /vendor/plotly.min.js).
 
+import { binIndex, valueText } from "./parameters.js";
+
 // Okabe-Ito colours: told apart by people with colour-vision deficiencies.
 export const PALETTE = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#56B4E9", "#CC79A7", "#F0E442"];
 const TRIAL_FILL = "rgba(230, 159, 0, 0.16)";
@@ -146,12 +148,12 @@ export function policyChart(el, timeline, session) {
   params.forEach((p, i) => {
     const axis = i + 2;
     const lo = top + (n - 1 - i) * (rowShare + gap);
-    const levels = p.labels.length;
+    const ticks = p.axis.ticks;
     layout[`yaxis${axis}`] = {
       domain: [lo, lo + rowShare],
-      range: [0.5, levels + 0.5],
-      tickvals: p.labels.map((_, k) => k + 1),
-      ticktext: p.labels.map((label) => (label.length > 20 ? `${label.slice(0, 19)}…` : label)),
+      range: p.axis.range,
+      tickvals: ticks.map((t) => t.value),
+      ticktext: ticks.map((t) => (t.label.length > 20 ? `${t.label.slice(0, 19)}…` : t.label)),
       gridcolor: GRID,
       zeroline: false,
       fixedrange: true,
@@ -168,30 +170,33 @@ export function policyChart(el, timeline, session) {
       showarrow: false,
       font: { size: 12 },
     });
+    // Levels are held for a while: steps. A continuous value moves by fractions of a step from
+    // behaviour to behaviour: a trace through each behaviour's middle (Mitsunaga 2008 Fig. 6-7).
+    const steps = p.trace === "steps";
     const x = [];
     const y = [];
     const text = [];
     for (const s of timeline.segments) {
-      const level = s.behaviour[p.name];
-      x.push(minutes(s.start));
-      y.push(level);
-      text.push(`${p.labels[level - 1] ?? level} (${s.reason})`);
+      x.push(minutes(steps ? s.start : (s.start + s.end) / 2));
+      y.push(s.behaviour[p.name]);
+      text.push(`${s.labels[p.name]} (${s.reason})`);
     }
     const last = timeline.segments[timeline.segments.length - 1];
-    if (last) {
+    if (last && steps) {
       x.push(minutes(last.end));
       y.push(last.behaviour[p.name]);
-      text.push(`${p.labels[last.behaviour[p.name] - 1] ?? ""} (now)`);
+      text.push(`${valueText(p, last.behaviour[p.name])} (now)`);
     }
     data.push({
       type: "scatter",
-      mode: "lines",
+      mode: steps ? "lines" : "lines+markers",
       name: p.title,
       showlegend: false,
       x,
       y,
       customdata: text,
-      line: { shape: "hv", width: 3, color: PALETTE[(i + 2) % PALETTE.length] },
+      marker: { size: 4 },
+      line: { shape: steps ? "hv" : "linear", width: steps ? 3 : 2, color: PALETTE[(i + 2) % PALETTE.length] },
       hovertemplate: "%{customdata}<extra>" + p.title + "</extra>",
       xaxis: "x",
       yaxis: `y${axis}`,
@@ -269,10 +274,10 @@ export function policyChart(el, timeline, session) {
   return draw(el, data, layout, summary);
 }
 
-/** Per cent of the time at each level, from {level: seconds}. */
-export function shares(seconds, levels) {
+/** Per cent of the time in each of the parameter's histogram bins, from {bin key: seconds}. */
+export function shares(seconds, parameter) {
   const total = Object.values(seconds).reduce((a, b) => a + b, 0);
-  return Array.from({ length: levels }, (_, k) => (total > 0 ? (100 * (seconds[String(k + 1)] || 0)) / total : 0));
+  return parameter.bins.map((b) => (total > 0 ? (100 * (seconds[b.key] || 0)) / total : 0));
 }
 
 /**
@@ -280,34 +285,36 @@ export function shares(seconds, levels) {
  * preference, a cross on the preferred level's bar.
  */
 export function levelHistogram(el, parameter, seconds, preferred) {
-  const pct = shares(seconds, parameter.labels.length);
-  const levels = parameter.labels.map((_, k) => k + 1);
+  const pct = shares(seconds, parameter);
+  const labels = parameter.bins.map((b) => b.label);
+  const places = labels.map((_, k) => k + 1);
+  const stated = preferred === null || preferred === undefined ? null : binIndex(parameter, preferred);
   const percent = (v) => `${Math.round(v)}%`;
   const data = [
     {
       type: "bar",
       name: "time at level",
-      x: levels,
+      x: places,
       y: pct,
-      customdata: parameter.labels,
+      customdata: labels,
       // The preferred level's share is written above its cross instead, so they do not overlap.
-      text: pct.map((v, k) => (k + 1 === preferred ? "" : percent(v))),
+      text: pct.map((v, k) => (k === stated ? "" : percent(v))),
       textposition: "outside",
       cliponaxis: false,
-      marker: { color: parameter.labels.map((_, k) => PALETTE[k % PALETTE.length]) },
+      marker: { color: labels.map((_, k) => PALETTE[k % PALETTE.length]) },
       hovertemplate: "%{customdata}: %{y:.0f}% of the time<extra></extra>",
     },
   ];
-  if (preferred) {
+  if (stated !== null) {
     data.push({
       type: "scatter",
       mode: "markers+text",
       name: "Stated preference",
-      x: [preferred],
-      y: [pct[preferred - 1]],
-      text: [percent(pct[preferred - 1])],
+      x: [stated + 1],
+      y: [pct[stated]],
+      text: [percent(pct[stated])],
       textposition: "top center",
-      customdata: [parameter.labels[preferred - 1]],
+      customdata: [valueText(parameter, preferred)],
       marker: CROSS,
       cliponaxis: false,
       hovertemplate: "stated preference: %{customdata}<extra></extra>",
@@ -322,14 +329,14 @@ export function levelHistogram(el, parameter, seconds, preferred) {
     xaxis: {
       fixedrange: true,
       automargin: true, // long labels on a narrow chart turn on their own rather than overlap
-      tickvals: levels,
-      ticktext: parameter.labels.map((label) => wrap(label, 12)),
-      range: [0.5, levels.length + 0.5],
+      tickvals: places,
+      ticktext: labels.map((label) => wrap(label, 12)),
+      range: [0.5, places.length + 0.5],
     },
     bargap: 0.35,
   };
-  const words = parameter.labels.map((label, k) => `${label} ${Math.round(pct[k])}%`).join(", ");
-  const pref = preferred ? `; stated preference ${parameter.labels[preferred - 1]}` : "";
+  const words = labels.map((label, k) => `${label} ${Math.round(pct[k])}%`).join(", ");
+  const pref = stated !== null ? `; stated preference ${valueText(parameter, preferred)}` : "";
   return draw(el, data, layout, `${parameter.title}, time per level: ${words}${pref}.`);
 }
 
@@ -338,11 +345,13 @@ export function levelHistogram(el, parameter, seconds, preferred) {
  * stated preference marked by a cross on its bar (Tapus 2008 Fig. 6-9 from our own data).
  */
 export function studyChart(el, parameter, rows) {
-  const levels = parameter.labels.length;
+  const labels = parameter.bins.map((b) => b.label);
+  const levels = labels.length;
   const width = 0.8 / levels;
-  const offset = (level) => (level - (levels + 1) / 2) * width;
+  const offset = (place) => (place - (levels + 1) / 2) * width;
+  const place = (value) => binIndex(parameter, value) + 1;
   const x = rows.map((_, i) => i);
-  const data = parameter.labels.map((label, k) => ({
+  const data = labels.map((label, k) => ({
     type: "bar",
     name: label,
     x: x.map((i) => i + offset(k + 1)),
@@ -357,11 +366,11 @@ export function studyChart(el, parameter, rows) {
     type: "scatter",
     mode: "markers",
     name: "Stated preference",
-    x: stated.map(([r, i]) => i + offset(r.preferred)),
-    y: stated.map(([r]) => r.pct[r.preferred - 1]),
+    x: stated.map(([r, i]) => i + offset(place(r.preferred))),
+    y: stated.map(([r]) => r.pct[place(r.preferred) - 1]),
     marker: CROSS,
     cliponaxis: false,
-    customdata: stated.map(([r]) => `${r.code} prefers ${parameter.labels[r.preferred - 1]}`),
+    customdata: stated.map(([r]) => `${r.code} prefers ${valueText(parameter, r.preferred)}`),
     hovertemplate: "%{customdata}<extra></extra>",
   });
   const layout = {
@@ -378,7 +387,7 @@ export function studyChart(el, parameter, rows) {
     yaxis: { range: [0, 105], title: { text: "% of session time" }, gridcolor: GRID, fixedrange: true },
   };
   const words = rows
-    .map((r) => `${r.code}: most time at ${parameter.labels[r.pct.indexOf(Math.max(...r.pct))]}${r.preferred ? `, prefers ${parameter.labels[r.preferred - 1]}` : ""}`)
+    .map((r) => `${r.code}: most time at ${labels[r.pct.indexOf(Math.max(...r.pct))]}${r.preferred ? `, prefers ${valueText(parameter, r.preferred)}` : ""}`)
     .join("; ");
   return draw(el, data, layout, `${parameter.title}, time per level per participant. ${words}.`);
 }
@@ -428,9 +437,9 @@ export function historyChart(el, sessions, space) {
     const ended = ran.map((s) => s.behaviour.find((p) => p.name === param.name) || {});
     layout[`yaxis${axis}`] = {
       domain: [lo, lo + rowShare],
-      range: [0.5, param.labels.length + 0.5],
-      tickvals: param.labels.map((_, k) => k + 1),
-      ticktext: param.labels,
+      range: param.axis.range,
+      tickvals: param.axis.ticks.map((t) => t.value),
+      ticktext: param.axis.ticks.map((t) => t.label),
       fixedrange: true,
       gridcolor: GRID,
       anchor: "x",
@@ -451,7 +460,7 @@ export function historyChart(el, sessions, space) {
       type: "scatter",
       mode: "lines+markers",
       x: categories,
-      y: ended.map((p) => p.level ?? null),
+      y: ended.map((p) => p.level ?? p.value ?? null),
       customdata: ended.map((p) => p.label ?? ""),
       marker: { size: 11, color: PALETTE[(i + 2) % PALETTE.length] },
       line: { color: PALETTE[(i + 2) % PALETTE.length], dash: "dot" },

@@ -1,7 +1,9 @@
-// The post-session survey (Tapus 2008 Sec. IV-B): stated preferred levels and Likert ratings.
+// The post-session survey (Tapus 2008 Sec. IV-B): stated preferred levels (or values, for a
+// continuous parameter) and Likert ratings.
 
 import { api, clearErrors, formError, showError } from "./api.js";
 import { h, uid } from "./dom.js";
+import { valueInput, valueText } from "./parameters.js";
 import { SURVEY_RATINGS } from "./store.js";
 
 const LIKERT = ["strongly disagree", "disagree", "somewhat disagree", "neither", "somewhat agree", "agree", "strongly agree"];
@@ -11,14 +13,28 @@ export function surveyForm(session, parameters, onSaved) {
   const previous = session.survey || { preferred: {}, ratings: {} };
   const preferred = parameters.map((p) => {
     const name = uid(`pref-${p.name}`);
-    return h(
+    if (p.entry.input !== "choice") {
+      // A continuous parameter: the patient's preferred value, in the parameter's unit.
+      const input = valueInput(p, { name, current: previous.preferred[p.name] ?? null, required: true, dataset: { apiField: `preferred.${p.name}` } });
+      const id = uid("pref");
+      input.id = id;
+      const box = h(
+        "fieldset",
+        { class: "radios preferred", dataset: { parameter: p.name } },
+        h("legend", {}, `Preferred ${p.title.toLowerCase()}`),
+        h("div", { class: "choices" }, h("label", { for: id, class: "visually-hidden" }, `Preferred ${p.title.toLowerCase()}`), input, h("span", { class: "hint" }, ` ${p.entry.hint}`)),
+      );
+      box.readValue = input.readValue;
+      return box;
+    }
+    const box = h(
       "fieldset",
       { class: "radios preferred", dataset: { parameter: p.name } },
       h("legend", {}, `Preferred ${p.title.toLowerCase()}`),
       h(
         "div",
         { class: "choices" },
-        p.labels.map((label, k) => {
+        p.entry.choices.map((choice) => {
           const id = uid("pref");
           return h(
             "span",
@@ -27,16 +43,21 @@ export function surveyForm(session, parameters, onSaved) {
               type: "radio",
               name,
               id,
-              value: k + 1,
+              value: choice.value,
               required: true,
-              checked: previous.preferred[p.name] === k + 1,
+              checked: previous.preferred[p.name] === choice.value,
               dataset: { apiField: `preferred.${p.name}` },
             }),
-            h("label", { for: id }, label),
+            h("label", { for: id }, choice.label),
           );
         }),
       ),
     );
+    box.readValue = () => {
+      const checked = box.querySelector("input:checked");
+      return checked ? Number(checked.value) : NaN;
+    };
+    return box;
   });
   const ratings = SURVEY_RATINGS.map((item) => {
     const name = uid(`rate-${item}`);
@@ -80,15 +101,15 @@ export function surveyForm(session, parameters, onSaved) {
     const body = { preferred: {}, ratings: {} };
     const missing = [];
     parameters.forEach((p, i) => {
-      const checked = preferred[i].querySelector("input:checked");
-      if (checked) body.preferred[p.name] = Number(checked.value);
+      const value = preferred[i].readValue();
+      if (Number.isFinite(value)) body.preferred[p.name] = value;
       else missing.push(p.title.toLowerCase());
     });
     if (missing.length) {
       const box = form.querySelector(".form-error");
       box.textContent = `Choose the preferred ${missing.join(", ")}.`;
       box.hidden = false;
-      preferred[parameters.findIndex((p) => !body.preferred[p.name])].querySelector("input").focus();
+      preferred[parameters.findIndex((p) => !(p.name in body.preferred))].querySelector("input").focus();
       return;
     }
     SURVEY_RATINGS.forEach((item, i) => {
@@ -110,7 +131,7 @@ export function surveyForm(session, parameters, onSaved) {
 
 /** The recorded survey in words. */
 export function surveySummary(survey, parameters) {
-  const label = (p) => p.labels[(survey.preferred[p.name] || 0) - 1] || "—";
+  const label = (p) => valueText(p, survey.preferred[p.name]);
   const rated = Object.entries(survey.ratings || {});
   return h(
     "div",

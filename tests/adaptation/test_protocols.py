@@ -4,7 +4,7 @@ import pytest
 
 from app.adaptation.errors import AdaptationError, UnknownNameError
 from app.adaptation.protocol import Protocol
-from app.adaptation.protocols import PROTOCOLS, get_protocol
+from app.adaptation.protocols import get_protocol
 from app.adaptation.space import OrdinalParameter, Space
 
 
@@ -32,9 +32,9 @@ def test_experiment_1_tables_ii_and_iii():
     assert levels("tapus-exp1", "introvert", "speed")[1] == (0.1, 0.15, 0.2)
 
 
-@pytest.mark.parametrize("name", sorted(PROTOCOLS))
+@pytest.mark.parametrize("name", ["tapus-exp1", "tapus-exp2"])
 @pytest.mark.parametrize("personality", ["extrovert", "introvert"])
-def test_every_protocol_starts_at_id_1_with_one_level_steps(name, personality):
+def test_every_tapus_protocol_starts_at_id_1_with_one_level_steps(name, personality):
     space = get_protocol(name).space(personality)
     assert space.initial() == (1,) * len(space)
     assert all(p.step == 1 for p in space.parameters)

@@ -4,9 +4,11 @@ import pytest
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.space import (
+    MAX_BINS,
     ContinuousParameter,
     OrdinalParameter,
     Space,
+    display,
     parameter_from_json,
     round_half_up,
 )
@@ -105,3 +107,45 @@ def test_json_round_trip_and_bad_kind():
         parameter_from_json({"kind": "fuzzy", "name": "x"})
     with pytest.raises(AdaptationError, match="parameter 'x'"):
         parameter_from_json({"kind": "ordinal", "name": "x", "colour": "red"})
+
+
+# --- how a parameter shows itself ---------------------------------------------------------
+
+
+def test_a_continuous_parameter_formats_bins_and_enters_in_its_unit():
+    p = ContinuousParameter("personal_distance", "Personal", 0.35, 1.55, 0.15, 0.8, "m")
+    assert p.format(0.8) == "0.80 m" and p.format(1.2345) == "1.23 m"
+    bins = p.bins()
+    assert [b.key for b in bins] == ["0.35", "0.50", "0.65", "0.80", "0.95", "1.10", "1.25", "1.40"]
+    assert bins[0].label == "0.35\u20130.50 m" and bins[-1].high == 1.55
+    # A value on an edge belongs to the bin above it; the upper bound to the last bin.
+    assert p.bin_key(0.35) == "0.35" and p.bin_key(0.4999) == "0.35" and p.bin_key(0.5) == "0.50"
+    assert p.bin_key(1.55) == "1.40"
+    entry = p.entry()
+    assert (entry["input"], entry["min"], entry["max"], entry["step"]) == (
+        "number",
+        0.35,
+        1.55,
+        0.01,
+    )
+    ticks = p.axis()["ticks"]
+    assert ticks[0]["label"] == "0.35 m" and all(0.35 <= t["value"] <= 1.55 for t in ticks)
+    assert p.recorded_as()[:2] == ("number", "m")
+
+
+def test_a_wide_continuous_range_has_at_most_max_bins_bins():
+    p = ContinuousParameter("x", "X", 0.0, 100.0, 0.5, 1.0)
+    bins = p.bins()
+    assert len(bins) <= MAX_BINS and bins[0].low == 0.0 and bins[-1].high == 100.0
+    assert sum(b.high - b.low for b in bins) == pytest.approx(100.0)
+
+
+def test_an_ordinal_parameter_shows_itself_by_the_same_methods():
+    p = OrdinalParameter("speed", "Speed", ("slow", "fast"), values=(0.1, 0.2), unit="m/s")
+    assert p.format(2) == "fast"
+    assert [(b.key, b.label) for b in p.bins()] == [("1", "slow"), ("2", "fast")]
+    assert p.bin_key(2) == "2"
+    assert [c["label"] for c in p.entry()["choices"]] == ["slow", "fast"]
+    shown = display(p)
+    assert shown["trace"] == "steps" and shown["labels"] == ["slow", "fast"]
+    assert [t["value"] for t in shown["axis"]["ticks"]] == [1, 2]

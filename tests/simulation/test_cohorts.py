@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.adaptation.errors import UnknownNameError
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS
 from app.adaptation.rng import generator
 from app.simulation.cohorts import (
     BUILTIN,
@@ -100,7 +100,7 @@ def test_builtin_cohort_samples_patients_within_its_declared_ranges(name):
 
 
 @pytest.mark.parametrize("name", BUILTIN)
-@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+@pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_builtin_cohort_preferences_are_levels_of_both_protocols(name, protocol):
     cohort = builtin_cohort(name)
     rng = generator(7)
@@ -450,5 +450,5 @@ def test_a_protocol_parameter_the_cohort_does_not_give_is_named():
 
 @pytest.mark.parametrize("name", BUILTIN)
 def test_builtin_cohorts_fit_every_protocol(name):
-    for protocol in PROTOCOLS.values():
-        builtin_cohort(name).check_protocol(protocol)
+    for protocol in EXERCISE_PROTOCOLS:
+        builtin_cohort(name).check_protocol(PROTOCOLS[protocol])

@@ -9,7 +9,7 @@ import pytest
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import LEARNERS
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS
 from app.adaptation.rng import generator
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
@@ -33,7 +33,7 @@ def session(protocol, patient, learner, *, minutes=5.0, window=30.0, seed=1, **s
     )
 
 
-@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+@pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_oracle_runs_the_preferred_behaviour_in_every_window(protocol):
     group = patients("mixed", 8, seed=3)
     assert {p.personality for p in group} == {"extrovert", "introvert"}
@@ -48,7 +48,7 @@ def test_oracle_runs_the_preferred_behaviour_in_every_window(protocol):
 
 
 @pytest.mark.parametrize("learner", sorted(LEARNERS))
-@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+@pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_seconds_at_level_add_up_to_the_session_for_every_parameter(learner, protocol):
     for patient in patients("tapus2008", 3, seed=5):
         s = session(protocol, patient, learner, minutes=4.0)
@@ -116,7 +116,7 @@ def test_different_noise_gives_different_counts():
     assert [w.exercises for w in first.windows] != [w.exercises for w in second.windows]
 
 
-@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+@pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_fixed_learner_never_changes_behaviour(protocol):
     for patient in patients("mixed", 6, seed=8):
         s = session(protocol, patient, "fixed", gate_mode="off")

@@ -4,6 +4,7 @@
 import { api, formError, showIn } from "../api.js";
 import { clock, field, fill, h, keepFocus, statusBadge, timeOfDay, when } from "../dom.js";
 import { activeSecondsAt, levelHistogram, loadPlotly, policyChart, purge } from "../charts.js";
+import { valueInput, valueText } from "../parameters.js";
 import { follow } from "../stream.js";
 import { surveyForm, surveySummary } from "../survey.js";
 import { patientsById, protocols as loadProtocols } from "../store.js";
@@ -185,12 +186,15 @@ export async function render(view, { id }) {
   let confirmingStop = false;
   let drawnControls = "";
   const overrideParam = h("select", { name: "override-parameter", dataset: { focusKey: "override-parameter" } });
-  const overrideLevel = h("select", { name: "override-level", dataset: { focusKey: "override-level" } });
+  let overrideLevel = null;
+  const overrideSlotLevel = h("div", { class: "override-level" });
   for (const p of parameters) overrideParam.append(h("option", { value: p.name }, p.title));
   function syncLevels() {
+    // A level list for a parameter with levels, a number within bounds for a continuous one.
     const p = parameters.find((x) => x.name === overrideParam.value);
-    const current = (state.session.behaviour.find((b) => b.name === p.name) || {}).level;
-    fill(overrideLevel, p.labels.map((label, k) => h("option", { value: k + 1, selected: k + 1 === current }, label)));
+    const now = state.session.behaviour.find((b) => b.name === p.name) || {};
+    overrideLevel = valueInput(p, { name: "override-level", current: now.level ?? now.value ?? null, required: true, dataset: { focusKey: "override-level" } });
+    fill(overrideSlotLevel, field(p.entry.label, overrideLevel, { hint: p.entry.hint }));
   }
   overrideParam.addEventListener("change", syncLevels);
   syncLevels();
@@ -202,12 +206,12 @@ export async function render(view, { id }) {
       "aria-label": "Set a parameter by hand",
       onsubmit: async (e) => {
         e.preventDefault();
-        const body = { parameters: { [overrideParam.value]: Number(overrideLevel.value) } };
+        const body = { parameters: { [overrideParam.value]: overrideLevel.readValue() } };
         await act("POST", "/override", body, e.submitter, overrideError);
       },
     },
     field("Set by hand", overrideParam),
-    field("Level", overrideLevel),
+    overrideSlotLevel,
     h("button", { type: "submit", dataset: { focusKey: "override" } }, "Set"),
   );
   const noteForm = h(
@@ -381,9 +385,9 @@ export async function render(view, { id }) {
     );
   }
 
-  function labelOf(name, level) {
+  function labelOf(name, value) {
     const p = parameters.find((x) => x.name === name);
-    return p ? p.labels[level - 1] || level : level;
+    return p ? valueText(p, value) : value;
   }
 
   let surveyOpen = false;

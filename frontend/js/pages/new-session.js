@@ -2,6 +2,7 @@
 
 import { api, clearErrors, formError, showError } from "../api.js";
 import { copyText, field, fill, h, uid } from "../dom.js";
+import { valueInput, valueText } from "../parameters.js";
 import { behaviourText, learners as loadLearners, protocols as loadProtocols, spaceOf } from "../store.js";
 
 function radios(name, options, checked, legend, hint) {
@@ -210,7 +211,7 @@ export async function render(view, _params, query) {
   async function syncStart() {
     const p = patientOf();
     space = await spaceOf(protocolOf().name, p.personality);
-    const fromLevels = from && from.protocol === protocolOf().name ? Object.fromEntries(from.behaviour.map((b) => [b.name, b.level])) : null;
+    const fromLevels = from && from.protocol === protocolOf().name ? Object.fromEntries(from.behaviour.map((b) => [b.name, b.level ?? b.value])) : null;
     fill(
       startSlot,
       h("legend", {}, "Starting behaviour"),
@@ -221,12 +222,7 @@ export async function render(view, _params, query) {
         "div",
         { class: "row" },
         space.map((param) => {
-          const select = h(
-            "select",
-            { name: `start-${param.name}`, dataset: { parameter: param.name } },
-            h("option", { value: "" }, `Initial: ${param.labels[param.initial - 1]}`),
-            param.labels.map((label, k) => h("option", { value: k + 1 }, label)),
-          );
+          const select = valueInput(param, { name: `start-${param.name}`, blank: `Initial: ${valueText(param, param.initial)}`, dataset: { parameter: param.name } });
           if (fromLevels && fromLevels[param.name]) select.value = String(fromLevels[param.name]);
           return field(param.title, select, { apiField: `settings.start.${param.name}` });
         }),
@@ -265,7 +261,7 @@ export async function render(view, _params, query) {
     if (learner.value === "thompson" && gentle.checked) settings.gentle = true;
     if (seed.value !== "") settings.seed = Number(seed.value);
     // A start names every parameter: the ones left at "initial" take the protocol's initial level.
-    const chosen = [...startSlot.querySelectorAll("select")].filter((select) => select.value);
+    const chosen = [...startSlot.querySelectorAll("[data-parameter]")].filter((select) => select.value);
     if (chosen.length) {
       settings.start = Object.fromEntries(space.map((param) => [param.name, param.initial]));
       for (const select of chosen) settings.start[select.dataset.parameter] = Number(select.value);

@@ -4,6 +4,7 @@
 import { api } from "../api.js";
 import { loadPlotly, purge, shares, studyChart } from "../charts.js";
 import { field, fill, h, uid } from "../dom.js";
+import { binIndex, valueText } from "../parameters.js";
 import { protocols as loadProtocols, protocolShort } from "../store.js";
 
 export async function render(view, _params, query) {
@@ -116,14 +117,15 @@ export async function render(view, _params, query) {
         return {
           code: m.patient.code,
           session: m.session.id,
-          pct: shares(tl.seconds_at_level[param.name], param.labels.length),
+          pct: shares(tl.seconds_at_level[param.name], param),
           preferred: survey && survey.preferred ? survey.preferred[param.name] : null,
         };
       });
       const el = h("div", { class: "chart", id: `study-${personality}` });
       charts.push([el, param, rows]);
-      const matches = rows.filter((r) => r.preferred && r.pct.indexOf(Math.max(...r.pct)) === r.preferred - 1).length;
-      const stated = rows.filter((r) => r.preferred).length;
+      const said = (r) => r.preferred !== null && r.preferred !== undefined;
+      const matches = rows.filter((r) => said(r) && r.pct.indexOf(Math.max(...r.pct)) === binIndex(param, r.preferred)).length;
+      const stated = rows.filter(said).length;
       blocks.push(
         h(
           "section",
@@ -143,7 +145,7 @@ export async function render(view, _params, query) {
               "table",
               {},
               h("caption", { class: "visually-hidden" }, `${param.title} per participant`),
-              h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Participant"), param.labels.map((l) => h("th", { scope: "col", class: "num" }, l)), h("th", { scope: "col" }, "Prefers"))),
+              h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Participant"), param.bins.map((b) => h("th", { scope: "col", class: "num" }, b.label)), h("th", { scope: "col" }, "Prefers"))),
               h(
                 "tbody",
                 {},
@@ -153,7 +155,7 @@ export async function render(view, _params, query) {
                     {},
                     h("th", { scope: "row" }, r.code, " ", h("a", { href: `#/sessions/${r.session}`, class: "small-link" }, `session ${r.session}`)),
                     r.pct.map((v) => h("td", { class: "num" }, `${Math.round(v)}%`)),
-                    h("td", {}, r.preferred ? param.labels[r.preferred - 1] : "—"),
+                    h("td", {}, valueText(param, r.preferred)),
                   ),
                 ),
               ),

@@ -1,0 +1,181 @@
+"""Motion capture's pose samples for a session: checked, downsampled, logged exactly once."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from datetime import UTC, datetime
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, BackgroundTasks, Request
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.api.deps import DbSession, SettingsDep
+from app.db import utcnow
+from app.errors import Conflict
+from app.sessions import service
+from app.sessions.machine import SessionStateError
+from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.pose import Pose, Sample, check, downsample
+from app.sessions.router import DeviceToken, SessionId
+from app.settings import Settings
+
+Strict = ConfigDict(extra="forbid")
+
+
+class PoseIn(BaseModel):
+    model_config = Strict
+
+    x: float = Field(description="forehead position on the horizontal plane, mm")
+    y: float = Field(description="forehead position on the horizontal plane, mm")
+    heading: float = Field(description="where the face points: radians counter-clockwise from x")
+
+
+class PoseSampleIn(BaseModel):
+    model_config = Strict
+
+    t: AwareDatetime = Field(description="when the frame was captured (ISO 8601)")
+    human: PoseIn = Field(description="the person's forehead")
+    robot: PoseIn = Field(description="the robot's forehead")
+
+
+class PoseBatchIn(BaseModel):
+    model_config = Strict
+
+    batch_id: Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9._:-]+$")] = (
+        Field(description="idempotency key: the same batch sent again is not counted twice")
+    )
+    samples: list[PoseSampleIn] = Field(
+        min_length=1, max_length=3600, description="1-3600 frames (up to a minute at 60 Hz)"
+    )
+
+
+class SampleProblem(BaseModel):
+    index: int = Field(description="the sample's position in the batch, from 0")
+    reason: str = Field(description="what is wrong with it, in words")
+
+
+class PoseResults(BaseModel):
+    batch_id: str = Field(description="the batch's idempotency key")
+    status: Literal["accepted", "duplicate", "rejected"] = Field(
+        description="'accepted': used now; 'duplicate': used before, nothing added; "
+        "'rejected': none used, see reason (e.g. the session is paused)"
+    )
+    reason: str | None = Field(None, description="why the batch was rejected")
+    received: int = Field(description="samples in the batch")
+    accepted: int = Field(description="samples that passed the checks")
+    points: int = Field(description="5 Hz points kept after downsampling")
+    rejected: list[SampleProblem] = Field(description="samples not used, with the reason")
+    flagged: list[SampleProblem] = Field(description="samples used, with a warning (gaps)")
+
+
+def _sample(s: PoseSampleIn) -> Sample:
+    h, r = s.human, s.robot
+    return Sample(s.t.timestamp(), Pose(h.x, h.y, h.heading), Pose(r.x, r.y, r.heading))
+
+
+def _digest(batch: PoseBatchIn) -> str:
+    body = batch.model_dump(mode="json", exclude={"batch_id"})
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _too_late_or_early(
+    session: TherapySession, s: Sample, machine: Any, now: datetime, settings: Settings
+) -> str | None:
+    """Why a sample cannot count for this session, judged by the session's own times."""
+    if machine.started is not None and s.t < machine.started:
+        return "it was captured before the session started"
+    if machine.clock is not None and s.t < machine.clock - 1e-6:
+        return "late: the session's clock has passed it (its behaviour is closed)"
+    if session.clock == "live" and s.t - now.timestamp() > settings.live_clock_tolerance_seconds:
+        return "ahead of the server's clock: check the capture computer's clock"
+    return None
+
+
+def post_pose_samples(
+    db: Session, *, session: TherapySession, batch: PoseBatchIn, now: datetime, settings: Settings
+) -> dict[str, Any]:
+    """Check a batch, downsample it to 5 Hz and feed the points to the session, once."""
+    key = f"pose:{batch.batch_id}"
+    digest = _digest(batch)
+    stored = db.scalar(
+        select(SessionEvent).where(
+            SessionEvent.session_id == session.id, SessionEvent.idempotency_key == key
+        )
+    )
+    if stored is not None:
+        if stored.body_hash != digest:
+            raise Conflict(
+                f"batch {batch.batch_id!r} was already received with other samples; "
+                "a batch_id identifies one batch"
+            )
+        return {**stored.data["result"], "status": "duplicate"}
+    machine = service.machine_of(session)
+    previous = None if machine.last_pose is None else Sample.from_point(machine.last_pose)
+    samples = [_sample(s) for s in batch.samples]
+    timely, rejected = [], []
+    for index, s in enumerate(samples):
+        reason = _too_late_or_early(session, s, machine, now, settings)
+        if reason is None:
+            timely.append((index, s))
+        else:
+            rejected.append({"index": index, "reason": reason})
+    checked = check([s for _, s in timely], previous)
+    # The checks number samples within the timely ones: back to the batch's own positions.
+    position = [index for index, _ in timely]
+    rejected += [{**r, "index": position[r["index"]]} for r in checked.rejected]
+    flagged = [{**f, "index": position[f["index"]]} for f in checked.flagged]
+    points = downsample(checked.accepted, previous)
+    result: dict[str, Any] = {
+        "batch_id": batch.batch_id,
+        "status": "accepted",
+        "reason": None,
+        "received": len(samples),
+        "accepted": len(checked.accepted),
+        "points": len(points),
+        "rejected": sorted(rejected, key=lambda r: r["index"]),
+        "flagged": flagged,
+    }
+    if not points:
+        return result  # nothing new for the session (e.g. a batch inside one 200 ms step)
+    at = datetime.fromtimestamp(points[-1].t, UTC)
+    data = {"batch_id": batch.batch_id, "points": [p.to_point() for p in points], "result": result}
+    try:
+        entries = machine.pose(at, data)
+    except SessionStateError as exc:
+        return {**result, "status": "rejected", "reason": str(exc), "accepted": 0, "points": 0}
+    service.append_entries(db, session, machine, entries, now=now, key=key, body_hash=digest)
+    return result
+
+
+router = APIRouter(tags=["sessions"])
+
+
+@router.post(
+    "/sessions/{session_id}/pose-samples",
+    response_model=PoseResults,
+    summary="Motion capture's pose samples (mocap token)",
+    description="Frames at 60 Hz of the person's and the robot's foreheads; the server keeps "
+    "5 Hz and scores each behaviour from them (Mitsunaga 2008, Fig. 1). Samples that cannot "
+    "be used are listed with the reason; the rest count. A batch sent again with the same "
+    "batch_id and samples is a 'duplicate'; the same batch_id with other samples is refused "
+    "(409).",
+)
+def post_pose(
+    session_id: SessionId,
+    body: PoseBatchIn,
+    credentials: DeviceToken,
+    db: DbSession,
+    settings: SettingsDep,
+    request: Request,
+    background: BackgroundTasks,
+) -> dict:
+    token = credentials.credentials if credentials else None
+    session = service.session_for_device(
+        db, session_id=session_id, token=token, device="mocap", lock=True
+    )
+    result = post_pose_samples(db, session=session, batch=body, now=utcnow(), settings=settings)
+    background.add_task(request.app.state.hub.notify, session_id)
+    return result

@@ -1,0 +1,95 @@
+"""A session of continuous parameters in the browser (Mitsunaga 2008): traces, a number set by
+hand, a survey of values, histograms over step-wide bins."""
+
+from __future__ import annotations
+
+import re
+from datetime import datetime, timedelta
+
+from harness import add_patient, create_session, sign_in, unlabelled
+from playwright.sync_api import Page, expect
+from test_ui_live_session import chart
+
+
+def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, api):
+    patient = add_patient(api, "P-PROX", "introvert")
+    session = create_session(
+        api, patient["id"], protocol="mitsunaga-proxemics", learner="pgrl", settings={"seed": 4}
+    )
+    sid = session["id"]
+    start = datetime(2025, 3, 3, 9, 0).astimezone()
+
+    def at(seconds: float) -> str:
+        return (start + timedelta(seconds=seconds)).isoformat()
+
+    assert api.post(f"/api/sessions/{sid}/start", json={"at": at(0)}).status_code == 200
+    assert api.post(f"/api/sessions/{sid}/clock", json={"now": at(95)}).status_code == 200
+
+    sign_in(page)
+    page.goto(f"/#/sessions/{sid}")
+    expect(page.locator(".badge.status-running")).to_be_visible()
+    assert unlabelled(page) == []
+
+    # Each continuous parameter is a trace through its behaviours, on an axis of its unit.
+    segments = api.get(f"/api/sessions/{sid}/timeline").json()["segments"]
+    line = next(t for t in chart(page, "policy-chart") if t["name"] == "Social distance")
+    assert line["y"] == [s["behaviour"]["social_distance"] for s in segments]
+    assert len(set(line["y"])) > 1  # the trials moved it
+
+    # Set by hand: a number in metres, not a level.
+    page.get_by_label("Set by hand", exact=True).select_option("social_distance")
+    value = page.get_by_label("Value (m)")
+    assert value.get_attribute("type") == "number"
+    value.fill("1.9")
+    page.get_by_role("button", name="Set", exact=True).click()
+    card = page.locator('.behaviour .param[data-parameter="social_distance"] dd')
+    expect(card).to_have_text("1.90 m")
+    expect(page.locator(".log")).to_contain_text("Set by hand: social_distance 1.90 m")
+    robot = {
+        p["name"]: p for p in api.get(f"/api/sessions/{sid}/robot-command").json()["parameters"]
+    }
+    assert robot["social_distance"]["value"] == 1.9
+    # Out of bounds: the browser holds the form back (the input carries the bounds).
+    value = page.get_by_label("Value (m)")
+    value.fill("5")
+    page.get_by_role("button", name="Set", exact=True).click()
+    assert value.evaluate("el => el.validity.rangeOverflow") is True
+    expect(card).to_have_text("1.90 m")
+    page.get_by_role("button", name="Give control back to the learner").click()
+    expect(page.locator(".tag")).not_to_have_text("Set by hand")
+
+    assert api.post(f"/api/sessions/{sid}/clock", json={"now": at(200)}).status_code == 200
+    # The page stops at the session's clock: it must have seen the clock move first.
+    expect(page.get_by_text(re.compile(r"Session time 3:20 of 30:00"))).to_be_visible()
+    page.get_by_role("button", name="Stop session").click()
+    page.get_by_role("button", name="Yes, stop").click()
+    expect(page.locator(".badge.status-finished")).to_be_visible()
+
+    # The survey asks for values in the parameters' units.
+    preferred = {
+        "Preferred intimate distance": "0.35",
+        "Preferred personal distance": "0.65",
+        "Preferred social distance": "1.3",
+        "Preferred gaze-meeting ratio": "0.5",
+        "Preferred waiting time": "0.6",
+        "Preferred motion speed": "0.9",
+    }
+    for group, typed in preferred.items():
+        page.get_by_role("group", name=group).get_by_role("spinbutton").fill(typed)
+    page.get_by_role("button", name="Save the survey").click()
+    expect(page.locator(".survey-summary")).to_contain_text("1.30 m")
+    survey = api.get(f"/api/sessions/{sid}").json()["survey"]
+    assert survey["preferred"]["social_distance"] == 1.3
+
+    # Time per step-wide bin; the cross on the bin of the stated 1.3 m (1.30-1.45 m, the 6th).
+    page.wait_for_function(
+        "document.getElementById('hist-social_distance').data"
+        ".some(t => t.name === 'Stated preference')"
+    )
+    drawn = chart(page, "hist-social_distance")
+    bars = next(t for t in drawn if t["name"] == "time at level")
+    cross = next(t for t in drawn if t["name"] == "Stated preference")
+    assert len(bars["x"]) == 12 and round(sum(bars["y"])) == 100
+    assert cross["x"] == [6] and cross["y"] == [bars["y"][5]]
+    labels = page.evaluate("document.getElementById('hist-social_distance').layout.xaxis.ticktext")
+    assert labels[5].replace("<br>", " ") == "1.30\u20131.45 m"
