@@ -4,7 +4,7 @@ Mitsunaga, Smith, Kanda, Ishiguro & Hagita 2008, "Adapting robot behavior for hu
 interaction", IEEE Trans. Robotics 24(4). The robot (Robovie II) runs one of ten
 interaction behaviours at a time (Fig. 3(b)); each behaviour is one trial of a policy, and
 PGRL (Fig. 2) updates the policy after T = 10 trials. The reward is read from motion
-capture (app/sessions/pose.py).
+capture (app/adaptation/pose.py).
 """
 
 from __future__ import annotations

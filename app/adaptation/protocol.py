@@ -11,7 +11,7 @@ from app.adaptation.space import Behaviour, OrdinalParameter, Space
 
 PERSONALITIES = ("extrovert", "introvert")
 # exercise-rate: Tapus 2008's exercises per window; pose: Mitsunaga 2008's movement and gaze
-# from motion capture (app/sessions/pose.py).
+# from motion capture (app/adaptation/pose.py).
 REWARDS = ("exercise-rate", "pose")
 ALL_LEVELS = "*"
 

@@ -19,8 +19,8 @@ import numpy as np
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import learner_class
 from app.adaptation.mitsunaga import MITSUNAGA_PROXEMICS, SPACE
+from app.bench.proxemics_session import ProxemicsRun, run_proxemics_session
 from app.simulation.proxemics_participant import Participant, builtin_cohort, load_cohort
-from app.simulation.proxemics_session import ProxemicsRun, run_proxemics_session
 
 # Table II (deviation in epsilon units, initial -> learned) and Sec. IV (within acceptable).
 PAPER = {

@@ -20,6 +20,7 @@ CONTROL = "#a6a6a6"
 BAR = "#9dc3e6"
 SETTLED = "#1f4e79"
 CROSS = "#c00000"
+ACCEPTABLE = "#70ad47"
 DPI = 150
 # Figures are never shared, but matplotlib's font and text caches are global: requests
 # served on several threads draw one at a time.
@@ -97,7 +98,12 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
             )
         for pause in content.pauses:
             ax.axvline(pause / 60, color="black", linestyle=":", linewidth=1.2, zorder=2)
+        band = ((content.survey or {}).get("acceptable") or {}).get(parameter.name)
+        if band:
+            # The patient's acceptable interval, as Mitsunaga 2008 Fig. 6-7 draw it.
+            ax.axhspan(band[0], band[1], color=ACCEPTABLE, alpha=0.25, lw=0, zorder=0)
         if parameter.name in stated:
+            ax.axhline(stated[parameter.name], color=CROSS, linestyle="--", linewidth=1, zorder=2)
             ax.plot(
                 [end], [stated[parameter.name]], marker="X", markersize=10, color=CROSS, zorder=4
             )
@@ -134,7 +140,12 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
         "learner tried a behaviour (trials); unshaded: it held one. "
         + ("Hatched: a clinician decided. " if content.controls else "")
         + ("Dotted: a pause. " if content.pauses else "")
-        + ("Red cross: the level the patient said they preferred." if stated else ""),
+        + ("Red cross and dashed line: what the patient said they preferred. " if stated else "")
+        + (
+            "Green band: the values they said were acceptable."
+            if (content.survey or {}).get("acceptable")
+            else ""
+        ),
     )
 
 

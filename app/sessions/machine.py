@@ -20,10 +20,10 @@ from typing import Any
 from app.adaptation.engine import Engine
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
+from app.adaptation.pose import BehaviourScore, Sample
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.adaptation.space import Behaviour
-from app.sessions.pose import BehaviourScore, Sample
 
 STATUSES = ("created", "running", "paused", "finished", "aborted")
 # Entries that come from outside; every other entry is derived from these by the machine.
@@ -313,7 +313,7 @@ class SessionMachine:
 
     @_atomic
     def pose(self, at: datetime, data: dict[str, Any]) -> list[Entry]:
-        """Motion capture's 5 Hz points (app/sessions/pose.py): each counts for the behaviour
+        """Motion capture's 5 Hz points (app/adaptation/pose.py): each counts for the behaviour
         running at its time; ``data["points"]`` are [t, hx, hy, hh, rx, ry, rh], in order."""
         self._require("running", doing="take motion-capture samples")
         if not self.scored_by_pose:

@@ -12,13 +12,13 @@ from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.adaptation.pose import Pose, Sample, check, downsample
 from app.api.deps import DbSession, SettingsDep
 from app.db import utcnow
 from app.errors import Conflict
 from app.sessions import service
 from app.sessions.machine import SessionStateError
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.pose import Pose, Sample, check, downsample
 from app.sessions.router import DeviceToken, SessionId
 from app.settings import Settings
 

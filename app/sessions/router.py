@@ -42,6 +42,7 @@ from app.sessions.schemas import (
     SurveyIn,
     VerifyRead,
 )
+from app.sessions.survey_intervals import survey_intervals
 
 router = APIRouter(tags=["sessions"])
 device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
@@ -208,9 +209,10 @@ def add_survey(session_id: SessionId, body: SurveyIn, control: ControlDep) -> di
     session = service.get_session(control.db, clinician=control.clinician, session_id=session_id)
     space = service.machine_of(session).engine.space
     preferred = space.as_dict(space.check(body.preferred))
-    return control.act(
-        session_id, "survey", survey={"preferred": preferred, "ratings": body.ratings}
-    )
+    survey: dict[str, Any] = {"preferred": preferred, "ratings": body.ratings}
+    if body.acceptable:
+        survey["acceptable"] = survey_intervals(space, body.acceptable)
+    return control.act(session_id, "survey", survey=survey)
 
 
 @router.post(

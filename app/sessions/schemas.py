@@ -180,6 +180,12 @@ class SurveyIn(BaseModel):
         "parameter with levels, e.g. {'style': 3, 'distance': 1, 'speed': 2}, a value in the "
         "parameter's unit for a continuous one, e.g. {'personal_distance': 0.65}"
     )
+    acceptable: dict[str, tuple[float, float]] = Field(
+        default_factory=dict,
+        description="optional, per continuous parameter: the closest and farthest values the "
+        "patient still finds acceptable (Mitsunaga 2008 Sec. III-C-4), e.g. "
+        "{'personal_distance': [0.5, 0.95]}",
+    )
     ratings: dict[str, int] = Field(
         default_factory=dict,
         description="7-point Likert agreement (1 strongly disagree .. 7 strongly agree) that "

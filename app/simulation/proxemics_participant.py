@@ -35,8 +35,8 @@ import numpy as np
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.mitsunaga import SPACE, Interaction, active_parameters
+from app.adaptation.pose import Pose, Sample
 from app.adaptation.space import Space
-from app.sessions.pose import Pose, Sample
 
 NAMES = SPACE.names
 DISTANCES = ("intimate_distance", "personal_distance", "social_distance")

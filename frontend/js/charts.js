@@ -181,6 +181,16 @@ export function policyChart(el, timeline, session) {
       y.push(s.behaviour[p.name]);
       text.push(`${s.labels[p.name]} (${s.reason})`);
     }
+    // The patient's stated preference and acceptable interval, as Mitsunaga 2008 Fig. 6-7 draw them.
+    const survey = timeline.survey || {};
+    const band = (survey.acceptable || {})[p.name];
+    if (band) {
+      layout.shapes.push({ type: "rect", xref: "x", yref: `y${axis}`, x0: 0, x1: minutes(span), y0: band[0], y1: band[1], fillcolor: "rgba(0, 158, 115, 0.12)", line: { width: 0 }, layer: "below" });
+    }
+    const stated = (survey.preferred || {})[p.name];
+    if (stated !== undefined) {
+      layout.shapes.push({ type: "line", xref: "x", yref: `y${axis}`, x0: 0, x1: minutes(span), y0: stated, y1: stated, line: { color: "#009E73", width: 2, dash: "dash" } });
+    }
     const last = timeline.segments[timeline.segments.length - 1];
     if (last && steps) {
       x.push(minutes(last.end));

@@ -18,13 +18,38 @@ export function surveyForm(session, parameters, onSaved) {
       const input = valueInput(p, { name, current: previous.preferred[p.name] ?? null, required: true, dataset: { apiField: `preferred.${p.name}` } });
       const id = uid("pref");
       input.id = id;
+      // And, optionally, the closest and farthest values still acceptable (Mitsunaga 2008 Sec. III-C-4).
+      const [was0, was1] = (previous.acceptable || {})[p.name] || [null, null];
+      const from = valueInput(p, { name: `${name}-from`, current: was0, blank: "", dataset: { apiField: `acceptable.${p.name}` } });
+      const to = valueInput(p, { name: `${name}-to`, current: was1, blank: "" });
+      from.id = uid("from");
+      to.id = uid("to");
+      const what = p.title.toLowerCase();
       const box = h(
         "fieldset",
         { class: "radios preferred", dataset: { parameter: p.name } },
-        h("legend", {}, `Preferred ${p.title.toLowerCase()}`),
-        h("div", { class: "choices" }, h("label", { for: id, class: "visually-hidden" }, `Preferred ${p.title.toLowerCase()}`), input, h("span", { class: "hint" }, ` ${p.entry.hint}`)),
+        h("legend", {}, `Preferred ${what}`),
+        h(
+          "div",
+          { class: "choices" },
+          h("label", { for: id, class: "visually-hidden" }, `Preferred ${what}`),
+          input,
+          h("span", { class: "hint" }, ` ${p.entry.hint}`),
+        ),
+        h(
+          "div",
+          { class: "choices" },
+          h("label", { for: from.id }, "acceptable from"),
+          from,
+          h("label", { for: to.id }, "to"),
+          to,
+        ),
       );
       box.readValue = input.readValue;
+      box.readInterval = () => {
+        const pair = [from.readValue(), to.readValue()];
+        return pair.every(Number.isFinite) ? pair : null;
+      };
       return box;
     }
     const box = h(
@@ -112,6 +137,10 @@ export function surveyForm(session, parameters, onSaved) {
       preferred[parameters.findIndex((p) => !(p.name in body.preferred))].querySelector("input").focus();
       return;
     }
+    parameters.forEach((p, i) => {
+      const pair = preferred[i].readInterval ? preferred[i].readInterval() : null;
+      if (pair) (body.acceptable = body.acceptable || {})[p.name] = pair;
+    });
     SURVEY_RATINGS.forEach((item, i) => {
       const checked = ratings[i].querySelector("input:checked");
       if (checked) body.ratings[item] = Number(checked.value);

@@ -86,8 +86,24 @@ def test_a_continuous_session_overrides_surveys_charts_and_exports(
         s.url("/survey"), headers=alice, json={"preferred": {**preferred, "motion_speed": 9}}
     )
     assert out.status_code in (400, 422) and "motion_speed" in out.text
-    s.control("survey", expect=201, preferred=preferred, ratings={"calm": 5})
+    for acceptable, words in (
+        ({"social_distance": [1.6, 1.1]}, "give [lowest, highest]"),
+        ({"social_distance": [1.1, 9.0]}, "outside"),
+        ({"volume": [1, 2]}, "volume"),
+    ):
+        out = client.post(
+            s.url("/survey"), headers=alice, json={"preferred": preferred, "acceptable": acceptable}
+        )
+        assert out.status_code in (400, 422) and words in out.text, out.text
+    s.control(
+        "survey",
+        expect=201,
+        preferred=preferred,
+        acceptable={"social_distance": [1.0, 1.75]},
+        ratings={"calm": 5},
+    )
     assert s.read()["survey"]["preferred"] == preferred
+    assert s.read()["survey"]["acceptable"] == {"social_distance": [1.0, 1.75]}
 
     timeline = s.timeline()
     assert [p["name"] for p in timeline["parameters"]] == NAMES

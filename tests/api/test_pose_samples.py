@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import itertools
 import math
-from datetime import timedelta
+from datetime import UTC, datetime, timedelta
 
 import pytest
-from conftest import START, bearer
 
-from app.sessions.pose import reward
+from app.adaptation.pose import reward
 
+START = datetime(2025, 3, 3, 9, 0, tzinfo=UTC)  # the simulated sessions' start (conftest)
 STARE = {"x": 0.0, "y": 0.0, "heading": 0.0}
 ROBOT = {"x": 1000.0, "y": 0.0, "heading": math.pi}
+
+
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
 
 
 def frames(start: float, end: float, human=lambda t: STARE, hz: int = 60) -> list[dict]:
@@ -34,6 +38,7 @@ def proxemics(make_patient, make_session):
         make_patient(), protocol="mitsunaga-proxemics", learner="pgrl", clock="simulated",
         settings={"seed": 3},
     )  # fmt: skip
+    assert s.start == START
     s.control("start", at=s.at(0))
     return s
 

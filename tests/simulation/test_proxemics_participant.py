@@ -7,8 +7,8 @@ import pytest
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.mitsunaga import BY_KEY, SPACE
+from app.adaptation.pose import BehaviourScore, check, downsample
 from app.adaptation.rng import generator
-from app.sessions.pose import BehaviourScore, check, downsample
 from app.simulation.proxemics_participant import (
     Participant,
     builtin_cohort,

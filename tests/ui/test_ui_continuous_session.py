@@ -23,7 +23,16 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
         return (start + timedelta(seconds=seconds)).isoformat()
 
     assert api.post(f"/api/sessions/{sid}/start", json={"at": at(0)}).status_code == 200
-    assert api.post(f"/api/sessions/{sid}/clock", json={"now": at(95)}).status_code == 200
+    # Motion capture (at 5 Hz: the server keeps 5 Hz anyway) scores the first behaviours.
+    still = {"x": 0.0, "y": 0.0, "heading": 0.0}
+    robot = {"x": 1000.0, "y": 0.0, "heading": 3.14}
+    samples = [{"t": at(k / 5), "human": still, "robot": robot} for k in range(5 * 95)]
+    posted = api.post(
+        f"/api/sessions/{sid}/pose-samples",
+        json={"batch_id": "first-95-s", "samples": samples},
+        headers={"Authorization": f"Bearer {session['mocap_token']}"},
+    )
+    assert posted.status_code == 200 and posted.json()["points"] == 475, posted.text
 
     sign_in(page)
     page.goto(f"/#/sessions/{sid}")
@@ -75,11 +84,22 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
         "Preferred motion speed": "0.9",
     }
     for group, typed in preferred.items():
-        page.get_by_role("group", name=group).get_by_role("spinbutton").fill(typed)
+        page.get_by_role("group", name=group).get_by_role("spinbutton").first.fill(typed)
+    social = page.get_by_role("group", name="Preferred social distance")
+    social.get_by_label("acceptable from").fill("1.0")
+    social.get_by_label("to", exact=True).fill("1.75")
     page.get_by_role("button", name="Save the survey").click()
     expect(page.locator(".survey-summary")).to_contain_text("1.30 m")
     survey = api.get(f"/api/sessions/{sid}").json()["survey"]
     assert survey["preferred"]["social_distance"] == 1.3
+    assert survey["acceptable"] == {"social_distance": [1.0, 1.75]}
+    # The policy chart shows the preference (dashed) and the acceptable band (Fig. 6-7).
+    page.wait_for_function(
+        "document.getElementById('policy-chart').layout.shapes"
+        ".some(s => s.y0 === 1.0 && s.y1 === 1.75)"
+    )
+    shapes = page.evaluate("document.getElementById('policy-chart').layout.shapes")
+    assert any(s["type"] == "line" and s["y0"] == 1.3 == s["y1"] for s in shapes)
 
     # Time per step-wide bin; the cross on the bin of the stated 1.3 m (1.30-1.45 m, the 6th).
     page.wait_for_function(

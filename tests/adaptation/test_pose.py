@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from app.sessions.pose import (
+from app.adaptation.pose import (
     BehaviourScore,
     Pose,
     Sample,

@@ -18,9 +18,9 @@ from app.adaptation.mitsunaga import (
     interaction_at,
     learned_values,
 )
+from app.adaptation.pose import check, downsample
 from app.adaptation.rng import generator
 from app.sessions.machine import SessionMachine
-from app.sessions.pose import check, downsample
 from app.simulation.proxemics_participant import Participant, Reaction, react
 
 START = datetime(2025, 3, 3, 9, 0, tzinfo=UTC)
