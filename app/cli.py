@@ -36,6 +36,7 @@ from app.bench.adaptation import (
     simulate,
 )
 from app.bench.proxemics import bench_main as proxemics_bench_main
+from app.bench.proxemics import simulate_local_main as proxemics_simulate_local
 from app.db import make_engine, make_sessionmaker
 from app.devices.bridge import add_bridge_arguments, bridge_main
 from app.devices.robot_simulator import add_robot_arguments, robot_main
@@ -130,6 +131,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate_local(args: argparse.Namespace) -> int:
+    if get_protocol(args.protocol).reward == "pose":  # a participant seen by motion capture
+        return proxemics_simulate_local(args)
     cohort = _cohort(args)
     cohort.check_protocol(get_protocol(args.protocol))
     seeds = patient_seeds(args.seed, 1)[0]

@@ -177,3 +177,45 @@ def bench_main(args: argparse.Namespace) -> int:
     else:
         print(format_table(results))
     return 0
+
+
+def format_run(run: ProxemicsRun) -> str:
+    """One simulated session behaviour by behaviour, then learned against preferred."""
+    p = run.participant
+    lines = [
+        f"protocol {MITSUNAGA_PROXEMICS.name}, learner {run.learner}, participant {p.code}"
+        + ("" if p.responsive else " (does not respond)")
+        + (", watches fast motions" if p.watches_fast_motion else ""),
+        f"{'window':>6} {'behaviour':<20} {'distance':>14} {'gaze':>5} {'wait':>5} "
+        f"{'speed':>5} {'moved mm':>9} {'gaze %':>7} {'reward':>7}",
+    ]
+    for w in run.windows:
+        b = w["behaviour"]
+        distance = w["interaction"]["distance_parameter"]
+        lines.append(
+            f"{w['index']:>6} {w['interaction']['key']:<20} "
+            f"{distance.split('_')[0][:8]:>8} {b[distance]:>5.2f} {b['gaze_meeting_ratio']:>5.2f} "
+            f"{b['waiting_time']:>5.2f} {b['motion_speed']:>5.2f} {w['movement_mm']:>9.0f} "
+            f"{100 * (w['gaze_fraction'] or 0):>6.0f}% {w['reward']:>7.0f}"
+        )
+    learned = run.learned()
+    lines.append("")
+    lines.append("learned (mean of the last quarter) against preferred [acceptable]:")
+    for parameter in SPACE.parameters:
+        low, high = p.acceptable[parameter.name]
+        lines.append(
+            f"  {parameter.title:<20} {parameter.format(learned[parameter.name]):>8} "
+            f"preferred {parameter.format(p.preferred[parameter.name]):>8} "
+            f"[{parameter.format(low)}, {parameter.format(high)}]"
+            + ("" if p.within(parameter.name, learned[parameter.name]) else "  outside")
+        )
+    return "\n".join(lines)
+
+
+def simulate_local_main(args: argparse.Namespace) -> int:
+    """`attune simulate local --protocol mitsunaga-proxemics`: one session, printed."""
+    _, participants = load_cohort(args.cohort_file) if args.cohort_file else builtin_cohort()
+    participant = participants[args.seed % len(participants)]
+    run = run_proxemics_session(participant, args.learner, seed=args.seed, minutes=args.minutes)
+    print(format_run(run))
+    return 0

@@ -36,6 +36,7 @@ class ProxemicsRun:
     behaviours: list[tuple[float, dict[str, float]]]  # (session seconds, behaviour run)
     learned_trace: list[tuple[float, dict[str, float]]]  # (session seconds, learner's best)
     rewards: list[float]
+    windows: list[dict[str, Any]]  # each closed window's log entry, with its behaviour
     machine: SessionMachine
 
     def learned(self) -> dict[str, float]:
@@ -85,7 +86,7 @@ def run_proxemics_session(
     t0 = START.timestamp()
     machine.start(START)
     position, robot = (0.0, 0.0), None
-    behaviours, trace, rewards = [], [], []
+    behaviours, trace, rewards, windows = [], [], [], []
     index = 0
     while machine.status == "running":
         start = index * BEHAVIOUR_SECONDS
@@ -102,14 +103,17 @@ def run_proxemics_session(
             rng=rng,
         )
         points = frames_of(reaction, hz)
+        entries = []
         if points:
-            machine.pose(datetime.fromtimestamp(points[-1][0], UTC), {"points": points})
-        entries = machine.tick(
+            entries += machine.pose(datetime.fromtimestamp(points[-1][0], UTC), {"points": points})
+        entries += machine.tick(
             datetime.fromtimestamp(t0 + start + BEHAVIOUR_SECONDS, UTC), source="client"
         )
         for entry in entries:
             if entry.type == "window_closed":
                 rewards.append(entry.data["reward"])
+                interaction = interaction_at(seed, entry.data["index"]).to_json()
+                windows.append({**entry.data, "interaction": interaction})
         trace.append((start, SPACE.as_dict(machine.engine.learner.best())))
         position, robot = reaction.end_position, reaction.robot_x
         index += 1
@@ -120,5 +124,6 @@ def run_proxemics_session(
         behaviours=behaviours,
         learned_trace=trace,
         rewards=rewards,
+        windows=windows,
         machine=machine,
     )

@@ -1,5 +1,6 @@
 """`attune bench adaptation --protocol mitsunaga-proxemics`: Table II's fields."""
 
+import itertools
 import json
 
 import pytest
@@ -39,3 +40,15 @@ def test_the_command_prints_json_and_refuses_a_scale_cohort(capsys):
     assert set(result["parameters"]) == set(SPACE.names)
     assert main([*args, "--cohort", "tapus2008", "--minutes", "1"]) == 2
     assert "--cohort-file" in capsys.readouterr().err
+
+
+def test_simulate_local_prints_each_behaviour_and_learned_against_preferred(capsys):
+    args = ["simulate", "local", "--protocol", "mitsunaga-proxemics", "--learner", "pgrl"]
+    assert main([*args, "--minutes", "2", "--seed", "1"]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line[:6].strip().isdigit()]
+    assert len(rows) == 12  # 2 minutes of 10 s behaviours
+    keys = [row.split()[1] for row in rows]
+    assert all(a != b for a, b in itertools.pairwise(keys))
+    for parameter in SPACE.parameters:
+        assert f"  {parameter.title}" in out
