@@ -196,6 +196,11 @@ export async function render(view, _params, query) {
     const p = protocolOf();
     if (changedProtocol || minutes.value === "") minutes.value = from ? from.settings.session_minutes : p.session_minutes;
     if (changedProtocol || windowSeconds.value === "") windowSeconds.value = from ? from.settings.window_seconds : p.window_seconds;
+    // The protocol's gate (mitsunaga-proxemics: off, its PGRL adapts throughout).
+    if (changedProtocol && p.gate) {
+      gate.value = p.gate;
+      syncGate();
+    }
   }
   function syncGate() {
     thresholdField.hidden = gate.value !== "fixed";
