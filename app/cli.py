@@ -42,6 +42,8 @@ from app.bench.adaptation import (
 from app.bench.approach import add_bench as add_approach_bench
 from app.bench.ingest import add_commands as add_ingest_bench
 from app.bench.listing import add_commands as add_list_bench
+from app.bench.proxemics import bench_main as proxemics_bench_main
+from app.bench.proxemics import simulate_local_main as proxemics_simulate_local
 from app.db import make_engine, make_sessionmaker
 from app.devices.bridge import add_bridge_arguments, bridge_main
 from app.devices.robot_simulator import add_robot_arguments, robot_main
@@ -138,6 +140,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate_local(args: argparse.Namespace) -> int:
+    if get_protocol(args.protocol).reward == "pose":  # a participant seen by motion capture
+        return proxemics_simulate_local(args)
     cohort = _cohort(args)
     cohort.check_protocol(get_protocol(args.protocol))
     seeds = patient_seeds(args.seed, 1)[0]
@@ -263,6 +267,8 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_adaptation(args: argparse.Namespace) -> int:
+    if get_protocol(args.protocol).reward == "pose":  # Mitsunaga 2008: Table II's figures
+        return proxemics_bench_main(args)
     learners = list(LEARNERS) if args.learner == "all" else [args.learner]
     results = run_benchmark(
         protocol=args.protocol,

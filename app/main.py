@@ -27,6 +27,7 @@ from app.reports.router import router as reports_router
 from app.security import install_defences
 from app.sessions.held_router import router as held_router
 from app.sessions.hub import Hub
+from app.sessions.mocap import router as mocap_router
 from app.sessions.notify import listen, listens
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
@@ -100,6 +101,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         patients_router,
         intake_router,
         sessions_router,
+        mocap_router,
         reports_router,
         held_router,
         server_time_router,

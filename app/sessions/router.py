@@ -49,6 +49,7 @@ from app.sessions.schemas import (
     SurveyIn,
     VerifyRead,
 )
+from app.sessions.survey_intervals import survey_intervals
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
 device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
@@ -63,7 +64,11 @@ def _notify(request: Request, background: BackgroundTasks, session_id: int) -> N
 
 @router.get("/protocols", summary="The protocols a session can run")
 def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
-    return [p.to_json() for p in PROTOCOLS.values()]
+    # Each parameter as a client shows it: kind, unit, bounds, labels, axis, bins, entry.
+    return [
+        {**p.to_json(), "spaces": {k: s.display() for k, s in p.spaces.items()}}
+        for p in PROTOCOLS.values()
+    ]
 
 
 @router.get("/learners", summary="The learners a session can use")
@@ -90,6 +95,7 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
         **views.session_read(db, created.session, now=now),
         "scale_token": created.scale_token,
         "robot_token": created.robot_token,
+        "mocap_token": created.mocap_token,
     }
 
 
@@ -255,9 +261,10 @@ def add_survey(session_id: SessionId, body: SurveyIn, control: ControlDep) -> di
     session = service.get_session(control.db, clinician=control.clinician, session_id=session_id)
     space = service.machine_of(session).engine.space
     preferred = space.as_dict(space.check(body.preferred))
-    return control.act(
-        session_id, "survey", survey={"preferred": preferred, "ratings": body.ratings}
-    )
+    survey: dict[str, Any] = {"preferred": preferred, "ratings": body.ratings}
+    if body.acceptable:
+        survey["acceptable"] = survey_intervals(space, body.acceptable)
+    return control.act(session_id, "survey", survey=survey)
 
 
 @router.post(

@@ -38,6 +38,7 @@ class CreatedSession:
     session: TherapySession
     scale_token: str
     robot_token: str
+    mocap_token: str | None = None
 
 
 def _as_entry(event: SessionEvent) -> Entry:
@@ -67,8 +68,15 @@ def create_session(
     learner_class(data.learner)
     if data.learner == "oracle":
         raise Invalid("learner 'oracle' needs a simulated patient's preference; pick another")
-    settings = data.settings
-    options: dict[str, Any] = {}
+    # What the settings leave out, the protocol decides (Mitsunaga's: 10 s behaviours, no gate).
+    settings = data.settings.model_copy(
+        update={
+            "session_minutes": data.settings.session_minutes or protocol.session_minutes,
+            "window_seconds": data.settings.window_seconds or protocol.window_seconds,
+            "gate": data.settings.gate or protocol.gate,
+        }
+    )
+    options: dict[str, Any] = dict(protocol.learner_defaults.get(data.learner, {}))
     for option, learner in LEARNER_OPTIONS.items():
         value = getattr(settings, option)
         if value is None:
@@ -108,6 +116,7 @@ def create_session(
     }
     machine = machine_for(created)
     scale_token, robot_token = new_token(), new_token()
+    mocap_token = new_token() if protocol.reward == "pose" else None
     session = TherapySession(
         patient_id=patient.id,
         clinician_id=patient.clinician_id,  # an admin's session belongs to the patient's clinician
@@ -124,13 +133,14 @@ def create_session(
         exercise_total=0,
         scale_token_hash=token_hash(scale_token),
         robot_token_hash=token_hash(robot_token),
+        mocap_token_hash=None if mocap_token is None else token_hash(mocap_token),
         created_at=now,
         updated_at=now,
     )
     db.add(session)
     db.flush()
     _append(db, session, machine, [Entry("created", now, created, True)], now=now)
-    return CreatedSession(session, scale_token, robot_token)
+    return CreatedSession(session, scale_token, robot_token, mocap_token)
 
 
 def _query(session_id: int, lock: bool, skip_locked: bool = False):
@@ -156,9 +166,9 @@ def session_for_device(
     if not token:
         raise Unauthorized(f"send the session's {device} token as a bearer token")
     session = db.scalar(_query(session_id, lock))
-    # A missing session answers as a wrong token does: a device token tells no one which
-    # session ids exist (issue 9).
-    expected = "" if session is None else getattr(session, f"{device}_token_hash")
+    # A missing session, or one whose protocol has no such device, answers as a wrong token
+    # does: a device token tells no one which session ids exist (issue 9).
+    expected = (None if session is None else getattr(session, f"{device}_token_hash")) or ""
     if not hmac.compare_digest(expected, token_hash(token)) or session is None:
         raise Forbidden(f"this is not session {session_id}'s {device} token")
     if session.status in ("finished", "aborted"):
@@ -238,6 +248,10 @@ def _append(
     if events:
         announce(db, session_id=session.id, seq=session.last_seq)
     return events
+
+
+# Device modules of their own (app/sessions/mocap.py) append through the same path.
+append_entries = _append
 
 
 def _time(

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from app.adaptation.errors import UnknownNameError
 from app.adaptation.learners.thompson import SENSITIVITIES
-from app.adaptation.protocols import PROTOCOLS, TAPUS_EXP1
+from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS, TAPUS_EXP1
 from app.adaptation.rng import generator
 from app.simulation.cohorts import (
     BUILTIN,
@@ -101,7 +101,7 @@ def test_builtin_cohort_samples_patients_within_its_declared_ranges(name):
 
 
 @pytest.mark.parametrize("name", BUILTIN)
-@pytest.mark.parametrize("protocol", sorted(PROTOCOLS))
+@pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_builtin_cohort_preferences_are_levels_of_both_protocols(name, protocol):
     cohort = builtin_cohort(name)
     rng = generator(7)
@@ -451,8 +451,8 @@ def test_a_protocol_parameter_the_cohort_does_not_give_is_named():
 
 @pytest.mark.parametrize("name", BUILTIN)
 def test_builtin_cohorts_fit_every_protocol(name):
-    for protocol in PROTOCOLS.values():
-        builtin_cohort(name).check_protocol(protocol)
+    for protocol in EXERCISE_PROTOCOLS:
+        builtin_cohort(name).check_protocol(PROTOCOLS[protocol])
 
 
 def test_tapus2008_patients_all_prefer_a_personal_space_distance():

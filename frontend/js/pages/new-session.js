@@ -3,6 +3,7 @@
 
 import { api, clearErrors, formError, showError } from "../api.js";
 import { copyText, field, fill, h, uid } from "../dom.js";
+import { valueInput, valueText } from "../parameters.js";
 import { behaviourText, learners as loadLearners, protocols as loadProtocols, spaceOf } from "../store.js";
 
 function radios(name, options, checked, legend, hint) {
@@ -198,6 +199,11 @@ export async function render(view, _params, query) {
     const p = protocolOf();
     if (changedProtocol || minutes.value === "") minutes.value = from ? from.settings.session_minutes : p.session_minutes;
     if (changedProtocol || windowSeconds.value === "") windowSeconds.value = from ? from.settings.window_seconds : p.window_seconds;
+    // The protocol's gate (mitsunaga-proxemics: off, its PGRL adapts throughout).
+    if (changedProtocol && p.gate) {
+      gate.value = p.gate;
+      syncGate();
+    }
   }
   function syncGate() {
     thresholdField.hidden = gate.value !== "fixed";
@@ -213,7 +219,7 @@ export async function render(view, _params, query) {
   async function syncStart() {
     const p = patientOf();
     space = await spaceOf(protocolOf().name, p.personality);
-    const fromLevels = from && from.protocol === protocolOf().name ? Object.fromEntries(from.behaviour.map((b) => [b.name, b.level])) : null;
+    const fromLevels = from && from.protocol === protocolOf().name ? Object.fromEntries(from.behaviour.map((b) => [b.name, b.level ?? b.value])) : null;
     fill(
       startSlot,
       h("legend", {}, "Starting behaviour"),
@@ -224,12 +230,7 @@ export async function render(view, _params, query) {
         "div",
         { class: "row" },
         space.map((param) => {
-          const select = h(
-            "select",
-            { name: `start-${param.name}`, dataset: { parameter: param.name } },
-            h("option", { value: "" }, `Initial: ${param.labels[param.initial - 1]}`),
-            param.labels.map((label, k) => h("option", { value: k + 1 }, label)),
-          );
+          const select = valueInput(param, { name: `start-${param.name}`, blank: `Initial: ${valueText(param, param.initial)}`, dataset: { parameter: param.name } });
           if (fromLevels && fromLevels[param.name]) select.value = String(fromLevels[param.name]);
           return field(param.title, select, { apiField: `settings.start.${param.name}` });
         }),
@@ -313,7 +314,7 @@ export async function render(view, _params, query) {
     const prior = checkedValue(form, "prior");
     if (prior) settings.prior = prior;
     // A start names every parameter: the ones left at "initial" take the protocol's initial level.
-    const chosen = [...startSlot.querySelectorAll("select")].filter((select) => select.value);
+    const chosen = [...startSlot.querySelectorAll("[data-parameter]")].filter((select) => select.value);
     if (chosen.length) {
       settings.start = Object.fromEntries(space.map((param) => [param.name, param.initial]));
       for (const select of chosen) settings.start[select.dataset.parameter] = Number(select.value);
