@@ -137,12 +137,10 @@ def test_only_the_sessions_mocap_token_posts_and_a_paused_session_takes_none(
 ):
     s = proxemics
     assert post(s, "x", frames(0.0, 0.5), expect=403, token=s.created["scale_token"])
+    # No mocap token: refused (a signed-in browser's cookie is no device token either).
     assert s.client.post(
         s.url("/pose-samples"), json={"batch_id": "x", "samples": []}
-    ).status_code in (
-        401,
-        422,
-    )
+    ).status_code in (401, 403, 422)
     s.control("pause", at=s.at(1))
     paused = post(s, "while-paused", frames(1.0, 2.0))
     assert paused["status"] == "rejected" and "paused" in paused["reason"]
@@ -153,7 +151,8 @@ def test_only_the_sessions_mocap_token_posts_and_a_paused_session_takes_none(
         headers=bearer("anything"),
         json={"batch_id": "x", "samples": frames(0.0, 0.1)},
     )
-    assert response.status_code == 403 and "does not use one" in response.json()["detail"]
+    # Answered as any wrong token is: a device token tells no one which sessions exist.
+    assert response.status_code == 403 and "mocap token" in response.json()["detail"]
 
 
 def test_the_robot_is_told_which_behaviour_to_perform_window_by_window(proxemics):
