@@ -585,7 +585,8 @@ def test_a_session_that_does_not_exist_stops_the_bridge(clinic_factory, scale, t
         wait_for(lambda: "baseline set" in caplog.text, what="the baseline")
         simulator.drop()
         assert running.exit_code() == EXIT_REFUSED
-    assert "HTTP 404" in caplog.text and "session 999 not found" in caplog.text
+    # A missing session answers as a wrong token does (issue 9: ids are not discoverable).
+    assert "HTTP 403" in caplog.text and "this is not session 999's scale token" in caplog.text
 
 
 def test_health_reaches_the_dashboard(clinic_factory, scale, tmp_path):
