@@ -11,7 +11,6 @@ from pydantic import BaseModel, Field, model_validator
 
 from app.api.deps import CurrentClinician, DbSession
 from app.approach.patient import settled_distance
-from app.approach.runs import RunStore
 from app.errors import Invalid, NotFound
 
 router = APIRouter(prefix="/approach", tags=["approach"])
@@ -57,8 +56,11 @@ class PatientPlanCreate(BaseModel):
 _made = threading.Lock()
 
 
-def store(request: Request) -> RunStore:
+def store(request: Request):
     """The app's one run store (made on first use, under a lock: one run at a time)."""
+    # Imported here: the experiments' modules need not slow every server's start.
+    from app.approach.runs import RunStore
+
     state = request.app.state
     with _made:
         if not hasattr(state, "approach_runs"):
