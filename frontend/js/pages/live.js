@@ -492,8 +492,8 @@ export async function render(view, { id }) {
 
   state.command = await api("GET", `/sessions/${id}/robot-command`);
   state.commandVersion = state.command.version;
+  await held.update().catch(() => {}); // before the page is live: no redraw races a click
   draw();
-  held.update().catch(() => {});
 
   const stop = follow(id, {
     after: first.last_seq,
