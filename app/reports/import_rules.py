@@ -101,9 +101,17 @@ def _exercise(data: dict[str, Any], at: datetime) -> dict[str, Any]:
     }
 
 
+def _created_settings(data: dict[str, Any], _at: datetime) -> Any:
+    settings = data.get("settings")
+    if isinstance(settings, dict) and isinstance(settings.get("prior"), dict):
+        # The log records where the prior came from; the request named only its source.
+        settings = {**settings, "prior": settings["prior"].get("source")}
+    return settings
+
+
 # Each logged input, the schema its endpoint validates it with, and the body it was made of.
 INPUT_SCHEMAS: dict[str, tuple[type[BaseModel], Callable[[dict, datetime], Any]]] = {
-    "created": (SessionSettingsIn, lambda data, _at: data.get("settings")),
+    "created": (SessionSettingsIn, _created_settings),
     "exercise_counted": (ExerciseEventIn, _exercise),
     "clinician_override": (OverrideIn, lambda data, _at: data),
     "note": (NoteIn, lambda data, _at: data),

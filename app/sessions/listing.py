@@ -101,6 +101,7 @@ def _item(session: TherapySession, patient_code: str) -> dict[str, Any]:
         "session_seconds": float(session.settings["session_minutes"]) * 60.0,
         "exercise_total": session.exercise_total,
         "windows_closed": session.windows_closed,
+        "active_seconds": session.active_seconds,
         "behaviour": behaviour,
         "last_seq": session.last_seq,
     }

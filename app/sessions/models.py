@@ -40,6 +40,7 @@ class TherapySession(Base):
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     windows_closed: Mapped[int] = mapped_column(default=0)
+    active_seconds: Mapped[float] = mapped_column(default=0.0)
     behaviour: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     # When a running live session's window closes: the ticker visits only those now due.
     window_ends_at: Mapped[datetime | None] = mapped_column(UTCDateTime, index=True)

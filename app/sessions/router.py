@@ -418,10 +418,11 @@ async def stream(
 
     checked = 0.0
 
-    async def signed_in() -> bool:
-        # The stream ends once its sign-in does (sign-out, expiry): checked at most once a second.
+    async def signed_in(*, delivering: bool) -> bool:
+        # The stream ends once its sign-in does (sign-out, expiry): checked before anything is
+        # delivered, and at most once a second while there is nothing to deliver.
         nonlocal checked
-        if time.monotonic() - checked < 1.0:
+        if not delivering and time.monotonic() - checked < 1.0:
             return True
         checked = time.monotonic()
         async with state.database_slots.slot(wait=True):
@@ -431,9 +432,9 @@ async def stream(
         nonlocal last
         # Its own way back to the present (a new page, Last-Event-ID), then the shared feed.
         while True:
-            if not await signed_in():
-                return
             batch = [sent(e) for e in await read(session_id, last)]
+            if not await signed_in(delivering=bool(batch)):
+                return
             for entry in batch:
                 last = entry.seq
                 yield message(entry)
@@ -443,11 +444,11 @@ async def stream(
         try:
             await feed.refresh()  # what was committed between the read and joining
             while not await request.is_disconnected():
-                if not await signed_in():
-                    return
                 new = feed.after(last)
                 if new is None:  # fell behind the feed's buffer: read back on its own
                     new = [sent(e) for e in await read(session_id, last)]
+                if not await signed_in(delivering=bool(new)):
+                    return
                 for entry in new:
                     last = entry.seq
                     yield message(entry)

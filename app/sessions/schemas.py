@@ -370,6 +370,9 @@ class SessionSummary(BaseModel):
     session_seconds: float = Field(description="session length")
     exercise_total: int = Field(description="exercises counted")
     windows_closed: int = Field(description="windows closed so far")
+    active_seconds: float = Field(
+        description="session time reached at its last logged entry, pauses left out"
+    )
     behaviour: list[ParameterValue] | None = Field(
         description="where the robot is (for an ended session: where it settled); "
         "null before the start"

@@ -21,9 +21,23 @@ def window_ends_at(state: dict[str, Any]) -> datetime | None:
     return datetime.fromtimestamp(state["started"] + state["paused_total"] + end, UTC)
 
 
+def active_seconds(state: dict[str, Any]) -> float:
+    """Session time reached at the session's clock, pauses left out (as the machine counts it)."""
+    if state["started"] is None or state["clock"] is None:
+        return 0.0
+    paused = state["paused_total"]
+    if state["paused_since"] is not None:
+        paused += state["clock"] - state["paused_since"]
+    return min(max(0.0, state["clock"] - state["started"] - paused), state["session_seconds"])
+
+
 def from_state(state: dict[str, Any]) -> dict[str, Any]:
     """The columns that follow the stored state."""
-    return {"windows_closed": state["window_index"], "window_ends_at": window_ends_at(state)}
+    return {
+        "windows_closed": state["window_index"],
+        "active_seconds": active_seconds(state),
+        "window_ends_at": window_ends_at(state),
+    }
 
 
 def from_entry(type: str, at: datetime, data: dict[str, Any]) -> dict[str, Any]:

@@ -26,6 +26,9 @@ def upgrade() -> None:
             sa.Column("windows_closed", sa.Integer(), nullable=False, server_default="0")
         )
         batch_op.add_column(sa.Column("behaviour", sa.JSON(), nullable=True))
+        batch_op.add_column(
+            sa.Column("active_seconds", sa.Float(), nullable=False, server_default="0")
+        )
         batch_op.add_column(sa.Column("window_ends_at", app.db.UTCDateTime(timezone=True)))
         batch_op.create_index(
             batch_op.f("ix_therapy_session_window_ends_at"), ["window_ends_at"], unique=False
@@ -36,6 +39,7 @@ def upgrade() -> None:
     backfill()
     with op.batch_alter_table("therapy_session", schema=None) as batch_op:
         batch_op.alter_column("windows_closed", server_default=None)
+        batch_op.alter_column("active_seconds", server_default=None)
 
 
 def backfill() -> None:
@@ -51,6 +55,7 @@ def backfill() -> None:
         sa.column("ended_at", app.db.UTCDateTime),
         sa.column("windows_closed", sa.Integer),
         sa.column("behaviour", sa.JSON),
+        sa.column("active_seconds", sa.Float),
         sa.column("window_ends_at", app.db.UTCDateTime),
     )
     event = sa.table(
@@ -76,6 +81,7 @@ def downgrade() -> None:
         batch_op.drop_index(batch_op.f("ix_therapy_session_created_at"))
         batch_op.drop_index(batch_op.f("ix_therapy_session_window_ends_at"))
         batch_op.drop_column("window_ends_at")
+        batch_op.drop_column("active_seconds")
         batch_op.drop_column("behaviour")
         batch_op.drop_column("windows_closed")
         batch_op.drop_column("ended_at")

@@ -127,4 +127,4 @@ def test_a_bad_prior_is_refused_with_a_message(client, alice, prior, learner, me
     patient = add_patient(client, alice)
     body = session(client, alice, patient, expect=422, learner=learner, prior=prior)
     assert message in json.dumps(body)
-    assert client.get("/api/sessions", headers=alice).json() == []
+    assert client.get("/api/sessions", headers=alice).json()["items"] == []

@@ -4,6 +4,7 @@ import { api } from "../api.js";
 import { clock, day, fill, h, statusBadge, when } from "../dom.js";
 import { historyChart, purge } from "../charts.js";
 import { intakeForm, intakeResult } from "../intake.js";
+import { listed } from "../session-list.js";
 import { behaviourText, instruments as loadInstruments, protocolShort, spaceOf } from "../store.js";
 
 function historyTable(sessions) {
@@ -69,7 +70,7 @@ export async function render(view, { id }) {
     api("GET", `/patients/${id}`),
     api("GET", `/patients/${id}/intakes`),
     loadInstruments(),
-    api("GET", `/sessions?patient_id=${id}`),
+    listed({ patient_id: id }, 500).then((page) => page.items),
   ]);
   const instrumentOf = (name) => instruments.find((i) => i.name === name);
   const latest = h("div", { class: "latest-intake" });
