@@ -19,6 +19,7 @@ export const EVENT_TYPES = [
   "scale_health",
   "exercise_held",
   "held_resolved",
+  "pose_sampled",
   "stopped",
   "aborted",
   "behaviour_changed",
