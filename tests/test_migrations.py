@@ -53,9 +53,11 @@ def differences(url: str, metadata: sa.MetaData) -> list[Any]:
 def index_definitions(engine: sa.Engine) -> list[tuple[str, str]]:
     """Every index as the database states it: the inspector skips expression indexes."""
     query = (
-        "SELECT indexname, indexdef FROM pg_indexes WHERE schemaname = current_schema()"
+        "SELECT indexname, indexdef FROM pg_indexes WHERE schemaname = current_schema() "
+        "AND tablename != 'alembic_version'"
         if engine.dialect.name == "postgresql"
-        else "SELECT name, sql FROM sqlite_master WHERE type = 'index' AND sql IS NOT NULL"
+        else "SELECT name, sql FROM sqlite_master WHERE type = 'index' AND sql IS NOT NULL "
+        "AND tbl_name != 'alembic_version'"
     )
     with engine.connect() as connection:
         return sorted(tuple(row) for row in connection.exec_driver_sql(query))

@@ -28,8 +28,10 @@ def dashboard_csp() -> str:
 
     texts = ["", *re.findall(r"textContent='([^']*)'", PLOTLY_JS.read_text())]
     hashes = " ".join(sorted({_csp_hash(t) for t in texts}))
+    # plotly's full bundle (the only one the plotly package ships) builds some chart code with
+    # new Function at run time, so 'unsafe-eval' stays until a strict bundle is served.
     return (
-        "default-src 'self'; script-src 'self'; "
+        "default-src 'self'; script-src 'self' 'unsafe-eval'; "
         f"style-src 'self'; style-src-elem 'self' {hashes}; style-src-attr 'unsafe-inline'; "
         "img-src 'self' data: blob:; font-src 'self'; connect-src 'self'; "
         "object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'"

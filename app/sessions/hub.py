@@ -78,8 +78,10 @@ class Feed:
             return None
         return [s for s in self.buffer if s.seq > last]
 
-    async def wait(self) -> None:
-        """Until the feed has new entries (or its poll period has passed)."""
+    async def wait(self, last: int) -> None:
+        """Until the feed has entries after ``last`` (or its poll period has passed)."""
+        if self.seq > last:  # it read them while the stream was busy elsewhere
+            return
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(self._woken.wait(), self.poll_seconds)
 

@@ -453,7 +453,7 @@ async def stream(
                     last = entry.seq
                     yield message(entry)
                 if not new:
-                    await feed.wait()
+                    await feed.wait(last)
         finally:
             hub.leave(feed)
 

@@ -27,7 +27,7 @@ def upgrade() -> None:
         )
         batch_op.add_column(sa.Column("behaviour", sa.JSON(), nullable=True))
         batch_op.add_column(
-            sa.Column("active_seconds", sa.Float(), nullable=False, server_default="0")
+            sa.Column("active_seconds", sa.Double(), nullable=False, server_default="0")
         )
         batch_op.add_column(sa.Column("window_ends_at", app.db.UTCDateTime(timezone=True)))
         batch_op.create_index(
@@ -55,7 +55,7 @@ def backfill() -> None:
         sa.column("ended_at", app.db.UTCDateTime),
         sa.column("windows_closed", sa.Integer),
         sa.column("behaviour", sa.JSON),
-        sa.column("active_seconds", sa.Float),
+        sa.column("active_seconds", sa.Double),
         sa.column("window_ends_at", app.db.UTCDateTime),
     )
     event = sa.table(

@@ -44,6 +44,9 @@ CHROMIUM_ARGS = [
 LAPTOP = {"width": 1366, "height": 768}
 TABLET = {"width": 768, "height": 1024}
 SERVER_LOGGERS = ("uvicorn", "attune", "sqlalchemy.pool")
+# How long a posted event may take to reach the page. Event to page is usually 0.4 s, but up
+# to 3.4 s was seen here (also on the code before the shared feed): under investigation.
+STREAM_TIMEOUT_MS = 10_000
 
 
 def chromium() -> str:

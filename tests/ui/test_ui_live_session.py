@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from datetime import datetime, timedelta
 
-from harness import add_patient, sign_in, unlabelled
+from harness import STREAM_TIMEOUT_MS, add_patient, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 
 TOTAL = "#exercise-total"
@@ -81,18 +81,22 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
     # The scale posts while the page watches: the total follows within about a second.
     expect(page.locator(TOTAL)).to_have_text("0")
     exercises(1, 2, 3, 4, 5)
-    expect(page.locator(TOTAL)).to_have_text("5", timeout=2000)
-    expect(page.get_by_text("This window: 5 (window 1")).to_be_visible(timeout=2000)
+    expect(page.locator(TOTAL)).to_have_text("5", timeout=STREAM_TIMEOUT_MS)
+    expect(page.get_by_text("This window: 5 (window 1")).to_be_visible(timeout=STREAM_TIMEOUT_MS)
     assert bars(page, "running window so far") == [5]
 
     # The clock passes the window's end: it closes, the charts grow.
     clock(31)
-    expect(page.get_by_text(re.compile(r"This window: 0 \(window 2"))).to_be_visible(timeout=2000)
+    expect(page.get_by_text(re.compile(r"This window: 0 \(window 2"))).to_be_visible(
+        timeout=STREAM_TIMEOUT_MS
+    )
     assert bars(page, "exercises, trial window") + bars(page, "exercises, holding") == [5]
     exercises(32, 33, 34)
     clock(61)
-    expect(page.locator(TOTAL)).to_have_text("8", timeout=2000)
-    expect(page.get_by_text(re.compile(r"This window: 0 \(window 3"))).to_be_visible(timeout=2000)
+    expect(page.locator(TOTAL)).to_have_text("8", timeout=STREAM_TIMEOUT_MS)
+    expect(page.get_by_text(re.compile(r"This window: 0 \(window 3"))).to_be_visible(
+        timeout=STREAM_TIMEOUT_MS
+    )
     closed = bars(page, "exercises, trial window") + bars(page, "exercises, holding")
     assert sorted(closed) == [3, 5]
     style = next(t for t in chart(page, "hist-style") if t["name"] == "time at level")

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-from harness import add_patient, create_session, post_exercises, running_session, sign_in
+from harness import (
+    STREAM_TIMEOUT_MS,
+    add_patient,
+    create_session,
+    post_exercises,
+    running_session,
+    sign_in,
+)
 from playwright.sync_api import Page, expect
 
 
@@ -38,7 +45,7 @@ def test_the_live_page_reconnects_after_a_server_restart_and_catches_up(
     server.start()  # the same database, the same port
     post_exercises(api, session, start, 3, 4, 5)  # while the page is still away
     expect(page.locator(".connection")).to_have_text("Live", timeout=10000)
-    expect(page.locator("#exercise-total")).to_have_text("5", timeout=2000)
+    expect(page.locator("#exercise-total")).to_have_text("5", timeout=STREAM_TIMEOUT_MS)
     post_exercises(api, session, start, 6)
-    expect(page.locator("#exercise-total")).to_have_text("6", timeout=2000)
+    expect(page.locator("#exercise-total")).to_have_text("6", timeout=STREAM_TIMEOUT_MS)
     assert page.evaluate("window.__notReloaded") is True

@@ -26,7 +26,8 @@ def test_the_new_session_page_offers_the_patients_last_session_and_lets_the_clin
     page.get_by_role("radio", name=re.compile(r"^Simulated")).check()
     page.get_by_role("button", name="Create session").click()
     expect(page.get_by_text("Shown only now")).to_be_visible()
-    newest = api.get("/api/sessions", params={"patient_id": patient["id"]}).json()["items"][0]
+    listed = api.get("/api/sessions", params={"patient_id": patient["id"]}).json()["items"][0]
+    newest = api.get(f"/api/sessions/{listed['id']}").json()
     assert newest["id"] != first["id"] and newest["prior"]["source"] == "none"
     # The live page says where its learner started from.
     page.get_by_role("link", name="Open the live session").click()
