@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from alembic import command
@@ -25,7 +26,11 @@ def alembic_config(url: str) -> Config:
 
 
 def upgrade(url: str, revision: str = "head") -> None:
-    command.upgrade(alembic_config(url), revision)
+    with warnings.catch_warnings():
+        # SQLite's batch migrations reflect the patient table, whose lower(code) index
+        # SQLAlchemy cannot reflect; the index itself is untouched (tests/test_migrations.py).
+        warnings.filterwarnings("ignore", message="Skipped unsupported reflection of expression")
+        command.upgrade(alembic_config(url), revision)
 
 
 def downgrade(url: str, revision: str) -> None:
