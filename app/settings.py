@@ -5,8 +5,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 from typing import Any, Literal
+from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic.fields import FieldInfo
 from pydantic_settings import (
     BaseSettings,
@@ -73,6 +74,11 @@ class Settings(BaseSettings):
     epi_extraversion_threshold: float = Field(
         12.0, ge=0, le=24, description="EPI E score from which a patient counts as an extrovert"
     )
+    timezone: str = Field(
+        "UTC",
+        description="the clinic's time zone, an IANA name (e.g. Europe/Paris): the dashboard, "
+        "reports and exports show times in it, labelled",
+    )
     mode: Literal["development", "production"] = Field(
         "development",
         description="production refuses to start with a default secret or over plain HTTP",
@@ -97,6 +103,18 @@ class Settings(BaseSettings):
     admin_password: str | None = Field(
         None, description="the first admin's password (ATTUNE_ADMIN_PASSWORD_FILE to read it)"
     )
+
+    @field_validator("timezone")
+    @classmethod
+    def _known_time_zone(cls, name: str) -> str:
+        try:
+            ZoneInfo(name)
+        except (ZoneInfoNotFoundError, ValueError):
+            raise ValueError(
+                f"{name!r} is not a time zone name; give an IANA name such as Europe/Paris, "
+                "America/New_York or UTC"
+            ) from None
+        return name
 
     @classmethod
     def settings_customise_sources(

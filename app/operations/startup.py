@@ -30,7 +30,10 @@ def load_settings() -> Settings:
         raise StartError(str(exc.__cause__ or exc)) from None
     except ValidationError as exc:
         wrong = "; ".join(
-            f"ATTUNE_{'_'.join(map(str, e['loc'])).upper()}: {e['msg']}" for e in exc.errors()
+            # A validator's own message reads better without pydantic's "Value error, ".
+            f"ATTUNE_{'_'.join(map(str, e['loc'])).upper()}: "
+            f"{e['msg'].removeprefix('Value error, ')}"
+            for e in exc.errors()
         )
         raise StartError(f"the settings are not valid: {wrong}") from None
 

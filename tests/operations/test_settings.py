@@ -102,3 +102,32 @@ def test_a_wrong_value_is_named_by_its_variable_in_one_line(monkeypatch, tmp_pat
     message = str(wrong.value)
     assert "ATTUNE_TLS: Input should be 'off', 'proxy' or 'direct'" in message
     assert "ATTUNE_TOKEN_HOURS" in message and "\n" not in message
+
+
+def test_the_clinic_time_zone_is_an_iana_name_and_a_wrong_one_stops_the_start(
+    monkeypatch, tmp_path
+):
+    from app.operations.startup import StartError, load_settings
+
+    monkeypatch.chdir(tmp_path)
+    assert Settings(_env_file=None).timezone == "UTC"
+    monkeypatch.setenv("ATTUNE_TIMEZONE", "Europe/Paris")
+    assert load_settings().timezone == "Europe/Paris"
+    monkeypatch.setenv("ATTUNE_TIMEZONE", "Europe/Pariss")
+    with pytest.raises(StartError) as wrong:
+        load_settings()
+    assert str(wrong.value) == (
+        "the settings are not valid: ATTUNE_TIMEZONE: 'Europe/Pariss' is not a time zone name; "
+        "give an IANA name such as Europe/Paris, America/New_York or UTC"
+    )
+
+
+def test_the_server_time_names_the_clinic_time_zone(settings):
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    with TestClient(create_app(settings.model_copy(update={"timezone": "Asia/Tokyo"}))) as client:
+        answer = client.get("/api/time").json()
+    assert answer["timezone"] == "Asia/Tokyo"
+    assert answer["now"].endswith(("Z", "+00:00"))
