@@ -1,9 +1,14 @@
-"""Types for command-line options: each refuses a bad value with a message naming it."""
+"""Types for command-line options, each refusing a bad value with a message naming it, and
+the error a command refuses to run with."""
 
 from __future__ import annotations
 
 import argparse
 import math
+
+
+class CommandError(Exception):
+    """A command that cannot run as asked; printed without a traceback, exit code 2."""
 
 
 def _whole(text: str, least: int, wording: str) -> int:

@@ -9,7 +9,7 @@ from alembic import command
 from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Engine, make_url
 
 MIGRATIONS = Path(__file__).resolve().parents[1] / "migrations"
 
@@ -31,6 +31,12 @@ def upgrade(url: str, revision: str = "head") -> None:
         # SQLAlchemy cannot reflect; the index itself is untouched (tests/test_migrations.py).
         warnings.filterwarnings("ignore", message="Skipped unsupported reflection of expression")
         command.upgrade(alembic_config(url), revision)
+
+
+def migrate(url: str) -> str:
+    """Bring the database to the newest migration; the line that says so (without password)."""
+    upgrade(url)
+    return f"{make_url(url).render_as_string(hide_password=True)} is at migration {head_revision()}"
 
 
 def downgrade(url: str, revision: str) -> None:

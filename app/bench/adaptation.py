@@ -458,13 +458,13 @@ def result_parameter(result: dict[str, Any]) -> str:
 
 
 def cmd_paper_check(args: argparse.Namespace) -> int:
-    from app.cli import _cohort, _settings  # the shared session options
+    from app.cli.session_options import cohort_from, session_settings
 
-    settings = dataclasses.replace(_settings(args), hold=args.hold)
+    settings = dataclasses.replace(session_settings(args), hold=args.hold)
     result = paper_check(
         protocol=args.protocol,
         learner=args.learner,
-        cohort=_cohort(args),
+        cohort=cohort_from(args),
         seeds=args.seeds,
         first_seed=args.seed,
         settings=settings,

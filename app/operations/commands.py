@@ -9,36 +9,19 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-from app.arguments import port, positive_int
-from app.operations.startup import StartError, load_settings, prepare, server_options
-
-
-def _fail(message: str) -> int:
-    print(f"attune: error: {message}", file=sys.stderr)
-    return 2
+from app.arguments import CommandError, port
+from app.operations.serving import add_listen_options, serve, server_options, serving_settings
+from app.operations.startup import StartError, load_settings, prepare
 
 
 def cmd_start(args: argparse.Namespace) -> int:
-    import uvicorn
-
-    try:
-        settings = load_settings()
-        for line in prepare(settings):
-            print(line, flush=True)
-        options = server_options(settings)
-    except StartError as exc:
-        return _fail(str(exc))
+    settings = serving_settings(args)
+    options = server_options(settings)
     if args.workers > 1 and settings.resolved_database_url.startswith("sqlite"):
-        return _fail("SQLite takes one worker process; use PostgreSQL for --workers above 1")
-    uvicorn.run(
-        "app.main:app_from_environment",
-        factory=True,
-        host=args.host,
-        port=args.port,
-        workers=args.workers,
-        log_level="info",
-        **options,
-    )
+        raise CommandError("SQLite takes one worker process; use PostgreSQL for --workers above 1")
+    for line in prepare(settings):
+        print(line, flush=True)
+    serve(args, options)
     return 0
 
 
@@ -68,8 +51,8 @@ def cmd_db_backup(args: argparse.Namespace) -> int:
 
     try:
         summary = backup(load_settings().resolved_database_url, Path(args.file))
-    except (BackupError, StartError) as exc:
-        return _fail(str(exc))
+    except BackupError as exc:
+        raise CommandError(str(exc)) from None
     print(f"wrote {args.file}: {summary.describe()}")
     return 0
 
@@ -79,8 +62,8 @@ def cmd_db_restore(args: argparse.Namespace) -> int:
 
     try:
         summary = restore(load_settings().resolved_database_url, Path(args.file), force=args.force)
-    except (BackupError, StartError) as exc:
-        return _fail(str(exc))
+    except BackupError as exc:
+        raise CommandError(str(exc)) from None
     print(f"restored {args.file}: {summary.describe()}")
     return 0
 
@@ -92,14 +75,11 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
         help="what a container runs: check the settings, migrate, create the first admin, serve",
         description="Refuses unsafe settings in production mode (ATTUNE_MODE=production), "
         "brings the database to the newest migration, creates ATTUNE_ADMIN_USERNAME with "
-        "ATTUNE_ADMIN_PASSWORD(_FILE) if it does not exist, and serves (TLS as ATTUNE_TLS "
-        "says). Exit code 2 with a message when it cannot start.",
+        "ATTUNE_ADMIN_PASSWORD(_FILE) if it does not exist, and serves (HTTPS with --certfile "
+        "and --keyfile, else as ATTUNE_TLS says). Exit code 2 with a message when it cannot "
+        "start.",
     )
-    start.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    start.add_argument("--port", type=port, default=8000, help="port (default 8000)")
-    start.add_argument(
-        "--workers", type=positive_int, default=1, help="worker processes (default 1)"
-    )
+    add_listen_options(start)
     start.set_defaults(run=cmd_start)
 
     health = commands.add_parser(

@@ -1,20 +1,16 @@
-"""The start-up sequence the container runs: check, migrate, first admin, serve."""
+"""The start-up sequence the container runs: read the settings, migrate, the first admin."""
 
 from __future__ import annotations
-
-from typing import Any
 
 from pydantic import ValidationError
 from pydantic_settings import SettingsError
 from sqlalchemy import select
-from sqlalchemy.engine import make_url
 
 from app.accounts.models import Clinician
 from app.accounts.service import create_clinician
 from app.db import make_engine, make_sessionmaker
 from app.errors import DomainError
-from app.migrate import head_revision, upgrade
-from app.operations.production import ProductionRefused, check_production
+from app.migrate import migrate
 from app.settings import Settings
 
 
@@ -64,29 +60,9 @@ def ensure_admin(settings: Settings) -> str | None:
 
 
 def prepare(settings: Settings) -> list[str]:
-    """Everything before serving: the production check, migrations, the first admin."""
-    try:
-        check_production(settings)
-    except ProductionRefused as exc:
-        raise StartError(str(exc)) from None
-    url = settings.resolved_database_url
-    upgrade(url)
-    said = [
-        f"{make_url(url).render_as_string(hide_password=True)} is at migration {head_revision()}"
-    ]
+    """Everything between the checks and serving: migrations, the first admin; what was done."""
+    said = [migrate(settings.resolved_database_url)]
     admin = ensure_admin(settings)
     if admin:
         said.append(admin)
     return said
-
-
-def server_options(settings: Settings) -> dict[str, Any]:
-    """uvicorn's TLS and proxy options for these settings."""
-    options: dict[str, Any] = {"forwarded_allow_ips": settings.forwarded_allow_ips}
-    options["proxy_headers"] = settings.tls == "proxy"
-    if settings.tls == "direct":
-        if not (settings.tls_cert_file and settings.tls_key_file):
-            raise StartError("ATTUNE_TLS=direct needs ATTUNE_TLS_CERT_FILE and ATTUNE_TLS_KEY_FILE")
-        options["ssl_certfile"] = str(settings.tls_cert_file)
-        options["ssl_keyfile"] = str(settings.tls_key_file)
-    return options

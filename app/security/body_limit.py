@@ -7,7 +7,9 @@ import re
 from starlette.datastructures import Headers
 from starlette.exceptions import HTTPException
 from starlette.responses import JSONResponse
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import Message, Receive, Scope, Send
+
+from app.security.asgi import HTTPDefence
 
 KIB = 1024
 DEFAULT_LIMIT = 64 * KIB
@@ -33,16 +35,10 @@ class BodyTooLarge(HTTPException):
         super().__init__(413, f"the request body is larger than this endpoint's {limit} bytes")
 
 
-class BodyLimitMiddleware:
+class BodyLimitMiddleware(HTTPDefence):
     """413 as soon as a body is declared (Content-Length) or streamed past its route's limit."""
 
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
+    async def handle(self, scope: Scope, receive: Receive, send: Send) -> None:
         limit = limit_for(scope["path"])
         declared = Headers(scope=scope).get("content-length", "")
         if declared.isdigit() and int(declared) > limit:

@@ -8,7 +8,9 @@ import hashlib
 import re
 
 from starlette.datastructures import MutableHeaders
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import Message, Receive, Scope, Send
+
+from app.security.asgi import HTTPDefence
 
 
 def _csp_hash(text: str) -> str:
@@ -47,16 +49,10 @@ COMMON = {
 }
 
 
-class SecurityHeadersMiddleware:
+class SecurityHeadersMiddleware(HTTPDefence):
     """Adds the headers; API answers (patient data) are never stored by a browser or proxy."""
 
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
+    async def handle(self, scope: Scope, receive: Receive, send: Send) -> None:
         api = scope["path"].startswith("/api/")
 
         async def send_with_headers(message: Message) -> None:

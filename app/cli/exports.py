@@ -1,0 +1,89 @@
+"""``attune export study``: the study export, written to a folder and recorded."""
+
+from __future__ import annotations
+
+import argparse
+import getpass
+from pathlib import Path
+
+from app.arguments import CommandError, positive_int
+from app.cli.database import migrated_db
+
+
+def system_user() -> str | None:
+    """Who runs the command on this computer, for the export record."""
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):  # no name for this account (e.g. a container's bare uid)
+        return None
+
+
+def _patient_ids(values: list[str] | None) -> list[int] | None:
+    if not values:
+        return None
+    ids = []
+    for value in values:
+        for part in value.split(","):
+            if part.strip():
+                ids.append(positive_int(part.strip()))
+    return ids
+
+
+def cmd_export_study(args: argparse.Namespace) -> int:
+    from app.db import utcnow
+    from app.reports.service import record_export, study_export
+
+    try:
+        patient_ids = _patient_ids(args.patient_ids)
+    except argparse.ArgumentTypeError as exc:
+        raise CommandError(f"--patient-ids: {exc}") from None
+    out = Path(args.out)
+    path = None
+    try:
+        with migrated_db() as db:
+            now = utcnow()
+            export = study_export(db, clinician=None, patient_ids=patient_ids, now=now)
+            record_export(
+                db,
+                kind="study export",
+                format="csv",
+                export=export,
+                clinician=None,
+                via="cli",
+                now=now,
+                system_user=system_user(),
+            )
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+                path = out / export.filename
+                path.write_bytes(export.body)
+            except OSError as exc:
+                raise CommandError(f"cannot write to {out}: {exc.strerror}") from None
+    except BaseException:
+        # Not recorded, so not exported: the file goes too.
+        if path is not None:
+            path.unlink(missing_ok=True)
+        raise
+    print(f"wrote {path}: {len(export.session_ids)} sessions of {len(export.patient_ids)} patients")
+    return 0
+
+
+def add_commands(commands: argparse._SubParsersAction) -> None:
+    """``attune export study --out DIR [--patient-ids ID ...]``."""
+    export = commands.add_parser("export", help="exports")
+    exports = export.add_subparsers(dest="export", metavar="WHAT", required=True)
+    study = exports.add_parser(
+        "study",
+        help="every session of some patients as tidy CSVs with a data dictionary (one zip)",
+        description="Writes DIR/attune-study-<time>.zip with sessions.csv, windows.csv, "
+        "events.csv and data_dictionary.csv; notes and other free text are left out. The "
+        "export is recorded.",
+    )
+    study.add_argument("--out", required=True, metavar="DIR", help="folder to write the zip to")
+    study.add_argument(
+        "--patient-ids",
+        nargs="+",
+        metavar="ID",
+        help="patient ids (space or comma separated); default every patient",
+    )
+    study.set_defaults(run=cmd_export_study)

@@ -1,0 +1,273 @@
+"""``attune demo`` and ``attune simulate``: simulated patients, in memory or in a server session."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+from app.adaptation.learners import LEARNERS
+from app.adaptation.protocols import get_protocol
+from app.adaptation.rng import generator
+from app.arguments import (
+    CommandError,
+    non_negative_float,
+    non_negative_int,
+    port_or_zero,
+    positive_int,
+    server_url,
+)
+from app.bench.adaptation import patient_seeds, simulate
+from app.bench.proxemics import simulate_local_main as proxemics_simulate_local
+from app.cli.password import password
+from app.cli.session_options import (
+    LEARNER_HELP,
+    add_cohort_options,
+    add_session_options,
+    cohort_from,
+    session_settings,
+)
+from app.operations.startup import load_settings
+from app.simulation.cohorts import Cohort
+from app.simulation.patient import SimulatedPatient
+from app.simulation.report import format_session
+
+
+def _max_pencils(text: str) -> int:
+    value = positive_int(text)
+    if value > 50:
+        raise argparse.ArgumentTypeError(f"{text} is more than 50 (the server's limit per event)")
+    return value
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from app.demo import run_demo
+
+    settings = load_settings()
+    # The demo has a database of its own, made afresh each time, beside the clinic's.
+    demo_db = f"sqlite:///{(settings.data_dir / 'demo.db').resolve()}"
+    settings = settings.model_copy(update={"database_url": demo_db, "cookie_secure": False})
+    return run_demo(
+        settings=settings,
+        host=args.host,
+        port=args.port,
+        speed=args.speed,
+        seed=args.seed,
+        learner=args.learner,
+        keep_serving=not args.exit,
+    )
+
+
+def cmd_simulate_local(args: argparse.Namespace) -> int:
+    if get_protocol(args.protocol).reward == "pose":  # a participant seen by motion capture
+        return proxemics_simulate_local(args)
+    cohort = cohort_from(args)
+    cohort.check_protocol(get_protocol(args.protocol))
+    seeds = patient_seeds(args.seed, 1)[0]
+    patient = cohort.sample(generator(seeds.patient))
+    session = simulate(args.protocol, args.learner, patient, seeds, session_settings(args))
+    print(format_session(session))
+    return 0
+
+
+def _patient_for(cohort: Cohort, seed: int, personality: str) -> tuple[SimulatedPatient, int]:
+    """The first patient the seed draws from the cohort with the session's personality."""
+    rng = generator(np.random.SeedSequence([seed, 0]))
+    for draw in range(1, 1001):
+        patient = cohort.sample(rng)
+        if patient.personality == personality:
+            return patient, draw
+    raise CommandError(f"cohort {cohort.name} gives no {personality} in 1000 patients")
+
+
+def _configure_device_logging(verbose: bool) -> None:
+    import logging
+
+    if not logging.getLogger().handlers:
+        logging.basicConfig(format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("attune.simulate").setLevel(logging.INFO)
+    logging.getLogger("attune.scale").setLevel(logging.INFO if verbose else logging.WARNING)
+
+
+def cmd_simulate_session(args: argparse.Namespace) -> int:
+    from app.devices.closed_loop import (
+        ClosedLoop,
+        ClosedLoopError,
+        LoopSettings,
+        format_window,
+        sign_in,
+    )
+
+    if not args.token:
+        raise CommandError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
+    if not args.username:
+        raise CommandError("give the clinician's username with --username or $ATTUNE_USERNAME")
+    cohort = cohort_from(args)
+    secret = password("password: ", whose="the clinician's password")
+    _configure_device_logging(args.verbose)
+    try:
+        client = sign_in(args.server, args.username, secret)
+    except ClosedLoopError as exc:
+        raise CommandError(str(exc)) from None
+    try:
+        response = client.get(f"/api/sessions/{args.session}")
+        if response.status_code != 200:
+            detail = response.json().get("detail") if response.content else response.reason_phrase
+            raise CommandError(f"session {args.session}: {detail}")
+        session = response.json()
+        if session["clock"] != "simulated":
+            raise CommandError(
+                f"session {args.session} follows the live clock; attune simulate session needs "
+                "a simulated-clock session (a live one takes attune scale simulate and attune "
+                "scale bridge in real time)"
+            )
+        if session["status"] in ("paused", "finished", "aborted"):
+            hint = ": resume it first" if session["status"] == "paused" else ""
+            raise CommandError(f"session {args.session} is {session['status']}{hint}")
+        cohort.check_protocol(get_protocol(session["protocol"]))
+        patient, draw = _patient_for(cohort, args.patient_seed, session["personality"])
+        pace = "as fast as it goes" if not args.speed else f"{args.speed:g}x"
+        minutes = session["session_seconds"] / 60
+        print(
+            f"Session {args.session} ({session['protocol']}, {session['personality']}, learner "
+            f"{session['learner']}, {session['clock']} clock) on {args.server} at {pace}"
+            + (
+                f": {minutes:g} min in about {minutes * 60 / args.speed:.0f} s"
+                if args.speed
+                else ""
+            )
+        )
+        print(
+            f"  simulated patient {draw} of cohort {cohort.name} with seed {args.patient_seed}: "
+            f"E={patient.extraversion:.0f}, {patient.rate:.0f} exercises/min fresh, "
+            f"pencils of {patient.pencil_grams:.2f} g",
+            flush=True,
+        )
+        loop = ClosedLoop(
+            client=client,
+            session_id=args.session,
+            scale_token=args.token,
+            robot_token=args.robot_token,
+            patient=patient,
+            rng=generator(np.random.SeedSequence([args.patient_seed, 1])),
+            settings=LoopSettings(speed=args.speed, max_pencils=args.max_pencils),
+            on_ready=lambda lp: print(
+                f"  simulated Scout Pro on {lp.serial_port}; scale bridge "
+                f"{lp.bridge.spool.bridge_id} posts its pencils",
+                flush=True,
+            ),
+            on_window=lambda record: print(format_window(record), flush=True),
+        )
+        try:
+            result = loop.run()
+        except ClosedLoopError as exc:
+            print(f"attune: error: {exc}", file=sys.stderr)
+            return 1
+    finally:
+        client.close()
+    verdict = "equal" if result.ok else "NOT EQUAL"
+    replay = {True: "; the log replays consistently", False: "; the log does NOT replay"}
+    print(
+        f"Session {args.session} {result.status}: {result.pencils} pencils in the bin, the "
+        f"server's exercise_total {result.counted}"
+        + (f" (+{result.base_total} before)" if result.base_total else "")
+        + f": {verdict}{replay.get(result.consistent, '')}. {result.wall_seconds:.1f} s."
+    )
+    return 0 if result.ok and result.consistent is not False else 1
+
+
+def add_commands(commands: argparse._SubParsersAction) -> None:
+    """``attune demo`` and ``attune simulate local|session``."""
+    demo = commands.add_parser(
+        "demo",
+        help="a demo clinic server with a simulated session to watch",
+        description="Makes a fresh demo database (ATTUNE_DATA_DIR/demo.db) with a demo "
+        "clinician and patients, starts the server, plays a simulated-clock session in which a "
+        "simulated patient drops pencils on a simulated scale read by the scale bridge, prints "
+        "the URL and credentials, and serves on.",
+    )
+    demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    demo.add_argument("--port", type=port_or_zero, default=8000, help="port (0: any free one)")
+    demo.add_argument(
+        "--speed",
+        type=non_negative_float,
+        default=30.0,
+        help="simulated minutes per real minute (default 30; 0: as fast as possible)",
+    )
+    demo.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
+    demo.add_argument(
+        "--learner",
+        default="thompson",
+        choices=sorted(set(LEARNERS) - {"oracle"}),
+        help="learner (default thompson)",
+    )
+    demo.add_argument("--exit", action="store_true", help="stop when the session has finished")
+    demo.set_defaults(run=cmd_demo)
+
+    simulate = commands.add_parser("simulate", help="simulated sessions")
+    simulations = simulate.add_subparsers(dest="simulation", metavar="KIND", required=True)
+    local = simulations.add_parser(
+        "local",
+        help="one simulated session in memory, printed window by window",
+        epilog=LEARNER_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_session_options(local)
+    local.add_argument(
+        "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
+    )
+    local.set_defaults(run=cmd_simulate_local)
+    closed = simulations.add_parser(
+        "session",
+        help="a simulated patient on a simulated scale, read by the bridge, in a server session",
+        description="The closed loop: a simulated patient reads the robot's behaviour from "
+        "robot-command and drops pencils onto a simulated Scout Pro on a pty, which the scale "
+        "bridge reads and posts to the session, whose engine adapts the robot. The session "
+        "must follow the simulated clock; it is started if it has not started. The clinician "
+        "signs in with --username (or $ATTUNE_USERNAME) and $ATTUNE_PASSWORD (or a prompt). "
+        "Exit codes: 0 the bin and the server's count agree, 1 they do not or the run "
+        "failed, 2 bad arguments.",
+    )
+    closed.add_argument("--server", required=True, type=server_url, help="clinic server URL")
+    closed.add_argument("--session", required=True, type=positive_int, help="session id")
+    closed.add_argument(
+        "--patient-seed",
+        type=non_negative_int,
+        default=7,
+        help="seed of the simulated patient (default 7)",
+    )
+    add_cohort_options(closed)
+    closed.add_argument(
+        "--speed",
+        type=non_negative_float,
+        default=60.0,
+        help="session seconds per real second (default 60: 15 min in 15 s; 0: as fast as it goes)",
+    )
+    closed.add_argument(
+        "--token",
+        default=os.environ.get("ATTUNE_SCALE_TOKEN"),
+        metavar="SCALE_TOKEN",
+        help="the session's scale token (default: $ATTUNE_SCALE_TOKEN)",
+    )
+    closed.add_argument(
+        "--robot-token",
+        default=os.environ.get("ATTUNE_ROBOT_TOKEN"),
+        metavar="ROBOT_TOKEN",
+        help="the session's robot token, to read robot-command as the robot does (default: "
+        "$ATTUNE_ROBOT_TOKEN; without it the clinician's sign-in reads it)",
+    )
+    closed.add_argument(
+        "--username",
+        default=os.environ.get("ATTUNE_USERNAME"),
+        help="the session's clinician (default: $ATTUNE_USERNAME)",
+    )
+    closed.add_argument(
+        "--max-pencils",
+        type=_max_pencils,
+        default=10,
+        help="the bridge counts at most this many pencils at once (default 10)",
+    )
+    closed.add_argument("--verbose", "-v", action="store_true", help="log the bridge's decisions")
+    closed.set_defaults(run=cmd_simulate_session)
