@@ -11,6 +11,14 @@ class CommandError(Exception):
     """A command that cannot run as asked; printed without a traceback, exit code 2."""
 
 
+def command_group(
+    commands: argparse._SubParsersAction, name: str, help: str, metavar: str = "ACTION"
+) -> argparse._SubParsersAction:
+    """``attune NAME ACTION``: a command made of subcommands, one of which must be given."""
+    group = commands.add_parser(name, help=help)
+    return group.add_subparsers(dest=name, metavar=metavar, required=True)
+
+
 def _whole(text: str, least: int, wording: str) -> int:
     try:
         value = int(text)

@@ -7,7 +7,7 @@ import json
 
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
-from app.arguments import positive_int
+from app.arguments import command_group, positive_int
 from app.bench.adaptation import (
     add_course_options,
     add_paper_check,
@@ -55,8 +55,7 @@ def cmd_bench_adaptation(args: argparse.Namespace) -> int:
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune bench adaptation`` here, and the other benchmarks from their modules."""
-    bench = commands.add_parser("bench", help="benchmarks that print figures")
-    benches = bench.add_subparsers(dest="bench", metavar="BENCHMARK", required=True)
+    benches = command_group(commands, "bench", "benchmarks that print figures", "BENCHMARK")
     adaptation = benches.add_parser(
         "adaptation",
         help="simulate whole sessions per learner and compare with the oracle",

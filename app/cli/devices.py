@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from app.arguments import command_group
 from app.devices.bridge import add_bridge_arguments, bridge_main
 from app.devices.robot_simulator import add_robot_arguments, robot_main
 from app.devices.scale_simulator import add_simulator_arguments, simulator_main
@@ -11,8 +12,7 @@ from app.devices.scale_simulator import add_simulator_arguments, simulator_main
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune scale simulate|bridge`` and ``attune robot simulate``."""
-    scale = commands.add_parser("scale", help="the weighing scale: a simulator and the bridge")
-    scales = scale.add_subparsers(dest="scale", metavar="ACTION", required=True)
+    scales = command_group(commands, "scale", "the weighing scale: a simulator and the bridge")
     simulator = scales.add_parser(
         "simulate",
         help="behave like an OHAUS Scout Pro on a serial port (a pty or a pyserial URL)",
@@ -26,8 +26,7 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     add_bridge_arguments(bridge)
     bridge.set_defaults(run=bridge_main)
 
-    robot = commands.add_parser("robot", help="the robot: a simulator that follows a session")
-    robots = robot.add_subparsers(dest="robot", metavar="ACTION", required=True)
+    robots = command_group(commands, "robot", "the robot: a simulator that follows a session")
     robot_simulator = robots.add_parser(
         "simulate",
         help="follow a session's robot command and log what the robot would do",

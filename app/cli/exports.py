@@ -6,7 +6,7 @@ import argparse
 import getpass
 from pathlib import Path
 
-from app.arguments import CommandError, positive_int
+from app.arguments import CommandError, command_group, positive_int
 from app.cli.database import migrated_db
 
 
@@ -70,8 +70,7 @@ def cmd_export_study(args: argparse.Namespace) -> int:
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune export study --out DIR [--patient-ids ID ...]``."""
-    export = commands.add_parser("export", help="exports")
-    exports = export.add_subparsers(dest="export", metavar="WHAT", required=True)
+    exports = command_group(commands, "export", "exports", "WHAT")
     study = exports.add_parser(
         "study",
         help="every session of some patients as tidy CSVs with a data dictionary (one zip)",

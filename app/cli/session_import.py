@@ -9,7 +9,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.arguments import CommandError
+from app.arguments import CommandError, command_group
 from app.cli.database import migrated_db
 from app.cli.exports import system_user
 
@@ -73,8 +73,7 @@ def cmd_session_import(args: argparse.Namespace) -> int:
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune session import FILE [--clinician USERNAME]``."""
-    session = commands.add_parser("session", help="sessions")
-    sessions = session.add_subparsers(dest="session", metavar="ACTION", required=True)
+    sessions = command_group(commands, "session", "sessions")
     imports = sessions.add_parser(
         "import",
         help="recreate a session from its JSON export (all or nothing)",

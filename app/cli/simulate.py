@@ -13,6 +13,7 @@ from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.arguments import (
     CommandError,
+    command_group,
     non_negative_float,
     non_negative_int,
     port_or_zero,
@@ -178,8 +179,7 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
     return 0 if result.ok and result.consistent is not False else 1
 
 
-def add_commands(commands: argparse._SubParsersAction) -> None:
-    """``attune demo`` and ``attune simulate local|session``."""
+def _add_demo(commands: argparse._SubParsersAction) -> None:
     demo = commands.add_parser(
         "demo",
         help="a demo clinic server with a simulated session to watch",
@@ -206,19 +206,9 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     demo.add_argument("--exit", action="store_true", help="stop when the session has finished")
     demo.set_defaults(run=cmd_demo)
 
-    simulate = commands.add_parser("simulate", help="simulated sessions")
-    simulations = simulate.add_subparsers(dest="simulation", metavar="KIND", required=True)
-    local = simulations.add_parser(
-        "local",
-        help="one simulated session in memory, printed window by window",
-        epilog=LEARNER_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    add_session_options(local)
-    local.add_argument(
-        "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
-    )
-    local.set_defaults(run=cmd_simulate_local)
+
+def _add_session(simulations: argparse._SubParsersAction) -> None:
+    """The closed loop against a server session."""
     closed = simulations.add_parser(
         "session",
         help="a simulated patient on a simulated scale, read by the bridge, in a server session",
@@ -271,3 +261,21 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     )
     closed.add_argument("--verbose", "-v", action="store_true", help="log the bridge's decisions")
     closed.set_defaults(run=cmd_simulate_session)
+
+
+def add_commands(commands: argparse._SubParsersAction) -> None:
+    """``attune demo`` and ``attune simulate local|session``."""
+    _add_demo(commands)
+    simulations = command_group(commands, "simulate", "simulated sessions", "KIND")
+    local = simulations.add_parser(
+        "local",
+        help="one simulated session in memory, printed window by window",
+        epilog=LEARNER_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_session_options(local)
+    local.add_argument(
+        "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
+    )
+    local.set_defaults(run=cmd_simulate_local)
+    _add_session(simulations)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from app.accounts.service import create_clinician
+from app.arguments import command_group
 from app.cli.database import migrated_db
 from app.cli.password import password
 
@@ -24,8 +25,7 @@ def cmd_user_create(args: argparse.Namespace) -> int:
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune user create USERNAME [--admin]``."""
-    user = commands.add_parser("user", help="clinicians' accounts")
-    users = user.add_subparsers(dest="user", metavar="ACTION", required=True)
+    users = command_group(commands, "user", "clinicians' accounts")
     create = users.add_parser(
         "create", help="make an account (password from a prompt or ATTUNE_PASSWORD)"
     )

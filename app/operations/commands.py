@@ -9,7 +9,7 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-from app.arguments import CommandError, port
+from app.arguments import CommandError, command_group, port
 from app.operations.serving import add_listen_options, serve, server_options, serving_settings
 from app.operations.startup import StartError, load_settings, prepare
 
@@ -89,8 +89,9 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     health.add_argument("--port", type=port, default=8000, help="its port here (default 8000)")
     health.set_defaults(run=cmd_healthcheck)
 
-    db = commands.add_parser("db", help="back up and restore the database (ATTUNE_DATABASE_URL)")
-    actions = db.add_subparsers(dest="db", metavar="ACTION", required=True)
+    actions = command_group(
+        commands, "db", "back up and restore the database (ATTUNE_DATABASE_URL)"
+    )
     made = actions.add_parser(
         "backup",
         help="write a backup of the database to a new FILE, while the server runs",
