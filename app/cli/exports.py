@@ -5,17 +5,26 @@ from __future__ import annotations
 import argparse
 import getpass
 from pathlib import Path
+from typing import Any
+
+from sqlalchemy.orm import Session
 
 from app.arguments import CommandError, command_group, positive_int
 from app.cli.database import migrated_db
 
 
-def system_user() -> str | None:
-    """Who runs the command on this computer, for the export record."""
+def _system_user() -> str | None:
     try:
         return getpass.getuser()
     except (KeyError, OSError):  # no name for this account (e.g. a container's bare uid)
         return None
+
+
+def record_from_cli(db: Session, **record: Any) -> None:
+    """Record an export (or import) made on this computer, with who ran the command."""
+    from app.reports.service import record_export
+
+    record_export(db, via="cli", system_user=_system_user(), **record)
 
 
 def _patient_ids(values: list[str] | None) -> list[int] | None:
@@ -31,7 +40,7 @@ def _patient_ids(values: list[str] | None) -> list[int] | None:
 
 def cmd_export_study(args: argparse.Namespace) -> int:
     from app.db import utcnow
-    from app.reports.service import record_export, study_export
+    from app.reports.service import study_export
 
     try:
         patient_ids = _patient_ids(args.patient_ids)
@@ -43,15 +52,8 @@ def cmd_export_study(args: argparse.Namespace) -> int:
         with migrated_db() as db:
             now = utcnow()
             export = study_export(db, clinician=None, patient_ids=patient_ids, now=now)
-            record_export(
-                db,
-                kind="study export",
-                format="csv",
-                export=export,
-                clinician=None,
-                via="cli",
-                now=now,
-                system_user=system_user(),
+            record_from_cli(
+                db, kind="study export", format="csv", export=export, clinician=None, now=now
             )
             try:
                 out.mkdir(parents=True, exist_ok=True)

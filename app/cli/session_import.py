@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from app.accounts.models import Clinician
 from app.arguments import CommandError, command_group
 from app.cli.database import migrated_db
-from app.cli.exports import system_user
+from app.cli.exports import record_from_cli
 
 
 def _import_clinician(db: Session, username: str | None) -> Clinician:
@@ -34,7 +34,6 @@ def _import_clinician(db: Session, username: str | None) -> Clinician:
 def cmd_session_import(args: argparse.Namespace) -> int:
     from app.db import utcnow
     from app.reports.importer import import_session, read_document
-    from app.reports.service import record_export
 
     try:
         raw = Path(args.file).read_bytes()
@@ -45,14 +44,12 @@ def cmd_session_import(args: argparse.Namespace) -> int:
         clinician = _import_clinician(db, args.clinician)
         now = utcnow()
         imported = import_session(db, document=document, clinician=clinician, now=now)
-        record_export(
+        record_from_cli(
             db,
             kind="session import",
             format="json",
             clinician=clinician,
-            via="cli",
             now=now,
-            system_user=system_user(),
             session_ids=(imported.session.id,),
             patient_ids=(imported.patient.id,),
             details={
