@@ -21,6 +21,7 @@ from app.api.deps import (
 )
 from app.db import utcnow
 from app.errors import Unauthorized
+from app.security.plain_http import lost_sign_in_warning
 
 router = APIRouter(tags=["accounts"], route_class=UnitOfWorkRoute)
 
@@ -88,7 +89,8 @@ def sign_in(
         samesite="strict",
         secure=settings.cookie_secure,
     )
-    return TokenRead(access_token=token, expires_at=access.expires_at)
+    warning = lost_sign_in_warning(request, settings)
+    return TokenRead(access_token=token, expires_at=access.expires_at, connection_warning=warning)
 
 
 @router.post(

@@ -18,6 +18,11 @@ class TokenRead(BaseModel):
     )
     token_type: Literal["bearer"] = Field("bearer", description="always `bearer` (OAuth2)")
     expires_at: datetime = Field(description="when the token stops working (UTC); sign in again")
+    connection_warning: str | None = Field(
+        None,
+        description="set when the browser will not keep the Secure-only cookie (plain http:// "
+        "from another computer): what to tell the person at the tablet",
+    )
 
 
 class MeRead(BaseModel):

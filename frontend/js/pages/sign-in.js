@@ -27,7 +27,7 @@ export function render(view, { next, notice, onSignedIn }) {
     clearErrors(form);
     button.disabled = true;
     try {
-      await api("POST", "/auth/token", undefined, {
+      const signedIn = await api("POST", "/auth/token", undefined, {
         form: { username: username.value.trim(), password: password.value },
       });
       let account;
@@ -37,6 +37,7 @@ export function render(view, { next, notice, onSignedIn }) {
         if (error.status !== 401) throw error;
         // The password was right but the browser did not keep the sign-in cookie.
         throw new Error(
+          signedIn.connection_warning ??
           "The password is right, but this browser did not keep the sign-in cookie: the server " +
             "sends it over HTTPS only. Open the dashboard with https://, or (on a trusted network " +
             "only) start the server with ATTUNE_COOKIE_SECURE=false.",

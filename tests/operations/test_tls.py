@@ -1,0 +1,156 @@
+"""Serving over the clinic network: HTTPS from attune serve itself, and plain words over HTTP."""
+
+from __future__ import annotations
+
+import os
+import signal
+import ssl
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+from test_startup import free_port
+
+from app.accounts.service import create_clinician
+from app.cli import main
+from app.main import create_app
+
+ATTUNE = str(Path(sys.executable).with_name("attune"))
+PASSWORD = "a-long-nurse-passphrase"
+SELF_SIGNED = [
+    *("openssl", "req", "-x509", "-nodes", "-days", "1", "-subj", "/CN=attune.test"),
+    *("-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1"),
+    *("-addext", "subjectAltName=IP:127.0.0.1"),
+]
+
+
+@pytest.fixture
+def certificate(tmp_path) -> tuple[Path, Path]:
+    """A self-signed certificate for 127.0.0.1, made for this test, and its key."""
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(
+        [*SELF_SIGNED, "-keyout", str(key), "-out", str(cert)],
+        check=True,
+        capture_output=True,
+    )
+    return cert, key
+
+
+def trusting(cert: Path) -> ssl.SSLContext:
+    """A tablet that has installed this certificate (as the clinic's root)."""
+    return ssl.create_default_context(cafile=str(cert))
+
+
+@pytest.fixture
+def environment(tmp_path, database_url) -> dict[str, str]:
+    """The server's environment: the default Secure-only cookie, a nurse's account."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ATTUNE_")}
+    env.update(ATTUNE_DATA_DIR=str(tmp_path / "data"), ATTUNE_DATABASE_URL=database_url)
+    made = subprocess.run(
+        [ATTUNE, "user", "create", "nurse"],
+        env={**env, "ATTUNE_PASSWORD": PASSWORD},
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert made.returncode == 0, made.stderr
+    return env
+
+
+def test_a_nurse_signs_in_over_https_served_by_attune_itself(environment, certificate, tmp_path):
+    cert, key = certificate
+    port = free_port()
+    log = tmp_path / "server.log"
+    server = subprocess.Popen(
+        [ATTUNE, "serve", "--port", str(port), "--certfile", str(cert), "--keyfile", str(key)],
+        env=environment,
+        cwd=tmp_path,
+        stdout=log.open("w"),
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        with httpx.Client(base_url=f"https://127.0.0.1:{port}", verify=trusting(cert)) as tablet:
+            deadline = time.monotonic() + 60
+            while True:
+                assert server.poll() is None, log.read_text()
+                try:
+                    if tablet.get("/api/health").status_code == 200:
+                        break
+                except httpx.TransportError:
+                    assert time.monotonic() < deadline, log.read_text()
+                    time.sleep(0.3)
+            signed_in = tablet.post(
+                "/api/auth/token", data={"username": "nurse", "password": PASSWORD}
+            )
+            assert signed_in.status_code == 200, signed_in.text
+            assert signed_in.json()["connection_warning"] is None
+            assert "secure" in signed_in.headers["set-cookie"].lower()
+            # The browser kept the cookie: the next page knows who signed in.
+            me = tablet.get("/api/auth/me")
+            assert me.status_code == 200 and me.json()["username"] == "nurse"
+        with pytest.raises(httpx.TransportError):
+            httpx.get(f"http://127.0.0.1:{port}/api/health")  # no plain HTTP on that port
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(timeout=30)
+
+
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [
+        (["--certfile", "{cert}"], "--certfile and --keyfile go together"),
+        (["--keyfile", "{key}"], "--certfile and --keyfile go together"),
+        (
+            ["--certfile", "{tmp}/missing.pem", "--keyfile", "{key}"],
+            "cannot read the certificate file {tmp}/missing.pem: No such file or directory",
+        ),
+        (
+            ["--certfile", "{cert}", "--keyfile", "{cert}"],
+            "{cert} and {cert} are not a PEM certificate and its private key",
+        ),
+    ],
+)
+@pytest.mark.parametrize("command", ["serve", "start"])
+def test_a_wrong_certificate_option_is_a_clear_error_before_anything_starts(
+    command, options, says, certificate, tmp_path, monkeypatch, capsys
+):
+    cert, key = certificate
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ATTUNE_DATA_DIR", str(tmp_path / "data"))
+    names = {"cert": cert, "key": key, "tmp": tmp_path}
+    assert main([command, *(o.format(**names) for o in options)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("attune: error: ") and says.format(**names) in err
+    assert not (tmp_path / "data" / "attune.db").exists()  # refused before touching anything
+
+
+def sign_in(settings, base_url: str, **changes) -> httpx.Response:
+    """A nurse's sign-in, the tablet having opened ``base_url``, the cookie Secure-only."""
+    app = create_app(settings.model_copy(update={"cookie_secure": True, **changes}))
+    with app.state.sessionmaker() as db, db.begin():
+        create_clinician(db, username="nurse", password=PASSWORD, role="clinician")
+    with TestClient(app, base_url=base_url) as tablet:
+        return tablet.post("/api/auth/token", data={"username": "nurse", "password": PASSWORD})
+
+
+def test_a_tablet_on_plain_http_is_told_what_to_ask_its_administrator(settings):
+    answer = sign_in(settings, "http://192.168.1.20:8000")
+    assert answer.status_code == 200
+    warning = answer.json()["connection_warning"]
+    assert "The password is right" in warning and "(http://192.168.1.20:8000)" in warning
+    assert "Ask your administrator for Attune's secure address" in warning
+    assert "https://" in warning and "ATTUNE_" not in warning  # no operator's words
+
+
+def test_the_warning_names_the_secure_address_when_the_server_knows_it(settings):
+    answer = sign_in(settings, "http://attune", public_url="https://attune.clinic.local")
+    assert "Open https://attune.clinic.local instead" in answer.json()["connection_warning"]
+
+
+@pytest.mark.parametrize("base_url", ["https://attune.clinic.local", "http://localhost:8000"])
+def test_no_warning_where_the_browser_keeps_the_cookie(settings, base_url):
+    assert sign_in(settings, base_url).json()["connection_warning"] is None
