@@ -21,7 +21,7 @@ from app.bench.ingest import add_commands as add_ingest_bench
 from app.bench.listing import add_commands as add_list_bench
 from app.bench.proxemics import bench_main as proxemics_bench_main
 from app.cli.session_options import (
-    LEARNER_HELP,
+    add_session_command,
     add_session_options,
     cohort_from,
     session_settings,
@@ -56,13 +56,9 @@ def cmd_bench_adaptation(args: argparse.Namespace) -> int:
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune bench adaptation`` here, and the other benchmarks from their modules."""
     benches = command_group(commands, "bench", "benchmarks that print figures", "BENCHMARK")
-    adaptation = benches.add_parser(
-        "adaptation",
-        help="simulate whole sessions per learner and compare with the oracle",
-        epilog=LEARNER_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    adaptation = add_session_command(
+        benches, "adaptation", "simulate whole sessions per learner and compare with the oracle"
     )
-    add_session_options(adaptation)
     adaptation.add_argument(
         "--learner",
         default="all",

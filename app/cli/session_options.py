@@ -48,6 +48,17 @@ def add_session_options(parser: argparse.ArgumentParser) -> None:
     add_cohort_options(parser)
 
 
+def add_session_command(
+    actions: argparse._SubParsersAction, name: str, help: str
+) -> argparse.ArgumentParser:
+    """A command that simulates sessions: the session options, the learners after its help."""
+    parser = actions.add_parser(
+        name, help=help, epilog=LEARNER_HELP, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_session_options(parser)
+    return parser
+
+
 def cohort_from(args: argparse.Namespace) -> Cohort:
     if args.cohort_file:
         return load_cohort_file(args.cohort_file)

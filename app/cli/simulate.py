@@ -24,9 +24,8 @@ from app.bench.adaptation import patient_seeds, simulate
 from app.bench.proxemics import simulate_local_main as proxemics_simulate_local
 from app.cli.password import password
 from app.cli.session_options import (
-    LEARNER_HELP,
     add_cohort_options,
-    add_session_options,
+    add_session_command,
     cohort_from,
     session_settings,
 )
@@ -267,13 +266,9 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune demo`` and ``attune simulate local|session``."""
     _add_demo(commands)
     simulations = command_group(commands, "simulate", "simulated sessions", "KIND")
-    local = simulations.add_parser(
-        "local",
-        help="one simulated session in memory, printed window by window",
-        epilog=LEARNER_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    local = add_session_command(
+        simulations, "local", "one simulated session in memory, printed window by window"
     )
-    add_session_options(local)
     local.add_argument(
         "--learner", default="thompson", choices=sorted(LEARNERS), help="learner (default thompson)"
     )
