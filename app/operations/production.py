@@ -22,8 +22,8 @@ def production_problems(settings: Settings) -> list[str]:
         problems.append(
             "it would serve over plain HTTP (ATTUNE_TLS=off): passwords and patient data would "
             "cross the clinic network unencrypted. Put the TLS proxy in front (docker compose "
-            "--profile tls, ATTUNE_TLS=proxy) or give ATTUNE_TLS=direct with "
-            "ATTUNE_TLS_CERT_FILE and ATTUNE_TLS_KEY_FILE"
+            "--profile tls, ATTUNE_TLS=proxy), or serve HTTPS directly with --certfile and "
+            "--keyfile (or ATTUNE_TLS=direct with ATTUNE_TLS_CERT_FILE and ATTUNE_TLS_KEY_FILE)"
         )
     if settings.tls == "direct" and not (settings.tls_cert_file and settings.tls_key_file):
         problems.append("ATTUNE_TLS=direct needs ATTUNE_TLS_CERT_FILE and ATTUNE_TLS_KEY_FILE")

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
+import socket
 import ssl
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
 from fastapi.testclient import TestClient
+from playwright.sync_api import Browser, Page, expect, sync_playwright
 from test_startup import free_port
 
 from app.accounts.service import create_clinician
@@ -21,10 +25,11 @@ from app.main import create_app
 
 ATTUNE = str(Path(sys.executable).with_name("attune"))
 PASSWORD = "a-long-nurse-passphrase"
+TABLET_HOST = "attune.clinic.test"
 SELF_SIGNED = [
     *("openssl", "req", "-x509", "-nodes", "-days", "1", "-subj", "/CN=attune.test"),
     *("-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1"),
-    *("-addext", "subjectAltName=IP:127.0.0.1"),
+    *("-addext", f"subjectAltName=IP:127.0.0.1,DNS:{TABLET_HOST}"),
 ]
 
 
@@ -61,42 +66,86 @@ def environment(tmp_path, database_url) -> dict[str, str]:
     return env
 
 
-def test_a_nurse_signs_in_over_https_served_by_attune_itself(environment, certificate, tmp_path):
-    cert, key = certificate
+@contextlib.contextmanager
+def serving(env: dict[str, str], tmp_path: Path, *options: str) -> Iterator[int]:
+    """``attune serve`` with these options on a free port, until the block ends."""
     port = free_port()
-    log = tmp_path / "server.log"
+    log = tmp_path / f"server-{port}.log"
     server = subprocess.Popen(
-        [ATTUNE, "serve", "--port", str(port), "--certfile", str(cert), "--keyfile", str(key)],
-        env=environment,
+        [ATTUNE, "serve", "--port", str(port), *options],
+        env=env,
         cwd=tmp_path,
         stdout=log.open("w"),
         stderr=subprocess.STDOUT,
     )
     try:
+        deadline = time.monotonic() + 60
+        while True:  # uvicorn listens once the app is ready
+            assert server.poll() is None, log.read_text()
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline, log.read_text()
+                time.sleep(0.3)
+        yield port
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(timeout=30)
+
+
+def test_a_nurse_signs_in_over_https_served_by_attune_itself(environment, certificate, tmp_path):
+    cert, key = certificate
+    with serving(environment, tmp_path, "--certfile", str(cert), "--keyfile", str(key)) as port:
         with httpx.Client(base_url=f"https://127.0.0.1:{port}", verify=trusting(cert)) as tablet:
-            deadline = time.monotonic() + 60
-            while True:
-                assert server.poll() is None, log.read_text()
-                try:
-                    if tablet.get("/api/health").status_code == 200:
-                        break
-                except httpx.TransportError:
-                    assert time.monotonic() < deadline, log.read_text()
-                    time.sleep(0.3)
             signed_in = tablet.post(
                 "/api/auth/token", data={"username": "nurse", "password": PASSWORD}
             )
             assert signed_in.status_code == 200, signed_in.text
             assert signed_in.json()["connection_warning"] is None
             assert "secure" in signed_in.headers["set-cookie"].lower()
-            # The browser kept the cookie: the next page knows who signed in.
+            # The cookie was kept: the next request knows who signed in.
             me = tablet.get("/api/auth/me")
             assert me.status_code == 200 and me.json()["username"] == "nurse"
         with pytest.raises(httpx.TransportError):
             httpx.get(f"http://127.0.0.1:{port}/api/health")  # no plain HTTP on that port
-    finally:
-        server.send_signal(signal.SIGTERM)
-        server.wait(timeout=30)
+
+
+@pytest.fixture
+def browser() -> Iterator[Browser]:
+    with sync_playwright() as playwright:
+        # The tablet opens the server by a clinic name, not localhost (which browsers trust).
+        args = ["--headless", "--no-sandbox", f"--host-resolver-rules=MAP {TABLET_HOST} 127.0.0.1"]
+        launched = playwright.chromium.launch(executable_path="/usr/bin/chromium", args=args)
+        yield launched
+        launched.close()
+
+
+def sign_in_on_the_page(page: Page, url: str) -> None:
+    page.goto(url)
+    page.get_by_label("Username").fill("nurse")
+    page.get_by_label("Password").fill(PASSWORD)
+    page.get_by_role("button", name="Sign in").click()
+
+
+def test_a_tablet_over_https_signs_in_and_over_http_is_told_what_to_ask(
+    environment, certificate, tmp_path, browser
+):
+    cert, key = certificate
+    with serving(environment, tmp_path, "--certfile", str(cert), "--keyfile", str(key)) as port:
+        context = browser.new_context(ignore_https_errors=True)  # as if it trusted the cert
+        page = context.new_page()
+        sign_in_on_the_page(page, f"https://{TABLET_HOST}:{port}/")
+        expect(page.get_by_role("link", name="Sessions")).to_be_visible()
+        context.close()
+    with serving(environment, tmp_path) as port:
+        page = browser.new_page()
+        sign_in_on_the_page(page, f"http://{TABLET_HOST}:{port}/")
+        expect(
+            page.get_by_text("Ask your administrator for Attune's secure address")
+        ).to_be_visible()
+        expect(page.get_by_text("ATTUNE_COOKIE_SECURE")).to_have_count(0)
+        page.close()
 
 
 @pytest.mark.parametrize(
