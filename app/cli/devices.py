@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 from app.arguments import command_group
 from app.devices.bridge import add_bridge_arguments, bridge_main
@@ -10,26 +11,41 @@ from app.devices.robot_simulator import add_robot_arguments, robot_main
 from app.devices.scale_simulator import add_simulator_arguments, simulator_main
 
 
+def _add(
+    actions: argparse._SubParsersAction,
+    name: str,
+    help: str,
+    add_arguments: Callable[[argparse.ArgumentParser], None],
+    run: Callable[[argparse.Namespace], int],
+) -> None:
+    """One device command: its module gives the arguments and the function that runs it."""
+    parser = actions.add_parser(name, help=help)
+    add_arguments(parser)
+    parser.set_defaults(run=run)
+
+
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune scale simulate|bridge`` and ``attune robot simulate``."""
     scales = command_group(commands, "scale", "the weighing scale: a simulator and the bridge")
-    simulator = scales.add_parser(
+    _add(
+        scales,
         "simulate",
-        help="behave like an OHAUS Scout Pro on a serial port (a pty or a pyserial URL)",
+        "behave like an OHAUS Scout Pro on a serial port (a pty or a pyserial URL)",
+        add_simulator_arguments,
+        simulator_main,
     )
-    add_simulator_arguments(simulator)
-    simulator.set_defaults(run=simulator_main)
-    bridge = scales.add_parser(
+    _add(
+        scales,
         "bridge",
-        help="read a balance on a serial port and post its exercises to a session",
+        "read a balance on a serial port and post its exercises to a session",
+        add_bridge_arguments,
+        bridge_main,
     )
-    add_bridge_arguments(bridge)
-    bridge.set_defaults(run=bridge_main)
-
     robots = command_group(commands, "robot", "the robot: a simulator that follows a session")
-    robot_simulator = robots.add_parser(
+    _add(
+        robots,
         "simulate",
-        help="follow a session's robot command and log what the robot would do",
+        "follow a session's robot command and log what the robot would do",
+        add_robot_arguments,
+        robot_main,
     )
-    add_robot_arguments(robot_simulator)
-    robot_simulator.set_defaults(run=robot_main)
