@@ -131,3 +131,19 @@ def test_the_server_time_names_the_clinic_time_zone(settings):
         answer = client.get("/api/time").json()
     assert answer["timezone"] == "Asia/Tokyo"
     assert answer["now"].endswith(("Z", "+00:00"))
+
+
+@pytest.mark.parametrize("command", ["serve", "start", "migrate"])
+def test_an_unknown_time_zone_stops_the_server_commands_with_the_message(
+    command, monkeypatch, tmp_path, capsys
+):
+    from app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ATTUNE_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("ATTUNE_TIMEZONE", "Mars/Olympus")
+    assert main([command]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("attune: error: the settings are not valid: ATTUNE_TIMEZONE: ")
+    assert "'Mars/Olympus' is not a time zone name" in err and "Traceback" not in err
+    assert not (tmp_path / "data").exists()  # refused before touching anything
