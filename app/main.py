@@ -25,10 +25,12 @@ from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
 from app.security import install_defences
+from app.sessions.archive_router import router as archive_router
 from app.sessions.held_router import router as held_router
 from app.sessions.hub import Hub
 from app.sessions.mocap import router as mocap_router
 from app.sessions.notify import listen, listens
+from app.sessions.robot_status_router import router as robot_status_router
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
 from app.settings import Settings
@@ -104,6 +106,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         mocap_router,
         reports_router,
         held_router,
+        robot_status_router,
+        archive_router,
         server_time_router,
         approach_router,
     ):

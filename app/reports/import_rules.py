@@ -19,6 +19,7 @@ from app.adaptation.errors import AdaptationError
 from app.adaptation.space import Space
 from app.errors import Invalid
 from app.patients.schemas import PatientCreate
+from app.sessions.robot_status import RobotStatusIn
 from app.sessions.schemas import (
     ExerciseEventIn,
     NoteIn,
@@ -117,6 +118,7 @@ INPUT_SCHEMAS: dict[str, tuple[type[BaseModel], Callable[[dict, datetime], Any]]
     "note": (NoteIn, lambda data, _at: data),
     "survey": (SurveyIn, lambda data, _at: data),
     "scale_health": (ScaleHealthIn, lambda data, _at: data),
+    "robot_status": (RobotStatusIn, lambda data, _at: data),
     "stopped": (StopIn, lambda data, _at: {"reason": data.get("reason")}),
     "aborted": (StopIn, lambda data, _at: {"reason": data.get("reason")}),
 }

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from datetime import UTC, date, datetime, time, timedelta
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import func, or_, select
 from sqlalchemy.orm import Session, defer
 
 from app.accounts.models import Clinician
@@ -23,6 +23,8 @@ from app.patients.models import Patient
 from app.sessions.models import TherapySession
 
 STATUSES = ("created", "running", "paused", "finished", "aborted")
+ARCHIVED = ("false", "true", "all")
+IN_PROGRESS = ("running", "paused")
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,7 @@ class Filters:
     created_from: date | None = None
     created_to: date | None = None
     q: str | None = None
+    archived: str = "false"  # the clinic's working list: archived sessions hidden
 
 
 def _start_of(day: date) -> datetime:
@@ -73,6 +76,15 @@ def _where(clinician: Clinician, filters: Filters) -> list[Any]:
         conditions.append(
             TherapySession.created_at < _start_of(filters.created_to + timedelta(days=1))
         )
+    if filters.archived not in ARCHIVED:
+        raise Invalid(f"archived must be one of {', '.join(ARCHIVED)}, not {filters.archived!r}")
+    if filters.archived == "false":
+        # A session in progress is never hidden: one archived before it started shows again.
+        conditions.append(
+            or_(TherapySession.archived_at.is_(None), TherapySession.status.in_(IN_PROGRESS))
+        )
+    elif filters.archived == "true":
+        conditions.append(TherapySession.archived_at.is_not(None))
     if filters.q:
         escaped = filters.q.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
         conditions.append(Patient.code.ilike(f"%{escaped}%", escape="\\"))
@@ -104,6 +116,8 @@ def _item(session: TherapySession, patient_code: str) -> dict[str, Any]:
         "active_seconds": session.active_seconds,
         "behaviour": behaviour,
         "last_seq": session.last_seq,
+        "archived": session.archived_at is not None,
+        "archived_at": session.archived_at,
     }
 
 

@@ -43,6 +43,7 @@ INPUTS = (
     "stopped",
     "aborted",
     "scale_health",
+    "robot_status",
     "exercise_held",
     "held_resolved",
     "pose_sampled",
@@ -50,7 +51,7 @@ INPUTS = (
 # Events the server would not count, kept for a clinician to accept or discard
 # (app/sessions/held.py); recorded like notes, even before the start.
 HELD = ("exercise_held", "held_resolved")
-RECORDS = ("note", "survey", "scale_health", *HELD)
+RECORDS = ("note", "survey", "scale_health", "robot_status", *HELD)
 
 
 class SessionStateError(AdaptationError):
@@ -478,9 +479,9 @@ class SessionMachine:
 
     @_atomic
     def record(self, at: datetime, type: str, data: dict[str, Any]) -> list[Entry]:
-        """An entry with no effect on the robot: a note, a survey, the scale's health."""
+        """An entry with no effect on the robot: a note, a survey, a device's word on itself."""
         if self.status == "aborted" or (
-            self.status == "created" and type not in ("note", "scale_health", *HELD)
+            self.status == "created" and type not in ("note", "scale_health", "robot_status", *HELD)
         ):
             raise SessionStateError(f"cannot record a {type}: the session is {self.status}")
         t = _seconds(at)

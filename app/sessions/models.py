@@ -44,6 +44,9 @@ class TherapySession(Base):
     behaviour: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     # When a running live session's window closes: the ticker visits only those now due.
     window_ends_at: Mapped[datetime | None] = mapped_column(UTCDateTime, index=True)
+    # The clinic's bookkeeping, not the session's story: neither is a log entry.
+    archived_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # hidden from the list
+    robot_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # its last robot-status
 
 
 class SessionEvent(Base):

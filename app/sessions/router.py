@@ -125,6 +125,9 @@ def list_sessions(
     q: Annotated[
         str | None, Query(max_length=64, description="patient codes containing this text")
     ] = None,
+    archived: Annotated[
+        str, Query(description="'false': hide archived sessions; 'true': only them; 'all'")
+    ] = "false",
     limit: Annotated[int, Query(ge=1, le=500, description="at most this many items")] = 50,
     cursor: Annotated[
         str | None, Query(max_length=200, description="next_cursor of the previous page")
@@ -136,6 +139,7 @@ def list_sessions(
         created_from=created_from,
         created_to=created_to,
         q=q,
+        archived=archived,
     )
     return listing.session_page(
         db, clinician=clinician, filters=filters, limit=limit, cursor=cursor

@@ -261,6 +261,30 @@ class WindowRead(BaseModel):
     adapting: bool = Field(description="whether the gate let the learner adapt after it")
 
 
+class RobotReadiness(BaseModel):
+    state: Literal["ready", "behind", "unhealthy", "missing"] = Field(
+        description="'ready': performs the current command; 'behind': performs an older one; "
+        "'unhealthy': says it cannot perform; 'missing': not heard for 15 s"
+    )
+    last_seen: datetime | None = Field(description="server time of its last robot-status")
+    command_version: int | None = Field(description="the command version it last confirmed")
+    detail: str | None = Field(description="what it last said about itself")
+
+
+class ScaleReadiness(BaseModel):
+    state: Literal["ready", "unhealthy", "missing"] = Field(
+        description="'ready': counting; 'unhealthy': its bridge reports an error; "
+        "'missing': not heard (health or exercises) for 15 s"
+    )
+    last_seen: datetime | None = Field(description="server time it was last heard")
+    detail: str | None = Field(description="the problems its bridge last reported")
+
+
+class DevicesRead(BaseModel):
+    robot: RobotReadiness = Field(description="the robot, from its robot-status reports")
+    scale: ScaleReadiness = Field(description="the scale, from its health and exercises")
+
+
 class SessionRead(BaseModel):
     id: int = Field(description="the session's id")
     patient_id: int = Field(description="the patient of this visit")
@@ -306,6 +330,9 @@ class SessionRead(BaseModel):
         description="where the learner started from: {source: patient|population|none, "
         "sessions: [the patient's earlier session ids], patients: how many patients}"
     )
+    devices: DevicesRead = Field(description="whether the robot and the scale are ready")
+    archived: bool = Field(description="whether it is archived (hidden from the list)")
+    archived_at: datetime | None = Field(description="server time it was archived")
 
 
 class SessionCreated(SessionRead):
@@ -378,6 +405,8 @@ class SessionSummary(BaseModel):
         "null before the start"
     )
     last_seq: int = Field(description="sequence number of the newest log entry")
+    archived: bool = Field(description="whether it is archived (hidden from the default list)")
+    archived_at: datetime | None = Field(description="server time it was archived")
 
 
 class SessionPage(BaseModel):

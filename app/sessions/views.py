@@ -8,6 +8,7 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from app.adaptation.protocols import get_protocol
+from app.sessions import robot_status
 from app.sessions.machine import SessionMachine
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.prior import prior_of
@@ -91,6 +92,9 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "scale_health": _latest(events, "scale_health"),
         "survey": _latest(events, "survey"),
         "prior": prior_of(session.settings),
+        "devices": robot_status.devices(session, events, now=now),
+        "archived": session.archived_at is not None,
+        "archived_at": session.archived_at,
     }
 
 

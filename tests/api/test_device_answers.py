@@ -16,6 +16,7 @@ from app.api.ids import MAX_ID
             {"events": [{"id": "e", "occurred_at": "2025-03-03T09:00:00+00:00"}]},
         ),
         ("POST", "/scale-health", {"status": "ok"}),
+        ("POST", "/robot-status", {"command_version": 0, "healthy": True}),
         ("GET", "/robot-command", None),
     ],
 )

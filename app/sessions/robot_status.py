@@ -1,0 +1,137 @@
+"""The robot's word on itself, and whether a session's robot and scale are ready.
+
+The robot reports the command version it performs and its own health every few seconds.
+Each report says when it was last heard (a column of the session's row); the log keeps a
+``robot_status`` entry only when a report says something new, or every 30 s while nothing
+changes, so that heartbeats do not fill the log. Readiness is read, never logged: a device
+nothing was heard from for 15 s of server time is "missing".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from datetime import datetime, timedelta
+from typing import Any
+
+from pydantic import AwareDatetime, BaseModel, Field
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.errors import Invalid
+from app.sessions import service
+from app.sessions.models import SessionEvent, TherapySession
+from app.sessions.schemas import Strict
+
+SILENCE = timedelta(seconds=15)  # a device not heard for longer is missing
+RESTATED = timedelta(seconds=30)  # an unchanged robot report is logged at most this often
+# What the scale sends: its bridge's health, and the exercises it counts or has held.
+SCALE_WORDS = ("scale_health", "exercise_counted", "exercise_held")
+
+
+class RobotStatusIn(BaseModel):
+    """The robot's report: which command it performs and whether it can."""
+
+    model_config = Strict
+
+    command_version: int = Field(
+        strict=True,
+        ge=0,
+        le=2**31 - 1,
+        description="the `version` of the robot-command it performs now",
+    )
+    healthy: bool = Field(
+        strict=True, description="whether it can perform it (motors, speech, sensors)"
+    )
+    detail: str | None = Field(
+        None, max_length=500, description="what it says about itself, e.g. 'battery 15%'"
+    )
+    at: AwareDatetime | None = Field(
+        None, description="simulated sessions: the session's time of the report (ISO 8601)"
+    )
+
+
+def _latest_report(db: Session, session_id: int) -> SessionEvent | None:
+    query = (
+        select(SessionEvent)
+        .where(SessionEvent.session_id == session_id, SessionEvent.type == "robot_status")
+        .order_by(SessionEvent.seq.desc())
+        .limit(1)
+    )
+    return db.scalar(query)
+
+
+def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: datetime) -> bool:
+    """Take the robot's report on a locked session; returns whether the log took an entry."""
+    if session.clock == "live" and body.at is not None:
+        raise Invalid("a live session follows the server's clock; leave out 'at'")
+    current = session.state["behaviour_version"]
+    if body.command_version > current:
+        raise Invalid(
+            f"command_version {body.command_version} is ahead of the session's command "
+            f"(version {current}): report the version robot-command gave"
+        )
+    session.robot_seen_at = now
+    data = body.model_dump(exclude={"at"})
+    latest = _latest_report(db, session.id)
+    if latest is not None and latest.data == data and now - latest.recorded_at < RESTATED:
+        return False
+    machine = service.machine_to_change(session)
+    # A simulated session: the robot's time, else the session's clock (none before the start).
+    when = now if session.clock == "live" else body.at or machine.clock_time() or now
+    entries = machine.record(when, "robot_status", data)
+    service.append_entries(db, session, machine, entries, now=now)
+    return True
+
+
+def _latest(events: Sequence[SessionEvent], types: tuple[str, ...]) -> SessionEvent | None:
+    return next((e for e in reversed(events) if e.type in types), None)
+
+
+def _heard(seen: datetime | None, now: datetime) -> bool:
+    return seen is not None and now - seen <= SILENCE
+
+
+def _robot(
+    session: TherapySession, events: Sequence[SessionEvent], now: datetime
+) -> dict[str, Any]:
+    latest = _latest(events, ("robot_status",))
+    if latest is None:
+        return {"state": "missing", "last_seen": None, "command_version": None, "detail": None}
+    # An imported session has the log's reports but no robot that spoke to this server.
+    seen = session.robot_seen_at or latest.recorded_at
+    version = latest.data["command_version"]
+    if not _heard(seen, now):
+        state = "missing"
+    elif not latest.data["healthy"]:
+        state = "unhealthy"
+    elif version < session.state["behaviour_version"]:
+        state = "behind"
+    else:
+        state = "ready"
+    return {
+        "state": state,
+        "last_seen": seen,
+        "command_version": version,
+        "detail": latest.data["detail"],
+    }
+
+
+def _scale(events: Sequence[SessionEvent], now: datetime) -> dict[str, Any]:
+    heard = _latest(events, SCALE_WORDS)
+    health = _latest(events, ("scale_health",))
+    seen = None if heard is None else heard.recorded_at
+    detail = None if health is None else "; ".join(health.data.get("problems") or ()) or None
+    if not _heard(seen, now):
+        state = "missing"
+    elif health is not None and health.data["status"] == "error":
+        state = "unhealthy"  # it cannot count (no port, a silent balance); warnings still count
+    else:
+        state = "ready"
+    return {"state": state, "last_seen": seen, "detail": detail}
+
+
+def devices(
+    session: TherapySession, events: Sequence[SessionEvent], *, now: datetime
+) -> dict[str, Any]:
+    """Whether the session's robot and scale are ready, from its log and its row."""
+    return {"robot": _robot(session, events, now), "scale": _scale(events, now)}
