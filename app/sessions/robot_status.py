@@ -95,24 +95,22 @@ def _robot(
     session: TherapySession, events: Sequence[SessionEvent], now: datetime
 ) -> dict[str, Any]:
     latest = _latest(events, ("robot_status",))
-    if latest is None:
-        return {"state": "missing", "last_seen": None, "command_version": None, "detail": None}
-    # An imported session has the log's reports but no robot that spoke to this server.
-    seen = session.robot_seen_at or latest.recorded_at
-    version = latest.data["command_version"]
-    if not _heard(seen, now):
+    # Heard by this server, per its row: an imported log has reports but no robot here.
+    seen = session.robot_seen_at
+    said = {"command_version": None, "detail": None} if latest is None else latest.data
+    if latest is None or not _heard(seen, now):
         state = "missing"
-    elif not latest.data["healthy"]:
+    elif not said["healthy"]:
         state = "unhealthy"
-    elif version < session.state["behaviour_version"]:
+    elif said["command_version"] < session.state["behaviour_version"]:
         state = "behind"
     else:
         state = "ready"
     return {
         "state": state,
         "last_seen": seen,
-        "command_version": version,
-        "detail": latest.data["detail"],
+        "command_version": said["command_version"],
+        "detail": said["detail"],
     }
 
 
