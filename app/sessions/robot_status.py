@@ -1,10 +1,10 @@
 """The robot's word on itself, and whether a session's robot and scale are ready.
 
 The robot reports the command version it performs and its own health every few seconds.
-Each report says when it was last heard (a column of the session's row); the log keeps a
-``robot_status`` entry only when a report says something new, or every 30 s while nothing
-changes, so that heartbeats do not fill the log. Readiness is read, never logged: a device
-nothing was heard from for 15 s of server time is "missing".
+Every report sets when the robot was last heard (a column of the session's row); the log
+keeps a ``robot_status`` entry only when a report says something new, or every 30 s while
+nothing changes, so that heartbeats do not fill the log. Readiness is read, never logged: a
+device nothing was heard from for 15 s of server time is "missing".
 """
 
 from __future__ import annotations
