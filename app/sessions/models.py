@@ -47,6 +47,7 @@ class TherapySession(Base):
     # The clinic's bookkeeping, not the session's story: neither is a log entry.
     archived_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # hidden from the list
     robot_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # its last robot-status
+    scale_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # last health/exercises
 
 
 class SessionEvent(Base):

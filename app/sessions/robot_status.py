@@ -3,8 +3,9 @@
 The robot reports the command version it performs and its own health every few seconds.
 Every report sets when the robot was last heard (a column of the session's row); the log
 keeps a ``robot_status`` entry only when a report says something new, or every 30 s while
-nothing changes, so that heartbeats do not fill the log. Readiness is read, never logged: a
-device nothing was heard from for 15 s of server time is "missing".
+nothing changes, so that heartbeats do not fill the log. The scale's health reports follow
+the same rule (app/sessions/scale_health.py). Readiness is read, never logged: a device
+nothing was heard from for 15 s of server time is "missing".
 """
 
 from __future__ import annotations
@@ -23,9 +24,7 @@ from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import Strict
 
 SILENCE = timedelta(seconds=15)  # a device not heard for longer is missing
-RESTATED = timedelta(seconds=30)  # an unchanged robot report is logged at most this often
-# What the scale sends: its bridge's health, and the exercises it counts or has held.
-SCALE_WORDS = ("scale_health", "exercise_counted", "exercise_held")
+RESTATED = timedelta(seconds=30)  # an unchanged device report is logged at most this often
 
 
 class RobotStatusIn(BaseModel):
@@ -50,10 +49,11 @@ class RobotStatusIn(BaseModel):
     )
 
 
-def _latest_report(db: Session, session_id: int) -> SessionEvent | None:
+def latest_entry(db: Session, session_id: int, type: str) -> SessionEvent | None:
+    """The session's newest log entry of this type."""
     query = (
         select(SessionEvent)
-        .where(SessionEvent.session_id == session_id, SessionEvent.type == "robot_status")
+        .where(SessionEvent.session_id == session_id, SessionEvent.type == type)
         .order_by(SessionEvent.seq.desc())
         .limit(1)
     )
@@ -72,7 +72,7 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
         )
     session.robot_seen_at = now
     data = body.model_dump(exclude={"at"})
-    latest = _latest_report(db, session.id)
+    latest = latest_entry(db, session.id, "robot_status")
     if latest is not None and latest.data == data and now - latest.recorded_at < RESTATED:
         return False
     machine = service.machine_to_change(session)
@@ -114,10 +114,11 @@ def _robot(
     }
 
 
-def _scale(events: Sequence[SessionEvent], now: datetime) -> dict[str, Any]:
-    heard = _latest(events, SCALE_WORDS)
+def _scale(
+    session: TherapySession, events: Sequence[SessionEvent], now: datetime
+) -> dict[str, Any]:
     health = _latest(events, ("scale_health",))
-    seen = None if heard is None else heard.recorded_at
+    seen = session.scale_seen_at  # every health and exercise post, logged or not
     detail = None if health is None else "; ".join(health.data.get("problems") or ()) or None
     if not _heard(seen, now):
         state = "missing"
@@ -131,5 +132,9 @@ def _scale(events: Sequence[SessionEvent], now: datetime) -> dict[str, Any]:
 def devices(
     session: TherapySession, events: Sequence[SessionEvent], *, now: datetime
 ) -> dict[str, Any]:
-    """Whether the session's robot and scale are ready, from its log and its row."""
-    return {"robot": _robot(session, events, now), "scale": _scale(events, now)}
+    """Whether the session's robot and scale are ready, from its log and its row, at ``now``."""
+    return {
+        "robot": _robot(session, events, now),
+        "scale": _scale(session, events, now),
+        "checked_at": now,
+    }

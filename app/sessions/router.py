@@ -29,7 +29,7 @@ from app.api.deps import (
 from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import DomainError
-from app.sessions import listing, prior, service, views
+from app.sessions import listing, prior, scale_health, service, views
 from app.sessions.hub import Sent, sent
 from app.sessions.schemas import (
     At,
@@ -301,9 +301,11 @@ def post_exercise_events(
     session = service.session_for_device(
         db, session_id=session_id, token=token, device="scale", lock=True
     )
+    now = utcnow()
     results = service.post_exercises(
-        db, session=session, events=body.events, now=utcnow(), settings=settings
+        db, session=session, events=body.events, now=now, settings=settings
     )
+    session.scale_seen_at = now  # the scale is heard: its readiness (scale_health.py)
     _notify(request, background, session_id)
     return {"results": results, "exercise_total": session.exercise_total}
 
@@ -312,8 +314,10 @@ def post_exercise_events(
     "/sessions/{session_id}/scale-health",
     status_code=204,
     summary="The scale bridge reports its health (scale token)",
-    description="Send it when the state changes (and now and then): the dashboard shows "
-    "the latest report.",
+    description="Send it every few seconds, and at once when the state changes: the "
+    "dashboard shows the scale 'missing' after 15 s without it or an exercise post. The log "
+    "keeps a `scale_health` entry when status, problems, spool or held change, and every "
+    "30 s otherwise.",
 )
 def post_scale_health(
     session_id: SessionId,
@@ -327,12 +331,8 @@ def post_scale_health(
     session = service.session_for_device(
         db, session_id=session_id, token=token, device="scale", lock=True
     )
-    now = utcnow()
-    # Logged at the session's clock; a simulated session not yet started has none.
-    at = None if session.clock == "live" else service.machine_of(session).clock_time() or now
-    health = body.model_dump()
-    service.act(db, session=session, action="scale_health", now=now, at=at, health=health)
-    _notify(request, background, session_id)
+    if scale_health.report(db, session=session, body=body, now=utcnow()):
+        _notify(request, background, session_id)
     return Response(status_code=204)
 
 

@@ -283,6 +283,10 @@ class ScaleReadiness(BaseModel):
 class DevicesRead(BaseModel):
     robot: RobotReadiness = Field(description="the robot, from its robot-status reports")
     scale: ScaleReadiness = Field(description="the scale, from its health and exercises")
+    checked_at: datetime = Field(
+        description="server time of this read: nothing in the stream marks a device going "
+        "quiet, so read the session again every few seconds"
+    )
 
 
 class SessionRead(BaseModel):
@@ -321,7 +325,8 @@ class SessionRead(BaseModel):
     windows: list[WindowRead] = Field(description="every closed window")
     last_seq: int = Field(description="sequence number of the newest log entry")
     scale_health: dict[str, Any] | None = Field(
-        description="the scale bridge's latest report, with the time it was made ('at')"
+        description="the scale bridge's latest report the log kept (a change, or every "
+        "30 s), with the time it was made ('at')"
     )
     survey: dict[str, Any] | None = Field(
         description="the patient's survey, if recorded: preferred levels and ratings"

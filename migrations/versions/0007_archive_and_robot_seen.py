@@ -1,4 +1,4 @@
-"""archive and robot seen: a clinic's archive flag, and when the robot last spoke
+"""archive and devices seen: a clinic's archive flag, and when the robot and the scale last spoke
 
 Revision ID: 0007
 Revises: 0006
@@ -22,9 +22,11 @@ def upgrade() -> None:
     with op.batch_alter_table("therapy_session") as batch:
         batch.add_column(sa.Column("archived_at", app.db.UTCDateTime(timezone=True)))
         batch.add_column(sa.Column("robot_seen_at", app.db.UTCDateTime(timezone=True)))
+        batch.add_column(sa.Column("scale_seen_at", app.db.UTCDateTime(timezone=True)))
 
 
 def downgrade() -> None:
     with op.batch_alter_table("therapy_session") as batch:
+        batch.drop_column("scale_seen_at")
         batch.drop_column("robot_seen_at")
         batch.drop_column("archived_at")

@@ -10,9 +10,10 @@ import pytest
 from sqlalchemy import select
 
 from app.db import utcnow
-from app.sessions import robot_status, views
+from app.sessions import robot_status, scale_health, views
 from app.sessions.models import TherapySession
 from app.sessions.robot_status import RobotStatusIn
+from app.sessions.schemas import ScaleHealthIn
 
 
 def tell(session, expect: int = 204, headers=None, **body):
@@ -43,7 +44,10 @@ def read_later(app, session, seconds: float):
 
 
 def test_a_new_session_has_neither_device_yet(simulated):
-    assert devices(simulated) == {
+    before = utcnow()
+    read = devices(simulated)
+    assert before <= datetime.fromisoformat(read.pop("checked_at")) <= utcnow()
+    assert read == {
         "robot": {"state": "missing", "last_seen": None, "command_version": None, "detail": None},
         "scale": {"state": "missing", "last_seen": None, "detail": None},
     }
@@ -169,6 +173,45 @@ def test_the_scale_is_ready_while_it_reports_and_unhealthy_when_it_cannot_count(
     heard = datetime.fromisoformat(ok["last_seen"])
     s.exercises(s.event("e1", 5))
     assert datetime.fromisoformat(devices(s)["scale"]["last_seen"]) > heard
+
+
+def scale_reports(session):
+    return [e["data"] for e in session.events() if e["type"] == "scale_health"]
+
+
+def test_the_log_keeps_the_scales_health_when_it_changes_or_every_30_seconds(app, running):
+    s = running
+    for grams, seconds in ((12.4, 0.2), (19.0, 0.4), (19.0, 1.3)):
+        body = {"status": "ok", "last_reading_grams": grams, "seconds_since_reading": seconds}
+        response = s.client.post(s.url("/scale-health"), headers=s.scale, json=body)
+        assert response.status_code == 204, response.text
+    warned = {"status": "warning", "problems": ["1 event(s) held"], "held": 1}
+    s.client.post(s.url("/scale-health"), headers=s.scale, json=warned)
+    assert [(h["status"], h["last_reading_grams"]) for h in scale_reports(s)] == [
+        ("ok", 12.4),
+        ("warning", None),
+    ]
+    same = ScaleHealthIn(**warned)
+    for seconds, logged in ((20, False), (31, True)):
+        with app.state.sessionmaker() as db, db.begin():
+            row = db.scalar(select(TherapySession).where(TherapySession.id == s.id))
+            now = utcnow() + timedelta(seconds=seconds)
+            assert scale_health.report(db, session=row, body=same, now=now) is logged
+    assert len(scale_reports(s)) == 3
+    verify = s.client.get(s.url("/verify"), headers=s.clinician).json()
+    assert verify["consistent"], verify
+
+
+def test_a_quiet_healthy_scale_stays_ready_between_the_entries_the_log_keeps(app, running):
+    s = running
+    ok = ScaleHealthIn(status="ok")
+    for seconds in (0, 10, 20):  # a bridge reporting every 10 s, its health unchanged
+        with app.state.sessionmaker() as db, db.begin():
+            row = db.scalar(select(TherapySession).where(TherapySession.id == s.id))
+            scale_health.report(db, session=row, body=ok, now=utcnow() + timedelta(seconds=seconds))
+    assert len(scale_reports(s)) == 1
+    assert read_later(app, s, 30)["devices"]["scale"]["state"] == "ready"
+    assert read_later(app, s, 36)["devices"]["scale"]["state"] == "missing"
 
 
 def read_events(lines, until_seq: int, deadline: float) -> list[dict]:
