@@ -261,6 +261,34 @@ class WindowRead(BaseModel):
     adapting: bool = Field(description="whether the gate let the learner adapt after it")
 
 
+class RobotReadiness(BaseModel):
+    state: Literal["ready", "behind", "unhealthy", "missing"] = Field(
+        description="'ready': performs the current command; 'behind': performs an older one; "
+        "'unhealthy': says it cannot perform; 'missing': not heard for 15 s"
+    )
+    last_seen: datetime | None = Field(description="server time of its last robot-status")
+    command_version: int | None = Field(description="the command version it last confirmed")
+    detail: str | None = Field(description="what it last said about itself")
+
+
+class ScaleReadiness(BaseModel):
+    state: Literal["ready", "unhealthy", "missing"] = Field(
+        description="'ready': counting; 'unhealthy': its bridge reports an error; "
+        "'missing': not heard (health or exercises) for 15 s"
+    )
+    last_seen: datetime | None = Field(description="server time it was last heard")
+    detail: str | None = Field(description="the problems its bridge last reported")
+
+
+class DevicesRead(BaseModel):
+    robot: RobotReadiness = Field(description="the robot, from its robot-status reports")
+    scale: ScaleReadiness = Field(description="the scale, from its health and exercises")
+    checked_at: datetime = Field(
+        description="server time of this read: nothing in the stream marks a device going "
+        "quiet, so read the session again every few seconds"
+    )
+
+
 class SessionRead(BaseModel):
     id: int = Field(description="the session's id")
     patient_id: int = Field(description="the patient of this visit")
@@ -297,7 +325,8 @@ class SessionRead(BaseModel):
     windows: list[WindowRead] = Field(description="every closed window")
     last_seq: int = Field(description="sequence number of the newest log entry")
     scale_health: dict[str, Any] | None = Field(
-        description="the scale bridge's latest report, with the time it was made ('at')"
+        description="the scale bridge's latest report the log kept (a change, or every "
+        "30 s), with the time it was made ('at')"
     )
     survey: dict[str, Any] | None = Field(
         description="the patient's survey, if recorded: preferred levels and ratings"
@@ -306,6 +335,9 @@ class SessionRead(BaseModel):
         description="where the learner started from: {source: patient|population|none, "
         "sessions: [the patient's earlier session ids], patients: how many patients}"
     )
+    devices: DevicesRead = Field(description="whether the robot and the scale are ready")
+    archived: bool = Field(description="whether it is archived (hidden from the list)")
+    archived_at: datetime | None = Field(description="server time it was archived")
 
 
 class SessionCreated(SessionRead):
@@ -378,6 +410,8 @@ class SessionSummary(BaseModel):
         "null before the start"
     )
     last_seq: int = Field(description="sequence number of the newest log entry")
+    archived: bool = Field(description="whether it is archived (hidden from the default list)")
+    archived_at: datetime | None = Field(description="server time it was archived")
 
 
 class SessionPage(BaseModel):
