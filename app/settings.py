@@ -91,6 +91,7 @@ class Settings(BaseSettings):
         "127.0.0.1",
         description="addresses of the reverse proxy whose X-Forwarded-* headers are trusted",
     )
+    site_name: str | None = Field(None, description="the clinic's name, printed on reports")
     admin_username: str | None = Field(
         None, description="attune start creates this admin if it does not exist"
     )

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import io
+import itertools
 import textwrap
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -56,8 +58,45 @@ def _figure(width_cm: float, height_cm: float) -> Figure:
     return Figure(figsize=(width_cm / 2.54, height_cm / 2.54), layout="constrained")
 
 
-def _wrap(label: str, width: int = 12) -> str:
-    return "\n".join(textwrap.wrap(label, width)) or label
+def wrap_label(label: str, width: int = 12) -> str:
+    """A label over lines of about ``width`` characters, broken only at spaces and hyphens:
+    a word is never cut ("Very chall / enging")."""
+    return "\n".join(textwrap.wrap(label, width, break_long_words=False)) or label
+
+
+# Tick label sizes tried in turn until every label fits beside its neighbours.
+TICK_SIZES = (7.0, 6.0, 5.5)
+
+
+def _fit_ticks(figure: Figure, panels: list[tuple[Any, list[str]]]) -> None:
+    """Shrink the level labels until none overlaps its neighbour; tilt those that still do.
+
+    ``panels`` pairs each axes with its levels' labels, unwrapped.
+    """
+    FigureCanvasAgg(figure)
+    crowded = panels
+    for size in TICK_SIZES:
+        for ax, _ in crowded:
+            ax.tick_params(axis="x", labelsize=size)
+        figure.canvas.draw()
+        crowded = [(ax, labels) for ax, labels in crowded if _overlapping(ax)]
+        if not crowded:
+            return
+    for ax, labels in crowded:
+        # On one slanted line each, a label needs no more room than its height.
+        ax.set_xticks(
+            ax.get_xticks(),
+            labels,
+            rotation=35,
+            ha="right",
+            rotation_mode="anchor",
+            fontsize=TICK_SIZES[-1],
+        )
+
+
+def _overlapping(ax: Any) -> bool:
+    boxes = [label.get_window_extent() for label in ax.get_xticklabels()]
+    return any(left.x1 > right.x0 - 2 for left, right in itertools.pairwise(boxes))
 
 
 def _stated(content: SessionContent) -> dict[str, int]:
@@ -112,7 +151,7 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
             ax.set_xlim(0, end)
         axis = parameter.axis()
         ticks = axis["ticks"]
-        ax.set_yticks([t["value"] for t in ticks], [_wrap(t["label"], 16) for t in ticks])
+        ax.set_yticks([t["value"] for t in ticks], [wrap_label(t["label"], 16) for t in ticks])
         ax.set_ylim(*axis["range"])
         ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
         ax.tick_params(labelsize=8)
@@ -120,7 +159,7 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
     axes[-1].set_xlabel("session time, minutes (pauses left out)", fontsize=9)
     handles = [
         Line2D([], [], color=LINE, linewidth=2.2, label="robot's level"),
-        Patch(facecolor=TRIAL, alpha=0.45, label="trial window (learner exploring)"),
+        Patch(facecolor=TRIAL, alpha=0.45, label="robot trying another behaviour"),
     ]
     if content.controls:
         handles.append(
@@ -135,9 +174,10 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
         png=_png(figure),
         width_cm=width_cm,
         height_cm=height_cm,
-        title="How the robot's behaviour evolved",
-        caption="Each parameter's level over session time. Shaded: windows in which the "
-        "learner tried a behaviour (trials); unshaded: it held one. "
+        title="How the robot's behaviour changed",
+        caption="Each parameter's level over session time. Shaded: stretches in which the "
+        "robot tried another behaviour to see how the patient does with it; unshaded: it "
+        "kept one. "
         + ("Hatched: a clinician decided. " if content.controls else "")
         + ("Dotted: a pause. " if content.pauses else "")
         + ("Red cross and dashed line: what the patient said they preferred. " if stated else "")
@@ -163,6 +203,7 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
     )[0]
     stated = _stated(content)
     settled = content.settled_levels() or {}
+    panels = []
     top = max(
         (v / 60.0 for by in content.seconds_at_level.values() for v in by.values()), default=1.0
     )
@@ -189,7 +230,8 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
                 color=CROSS,
                 zorder=3,
             )
-        ax.set_xticks(places, [_wrap(b.label, 10) for b in bins], fontsize=7)
+        ax.set_xticks(places, [wrap_label(b.label, 10) for b in bins], fontsize=TICK_SIZES[0])
+        panels.append((ax, [b.label for b in bins]))
         ax.set_ylim(0, top * 1.35)
         ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
         ax.tick_params(axis="y", labelsize=8)
@@ -202,6 +244,7 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
     if stated:
         handles.append(_STATED_HANDLE)
     figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
+    _fit_ticks(figure, panels)
     return Chart(
         png=_png(figure),
         width_cm=width_cm,

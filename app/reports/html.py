@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import base64
-from datetime import datetime
 from html import escape
 
 from app.reports import attune_version, layout
 from app.reports.content import SessionContent
+from app.reports.filing import Filing
+from app.reports.report import report_blocks
 
 CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;
@@ -26,15 +27,25 @@ table.facts th { width: 14rem; background: none; color: #222; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 figure { margin: .5rem 0; }
 figure img { max-width: 100%; height: auto; }
+h2.part { font-size: 1.4rem; border-bottom: 2px solid #1f4e79; margin-top: 2.5rem; }
+div.signature { display: flex; gap: 3rem; margin: 3rem 0 1rem; }
+div.signature span { flex: 3; border-top: 1px solid #222; padding-top: .2rem;
+  font-size: .82rem; color: #555; }
+div.signature span + span { flex: 2; }
+hr.page { border: 0; margin: 0; }
 footer { margin-top: 2rem; font-size: .8rem; color: #666; }
 @media print { body { margin: 0; max-width: none; } h2 { break-after: avoid; }
-  figure, tr { break-inside: avoid; } }
+  figure, tr, div.signature { break-inside: avoid; } hr.page { break-after: page; } }
 """
 
 
 def _block(block: layout.Block) -> str:
     if isinstance(block, layout.Heading):
-        return f"<h2>{escape(block.text)}</h2>"
+        kind = ' class="part"' if block.part else ""
+        return f"<h2{kind}>{escape(block.text)}</h2>"
+    if isinstance(block, layout.Signature):
+        lines = "".join(f"<span>{escape(text)}</span>" for text in block.lines)
+        return f'<div class="signature">{lines}</div>'
     if isinstance(block, layout.Paragraph):
         kind = f' class="{block.kind}"' if block.kind != "body" else ""
         return f"<p{kind}>{escape(block.text)}</p>"
@@ -65,15 +76,15 @@ def _block(block: layout.Block) -> str:
             f'<figure><img src="data:image/png;base64,{data}" alt="{escape(chart.caption)}">'
             "</figure>"
         )
-    return ""
+    return '<hr class="page">'  # a page break, in print
 
 
-def render_html(content: SessionContent, *, exported_at: datetime) -> str:
+def render_html(content: SessionContent, filing: Filing) -> str:
     """The report as an HTML document that loads nothing from anywhere else."""
     title = f"Session report: patient {content.patient_code}, session {content.session_id}"
-    body = "\n".join(_block(b) for b in layout.report_blocks(content, 17.0))
+    body = "\n".join(_block(b) for b in report_blocks(content, filing, 17.0))
     footer = (
-        f"Attune {attune_version()} \u00b7 made {exported_at:%Y-%m-%d %H:%M} UTC \u00b7 "
+        f"Attune {attune_version()} \u00b7 made {layout.stamp(filing.exported_at, filing)} \u00b7 "
         "pseudonymous: the patient is known here only by their clinic code"
     )
     return (

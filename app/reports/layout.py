@@ -10,6 +10,7 @@ from datetime import datetime
 from typing import TYPE_CHECKING, Any
 
 from app.reports.content import SessionContent
+from app.reports.filing import Filing
 from app.sessions.prior import describe_prior, prior_of
 
 if TYPE_CHECKING:  # matplotlib is imported when a report is drawn, not when the server starts
@@ -21,6 +22,7 @@ EM_DASH = "\u2014"
 @dataclass(frozen=True)
 class Heading:
     text: str
+    part: bool = False  # opens a part of the report (the appendix), above its sections
 
 
 @dataclass(frozen=True)
@@ -50,11 +52,18 @@ class Figure:
 
 
 @dataclass(frozen=True)
+class Signature:
+    """Lines to sign on by hand, each with what goes on it written below."""
+
+    lines: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class PageBreak:
     pass
 
 
-Block = Heading | Paragraph | Facts | Table | Figure | PageBreak
+Block = Heading | Paragraph | Facts | Table | Figure | Signature | PageBreak
 
 
 # --- words for numbers and times ---------------------------------------------------------
@@ -70,16 +79,23 @@ def clock(seconds: float | None) -> str:
     return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
 
 
-def day(at: datetime | None) -> str:
-    return EM_DASH if at is None else f"{at:%A} {at.day} {at:%B %Y}"
+# Times are on the clinic's clock (Filing.zone), labelled with its zone's name.
 
 
-def time_of_day(at: datetime | None) -> str:
-    return EM_DASH if at is None else f"{at:%H:%M:%S} UTC"
+def day(at: datetime | None, filing: Filing) -> str:
+    if at is None:
+        return EM_DASH
+    local = filing.local(at)
+    return f"{local:%A} {local.day} {local:%B %Y}"
 
 
-def stamp(at: datetime | None) -> str:
-    return EM_DASH if at is None else f"{at:%Y-%m-%d %H:%M} UTC"
+def time_of_day(at: datetime | None, filing: Filing) -> str:
+    """The clock time without its zone: for a column whose header names the zone."""
+    return EM_DASH if at is None else f"{filing.local(at):%H:%M:%S}"
+
+
+def stamp(at: datetime | None, filing: Filing) -> str:
+    return EM_DASH if at is None else f"{filing.local(at):%Y-%m-%d %H:%M} ({filing.zone_name})"
 
 
 def number(value: float | None, digits: int = 1) -> str:
@@ -150,12 +166,12 @@ def settings_words(content: SessionContent) -> list[tuple[str, str]]:
 # --- the report ---------------------------------------------------------------------------
 
 
-def _glance(content: SessionContent) -> list[Block]:
+def numbers_blocks(content: SessionContent, filing: Filing) -> list[Block]:
     per_window = content.per_window()
     stated = (content.survey or {}).get("preferred")
     rows = [
         ("Patient", content.patient_code),
-        ("Date", day(content.started_at or content.created_at)),
+        ("Date", day(content.started_at or content.created_at, filing)),
         ("Status", status_words(content)),
         (
             "Session time",
@@ -196,10 +212,10 @@ def _glance(content: SessionContent) -> list[Block]:
             f"{notes} note{'' if notes == 1 else 's'}",
         )
     )
-    return [Heading("At a glance"), Facts(rows)]
+    return [Heading("In numbers"), Facts(rows)]
 
 
-def _intake(content: SessionContent) -> list[Block]:
+def intake_blocks(content: SessionContent, filing: Filing) -> list[Block]:
     intake = content.intake
     flags = intake.get("flags") or []
     rows = [
@@ -214,26 +230,24 @@ def _intake(content: SessionContent) -> list[Block]:
         ),
         ("Class", intake["personality"]),
         ("Flags", "; ".join(f["message"] for f in flags) if flags else "none"),
-        ("Recorded", stamp(datetime.fromisoformat(intake["created_at"]))),
+        ("Recorded", stamp(datetime.fromisoformat(intake["created_at"]), filing)),
     ]
     return [Heading("Intake"), Facts(rows)]
 
 
-def _session(content: SessionContent) -> list[Block]:
+def session_blocks(content: SessionContent, filing: Filing) -> list[Block]:
     rows = [
         ("Protocol", f"{content.protocol_title} ({content.protocol})"),
         ("Learner", f"{content.learner}: {content.learner_line}"),
         ("Parameter set", content.personality),
         *settings_words(content),
-        ("Started", stamp(content.started_at)),
-        ("Ended", stamp(content.ended_at)),
+        ("Started", stamp(content.started_at, filing)),
+        ("Ended", stamp(content.ended_at, filing)),
     ]
-    if content.end_reason and content.ended_by != "finished":
-        rows.append(("Reason given", content.end_reason))
-    return [Heading("Session"), Facts(rows)]
+    return [Heading("Session settings"), Facts(rows)]
 
 
-def _learned(content: SessionContent) -> list[Block]:
+def learned_blocks(content: SessionContent) -> list[Block]:
     blocks: list[Block] = [Heading("What the robot learned")]
     settled = content.settled()
     if settled is None:
@@ -310,14 +324,14 @@ def _learned(content: SessionContent) -> list[Block]:
     return blocks
 
 
-def _charts(content: SessionContent, drawn: list[Chart]) -> list[Block]:
+def charts_blocks(content: SessionContent, drawn: list[Chart]) -> list[Block]:
     blocks: list[Block] = []
     for chart in drawn:
         blocks += [Heading(chart.title), Figure(chart), Paragraph(chart.caption, "small")]
     return blocks
 
 
-def _windows(content: SessionContent) -> list[Block]:
+def windows_blocks(content: SessionContent) -> list[Block]:
     blocks: list[Block] = [Heading("Exercises per window")]
     if not content.windows:
         blocks.append(Paragraph("No adaptation window closed in this session."))
@@ -383,40 +397,23 @@ def _mark_words(content: SessionContent, type: str, data: dict[str, Any]) -> str
     return type
 
 
-def _marks(content: SessionContent) -> list[Block]:
+def marks_blocks(content: SessionContent, filing: Filing) -> list[Block]:
     blocks: list[Block] = [Heading("Clinician overrides, pauses and notes")]
     if not content.marks:
         blocks.append(Paragraph("None: the learner decided throughout and no note was added."))
         return blocks
     blocks.append(
         Table(
-            ["Session time", "Clock time", "What"],
+            ["Session time", f"Clock time ({filing.zone_name})", "What"],
             [
-                [clock(m.active_seconds), time_of_day(m.at), _mark_words(content, m.type, m.data)]
+                [
+                    clock(m.active_seconds),
+                    time_of_day(m.at, filing),
+                    _mark_words(content, m.type, m.data),
+                ]
                 for m in content.marks
             ],
             widths=(2.2, 2.8, 10),
         )
     )
     return blocks
-
-
-def report_blocks(content: SessionContent, width_cm: float = 17.0) -> list[Block]:
-    """The whole report, in reading order: the headline first, the detail after."""
-    from app.reports.charts import charts
-
-    drawn = charts(content, width_cm)
-    return [
-        Paragraph(
-            f"Patient {content.patient_code} \u00b7 session {content.session_id} \u00b7 "
-            f"{day(content.started_at or content.created_at)}",
-            "lead",
-        ),
-        *_glance(content),
-        *_learned(content),
-        *_charts(content, drawn),
-        *_intake(content),
-        *_session(content),
-        *_marks(content),
-        *_windows(content),
-    ]

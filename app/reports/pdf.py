@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-from datetime import datetime
 from xml.sax.saxutils import escape
 
 from reportlab.lib import colors
@@ -25,6 +24,8 @@ from reportlab.platypus.flowables import Flowable
 
 from app.reports import attune_version, layout
 from app.reports.content import SessionContent
+from app.reports.filing import Filing
+from app.reports.report import report_blocks
 
 MARGIN = 1.8 * cm
 # The frame's inner width: SimpleDocTemplate pads its frame by 6 pt on each side.
@@ -38,6 +39,9 @@ STYLES = {
     "title": ParagraphStyle("title", parent=_base["Title"], fontSize=18, spaceAfter=2),
     "lead": ParagraphStyle(
         "lead", parent=_base["Normal"], fontSize=11, textColor=HEADER, spaceAfter=8
+    ),
+    "part": ParagraphStyle(
+        "part", parent=_base["Heading1"], fontSize=15, textColor=HEADER, spaceAfter=2
     ),
     "heading": ParagraphStyle(
         "heading",
@@ -125,12 +129,32 @@ def _table(block: layout.Table) -> Table:
     return table
 
 
+def _signature(block: layout.Signature) -> Table:
+    """A line to sign on per entry, what goes on it written below, side by side."""
+    widths = [WIDTH * 0.6, WIDTH * 0.4][: len(block.lines)]
+    table = Table(
+        [[_p(text, "small") for text in block.lines]],
+        colWidths=widths,
+        hAlign="LEFT",
+    )
+    table.setStyle(
+        TableStyle(
+            [
+                ("LINEABOVE", (0, 0), (-1, 0), 0.8, colors.black),
+                ("TOPPADDING", (0, 0), (-1, -1), 2),
+                ("RIGHTPADDING", (0, 0), (-1, -1), 18),
+            ]
+        )
+    )
+    return KeepTogether([Spacer(1, 36), table])
+
+
 def _flowables(blocks: list[layout.Block]) -> list[Flowable]:
     story: list[Flowable] = []
-    pending: list[Flowable] = []  # a heading stays with what follows it
+    pending: list[Flowable] = []  # headings stay with what follows them
     for block in blocks:
         if isinstance(block, layout.Heading):
-            pending = [_p(block.text, "heading")]
+            pending.append(_p(block.text, "part" if block.part else "heading"))
             continue
         if isinstance(block, layout.Paragraph):
             flowable: Flowable = _p(block.text, block.kind if block.kind in STYLES else "body")
@@ -138,6 +162,8 @@ def _flowables(blocks: list[layout.Block]) -> list[Flowable]:
             flowable = _facts(block)
         elif isinstance(block, layout.Table):
             flowable = _table(block)
+        elif isinstance(block, layout.Signature):
+            flowable = _signature(block)
         elif isinstance(block, layout.Figure):
             chart = block.chart
             flowable = Image(
@@ -155,13 +181,13 @@ def _flowables(blocks: list[layout.Block]) -> list[Flowable]:
     return story
 
 
-def render_pdf(content: SessionContent, *, exported_at: datetime) -> bytes:
+def render_pdf(content: SessionContent, filing: Filing) -> bytes:
     """The report as PDF bytes: A4, page numbers, a pseudonymous footer."""
     buffer = io.BytesIO()
     title = f"Session report: patient {content.patient_code}, session {content.session_id}"
     footer = (
         f"Attune {attune_version()} \u00b7 patient {content.patient_code} \u00b7 session "
-        f"{content.session_id} \u00b7 made {exported_at:%Y-%m-%d %H:%M} UTC \u00b7 "
+        f"{content.session_id} \u00b7 made {layout.stamp(filing.exported_at, filing)} \u00b7 "
         "pseudonymous: no names"
     )
 
@@ -185,6 +211,6 @@ def render_pdf(content: SessionContent, *, exported_at: datetime) -> bytes:
         subject="Socially assistive robot therapy session report",
         creator=f"Attune {attune_version()}",
     )
-    story = [_p("Session report", "title"), *_flowables(layout.report_blocks(content, 17.0))]
+    story = [_p("Session report", "title"), *_flowables(report_blocks(content, filing, 17.0))]
     document.build(story, onFirstPage=on_page, onLaterPages=on_page)
     return buffer.getvalue()

@@ -1,30 +1,34 @@
-"""Report endpoints: one session in five formats, a study's sessions as CSVs, the record."""
+"""Report endpoints: a session in every registered format, a study as CSVs, the record."""
 
 from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
 from typing import Annotated
+from zoneinfo import ZoneInfo
 
 from fastapi import APIRouter, Query, Request, Response
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
+from app.api.deps import CurrentClinician, DbSession, SettingsDep, UnitOfWorkRoute
 from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import Invalid
 from app.reports import service
-from app.reports.schemas import ExportRecordRead, ReportFormat
+from app.reports.formats import FORMATS, format_help
+from app.reports.schemas import ExportRecordRead, ReportFormat, ReportFormatList
+from app.settings import Settings
 
 SessionId = id_in_path("session")
 router = APIRouter(tags=["reports"], route_class=UnitOfWorkRoute)
 
-FORMAT_HELP = (
-    "pdf (a report to read or print), html (the same report as one page), csv (a zip of "
-    "sessions.csv, windows.csv, events.csv and data_dictionary.csv), json (the whole "
-    "session, importable with `attune session import`), fhir (a FHIR R4B Bundle)"
-)
+FORMAT_HELP = format_help()
+
+
+def clinic_zone(settings: Settings) -> ZoneInfo:
+    """The clinic's time zone (setting timezone, an IANA name; UTC until it is set)."""
+    return ZoneInfo(getattr(settings, "timezone", "UTC"))
 
 
 @contextlib.contextmanager
@@ -66,6 +70,29 @@ def _record(request: Request, clinician: Clinician, kind: str, format: str, expo
 
 
 @router.get(
+    "/report-formats",
+    response_model=ReportFormatList,
+    summary="Every format a session's report comes in",
+    description="From the one registry of formats (app/reports/formats.py): each format's "
+    "name for GET /api/sessions/{id}/report?format=, its label, media type, file extension "
+    "and whether the browser shows it inline.",
+)
+def report_formats(clinician: CurrentClinician) -> dict:
+    return {
+        "items": [
+            {
+                "name": f.name,
+                "label": f.label,
+                "media_type": f.media_type,
+                "extension": f.extension,
+                "inline": f.inline,
+            }
+            for f in FORMATS.values()
+        ]
+    }
+
+
+@router.get(
     "/sessions/{session_id}/report",
     summary="A session's report or export in one format",
     description="Formats: " + FORMAT_HELP + ". The file name holds the patient's code, the "
@@ -73,7 +100,7 @@ def _record(request: Request, clinician: Clinician, kind: str, format: str, expo
     response_class=Response,
     responses={
         200: {
-            "content": {media: {} for media in service.MEDIA_TYPES.values()},
+            "content": {f.media_type: {} for f in FORMATS.values()},
             "description": "the file, with a Content-Disposition file name",
         }
     },
@@ -83,10 +110,17 @@ def session_report(
     session_id: SessionId,
     clinician: CurrentClinician,
     db: DbSession,
+    settings: SettingsDep,
     format: Annotated[ReportFormat, Query(description=FORMAT_HELP)] = "pdf",
 ) -> Response:
     export = service.session_report(
-        db, clinician=clinician, session_id=session_id, format=format, now=utcnow()
+        db,
+        clinician=clinician,
+        session_id=session_id,
+        format=format,
+        now=utcnow(),
+        zone=clinic_zone(settings),
+        site=settings.site_name,
     )
     _record(request, clinician, "session report", format, export)
     return _send(export)

@@ -8,8 +8,24 @@ from typing import Any, Literal
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
 
 from app.patients.schemas import CODE
+from app.reports.formats import FORMATS
 
-ReportFormat = Literal["pdf", "html", "csv", "json", "fhir"]
+# The API's format enum, from the registry (a Literal keeps the 422 listing every format).
+ReportFormat = Literal[tuple(FORMATS)]  # type: ignore[valid-type]
+
+
+class ReportFormatRead(BaseModel):
+    name: str = Field(description="the format's name, as GET .../report?format= takes it")
+    label: str = Field(description="the format as a clinician reads it, for a link or a menu")
+    media_type: str = Field(description="the file's Content-Type")
+    extension: str = Field(description="the file name's ending, without the dot")
+    inline: bool = Field(
+        description="true: the browser shows it in its tab; false: it is saved as a file"
+    )
+
+
+class ReportFormatList(BaseModel):
+    items: list[ReportFormatRead] = Field(description="every export format, in menu order")
 
 
 class ExportRecordRead(BaseModel):
@@ -22,7 +38,7 @@ class ExportRecordRead(BaseModel):
     via: Literal["api", "cli"] = Field(description="through the API or the command line")
     system_user: str | None = Field(description="the account that ran a command-line export")
     kind: str = Field(description="'session report', 'study export' or 'session import'")
-    format: str = Field(description="pdf, html, csv, json or fhir")
+    format: str = Field(description="the format: " + ", ".join(FORMATS))
     session_ids: list[int] = Field(description="the sessions it holds")
     patient_ids: list[int] = Field(description="the patients it holds")
     details: dict[str, Any] = Field(description="the file name; for an import, its source")

@@ -6,6 +6,7 @@ import json
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
+from zoneinfo import ZoneInfo
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -16,27 +17,16 @@ from app.errors import NotFound
 from app.intake.models import Intake
 from app.patients.models import Patient
 from app.patients.service import get_patient, list_patients
-from app.reports import attune_version, csv_export, fhir
+from app.reports import attune_version, csv_export
 from app.reports.content import SessionContent, content_of, iso
-from app.reports.html import render_html
+from app.reports.filing import UTC_ZONE, Filing
+from app.reports.formats import FORMATS, get_format
 from app.reports.models import ExportRecord
-from app.reports.pdf import render_pdf
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.service import events_of, get_session, machine_of
 
 SCHEMA_VERSION = 1
 DOCUMENT_KIND = "attune-session-export"
-FORMATS = ("pdf", "html", "csv", "json", "fhir")
-MEDIA_TYPES = {
-    "pdf": "application/pdf",
-    "html": "text/html; charset=utf-8",
-    "csv": "application/zip",
-    "json": "application/json",
-    "fhir": "application/fhir+json",
-}
-EXTENSIONS = {"pdf": "pdf", "html": "html", "csv": "csv.zip", "json": "json", "fhir": "fhir.json"}
-# The browser shows these in its tab; the others are saved as files.
-INLINE = ("pdf", "html")
 
 
 @dataclass(frozen=True)
@@ -137,40 +127,44 @@ def session_content(db: Session, *, session: TherapySession, now: datetime) -> S
 # --- reports -------------------------------------------------------------------------------
 
 
-def filename(content: SessionContent, format: str) -> str:
-    """Patient code, session id and date: pseudonymous, never a name."""
-    on = content.started_at or content.created_at
+def filename(content: SessionContent, format: str, zone: ZoneInfo = UTC_ZONE) -> str:
+    """Patient code, session id and the clinic's date of the session: pseudonymous."""
+    on = (content.started_at or content.created_at).astimezone(zone)
     return (
         f"attune-{content.patient_code}-session-{content.session_id}-{on:%Y-%m-%d}"
-        f".{EXTENSIONS[format]}"
+        f".{FORMATS[format].extension}"
     )
 
 
-def render(content: SessionContent, format: str, *, exported_at: datetime) -> bytes:
-    if format == "pdf":
-        return render_pdf(content, exported_at=exported_at)
-    if format == "html":
-        return render_html(content, exported_at=exported_at).encode("utf-8")
-    if format == "csv":
-        return csv_export.session_zip(content, exported_at=exported_at)
-    if format == "json":
-        return json.dumps(content.document, indent=2).encode("utf-8")
-    if format == "fhir":
-        return json.dumps(fhir.bundle(content, exported_at=exported_at), indent=2).encode("utf-8")
-    raise ValueError(f"unknown format {format!r}; the formats are {', '.join(FORMATS)}")
-
-
 def session_report(
-    db: Session, *, clinician: Clinician, session_id: int, format: str, now: datetime
+    db: Session,
+    *,
+    clinician: Clinician,
+    session_id: int,
+    format: str,
+    now: datetime,
+    zone: ZoneInfo = UTC_ZONE,
+    site: str | None = None,
 ) -> Export:
-    """One session in one format, if ``clinician`` may see it (NotFound otherwise)."""
+    """One session in one format, if ``clinician`` may see it (NotFound otherwise).
+
+    The readable reports show times on the clinic's clock (``zone``) and its ``site``.
+    """
+    export_format = get_format(format)
     session = get_session(db, clinician=clinician, session_id=session_id)
     content = session_content(db, session=session, now=now)
+    owner = db.get(Clinician, session.clinician_id)
+    filing = Filing(
+        exported_at=now,
+        zone=zone,
+        clinician=None if owner is None else owner.username,
+        site=site,
+    )
     return Export(
-        body=render(content, format, exported_at=now),
-        media_type=MEDIA_TYPES[format],
-        filename=filename(content, format),
-        inline=format in INLINE,
+        body=export_format.render(content, filing),
+        media_type=export_format.media_type,
+        filename=filename(content, format, zone),
+        inline=export_format.inline,
         session_ids=(session.id,),
         patient_ids=(session.patient_id,),
     )
@@ -222,7 +216,7 @@ def study_export(
     contents = [session_content(db, session=s, now=now) for s in sessions]
     return Export(
         body=csv_export.study_zip(contents, exported_at=now),
-        media_type=MEDIA_TYPES["csv"],
+        media_type=FORMATS["csv"].media_type,
         filename=f"attune-study-{now:%Y-%m-%d-%H%M%S}.zip",
         session_ids=tuple(s.id for s in sessions),
         patient_ids=tuple(p.id for p in patients),

@@ -13,10 +13,9 @@ from fhir.resources.R4B.bundle import Bundle
 from pypdf import PdfReader
 from report_helpers import COUNTS, NOTE, Played, as_json, at, unzip
 
+from app.reports.formats import FORMATS
 from app.reports.models import ExportRecord
 from app.sessions.machine import Entry, replay
-
-FORMATS = ("pdf", "html", "csv", "json", "fhir")
 WINDOW_ROW = re.compile(
     r"^(\d+) (\d+:\d\d)\u2013(\d+:\d\d) (.+?) (trial|held|clinician) (\d+) ([\d.]+) ([\d.]+) "
     r"(yes|no)$"
@@ -29,8 +28,8 @@ def pdf_text(body: bytes) -> str:
 
 
 def fact(text: str, label: str) -> str:
-    """The value beside ``label`` in the report's 'At a glance' facts."""
-    glance = text[text.index("At a glance") :]
+    """The value beside ``label`` in the appendix's facts in numbers."""
+    glance = text[text.index("In numbers") :]
     match = re.search(rf"^{re.escape(label)} (.+)$", glance, re.MULTILINE)
     assert match, f"{label!r} not in the report"
     return match.group(1)
@@ -128,7 +127,7 @@ def test_the_pdf_says_what_the_json_says(played: Played):
     assert "thompson: Thompson sampling" in text
     assert "Override: Educative" in text and f"Note: {NOTE}" in text
     assert re.search(r"^Therapy style Supportive Educative Educative \(\d+%\) no$", text, re.M)
-    assert "How the robot's behaviour evolved" in text and "Time at each level" in text
+    assert "How the robot's behaviour changed" in text and "Time at each level" in text
     # Both charts are in it, as images.
     images = [
         image for page in PdfReader(io.BytesIO(response.content)).pages for image in page.images

@@ -1,0 +1,183 @@
+"""The report's first page: a clinical summary in a clinician's words, to sign and file.
+
+Who, when, what was done, what suited the patient and what to try next session; the
+engine's detail (learner, seed, rewards) is left to the appendix.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from app.reports.content import SessionContent
+from app.reports.filing import Filing
+from app.reports.layout import (
+    EM_DASH,
+    Block,
+    Facts,
+    Heading,
+    Paragraph,
+    Signature,
+    clock,
+    day,
+    number,
+    status_words,
+)
+
+
+def _behaviour(content: SessionContent, behaviour: dict[str, Any]) -> str:
+    """A behaviour as a clinician reads it: 'Therapy style: Supportive; Robot speed: 0.1 m/s'."""
+    return "; ".join(
+        f"{content.parameter(name).title}: {content.label(name, value)}"
+        for name, value in behaviour.items()
+    )
+
+
+def _who(content: SessionContent, filing: Filing) -> list[tuple[str, str]]:
+    born = f", born {content.birth_year}" if content.birth_year else ""
+    rows = [
+        ("Patient", f"{content.patient_code}{born}"),
+        ("Clinician", filing.clinician or EM_DASH),
+    ]
+    if filing.site:
+        rows.append(("Site", filing.site))
+    return rows
+
+
+def _when(content: SessionContent, filing: Filing) -> list[tuple[str, str]]:
+    began = content.started_at or content.created_at
+    if content.started_at is None:
+        hours = f"not started (created {filing.local(began):%H:%M})"
+    else:
+        ended = f"\u2013{filing.local(content.ended_at):%H:%M}" if content.ended_at else ""
+        hours = f"{filing.local(content.started_at):%H:%M}{ended}"
+    return [("Date", day(began, filing)), ("Time", f"{hours} ({filing.zone_name})")]
+
+
+def _done(content: SessionContent) -> list[tuple[str, str]]:
+    paused = f" (plus {clock(content.paused_seconds)} paused)" if content.paused_seconds else ""
+    rate = f" ({number(content.per_minute)} a minute)" if content.per_minute is not None else ""
+    rows = [
+        ("Therapy", content.protocol_title),
+        ("Time exercising", f"{clock(content.active_seconds)} of {clock(content.session_seconds)}"
+         f" planned{paused}"),
+        ("Exercises", f"{content.exercise_total}{rate}"),
+        ("How it ended", status_words(content)),
+    ]  # fmt: skip
+    if content.ended_by in ("stopped", "aborted"):
+        rows.append(("Reason given", content.end_reason or "none given"))
+    hand = sum(1 for m in content.marks if m.type == "clinician_override")
+    if hand:
+        rows.append(("Set by hand", f"{hand} time{'' if hand == 1 else 's'} (see the timeline)"))
+    return rows
+
+
+def best_window(content: SessionContent) -> tuple[dict[str, Any], float] | None:
+    """The behaviour with which the patient did most exercises a minute, and that rate."""
+    rates: dict[tuple, list[float]] = {}
+    for window in content.windows:
+        rates.setdefault(tuple(window.behaviour.items()), []).append(window.rate)
+    if not rates:
+        return None
+    key, values = max(rates.items(), key=lambda item: sum(item[1]) / len(item[1]))
+    return dict(key), sum(values) / len(values)
+
+
+def suited(content: SessionContent) -> list[str]:
+    """What suited the patient, in sentences."""
+    settled = content.settled_levels()
+    if settled is None:
+        return ["The session did not start, so the robot tried nothing with the patient."]
+    said = [f"By the end the robot worked with: {_behaviour(content, settled)}."]
+    best = best_window(content)
+    if best is not None and best[1] > 0:
+        said.append(
+            f"The patient exercised most ({best[1]:.1f} a minute) with: "
+            f"{_behaviour(content, best[0])}."
+        )
+    stated = (content.survey or {}).get("preferred")
+    if not stated:
+        said.append("The patient was not asked afterwards which behaviour they preferred.")
+        return said
+    said.append(f"Afterwards the patient said they preferred: {_behaviour(content, stated)}.")
+    rows = [r for r in content.survey_against_learned() if r["agrees"] is not None]
+    same = [r["title"].lower() for r in rows if r["agrees"]]
+    differ = [r["title"].lower() for r in rows if not r["agrees"]]
+    if not differ:
+        said.append("That is what the robot settled on.")
+    elif same:
+        said.append(f"That matches the robot for {_and(same)}, but not for {_and(differ)}.")
+    else:
+        said.append("The robot settled on something else for each of them.")
+    return said
+
+
+def next_time(content: SessionContent) -> list[str]:
+    """What to try next session, from this one's facts: a suggestion the clinician weighs."""
+    if not content.ran:
+        return ["Run the session: nothing was learnt from this one."]
+    said = []
+    if content.ended_by in ("stopped", "aborted") and (
+        content.active_seconds < content.session_seconds
+    ):
+        said.append(
+            f"This session ended early ({clock(content.active_seconds)} of "
+            f"{clock(content.session_seconds)}): repeat it before drawing conclusions."
+        )
+    rows = content.survey_against_learned()
+    differ = [r for r in rows if r["agrees"] is False]
+    if not content.survey:
+        said.append(
+            "Start from the behaviour the robot settled on, and ask the patient the "
+            "end-of-session survey so their own preference is on record."
+        )
+    elif differ:
+        said.append(
+            "Start from the behaviour the robot settled on and watch "
+            + _and(
+                [
+                    f"{r['title'].lower()} (the patient said "
+                    f"{content.label(r['parameter'], r['stated'])}, the robot settled on "
+                    f"{content.label(r['parameter'], r['settled'])})"
+                    for r in differ
+                ]
+            )
+            + "."
+        )
+    else:
+        said.append("Start from the same behaviour: the robot and the patient agree on it.")
+    said.append(
+        "When you create the next session, the robot can start from this patient's "
+        "sessions, so it begins from what it learnt today."
+    )
+    return said
+
+
+def _and(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def summary_blocks(content: SessionContent, filing: Filing) -> list[Block]:
+    """The first page: the facts a clinician files, their words, and a line to sign."""
+    notes = [m for m in content.marks if m.type == "note"]
+    blocks: list[Block] = [
+        Heading("Clinical summary"),
+        Facts(_who(content, filing) + _when(content, filing) + _done(content)),
+        Heading("What suited the patient"),
+        *[Paragraph(text) for text in suited(content)],
+        Heading("To try next session"),
+        *[Paragraph(text) for text in next_time(content)],
+    ]
+    if notes:
+        blocks += [
+            Heading("Notes"),
+            *[Paragraph(f"{filing.local(m.at):%H:%M} {m.data.get('text', '')}") for m in notes],
+        ]
+    blocks += [
+        Paragraph(
+            f"Times are in the clinic's time zone, {filing.zone_name}. The detail the "
+            "robot's learning used is in the appendix.",
+            "small",
+        ),
+        Signature(("Clinician's signature", "Date")),
+    ]
+    return blocks
