@@ -83,14 +83,15 @@ def _fit_ticks(figure: Figure, panels: list[tuple[Any, list[str]]]) -> None:
         if not crowded:
             return
     for ax, labels in crowded:
-        # On one slanted line each, a label needs no more room than its height.
+        # Slanted, on one line each, a label needs no more width than its height: it can be
+        # read at the first size again.
         ax.set_xticks(
             ax.get_xticks(),
             labels,
             rotation=35,
             ha="right",
             rotation_mode="anchor",
-            fontsize=TICK_SIZES[-1],
+            fontsize=TICK_SIZES[0],
         )
 
 

@@ -67,7 +67,8 @@ def _done(content: SessionContent) -> list[tuple[str, str]]:
         rows.append(("Reason given", content.end_reason or "none given"))
     hand = sum(1 for m in content.marks if m.type == "clinician_override")
     if hand:
-        rows.append(("Set by hand", f"{hand} time{'' if hand == 1 else 's'} (see the timeline)"))
+        times = "once" if hand == 1 else f"{hand} times"
+        rows.append(("Behaviour set by hand", f"{times} (see overrides, pauses and notes)"))
     return rows
 
 

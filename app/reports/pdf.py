@@ -131,21 +131,16 @@ def _table(block: layout.Table) -> Table:
 
 def _signature(block: layout.Signature) -> Table:
     """A line to sign on per entry, what goes on it written below, side by side."""
-    widths = [WIDTH * 0.6, WIDTH * 0.4][: len(block.lines)]
+    gap = 1.0 * cm
+    cells: list[Flowable | str] = []
+    for text in block.lines:
+        cells += [_p(text, "small"), ""]
+    width = (WIDTH - gap * (len(block.lines) - 1)) / len(block.lines)
     table = Table(
-        [[_p(text, "small") for text in block.lines]],
-        colWidths=widths,
-        hAlign="LEFT",
+        [cells[:-1]], colWidths=[width, gap] * (len(block.lines) - 1) + [width], hAlign="LEFT"
     )
-    table.setStyle(
-        TableStyle(
-            [
-                ("LINEABOVE", (0, 0), (-1, 0), 0.8, colors.black),
-                ("TOPPADDING", (0, 0), (-1, -1), 2),
-                ("RIGHTPADDING", (0, 0), (-1, -1), 18),
-            ]
-        )
-    )
+    lines = [("LINEABOVE", (i, 0), (i, 0), 0.8, colors.black) for i in range(0, len(cells), 2)]
+    table.setStyle(TableStyle([*lines, ("TOPPADDING", (0, 0), (-1, -1), 2)]))
     return KeepTogether([Spacer(1, 36), table])
 
 
