@@ -400,7 +400,9 @@ def _mark_words(content: SessionContent, type: str, data: dict[str, Any]) -> str
 def marks_blocks(content: SessionContent, filing: Filing) -> list[Block]:
     blocks: list[Block] = [Heading("Clinician overrides, pauses and notes")]
     if not content.marks:
-        blocks.append(Paragraph("None: the robot adapted on its own throughout and no note was added."))
+        blocks.append(
+            Paragraph("None: the robot adapted on its own throughout and no note was added.")
+        )
         return blocks
     blocks.append(
         Table(

@@ -8,6 +8,10 @@ import { field, fill, h, uid } from "../dom.js";
 import { binIndex, valueText } from "../parameters.js";
 import { protocols as loadProtocols, protocolShort } from "../store.js";
 
+// Level names as written ("Encouragement-based", not in capitals), wrapping at their spaces and
+// hyphens: the table then fits a 768 px tablet with its "Prefers" column in view.
+const LEVEL_HEAD = "text-transform: none; letter-spacing: 0; hyphens: manual; overflow-wrap: normal;";
+
 export async function render(view, _params, query) {
   loadPlotly().catch(() => {}); // start fetching the chart library while the data loads
   // Finished sessions only, newest first: the study shows each patient's latest.
@@ -23,6 +27,14 @@ export async function render(view, _params, query) {
   const group = h("fieldset", { class: "patient-group" });
   const results = h("div", { "aria-live": "polite" });
   const status = h("p", { class: "hint", role: "status" });
+  // GET /api/studies/export: every session of the chosen participants as tidy CSVs (a zip).
+  const download = h("a", { class: "button", download: "", "data-export": "study" }, "Download study data");
+  const downloadRow = h(
+    "div",
+    { class: "button-row" },
+    download,
+    h("span", { class: "hint" }, "A zip of CSV tables with a data dictionary: every session of the chosen participants, without notes."),
+  );
   const timelines = new Map(); // session id -> timeline, fetched once
 
   const latestFinished = (patientId) =>
@@ -73,6 +85,12 @@ export async function render(view, _params, query) {
     );
   }
 
+  function syncDownload() {
+    const ids = [...group.querySelectorAll("input:checked")].map((i) => i.value);
+    downloadRow.style.display = ids.length ? "" : "none"; // nothing chosen: nothing to download
+    download.href = `/api/studies/export?patient_ids=${ids.join(",")}`;
+  }
+
   function setAll(on) {
     for (const input of group.querySelectorAll("input[type=checkbox]")) input.checked = on;
     show();
@@ -81,6 +99,7 @@ export async function render(view, _params, query) {
   let asked = 0;
   async function show() {
     const mine = ++asked;
+    syncDownload();
     const picked = [...group.querySelectorAll("input:checked")].map((i) => patients.find((p) => String(p.id) === i.value));
     const chosen = picked
       .map((p) => ({ patient: p, session: latestFinished(p.id) }))
@@ -152,7 +171,17 @@ export async function render(view, _params, query) {
               "table",
               {},
               h("caption", { class: "visually-hidden" }, `${param.title} per participant`),
-              h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Participant"), param.bins.map((b) => h("th", { scope: "col", class: "num" }, b.label)), h("th", { scope: "col" }, "Prefers"))),
+              h(
+                "thead",
+                {},
+                h(
+                  "tr",
+                  {},
+                  h("th", { scope: "col" }, "Participant"),
+                  param.bins.map((b) => h("th", { scope: "col", class: "num", style: LEVEL_HEAD }, b.label)),
+                  h("th", { scope: "col" }, "Prefers"),
+                ),
+              ),
               h(
                 "tbody",
                 {},
@@ -182,6 +211,7 @@ export async function render(view, _params, query) {
     { class: "card study-form", "aria-label": "Choose the study's participants", onsubmit: (e) => e.preventDefault() },
     h("div", { class: "row" }, field("Protocol", protocol), field("Parameter", parameter)),
     group,
+    downloadRow,
     status,
   );
   protocol.addEventListener("change", () => {
