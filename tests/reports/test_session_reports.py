@@ -16,6 +16,7 @@ from report_helpers import COUNTS, NOTE, Played, as_json, at, unzip
 from app.reports.formats import FORMATS
 from app.reports.models import ExportRecord
 from app.sessions.machine import Entry, replay
+
 WINDOW_ROW = re.compile(
     r"^(\d+) (\d+:\d\d)\u2013(\d+:\d\d) (.+?) (trial|held|clinician) (\d+) ([\d.]+) ([\d.]+) "
     r"(yes|no)$"
