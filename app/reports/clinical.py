@@ -48,8 +48,10 @@ def _when(content: SessionContent, filing: Filing) -> list[tuple[str, str]]:
     if content.started_at is None:
         hours = f"not started (created {filing.local(began):%H:%M})"
     else:
-        ended = f"\u2013{filing.local(content.ended_at):%H:%M}" if content.ended_at else ""
-        hours = f"{filing.local(content.started_at):%H:%M}{ended}"
+        began_at = f"{filing.local(content.started_at):%H:%M}"
+        ended_at = f"{filing.local(content.ended_at):%H:%M}" if content.ended_at else None
+        # A session within one minute shows one time, not "10:00-10:00".
+        hours = began_at if ended_at in (None, began_at) else f"{began_at}\u2013{ended_at}"
     return [("Date", day(began, filing)), ("Time", f"{hours} ({filing.zone_name})")]
 
 
