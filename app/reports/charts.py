@@ -190,18 +190,34 @@ def policy_evolution(content: SessionContent, width_cm: float = 17.0) -> Chart:
     )
 
 
+# Levels (plus a margin each) that one row of panels holds at a readable size.
+ROW_LEVELS = 16
+
+
+def panel_grid(parameters: list) -> tuple[int, int]:
+    """Rows and columns of the time-at-level panels: one row while their levels fit in it."""
+    if len(parameters) <= 1 or sum(len(p.bins()) + 1 for p in parameters) <= ROW_LEVELS:
+        return 1, max(len(parameters), 1)
+    return -(-len(parameters) // 2), 2
+
+
 def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
     """Minutes of session time at each level of each parameter; the stated preference crossed."""
     parameters = content.space.parameters
-    height_cm = 7.0
+    rows, columns = panel_grid(parameters)
+    height_cm = 7.0 if rows == 1 else 1.5 + 5.5 * rows
     figure = _figure(width_cm, height_cm)
-    # Each parameter's panel as wide as its levels need, so that labels do not collide.
-    axes = figure.subplots(
-        1,
-        max(len(parameters), 1),
+    # In one row, each parameter's panel as wide as its levels need, so that labels do not
+    # collide; parameters with many levels (Mitsunaga's six) get two panels a row.
+    grid = figure.subplots(
+        rows,
+        columns,
         squeeze=False,
-        width_ratios=[len(p.bins()) + 1 for p in parameters] or None,
-    )[0]
+        width_ratios=[len(p.bins()) + 1 for p in parameters] if rows == 1 else None,
+    )
+    axes = list(grid.flatten())
+    for spare in axes[len(parameters) :]:
+        spare.remove()
     stated = _stated(content)
     settled = content.settled_levels() or {}
     panels = []
@@ -237,7 +253,8 @@ def time_per_level(content: SessionContent, width_cm: float = 17.0) -> Chart:
         ax.set_title(parameter.title, loc="left", fontsize=10, fontweight="bold")
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", color="#dddddd", linewidth=0.6, zorder=0)
-    axes[0].set_ylabel("minutes", fontsize=9)
+    for row in grid:
+        row[0].set_ylabel("minutes", fontsize=9)
     handles = [
         Patch(facecolor=BAR, label="minutes at the level"),
         Patch(facecolor=SETTLED, label="the level the robot settled on"),
