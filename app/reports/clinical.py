@@ -22,6 +22,7 @@ from app.reports.layout import (
     number,
     status_words,
 )
+from app.sessions.prior import LEARNING
 
 
 def _behaviour(content: SessionContent, behaviour: dict[str, Any]) -> str:
@@ -148,10 +149,12 @@ def next_time(content: SessionContent) -> list[str]:
         )
     else:
         said.append("Start from the same behaviour: the robot and the patient agree on it.")
-    said.append(
-        "When you create the next session, the robot can start from this patient's "
-        "sessions, so it begins from what it learnt today."
-    )
+    if content.status == "finished" and content.learner in LEARNING:
+        # Only a finished session of a learning learner can be a prior (app/sessions/prior).
+        said.append(
+            "When you create the next session, the robot can start from this patient's "
+            "sessions, so it begins from what it learnt today."
+        )
     return said
 
 

@@ -43,6 +43,7 @@ def test_the_first_page_says_who_when_what_and_has_a_line_to_sign(played: Played
     assert "Exercises 43 (8.6 a minute)" in first
     assert "What suited the patient" in first and "To try next session" in first
     assert "Afterwards the patient said they preferred: Therapy style: Educative" in flat(first)
+    assert "the robot can start from this patient's sessions" in flat(first)
     assert f"10:00 {NOTE}" in first  # the note, at its clinic time
     assert "Clinician's signature" in first
     for word in ENGINE_WORDS:
@@ -63,6 +64,8 @@ def test_the_summary_shows_why_a_session_was_aborted(make_patient, new_session):
     assert "How it ended aborted at 0:50" in first
     assert "Reason given patient felt dizzy" in first
     assert "This session ended early (0:50 of 5:00)" in flat(first)
+    # An aborted session cannot be where the next one starts from.
+    assert "start from this patient's sessions" not in flat(first)
     page = s.report("html").text
     assert "patient felt dizzy" in page and "(Europe/Paris)" in page
     assert "Clinician&#x27;s signature" in page
