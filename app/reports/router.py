@@ -28,7 +28,7 @@ FORMAT_HELP = format_help()
 
 def clinic_zone(settings: Settings) -> ZoneInfo:
     """The clinic's time zone (setting timezone, an IANA name; UTC until it is set)."""
-    return ZoneInfo(getattr(settings, "timezone", "UTC"))
+    return ZoneInfo(settings.timezone)
 
 
 @contextlib.contextmanager
