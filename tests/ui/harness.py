@@ -7,6 +7,9 @@ import logging
 import shutil
 import signal
 import socket
+import subprocess
+import tarfile
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -47,6 +50,11 @@ SERVER_LOGGERS = ("uvicorn", "attune", "sqlalchemy.pool")
 # How long a posted event may take to reach the page. Event to page is usually 0.4 s, but up
 # to 3.4 s was seen here (also on the code before the shared feed): under investigation.
 STREAM_TIMEOUT_MS = 10_000
+# axe-core from the npm registry, fetched once per machine (not shipped: 700 kB of vendor code).
+AXE_PACKAGE = "axe-core@4"
+AXE_CACHE = Path(tempfile.gettempdir()) / "attune-axe-core-4"
+# What a person would be stopped by; "moderate" and "minor" are best practice, not barriers.
+AXE_BLOCKING = ("serious", "critical")
 
 
 def chromium() -> str:
@@ -287,3 +295,61 @@ def unlabelled(page: Page) -> list[str]:
 def overflowing(page: Page) -> int:
     """How many pixels the page is wider than the window (0: no sideways scrolling)."""
     return page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+
+
+# --- accessibility: axe-core ----------------------------------------------------------------------
+
+
+def axe_source() -> str:
+    """axe.min.js, from `npm pack axe-core@4` the first time; fails loudly if npm cannot get it."""
+    script = AXE_CACHE / "axe.min.js"
+    if script.exists():
+        return script.read_text(encoding="utf-8")
+    AXE_CACHE.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=AXE_CACHE.parent) as tmp:
+        try:
+            packed = subprocess.run(
+                ["npm", "pack", AXE_PACKAGE, "--pack-destination", tmp, "--silent"],
+                capture_output=True,
+                text=True,
+                timeout=180,
+                check=True,
+            )
+        except (OSError, subprocess.SubprocessError) as exc:
+            detail = getattr(exc, "stderr", "") or exc
+            raise RuntimeError(
+                f"the accessibility tests need {AXE_PACKAGE} from the npm registry, and "
+                f"`npm pack {AXE_PACKAGE}` failed: {detail}"
+            ) from exc
+        tarball = Path(tmp) / packed.stdout.strip().splitlines()[-1]
+        with tarfile.open(tarball) as archive:
+            member = archive.extractfile("package/axe.min.js")
+            assert member is not None, f"{tarball.name} has no package/axe.min.js"
+            source = member.read().decode("utf-8")
+        staged = Path(tmp) / "axe.min.js"
+        staged.write_text(source, encoding="utf-8")
+        AXE_CACHE.mkdir(exist_ok=True)
+        staged.replace(script)  # atomic: parallel runs never read half a file
+    return source
+
+
+def axe_violations(page: Page) -> list[dict]:
+    """axe-core's violations on the page as it is now (WCAG 2.x A and AA, and best practice)."""
+    if not page.evaluate("typeof window.axe === 'object'"):
+        # Evaluated, not a <script> tag: the dashboard's CSP refuses inline scripts.
+        page.evaluate(axe_source())
+    return page.evaluate(
+        """async () => (await axe.run(document, {resultTypes: ['violations']})).violations
+            .map(v => ({id: v.id, impact: v.impact, help: v.help,
+                        nodes: v.nodes.map(n => n.target.join(' ') + ': ' + n.failureSummary)}))"""
+    )
+
+
+def assert_accessible(page: Page) -> None:
+    """Fail on any serious or critical axe-core violation, naming the rule and the elements."""
+    blocking = [v for v in axe_violations(page) if v["impact"] in AXE_BLOCKING]
+    report = "\n".join(
+        f"- {v['id']} ({v['impact']}): {v['help']}\n    " + "\n    ".join(v["nodes"][:5])
+        for v in blocking
+    )
+    assert not blocking, f"axe-core found on {page.url}:\n{report}"
