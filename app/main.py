@@ -6,17 +6,14 @@ import asyncio
 import contextlib
 import logging
 from collections.abc import AsyncIterator
-from pathlib import Path
 
-import plotly
 from fastapi import FastAPI
-from fastapi.responses import FileResponse
-from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
 from app.api.server_time import router as server_time_router
+from app.api.static_files import mount_frontend
 from app.api.unit_of_work import DatabaseSlots, check_routes
 from app.approach.router import router as approach_router
 from app.db import make_engine, make_sessionmaker, reader
@@ -118,22 +115,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     mount_frontend(app)
     return app
-
-
-FRONTEND = Path(__file__).resolve().parents[1] / "frontend"
-# plotly's Python package ships plotly.js: the dashboard needs no CDN and no build step.
-PLOTLY_JS = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
-
-
-def mount_frontend(app: FastAPI) -> None:
-    """Serve the clinician's dashboard at / ; it uses only the public API."""
-
-    @app.get("/vendor/plotly.min.js", include_in_schema=False)
-    def plotly_js() -> FileResponse:
-        return FileResponse(PLOTLY_JS, media_type="text/javascript")
-
-    if FRONTEND.is_dir():
-        app.mount("/", StaticFiles(directory=FRONTEND, html=True), name="frontend")
 
 
 def app_from_environment() -> FastAPI:

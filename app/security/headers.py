@@ -10,6 +10,8 @@ import re
 from starlette.datastructures import MutableHeaders
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from app.api.static_files import PLOTLY_JS
+
 
 def _csp_hash(text: str) -> str:
     return "'sha256-" + base64.b64encode(hashlib.sha256(text.encode()).digest()).decode() + "'"
@@ -24,8 +26,6 @@ def dashboard_csp() -> str:
     ``attr("style")``), which CSP cannot allow by hash: style attributes, never script, are
     the one inline thing the dashboard allows.
     """
-    from app.main import PLOTLY_JS  # at call time: app.main imports this module
-
     texts = ["", *re.findall(r"textContent='([^']*)'", PLOTLY_JS.read_text())]
     hashes = " ".join(sorted({_csp_hash(t) for t in texts}))
     # plotly's full bundle (the only one the plotly package ships) builds some chart code with
