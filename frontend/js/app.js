@@ -1,7 +1,7 @@
 // The dashboard's shell: who is signed in, the navigation, and which page the address shows.
 
 import { api, whenSignedOut } from "./api.js";
-import { fill, h } from "./dom.js";
+import { fill, h, setTimeZone } from "./dom.js";
 import { navigate } from "./nav.js";
 import { forget } from "./store.js";
 import * as signIn from "./pages/sign-in.js";
@@ -14,20 +14,36 @@ import * as study from "./pages/study.js";
 import * as approach from "./pages/approach.js";
 
 const SIGNED_IN_HINT = "attune.signedIn";
+const RETRY_MS = 5000; // while the server cannot be reached
 const main = document.getElementById("main");
 const topbar = document.getElementById("topbar");
 const who = document.getElementById("who");
 
-// Routes: "#/patients/3" -> patient.render(main, {id: "3"}, query).
+// Routes: "#/patients/3" -> patient.render(main, {id: "3"}, query); the title until the page
+// names itself (its <h1>, or document.title set by the page).
 const ROUTES = [
-  [/^\/?$/, overview, "sessions"],
-  [/^\/sessions\/new$/, newSession, "new"],
-  [/^\/sessions\/(?<id>\d+)$/, live, "sessions"],
-  [/^\/patients$/, patients, "patients"],
-  [/^\/patients\/(?<id>\d+)$/, patient, "patients"],
-  [/^\/study$/, study, "study"],
-  [/^\/approach$/, approach, "approach"],
+  [/^\/?$/, overview, "sessions", "Sessions"],
+  [/^\/sessions\/new$/, newSession, "new", "New session"],
+  [/^\/sessions\/(?<id>\d+)$/, live, "sessions", "Session"],
+  [/^\/patients$/, patients, "patients", "Patients"],
+  [/^\/patients\/(?<id>\d+)$/, patient, "patients", "Patient"],
+  [/^\/study$/, study, "study", "Study"],
+  [/^\/approach$/, approach, "approach", "Approach"],
 ];
+
+/** "Patients · Attune": the tab and the screen reader say which page this is. */
+function setTitle(name) {
+  document.title = `${name} · Attune`;
+}
+
+/** The page's own name: its heading's text, without badges such as the personality. */
+function headingOf(view) {
+  const heading = view.querySelector("h1");
+  if (!heading) return null;
+  const copy = heading.cloneNode(true);
+  for (const badge of copy.querySelectorAll(".badge, .connection, .visually-hidden")) badge.remove();
+  return copy.textContent.replace(/\s+/g, " ").trim() || null;
+}
 
 let me = null;
 let cleanup = null;
@@ -62,6 +78,7 @@ async function route() {
   if (!me) {
     topbar.hidden = true;
     const next = path === "/sign-in" ? query.get("next") || "/" : path + (query.size ? `?${query}` : "");
+    setTitle("Sign in");
     cleanup = signIn.render(view, { next, notice, onSignedIn });
     notice = null;
     return;
@@ -76,6 +93,7 @@ async function route() {
   );
   if (!found) {
     setNav(null);
+    setTitle("Page not found");
     fill(
       view,
       h("h1", {}, "Page not found"),
@@ -83,14 +101,17 @@ async function route() {
     );
     return;
   }
-  const [match, page, section] = found;
+  const [match, page, section, name] = found;
   setNav(section);
+  setTitle(name);
+  const titled = document.title;
   main.setAttribute("aria-busy", "true");
   let done = null;
   try {
     done = (await page.render(view, { ...match.groups }, query)) || null;
   } catch (error) {
     fill(view, h("h1", {}, "This page could not be shown"), h("p", { class: "form-error", role: "alert" }, error.message));
+    setTitle("This page could not be shown");
   } finally {
     if (mine === generation) main.removeAttribute("aria-busy");
   }
@@ -99,6 +120,8 @@ async function route() {
     return;
   }
   cleanup = done;
+  const own = headingOf(view);
+  if (document.title === titled && own) setTitle(own);
   if (document.activeElement === document.body) main.focus({ preventScroll: true });
 }
 
@@ -139,15 +162,54 @@ document.querySelector(".skip").addEventListener("click", (event) => {
 });
 window.addEventListener("hashchange", route);
 
+/** Said instead of a blank sign-in form while the server does not answer; tries again itself. */
+function unreachable(error) {
+  topbar.hidden = true;
+  setTitle("Server unreachable");
+  return new Promise((resolve) => {
+    const timer = setTimeout(resolve, RETRY_MS);
+    const retry = h("button", { type: "button", class: "primary", onclick: () => {
+      clearTimeout(timer);
+      resolve();
+    } }, "Try again now");
+    main.replaceChildren(
+      h(
+        "section",
+        { class: "card unreachable", role: "alert" },
+        h("h1", {}, "The server cannot be reached"),
+        h("p", {}, error.message),
+        h(
+          "p",
+          { class: "muted" },
+          `The Attune server at ${location.host} may be restarting, or this device may be off the clinic's network. `,
+          "This page tries again every few seconds and opens as soon as the server answers.",
+        ),
+        h("div", { class: "actions" }, retry),
+      ),
+    );
+  });
+}
+
+/** Ask the server for the clinic's time zone and who is signed in, until it answers. */
 async function boot() {
-  // Only ask who is signed in if this browser signed in before: asking otherwise is a 401.
-  if (localStorage.getItem(SIGNED_IN_HINT)) {
+  for (;;) {
     try {
-      me = await api("GET", "/auth/me");
-      who.textContent = `Signed in as ${me.username}`;
-    } catch {
-      me = null;
-      localStorage.removeItem(SIGNED_IN_HINT);
+      setTimeZone((await api("GET", "/time")).timezone);
+      // Only ask who is signed in if this browser signed in before: asking otherwise is a 401.
+      if (localStorage.getItem(SIGNED_IN_HINT)) {
+        me = await api("GET", "/auth/me");
+        who.textContent = `Signed in as ${me.username}`;
+      }
+      break;
+    } catch (error) {
+      if (error.status === 401) {
+        me = null;
+        localStorage.removeItem(SIGNED_IN_HINT);
+        break;
+      }
+      // Down or failing (0, 5xx): the sign-in may well still be valid; keep it and wait.
+      if (error.status !== 0 && error.status < 500) break;
+      await unreachable(error);
     }
   }
   route();

@@ -65,20 +65,50 @@ export function clock(seconds) {
   return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`;
 }
 
-const dateFormat = new Intl.DateTimeFormat(undefined, { dateStyle: "medium", timeStyle: "short" });
-const dayFormat = new Intl.DateTimeFormat(undefined, { dateStyle: "medium" });
-const timeFormat = new Intl.DateTimeFormat(undefined, { timeStyle: "medium" });
+// Times show in the clinic's time zone (GET /api/time's timezone), the same on every computer.
+let zone = null; // null until the server names it: this browser's own zone
+let formats = formatsIn(undefined);
+
+function formatsIn(timeZone) {
+  return {
+    date: new Intl.DateTimeFormat(undefined, { dateStyle: "medium", timeStyle: "short", timeZone }),
+    day: new Intl.DateTimeFormat(undefined, { dateStyle: "medium", timeZone }),
+    time: new Intl.DateTimeFormat(undefined, { timeStyle: "medium", timeZone }),
+  };
+}
+
+/** Show every time from now on in ``name`` (an IANA zone); an unknown name keeps the browser's. */
+export function setTimeZone(name) {
+  try {
+    formats = formatsIn(name || undefined);
+    zone = name || null;
+  } catch {
+    // RangeError: this browser does not know the zone; its own zone, labelled as such, is honest.
+    formats = formatsIn(undefined);
+    zone = null;
+  }
+}
+
+/** The zone times are shown in, for labels: "Europe/Paris". */
+export function timeZoneName() {
+  return zone || formats.date.resolvedOptions().timeZone;
+}
 
 export function when(iso) {
-  return iso ? dateFormat.format(new Date(iso)) : "—";
+  return iso ? formats.date.format(new Date(iso)) : "—";
+}
+
+/** A moment with its zone, where no column header says it: "16 Dec 2026, 14:05 (Europe/Paris)". */
+export function zoned(iso) {
+  return iso ? `${when(iso)} (${timeZoneName()})` : "—";
 }
 
 export function day(iso) {
-  return iso ? dayFormat.format(new Date(iso)) : "—";
+  return iso ? formats.day.format(new Date(iso)) : "—";
 }
 
 export function timeOfDay(iso) {
-  return iso ? timeFormat.format(new Date(iso)) : "—";
+  return iso ? formats.time.format(new Date(iso)) : "—";
 }
 
 /** Call ``fn`` at most once per ``ms``, always with the latest call coming through at the end. */

@@ -1,7 +1,7 @@
 // The personality intake: an IPIP questionnaire answered on screen, or EPI scores from paper.
 
 import { api, clearErrors, formError, showError } from "./api.js";
-import { field, fill, h, uid, when } from "./dom.js";
+import { field, fill, h, uid, zoned } from "./dom.js";
 
 /** The result of an intake in words: score, class, the instrument's caveats and any flags. */
 export function intakeResult(intake, instrument) {
@@ -18,7 +18,7 @@ export function intakeResult(intake, instrument) {
     h(
       "p",
       { class: "muted" },
-      `${instrument ? instrument.title : intake.instrument}, version ${intake.version} · ${when(intake.created_at)}`,
+      `${instrument ? instrument.title : intake.instrument}, version ${intake.version} · ${zoned(intake.created_at)}`,
       intake.instrument === "epi"
         ? ` · E ${intake.scores.E}, N ${intake.scores.N}, L ${intake.scores.L}`
         : "",
@@ -104,8 +104,8 @@ function scaleScores(instrument) {
 }
 
 /**
- * The intake form for a patient; ``onRecorded(intake)`` runs after the server scored it.
- * Returns the element.
+ * The intake form for a patient; ``onRecorded(intake)`` runs once after the server scored it
+ * (the caller shows the result and closes the form). Returns the element.
  */
 export function intakeForm(patient, instruments, onRecorded) {
   const choice = h("select", { name: "instrument" });
@@ -117,7 +117,6 @@ export function intakeForm(patient, instruments, onRecorded) {
   choice.value = preferred.name;
   const about = h("div", { class: "instrument-about" });
   const body = h("div");
-  const result = h("div", { "aria-live": "polite" });
   const submit = h("button", { type: "submit", class: "primary" }, "Score and save the intake");
   const form = h(
     "form",
@@ -126,9 +125,11 @@ export function intakeForm(patient, instruments, onRecorded) {
     about,
     body,
     h("div", { class: "actions" }, submit, formError()),
-    result,
   );
+  // Focused when items lack an answer: the message is read out and scrolled into view.
+  form.querySelector(".form-error").setAttribute("tabindex", "-1");
   let current = null;
+  let saving = false; // one intake per press, however often the button is clicked
 
   function show() {
     const instrument = instruments.find((i) => i.name === choice.value);
@@ -139,7 +140,6 @@ export function intakeForm(patient, instruments, onRecorded) {
     );
     current = { instrument, ...(instrument.kind === "questionnaire" ? questionnaire(instrument) : scaleScores(instrument)) };
     fill(body, current.body);
-    fill(result);
     clearErrors(form);
   }
   choice.addEventListener("change", show);
@@ -147,35 +147,42 @@ export function intakeForm(patient, instruments, onRecorded) {
 
   form.addEventListener("submit", async (event) => {
     event.preventDefault();
+    if (saving) return;
     clearErrors(form);
     const { instrument } = current;
     const payload = { instrument: instrument.name };
     if (instrument.kind === "questionnaire") {
       const answers = current.answers();
-      const missing = answers.findIndex((a) => a === null);
-      if (missing >= 0) {
+      const missing = answers.flatMap((a, i) => (a === null ? [i + 1] : []));
+      current.groups.forEach((group, i) => group.classList.toggle("missing", missing.includes(i + 1)));
+      if (missing.length) {
+        const [first, ...others] = missing;
         const box = form.querySelector(".form-error");
-        box.textContent = `Item ${missing + 1} has no answer yet: every item needs one.`;
+        const rest = others.length ? `, nor item${others.length > 1 ? "s" : ""} ${others.join(", ")}` : "";
+        box.textContent = `Item ${first} has no answer yet${rest}: every item needs one.`;
         box.hidden = false;
-        current.groups[missing].querySelector("input").focus();
+        box.focus();
         return;
       }
       payload.answers = answers;
     } else {
       payload.scores = current.scores();
     }
+    saving = true;
     submit.disabled = true;
+    let intake;
     try {
-      const intake = await api("POST", `/patients/${patient.id}/intake`, payload);
-      fill(result, h("h3", {}, "Recorded"), intakeResult(intake, instrument));
-      onRecorded(intake);
+      intake = await api("POST", `/patients/${patient.id}/intake`, payload);
     } catch (error) {
       // The server names a wrong scale score by its key first: "N must be 0-24, not 30".
       const named = (e) => (current.inputs || []).find((input) => e.message.startsWith(`${input.name} `)) || null;
       showError(form, error, named);
+      return;
     } finally {
+      saving = false;
       submit.disabled = false;
     }
+    onRecorded(intake);
   });
   return form;
 }

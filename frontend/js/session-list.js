@@ -19,3 +19,11 @@ export async function listed(query, count) {
   } while (cursor && items.length < count);
   return { items, total, cursor };
 }
+
+/** One page of the list: {items, next_cursor, total}; ``cursor`` null for the first page. */
+export function page(query, cursor, limit) {
+  const params = new URLSearchParams(query);
+  params.set("limit", String(limit));
+  if (cursor) params.set("cursor", cursor);
+  return api("GET", `/sessions?${params}`);
+}

@@ -15,13 +15,19 @@ function once(path) {
   return cache.get(path);
 }
 
-export const protocols = () => once("/protocols");
+let knownProtocols = [];
+export const protocols = () =>
+  once("/protocols").then((list) => {
+    knownProtocols = list;
+    return list;
+  });
 export const learners = () => once("/learners");
 export const instruments = () => once("/instruments");
 
 /** Forget everything (on sign-out: another clinician sees other patients). */
 export function forget() {
   cache.clear();
+  knownProtocols = [];
 }
 
 /** {patient_id: patient} of the signed-in clinician's patients. */
@@ -37,9 +43,11 @@ export async function spaceOf(protocolName, personality) {
   return protocol.spaces[personality] || [];
 }
 
-/** Short names for protocols where a table has little room. */
+/** A protocol's name where a table has little room, from /api/protocols (await protocols()
+ * first): its short title where the server gives one, else its title. */
 export function protocolShort(name) {
-  return { "tapus-exp1": "Exp. 1 · style", "tapus-exp2": "Exp. 2 · voice" }[name] || name;
+  const protocol = knownProtocols.find((p) => p.name === name);
+  return protocol ? protocol.short_title || protocol.title : name;
 }
 
 /** The survey's Likert items (app/sessions/schemas.py SURVEY_RATINGS; the API does not list them). */

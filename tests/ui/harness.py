@@ -281,6 +281,12 @@ def sign_in(page: Page, username: str = USERNAME, password: str = PASSWORD) -> N
     expect(page.get_by_role("heading", name="Sessions", exact=True)).to_be_visible()
 
 
+def open_advanced(page: Page) -> None:
+    """Open the new-session page's advanced settings (learner, window, gate, clock, seed)."""
+    page.get_by_text("Advanced settings").click()
+    expect(page.get_by_label("Learner")).to_be_visible()
+
+
 def unlabelled(page: Page) -> list[str]:
     """Form controls on the page without an accessible name (label, aria-label or -labelledby)."""
     return page.evaluate(

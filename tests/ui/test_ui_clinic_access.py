@@ -1,14 +1,46 @@
-"""Signing in and staying signed in: the server down, back again, and axe-core on the way."""
+"""Signing in and staying signed in while the server is away; axe-core on the way."""
 
 from __future__ import annotations
 
-from harness import assert_accessible, sign_in
+from harness import USERNAME, assert_accessible, sign_in
 from playwright.sync_api import Page, expect
 
 
-def test_the_sign_in_page_and_the_overview_pass_axe(page: Page):
+def test_a_tab_opened_while_the_server_is_down_says_so_then_lets_the_clinician_sign_in(
+    page: Page, console
+):
+    console.allow(r"net::ERR_")  # the requests the page makes while the server is away
+    page.route("**/api/**", lambda route: route.abort())
     page.goto("/")
+    expect(page.get_by_role("heading", name="The server cannot be reached")).to_be_visible()
+    expect(page.get_by_label("Username")).to_have_count(0)
+    expect(page).to_have_title("Server unreachable · Attune")
+    assert_accessible(page)
+
+    page.unroute("**/api/**")
+    page.get_by_role("button", name="Try again now").click()
     expect(page.get_by_label("Username")).to_be_visible()
+    expect(page).to_have_title("Sign in · Attune")
     assert_accessible(page)
     sign_in(page)
+    expect(page).to_have_title("Sessions · Attune")
     assert_accessible(page)
+
+
+def test_a_reload_while_the_server_is_down_keeps_the_sign_in_and_the_page(page: Page, console):
+    console.allow(r"net::ERR_")
+    sign_in(page)
+    page.get_by_role("link", name="Patients").click()
+    expect(page).to_have_title("Patients · Attune")
+
+    page.route("**/api/**", lambda route: route.abort())
+    page.reload()
+    expect(page.get_by_role("heading", name="The server cannot be reached")).to_be_visible()
+
+    # The server is back: the page opens again by itself, where it was, still signed in.
+    page.unroute("**/api/**")
+    expect(page.get_by_role("heading", name="Patients", exact=True)).to_be_visible(timeout=10_000)
+    expect(page.get_by_text(f"Signed in as {USERNAME}")).to_be_visible()
+    page.reload()
+    expect(page.get_by_role("heading", name="Patients", exact=True)).to_be_visible()
+    expect(page.get_by_label("Username")).to_have_count(0)

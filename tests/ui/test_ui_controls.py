@@ -9,6 +9,7 @@ from harness import (
     add_patient,
     create_session,
     finished_session,
+    open_advanced,
     overflowing,
     running_session,
     sign_in,
@@ -21,6 +22,8 @@ def test_new_session_errors_are_said_next_to_the_field_that_caused_them(page: Pa
     add_patient(api, "P-FORM", "extrovert")
     sign_in(page)
     page.goto("/#/sessions/new")
+    page.get_by_label("Patient", exact=True).select_option(label="P-FORM (extrovert)")
+    open_advanced(page)
     window = page.get_by_label("Window (seconds)")
     window.fill("2")
     page.get_by_role("button", name="Create session").click()

@@ -28,7 +28,7 @@ def test_history_shows_each_session_and_starts_the_next_from_where_the_last_ende
     drawn = page.evaluate("Array.from(document.getElementById('history-chart').data[0].y)")
     assert drawn == [first["exercise_total"], last["exercise_total"]]
 
-    start_here = f"Start a new session from where session {last['id']} ended"
+    start_here = f"Start from here: a new session from where session {last['id']} ended"
     page.get_by_role("link", name=start_here).click()
     expect(page.get_by_text(f"Starting from where session {last['id']} ended")).to_be_visible()
     assert unlabelled(page) == []

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from datetime import datetime, timedelta
 
-from harness import STREAM_TIMEOUT_MS, add_patient, sign_in, unlabelled
+from harness import STREAM_TIMEOUT_MS, add_patient, open_advanced, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 
 TOTAL = "#exercise-total"
@@ -34,6 +34,7 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
     expect(page.get_by_label("Patient", exact=True)).to_have_value(str(patient["id"]))
     assert unlabelled(page) == []
     page.get_by_role("radio", name=re.compile(r"Experiment 1")).check()
+    open_advanced(page)
     page.get_by_label("Learner").select_option("thompson")
     page.get_by_label("Session length (minutes)").fill("5")
     page.get_by_label("Window (seconds)").fill("30")

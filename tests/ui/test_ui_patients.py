@@ -26,13 +26,16 @@ def test_add_a_patient_answer_the_ipip_on_screen_then_type_in_an_epi(page: Page,
     expect(items).to_have_count(10)
     assert unlabelled(page) == []
     page.get_by_role("button", name="Score and save the intake").click()
-    expect(page.get_by_text("Item 1 has no answer yet")).to_be_visible()
+    expect(page.get_by_text("Item 1 has no answer yet")).to_be_focused()
     for i in range(10):
         # "+" items (odd) very accurate, "-" items (even) very inaccurate: the most extrovert.
         answer = "Very accurate" if i % 2 == 0 else "Very inaccurate"
         items.nth(i).get_by_label(answer).check()
     page.get_by_role("button", name="Score and save the intake").click()
-    result = page.locator(".intake-form .intake-result")
+    # Saved: the form closes and the result shows once, as the latest intake.
+    expect(page.get_by_role("heading", name="Intake recorded")).to_be_focused()
+    expect(page.locator(".intake-form")).to_have_count(0)
+    result = page.locator(".latest-intake .intake-result")
     expect(result).to_contain_text("Extraversion 50 (10\u201350); extrovert from 30")
     expect(result.locator(".badge")).to_have_text("extrovert")
     result.get_by_text("What this result does and does not mean").click()
@@ -41,6 +44,7 @@ def test_add_a_patient_answer_the_ipip_on_screen_then_type_in_an_epi(page: Page,
 
     # An EPI typed in from paper: an out-of-range score is named next to its field, and a
     # Lie score of 5 or more is flagged.
+    page.get_by_role("button", name="Record another intake").click()
     page.get_by_label("Instrument").select_option("epi")
     page.get_by_label(re.compile(r"^Extraversion \(E\)")).fill("7")
     page.get_by_label(re.compile(r"^Neuroticism \(N\)")).fill("30")
@@ -52,7 +56,7 @@ def test_add_a_patient_answer_the_ipip_on_screen_then_type_in_an_epi(page: Page,
     expect(error).to_have_text("N must be 0-24, not 30")
     neuroticism.fill("10")
     page.get_by_role("button", name="Score and save the intake").click()
-    result = page.locator(".intake-form .intake-result")
+    result = page.locator(".latest-intake .intake-result")
     expect(result.locator(".badge")).to_have_text("introvert")
     expect(result.locator(".flag")).to_contain_text("Lie")
     expect(page.locator(".latest-intake .flag")).to_be_visible()

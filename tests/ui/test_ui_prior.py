@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from harness import add_patient, finished_session, sign_in
+from harness import add_patient, finished_session, open_advanced, sign_in
 from playwright.sync_api import Page, expect
 
 
@@ -15,6 +15,7 @@ def test_the_new_session_page_offers_the_patients_last_session_and_lets_the_clin
     first = finished_session(api, patient["id"], seed=3)
     sign_in(page)
     page.goto(f"/#/sessions/new?patient={patient['id']}")
+    open_advanced(page)
     page.get_by_label("Learner").select_option("thompson")
     priors = page.locator("fieldset.prior-from")
     expect(priors).to_contain_text(f"By default: what session {first['id']} of this patient learnt")

@@ -1,7 +1,8 @@
-// A new session: protocol, learner, length, window, gate, clock, what the learner starts from;
-// then the device tokens, once.
+// A new session: the patient, the protocol, its length and where the robot starts up front; the
+// researcher's options (learner, window, gate, clock, seed, prior) under "Advanced"; then the
+// device tokens, once.
 
-import { api, clearErrors, formError, showError } from "../api.js";
+import { ApiError, api, clearErrors, formError, showError } from "../api.js";
 import { copyText, field, fill, h, uid } from "../dom.js";
 import { valueInput, valueText } from "../parameters.js";
 import { behaviourText, learners as loadLearners, protocols as loadProtocols, spaceOf } from "../store.js";
@@ -70,13 +71,32 @@ function tokensPanel(created, patient) {
   );
 }
 
+/** Why the patient the address asks for cannot have a session, and what to do about it. */
+function whyNot(wanted, patients) {
+  const asked = patients.find((p) => String(p.id) === wanted);
+  return h(
+    "p",
+    { class: "notice warning", role: "alert" },
+    asked
+      ? [
+          `Patient ${asked.code} has no personality intake yet, so no session can be set up for them: the intake decides the robot's behaviours. `,
+          h("a", { href: `#/patients/${asked.id}` }, `Record ${asked.code}'s intake`),
+          " first, or choose another patient below.",
+        ]
+      : `There is no patient number ${wanted} among your patients. Choose a patient below.`,
+  );
+}
+
 export async function render(view, _params, query) {
   const [patients, protocols, learners] = await Promise.all([api("GET", "/patients"), loadProtocols(), loadLearners()]);
   const ready = patients.filter((p) => p.personality);
   const fromId = query.get("from");
   const from = fromId ? await api("GET", `/sessions/${fromId}`) : null;
+  const wanted = query.get("patient") || (from && String(from.patient_id));
 
   view.append(h("div", { class: "page-head" }, h("h1", {}, "New session")));
+  const refused = wanted && !ready.some((p) => String(p.id) === wanted) ? whyNot(wanted, patients) : null;
+  if (refused) view.append(refused);
   if (!ready.length) {
     view.append(
       h(
@@ -90,12 +110,13 @@ export async function render(view, _params, query) {
     return null;
   }
 
+  // Nobody is chosen for the clinician: a session for the wrong patient is worse than a click.
   const patient = h(
     "select",
     { name: "patient_id", required: true },
+    h("option", { value: "" }, "Choose a patient…"),
     ready.map((p) => h("option", { value: p.id }, `${p.code} (${p.personality})`)),
   );
-  const wanted = query.get("patient") || (from && String(from.patient_id));
   if (wanted && ready.some((p) => String(p.id) === wanted)) patient.value = wanted;
 
   const protocol = radios(
@@ -158,35 +179,38 @@ export async function render(view, _params, query) {
   const startSlot = h("fieldset", { class: "start-from" });
   const priorSlot = h("fieldset", { class: "radios prior-from" });
   const submit = h("button", { type: "submit", class: "primary" }, "Create session");
-  const form = h(
-    "form",
-    { class: "card session-form", novalidate: true, "aria-label": "New session" },
+  const advanced = h(
+    "details",
+    { class: "advanced" },
+    h("summary", {}, "Advanced settings (research): learner, window, adaptation gate, clock, seed"),
+    h("p", { class: "hint" }, "The defaults suit a clinic session with a patient; change them for a study or a demo."),
+    h("div", { class: "row" }, h("div", { class: "field" }, field("Learner", learner, { apiField: "learner" }), learnerAbout)),
+    pgrlFields,
+    thompsonFields,
     h(
       "div",
       { class: "row" },
-      field("Patient", patient, { apiField: "patient_id", hint: "Patients with a personality intake." }),
-      h("div", { class: "field" }, field("Learner", learner, { apiField: "learner" }), learnerAbout),
-    ),
-    protocol,
-    h(
-      "div",
-      { class: "row" },
-      field("Session length (minutes)", minutes, { apiField: "settings.session_minutes" }),
       field("Window (seconds)", windowSeconds, {
         apiField: "settings.window_seconds",
-        hint: "One reward per window: the learner may change the behaviour after each.",
+        hint: "The robot may change its behaviour after each window, judged by the exercises in it.",
       }),
     ),
     h("div", { class: "row" }, field("Adaptation gate", gate, {
         apiField: "settings.gate",
         hint: "While the patient does well, the robot holds its behaviour instead of trying others.",
       }), thresholdField, fractionField),
-    pgrlFields,
-    thompsonFields,
-    clockChoice,
     priorSlot,
-    startSlot,
+    clockChoice,
     h("div", { class: "row" }, field("Random seed (optional)", seed, { apiField: "settings.seed", hint: "To reproduce a session exactly." })),
+  );
+  const form = h(
+    "form",
+    { class: "card session-form", novalidate: true, "aria-label": "New session" },
+    h("div", { class: "row" }, field("Patient", patient, { apiField: "patient_id", hint: "Patients with a personality intake." })),
+    protocol,
+    h("div", { class: "row" }, field("Session length (minutes)", minutes, { apiField: "settings.session_minutes" })),
+    startSlot,
+    advanced,
     h("div", { class: "actions" }, submit, formError()),
   );
   // A model-level error about the settings (e.g. the gate and its threshold) shows at the gate.
@@ -218,6 +242,11 @@ export async function render(view, _params, query) {
   let space = [];
   async function syncStart() {
     const p = patientOf();
+    if (!p) {
+      space = [];
+      fill(startSlot, h("legend", {}, "Starting behaviour"), h("p", { class: "hint" }, "Choose a patient first: their personality decides the robot's behaviours."));
+      return;
+    }
     space = await spaceOf(protocolOf().name, p.personality);
     const fromLevels = from && from.protocol === protocolOf().name ? Object.fromEntries(from.behaviour.map((b) => [b.name, b.level ?? b.value])) : null;
     fill(
@@ -246,6 +275,10 @@ export async function render(view, _params, query) {
         ? `what the clinic learnt from ${p.patients} other patients like this one (an aggregate)`
         : "nothing: a fresh start";
   async function syncPrior() {
+    if (!patient.value) {
+      fill(priorSlot, h("legend", {}, "Learner starts from"), h("p", { class: "hint" }, "Choose a patient first."));
+      return;
+    }
     const query = new URLSearchParams({ patient_id: patient.value, protocol: protocolOf().name, learner: learner.value });
     let choices;
     try {
@@ -298,6 +331,10 @@ export async function render(view, _params, query) {
   form.addEventListener("submit", async (event) => {
     event.preventDefault();
     clearErrors(form);
+    if (!patient.value) {
+      showError(form, new ApiError(422, "", [{ field: "patient_id", message: "Choose the patient this session is for." }]));
+      return;
+    }
     const settings = {
       session_minutes: Number(minutes.value),
       window_seconds: Number(windowSeconds.value),
@@ -335,6 +372,12 @@ export async function render(view, _params, query) {
       panel.querySelector("h2").focus();
     } catch (error) {
       showError(form, error, { 409: patient });
+      // An error about an advanced setting must not hide in the closed section.
+      const invalid = advanced.querySelector("[aria-invalid]");
+      if (invalid) {
+        advanced.open = true;
+        form.querySelector("[aria-invalid]").focus();
+      }
     } finally {
       submit.disabled = false;
     }

@@ -1,11 +1,11 @@
 // One patient: their intake (record one, see the latest) and their sessions over time.
 
 import { api } from "../api.js";
-import { clock, day, fill, h, statusBadge, when } from "../dom.js";
+import { clock, day, fill, h, statusBadge, timeZoneName, when } from "../dom.js";
 import { historyChart, purge } from "../charts.js";
 import { intakeForm, intakeResult } from "../intake.js";
 import { listed } from "../session-list.js";
-import { behaviourText, instruments as loadInstruments, protocolShort, spaceOf } from "../store.js";
+import { behaviourText, instruments as loadInstruments, protocols as loadProtocols, protocolShort, spaceOf } from "../store.js";
 
 function historyTable(sessions) {
   if (!sessions.length) return h("p", { class: "empty" }, "No sessions yet.");
@@ -23,7 +23,7 @@ function historyTable(sessions) {
         h(
           "tr",
           {},
-          ["Session", "Date", "Protocol", "Learner", "Status", "Exercises", "Time", "Where the robot ended", ""].map((t) =>
+          ["Session", `Date (${timeZoneName()})`, "Protocol", "Learner", "Status", "Exercises", "Time", "Where the robot ended", ""].map((t) =>
             h("th", { scope: "col", class: t === "Learner" ? "wide-only" : null }, t || h("span", { class: "visually-hidden" }, "Actions")),
           ),
         ),
@@ -52,7 +52,7 @@ function historyTable(sessions) {
                     {
                       class: s === lastFinished ? "button" : null,
                       href: `#/sessions/new?patient=${s.patient_id}&from=${s.id}`,
-                      "aria-label": `Start a new session from where session ${s.id} ended`,
+                      "aria-label": `Start from here: a new session from where session ${s.id} ended`,
                     },
                     "Start from here",
                   )
@@ -71,6 +71,7 @@ export async function render(view, { id }) {
     api("GET", `/patients/${id}/intakes`),
     loadInstruments(),
     listed({ patient_id: id }, 500).then((page) => page.items),
+    loadProtocols(),
   ]);
   const instrumentOf = (name) => instruments.find((i) => i.name === name);
   const latest = h("div", { class: "latest-intake" });
@@ -78,7 +79,7 @@ export async function render(view, { id }) {
   const personality = h("span");
   const newSession = h("div", { class: "head-actions" });
 
-  function showLatest(intake) {
+  function showLatest(intake, justRecorded = false) {
     fill(
       personality,
       intake
@@ -94,7 +95,10 @@ export async function render(view, { id }) {
     fill(
       latest,
       intake
-        ? [h("h3", {}, "Latest intake"), intakeResult(intake, instrumentOf(intake.instrument))]
+        ? [
+            h("h3", { tabindex: "-1" }, justRecorded ? "Intake recorded" : "Latest intake"),
+            intakeResult(intake, instrumentOf(intake.instrument)),
+          ]
         : h("p", {}, "No intake yet: the intake decides the robot's starting interaction style (extrovert or introvert)."),
     );
   }
@@ -117,7 +121,12 @@ export async function render(view, { id }) {
     fill(
       formSlot,
       h("h3", {}, "Record an intake"),
-      intakeForm(patient, instruments, (intake) => showLatest(intake)),
+      intakeForm(patient, instruments, (intake) => {
+        // The result shows once, as the latest intake; the form closes so it cannot be saved twice.
+        showLatest(intake, true);
+        showForm(false);
+        latest.querySelector("h3").focus();
+      }),
     );
   }
 

@@ -54,7 +54,7 @@ function table(patients, search) {
                     { href: `#/sessions/new?patient=${p.id}`, "aria-label": `New session for ${p.code}` },
                     "New session",
                   )
-                : h("a", { href: `#/patients/${p.id}`, "aria-label": `Record the intake of ${p.code}` }, "Record intake"),
+                : h("a", { href: `#/patients/${p.id}`, "aria-label": `Record intake of ${p.code}` }, "Record intake"),
             ),
           ),
         ),
