@@ -8,7 +8,7 @@ from harness import add_patient, assert_accessible, create_session, running_sess
 from playwright.sync_api import Page, expect
 
 ROWS = "#main tbody tr"
-TO = "\u2013"  # the en dash of "Sessions 1–25 of 27"
+TO = "\u2013"  # the en dash between the first and the last row shown
 
 
 def test_the_overview_filters_by_patient_status_date_and_code_and_goes_page_by_page(
@@ -49,9 +49,7 @@ def test_the_overview_filters_by_patient_status_date_and_code_and_goes_page_by_p
     assert_accessible(page)
 
 
-def test_archiving_a_session_that_never_started_hides_it_and_undo_brings_it_back(
-    page: Page, api
-):
+def test_archiving_a_session_that_never_started_hides_it_and_undo_brings_it_back(page: Page, api):
     patient = add_patient(api, "P-OLD", "extrovert")
     unused = create_session(api, patient["id"])
     kept = create_session(api, patient["id"])
