@@ -44,10 +44,12 @@ export async function spaceOf(protocolName, personality) {
 }
 
 /** A protocol's name where a table has little room, from /api/protocols (await protocols()
- * first): its short title where the server gives one, else its title. */
+ * first): the source its title cites, "Tapus 2008, Experiment 1", or else the whole title. */
 export function protocolShort(name) {
   const protocol = knownProtocols.find((p) => p.name === name);
-  return protocol ? protocol.short_title || protocol.title : name;
+  if (!protocol) return name;
+  const cited = protocol.title.match(/\(([^()]+)\)$/);
+  return cited ? cited[1] : protocol.title;
 }
 
 /** The survey's Likert items (app/sessions/schemas.py SURVEY_RATINGS; the API does not list them). */

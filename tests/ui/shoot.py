@@ -62,6 +62,9 @@ def make_data(server: LiveServer) -> dict[str, str]:
         "patient-history": f"/patients/{history['id']}",
         "patient-intake": f"/patients/{fresh['id']}",
         "new-session": f"/sessions/new?patient={patients[0]['id']}",
+        "new-session-blank": "/sessions/new",
+        "new-session-no-intake": f"/sessions/new?patient={fresh['id']}",
+        "overview-filtered": "/?status=finished",
         "live-running": f"/sessions/{running['id']}",
         "live-survey-form": f"/sessions/{no_survey['id']}",
         "live-with-cross": f"/sessions/{with_survey['id']}",
@@ -85,7 +88,13 @@ def main(out: Path) -> None:
                 for size, viewport in (("laptop", LAPTOP), ("tablet", TABLET)):
                     page = browser.new_context(viewport=viewport, base_url=server.url).new_page()
                     page.on("console", lambda m: m.type == "error" and print("console:", m.text))
+                    page.route("**/api/**", lambda route: route.abort())
                     page.goto("/")
+                    page.get_by_text("The server cannot be reached").wait_for()
+                    page.screenshot(path=out / f"{size}-unreachable.png")
+                    page.unroute("**/api/**")
+                    page.reload()
+                    page.get_by_label("Username").wait_for()
                     page.screenshot(path=out / f"{size}-sign-in.png")
                     sign_in(page)
                     for name, route in routes.items():
@@ -94,6 +103,10 @@ def main(out: Path) -> None:
                         page.screenshot(path=out / f"{size}-{name}.png", full_page=True)
                         if name == "live-running":
                             page.screenshot(path=out / f"{size}-{name}-first-screen.png")
+                    # The researcher's options, opened.
+                    page.goto(f"/#{routes['new-session']}")
+                    page.get_by_text("Advanced settings").click()
+                    page.screenshot(path=out / f"{size}-new-session-advanced.png", full_page=True)
                     # The tokens, shown once after creating a session.
                     page.goto(f"/#{routes['new-session']}")
                     page.get_by_role("button", name="Create session").click()

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import re
+from datetime import UTC, datetime
+from zoneinfo import ZoneInfo
 
 from harness import add_patient, assert_accessible, create_session, running_session, sign_in
 from playwright.sync_api import Page, expect
 
 ROWS = "#main tbody tr"
+ZONE = "Asia/Kathmandu"  # +05:45: no browser's own zone by chance, and minutes that differ
+NOW = datetime.now(UTC).isoformat()
 TO = "\u2013"  # the en dash between the first and the last row shown
 
 
@@ -18,8 +22,13 @@ def test_the_overview_filters_by_patient_status_date_and_code_and_goes_page_by_p
     for _ in range(26):
         create_session(api, waiting["id"])
     running, _ = running_session(api, "P-RUN")
+    # The clinic's time zone, as GET /api/time names it (ATTUNE_TIMEZONE): times show in it.
+    page.route("**/api/time", lambda route: route.fulfill(json={"now": NOW, "timezone": ZONE}))
     sign_in(page)
     expect(page).to_have_title("Sessions · Attune")
+    expect(page.get_by_role("columnheader", name=f"Created ({ZONE})")).to_be_visible()
+    created = datetime.fromisoformat(running["created_at"]).astimezone(ZoneInfo(ZONE))
+    expect(page.locator(ROWS).first).to_contain_text(f"{created.hour % 12 or 12}:{created:%M}")
     expect(page.locator(ROWS)).to_have_count(25)
     expect(page.get_by_text(f"Sessions 1{TO}25 of 27")).to_be_visible()
     assert_accessible(page)

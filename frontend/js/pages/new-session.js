@@ -76,7 +76,7 @@ function whyNot(wanted, patients) {
   const asked = patients.find((p) => String(p.id) === wanted);
   return h(
     "p",
-    { class: "notice warning", role: "alert" },
+    { class: "notice warning refused", role: "alert" },
     asked
       ? [
           `Patient ${asked.code} has no personality intake yet, so no session can be set up for them: the intake decides the robot's behaviours. `,
@@ -206,9 +206,13 @@ export async function render(view, _params, query) {
   const form = h(
     "form",
     { class: "card session-form", novalidate: true, "aria-label": "New session" },
-    h("div", { class: "row" }, field("Patient", patient, { apiField: "patient_id", hint: "Patients with a personality intake." })),
+    h(
+      "div",
+      { class: "row" },
+      field("Patient", patient, { apiField: "patient_id", hint: "Patients with a personality intake." }),
+      field("Session length (minutes)", minutes, { apiField: "settings.session_minutes" }),
+    ),
     protocol,
-    h("div", { class: "row" }, field("Session length (minutes)", minutes, { apiField: "settings.session_minutes" })),
     startSlot,
     advanced,
     h("div", { class: "actions" }, submit, formError()),

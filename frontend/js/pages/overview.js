@@ -23,6 +23,8 @@ const SHOWN = [
 ];
 // The list's filters as the address keeps them (#/?status=finished&patient_id=3), so a reload
 // or a shared link shows the same list.
+// Left out on a tablet so the table, its actions included, fits the screen.
+const NARROW_HIDES = ["Learner", "Windows"];
 const FILTERS = ["patient_id", "status", "created_from", "created_to", "q", "archived"];
 
 function runningCard(session) {
@@ -97,7 +99,7 @@ function table(sessions, filtered, act) {
           "tr",
           {},
           headers.map((t) =>
-            h("th", { scope: "col", class: t === "Learner" ? "wide-only" : null }, t || h("span", { class: "visually-hidden" }, "Actions")),
+            h("th", { scope: "col", class: NARROW_HIDES.includes(t) ? "wide-only" : null }, t || h("span", { class: "visually-hidden" }, "Actions")),
           ),
         ),
       ),
@@ -115,7 +117,7 @@ function table(sessions, filtered, act) {
             h("td", { class: "wide-only" }, s.learner),
             h("td", {}, statusBadge(s.status), s.archived ? [" ", h("span", { class: "badge" }, "Archived")] : null),
             h("td", { class: "num" }, s.exercise_total),
-            h("td", { class: "num" }, s.windows_closed),
+            h("td", { class: "num wide-only" }, s.windows_closed),
             h("td", {}, s.behaviour ? behaviourText(s.behaviour) : "—"),
             h("td", { class: "row-actions" }, archivable(s) ? archiveButton(s, act) : null),
           ),
