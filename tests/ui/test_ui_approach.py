@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from harness import sign_in, unlabelled
+from harness import assert_accessible, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 
 
@@ -16,6 +16,8 @@ def test_run_a_grid_experiment_and_see_its_figures(page: Page, console):
     expect(page.get_by_text("No runs yet")).to_be_visible()
     expect(page.get_by_text("No patients yet.")).to_be_visible()
     assert unlabelled(page) == []
+    expect(page).to_have_title("Approach · Attune")
+    assert_accessible(page)
 
     page.get_by_label("Agents").fill("0")
     page.get_by_role("button", name="Run the experiment").click()
@@ -37,6 +39,7 @@ def test_run_a_grid_experiment_and_see_its_figures(page: Page, console):
         images.nth(i).scroll_into_view_if_needed()
         expect(images.nth(i)).to_have_js_property("complete", True)
         assert images.nth(i).evaluate("img => img.naturalWidth") > 100
+    assert_accessible(page)
 
     # The train form asks for episodes instead of steps.
     page.get_by_label("Experiment", exact=True).select_option("train")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from harness import add_patient, finished_session, sign_in, unlabelled
+from harness import add_patient, assert_accessible, finished_session, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 
 
@@ -27,6 +27,8 @@ def test_history_shows_each_session_and_starts_the_next_from_where_the_last_ende
     page.wait_for_function("document.getElementById('history-chart').data !== undefined")
     drawn = page.evaluate("Array.from(document.getElementById('history-chart').data[0].y)")
     assert drawn == [first["exercise_total"], last["exercise_total"]]
+    expect(page).to_have_title("Patient P-HIST · Attune")
+    assert_accessible(page)
 
     start_here = f"Start from here: a new session from where session {last['id']} ended"
     page.get_by_role("link", name=start_here).click()
