@@ -24,7 +24,7 @@ const SHOWN = [
 // The list's filters as the address keeps them (#/?status=finished&patient_id=3), so a reload
 // or a shared link shows the same list.
 // Left out on a tablet so the table, its actions included, fits the screen.
-const NARROW_HIDES = ["Learner", "Windows"];
+const NARROW_HIDES = ["Protocol", "Learner", "Windows"];
 const FILTERS = ["patient_id", "status", "created_from", "created_to", "q", "archived"];
 
 function runningCard(session) {
@@ -113,7 +113,7 @@ function table(sessions, filtered, act) {
             h("td", {}, h("a", { href: `#/sessions/${s.id}` }, `Session ${s.id}`)),
             h("td", {}, h("a", { href: `#/patients/${s.patient_id}` }, s.patient_code)),
             h("td", {}, when(s.created_at)),
-            h("td", {}, protocolShort(s.protocol)),
+            h("td", { class: "wide-only" }, protocolShort(s.protocol)),
             h("td", { class: "wide-only" }, s.learner),
             h("td", {}, statusBadge(s.status), s.archived ? [" ", h("span", { class: "badge" }, "Archived")] : null),
             h("td", { class: "num" }, s.exercise_total),
