@@ -24,7 +24,7 @@ function historyTable(sessions) {
           "tr",
           {},
           ["Session", `Date (${timeZoneName()})`, "Protocol", "Learner", "Status", "Exercises", "Time", "Where the robot ended", ""].map((t) =>
-            h("th", { scope: "col", class: t === "Learner" ? "wide-only" : null }, t || h("span", { class: "visually-hidden" }, "Actions")),
+            h("th", { scope: "col", class: t === "Learner" || t === "Protocol" ? "wide-only" : null }, t || h("span", { class: "visually-hidden" }, "Actions")),
           ),
         ),
       ),
@@ -37,7 +37,7 @@ function historyTable(sessions) {
             {},
             h("td", {}, h("a", { href: `#/sessions/${s.id}` }, `Session ${s.id}`)),
             h("td", {}, when(s.started_at || s.created_at)),
-            h("td", {}, protocolShort(s.protocol)),
+            h("td", { class: "wide-only" }, protocolShort(s.protocol)),
             h("td", { class: "wide-only" }, s.learner),
             h("td", {}, statusBadge(s.status)),
             h("td", { class: "num" }, s.exercise_total),
