@@ -44,3 +44,36 @@ def test_a_reload_while_the_server_is_down_keeps_the_sign_in_and_the_page(page: 
     page.reload()
     expect(page.get_by_role("heading", name="Patients", exact=True)).to_be_visible()
     expect(page.get_by_label("Username")).to_have_count(0)
+
+
+def contrast(a: list[float], b: list[float]) -> float:
+    """WCAG contrast ratio of two sRGB colours given as 0-255 channels."""
+
+    def luminance(rgb: list[float]) -> float:
+        c = [x / 255 for x in rgb]
+        c = [x / 12.92 if x <= 0.03928 else ((x + 0.055) / 1.055) ** 2.4 for x in c]
+        return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+
+    light, dark = sorted((luminance(a), luminance(b)), reverse=True)
+    return (light + 0.05) / (dark + 0.05)
+
+
+RING = """el => {
+    const rgb = (css) => css.match(/[\\d.]+/g).slice(0, 3).map(Number);
+    const clear = (e) => getComputedStyle(e).backgroundColor === 'rgba(0, 0, 0, 0)';
+    let behind = el.parentElement;
+    while (clear(behind)) behind = behind.parentElement;
+    const style = getComputedStyle(el);
+    return {style: style.outlineStyle, width: parseFloat(style.outlineWidth),
+            ring: rgb(style.outlineColor), behind: rgb(getComputedStyle(behind).backgroundColor)};
+}"""
+
+
+def test_the_keyboard_focus_ring_stands_out_3_to_1_in_the_top_bar_and_on_the_page(page: Page):
+    sign_in(page)
+    page.keyboard.press("Tab")  # from here on the browser shows the keyboard's focus ring
+    for target in (page.get_by_role("link", name="Patients"), page.locator("main a").first):
+        target.focus()
+        ring = target.evaluate(RING)
+        assert ring["style"] != "none" and ring["width"] >= 2, ring
+        assert contrast(ring["ring"], ring["behind"]) >= 3, ring
