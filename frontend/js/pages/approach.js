@@ -2,7 +2,7 @@
 // runs and their figures, and plan a patient's approach with their own interaction distance.
 
 import { api, clearErrors, formError, showError, showIn } from "../api.js";
-import { field, fill, h, statusBadge, when } from "../dom.js";
+import { field, fill, h, statusBadge, timeZoneName, when } from "../dom.js";
 
 const POLL_MS = 700;
 
@@ -58,7 +58,7 @@ function runsTable(runs) {
       "table",
       {},
       h("caption", { class: "visually-hidden" }, "Approach runs, newest first"),
-      h("thead", {}, h("tr", {}, ["Run", "What", "Started", "Status", "Result", ""].map((t) => h("th", { scope: "col" }, t)))),
+      h("thead", {}, h("tr", {}, ["Run", "What", `Started (${timeZoneName()})`, "Status", "Result", ""].map((t) => h("th", { scope: "col" }, t || h("span", { class: "visually-hidden" }, "Actions"))))),
       h(
         "tbody",
         {},
