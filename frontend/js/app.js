@@ -162,31 +162,37 @@ document.querySelector(".skip").addEventListener("click", (event) => {
 });
 window.addEventListener("hashchange", route);
 
-/** Said instead of a blank sign-in form while the server does not answer; tries again itself. */
-function unreachable(error) {
+let wake = null; // ends the current wait for the server early ("Try again now")
+
+/** Said instead of a blank sign-in form while the server does not answer; waits a while. The
+ * notice is drawn once, so a screen reader announces it once, not at every try. */
+function waitForServer(error) {
   topbar.hidden = true;
   setTitle("Server unreachable");
-  return new Promise((resolve) => {
-    const timer = setTimeout(resolve, RETRY_MS);
-    const retry = h("button", { type: "button", class: "primary", onclick: () => {
-      clearTimeout(timer);
-      resolve();
-    } }, "Try again now");
+  if (!main.querySelector(".unreachable")) {
     main.replaceChildren(
       h(
         "section",
         { class: "card unreachable", role: "alert" },
         h("h1", {}, "The server cannot be reached"),
-        h("p", {}, error.message),
+        h("p", { class: "unreachable-why" }),
         h(
           "p",
           { class: "muted" },
           `The Attune server at ${location.host} may be restarting, or this device may be off the clinic's network. `,
           "This page tries again every few seconds and opens as soon as the server answers.",
         ),
-        h("div", { class: "actions" }, retry),
+        h("div", { class: "actions" }, h("button", { type: "button", class: "primary", onclick: () => wake() }, "Try again now")),
       ),
     );
+  }
+  main.querySelector(".unreachable-why").textContent = error.message;
+  return new Promise((resolve) => {
+    const timer = setTimeout(resolve, RETRY_MS);
+    wake = () => {
+      clearTimeout(timer);
+      resolve();
+    };
   });
 }
 
@@ -209,7 +215,7 @@ async function boot() {
       }
       // Down or failing (0, 5xx): the sign-in may well still be valid; keep it and wait.
       if (error.status !== 0 && error.status < 500) break;
-      await unreachable(error);
+      await waitForServer(error);
     }
   }
   route();
