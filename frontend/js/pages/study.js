@@ -17,7 +17,7 @@ export async function render(view, _params, query) {
     listed("status=finished", Number.MAX_SAFE_INTEGER),
   ]);
   const sessions = finished.items;
-  const protocol = h("select", { name: "protocol" }, protocols.map((p) => h("option", { value: p.name }, `Tapus ${protocolShort(p.name)}`)));
+  const protocol = h("select", { name: "protocol" }, protocols.map((p) => h("option", { value: p.name }, protocolShort(p.name))));
   protocol.value = query.get("protocol") || protocols[0].name;
   const parameter = h("select", { name: "parameter" });
   const group = h("fieldset", { class: "patient-group" });
