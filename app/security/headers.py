@@ -10,9 +10,8 @@ import re
 from starlette.datastructures import MutableHeaders
 from starlette.types import Message, Receive, Scope, Send
 
-from app.security.asgi import HTTPDefence
-
 from app.api.static_files import PLOTLY_JS
+from app.security.asgi import HTTPDefence
 
 
 def _csp_hash(text: str) -> str:
