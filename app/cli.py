@@ -45,9 +45,9 @@ from app.bench.listing import add_commands as add_list_bench
 from app.bench.proxemics import bench_main as proxemics_bench_main
 from app.bench.proxemics import simulate_local_main as proxemics_simulate_local
 from app.db import make_engine, make_sessionmaker
-from app.devices.bridge import add_bridge_arguments, bridge_main
-from app.devices.robot_simulator import add_robot_arguments, robot_main
-from app.devices.scale_simulator import add_simulator_arguments, simulator_main
+from app.devices.robot.cli import add_commands as add_robot_commands
+from app.devices.scale.cli import add_commands as add_scale_commands
+from app.devices.scale.cli import pencils_per_step as _max_pencils
 from app.errors import DomainError
 from app.migrate import DatabaseNotMigrated, check_migrated, head_revision, upgrade
 from app.operations import commands as operations
@@ -61,13 +61,6 @@ from app.simulation.session import SessionSettings
 
 class CommandError(Exception):
     """A command that cannot run as asked; printed without a traceback, exit code 2."""
-
-
-def _max_pencils(text: str) -> int:
-    value = positive_int(text)
-    if value > 50:
-        raise argparse.ArgumentTypeError(f"{text} is more than 50 (the server's limit per event)")
-    return value
 
 
 def _add_cohort_options(parser: argparse.ArgumentParser) -> None:
@@ -634,29 +627,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     serve.set_defaults(run=cmd_serve)
 
-    scale = commands.add_parser("scale", help="the weighing scale: a simulator and the bridge")
-    scales = scale.add_subparsers(dest="scale", metavar="ACTION", required=True)
-    simulator = scales.add_parser(
-        "simulate",
-        help="behave like an OHAUS Scout Pro on a serial port (a pty or a pyserial URL)",
-    )
-    add_simulator_arguments(simulator)
-    simulator.set_defaults(run=simulator_main)
-    bridge = scales.add_parser(
-        "bridge",
-        help="read a balance on a serial port and post its exercises to a session",
-    )
-    add_bridge_arguments(bridge)
-    bridge.set_defaults(run=bridge_main)
-
-    robot = commands.add_parser("robot", help="the robot: a simulator that follows a session")
-    robots = robot.add_subparsers(dest="robot", metavar="ACTION", required=True)
-    robot_simulator = robots.add_parser(
-        "simulate",
-        help="follow a session's robot command and log what the robot would do",
-    )
-    add_robot_arguments(robot_simulator)
-    robot_simulator.set_defaults(run=robot_main)
+    add_scale_commands(commands)
+    add_robot_commands(commands)
 
     user = commands.add_parser("user", help="clinicians' accounts")
     users = user.add_subparsers(dest="user", metavar="ACTION", required=True)

@@ -28,7 +28,8 @@ from pathlib import Path
 import httpx
 
 from app.arguments import positive_float, positive_int, server_url
-from app.devices.exercise_poster import Answered, ExercisePoster
+from app.devices.common.poster import Answered
+from app.devices.scale.poster import ExercisePoster
 
 PASSWORD = "bench-password-not-secret"
 USERNAME = "bench"

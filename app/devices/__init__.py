@@ -1,1 +1,1 @@
-"""Devices that talk to the clinic server: the OHAUS Scout Pro balance, its bridge and simulator."""
+"""Devices that talk to the clinic server: shared plumbing, the scale, the robot, the loop."""

@@ -20,25 +20,18 @@ import httpx
 import pytest
 from device_helpers import Running, wait_for
 
-from app.devices.bridge import (
-    EXIT_OK,
-    EXIT_REFUSED,
-    EXIT_SERIAL,
+from app.devices.common.server_clock import ServerClock
+from app.devices.scale.bridge import EXIT_OK, EXIT_REFUSED, EXIT_SERIAL, ScaleBridge
+from app.devices.scale.cli import (
     EXIT_USAGE,
-    ScaleBridge,
     add_bridge_arguments,
     bridge_main,
     open_bridge,
     run_bridge,
 )
-from app.devices.event_spool import EventSpool
-from app.devices.scale_simulator import (
-    ScaleSimulator,
-    SimulatorSettings,
-    TcpListenLink,
-    pty_simulator,
-)
-from app.devices.server_clock import ServerClock
+from app.devices.scale.links import TcpListenLink
+from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_simulator
+from app.devices.scale.spool import ScaleSpool
 
 PENCIL = 6.2
 
@@ -310,7 +303,7 @@ def test_events_the_server_had_already_come_back_as_duplicates(clinic_factory, s
     with clinic_factory() as clinic:
         session = clinic.new_session()
         sid, token = session["id"], session["scale_token"]
-        spool = EventSpool(spool_path, session_id=sid)
+        spool = ScaleSpool(spool_path, session_id=sid)
         events = [
             spool.add(occurred_at=datetime.now(UTC), count=1, weight_grams=PENCIL * (i + 1))
             for i in range(3)
@@ -339,7 +332,8 @@ def test_a_killed_bridge_process_loses_nothing(clinic_factory, scale, tmp_path):
     command = [
         sys.executable,
         "-m",
-        "app.devices.bridge",
+        "app.devices.scale.cli",
+        "bridge",
         "--serial",
         path,
         "--server",
@@ -420,7 +414,7 @@ def test_refused_events_are_held_until_a_clinician_decides(clinic_factory, scale
     with clinic_factory() as clinic:
         session = clinic.new_session()
         sid, token = session["id"], session["scale_token"]
-        spool = EventSpool(spool_path, session_id=sid)
+        spool = ScaleSpool(spool_path, session_id=sid)
         now = datetime.now(UTC)
         conflicting = spool.add(occurred_at=now, count=1, weight_grams=6.2)
         spool.add(occurred_at=now, count=1, weight_grams=12.4)
@@ -524,7 +518,7 @@ def test_an_old_bridges_events_stamped_10_minutes_ahead_are_accepted_at_the_corr
     with clinic_factory() as clinic:
         session = clinic.new_session()
         sid, token = session["id"], session["scale_token"]
-        spool = EventSpool(spool_path, session_id=sid)
+        spool = ScaleSpool(spool_path, session_id=sid)
         wrong = datetime.now(UTC) + skew
         old = spool.add(occurred_at=wrong, count=3, weight_grams=18.6)
         spool.close()
@@ -662,7 +656,7 @@ def test_usage_errors_found_after_parsing_exit_2(capsys, tmp_path, monkeypatch):
     base = ["--serial", "/dev/null", "--server", "http://127.0.0.1:9", "--spool", str(spool)]
     assert run_bridge([*base, "--session", "1"]) == EXIT_USAGE
     assert "scale token" in capsys.readouterr().err
-    EventSpool(spool, session_id=7).close()
+    ScaleSpool(spool, session_id=7).close()
     assert run_bridge([*base, "--session", "1", "--token", "t"]) == EXIT_USAGE
     assert "session 7" in capsys.readouterr().err
     assert run_bridge([*base, "--session", "7", "--token", "t", "--max-pencils", "80"]) == 2

@@ -17,7 +17,7 @@ from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.cli import main
 from app.devices.closed_loop import ClosedLoop, LoopSettings, SessionClock
-from app.devices.robot_simulator import EXIT_OK, EXIT_REFUSED, RobotSimulator, describe
+from app.devices.robot.simulator import EXIT_OK, EXIT_REFUSED, RobotSimulator, describe
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
 

@@ -20,10 +20,10 @@ def imported(path: Path) -> set[str]:
 
 
 def test_devices_never_import_the_database_or_the_web_app():
-    files = sorted(DEVICES.glob("*.py"))
+    files = sorted(DEVICES.rglob("*.py"))
     assert len(files) >= 7
     offenders = [
-        f"{path.name} imports {name}"
+        f"{path.relative_to(DEVICES)} imports {name}"
         for path in files
         for name in imported(path)
         if name.split(".")[0] not in sys.stdlib_module_names
@@ -33,5 +33,5 @@ def test_devices_never_import_the_database_or_the_web_app():
 
 
 def test_the_protocol_module_is_pure():
-    names = imported(DEVICES / "scout_pro.py")
+    names = imported(DEVICES / "scale" / "scout_pro.py")
     assert not names & {"serial", "httpx", "os", "socket", "time", "threading"}, names

@@ -4,8 +4,8 @@ from decimal import Decimal
 
 import pytest
 
-from app.devices.exercise_counter import CounterSettings, ExerciseCounter
-from app.devices.scout_pro import Reading
+from app.devices.scale.counter import CounterSettings, ExerciseCounter
+from app.devices.scale.scout_pro import Reading
 
 
 def reading(grams: float, *, stable: bool = True, unit: str = "g") -> Reading:

@@ -11,17 +11,16 @@ from collections.abc import Iterator
 import pytest
 from device_helpers import FakeClock, wait_for
 
-from app.devices.scale_simulator import (
+from app.devices.common.serial_port import open_port
+from app.devices.scale.cli import add_simulator_arguments, simulator_main
+from app.devices.scale.links import TcpListenLink
+from app.devices.scale.scout_pro import ScaleProtocolError, parse_reading
+from app.devices.scale.simulator import (
     VERSION_LINE,
     ScaleSimulator,
     SimulatorSettings,
-    TcpListenLink,
-    add_simulator_arguments,
     pty_simulator,
-    simulator_main,
 )
-from app.devices.scout_pro import ScaleProtocolError, parse_reading
-from app.devices.serial_port import open_port
 
 
 class Terminal:

@@ -6,14 +6,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from app.devices.scout_pro import (
+from app.devices.common.serial_settings import SerialSettings
+from app.devices.scale.scout_pro import (
     UNITS,
     AutoPrint,
     ModeQuery,
     Print,
     Reading,
     ScaleProtocolError,
-    SerialSettings,
     SetUnit,
     StableOnly,
     Tare,

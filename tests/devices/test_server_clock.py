@@ -7,7 +7,7 @@ from datetime import UTC, datetime, timedelta
 import httpx
 import pytest
 
-from app.devices.server_clock import ClockUnknown, ServerClock
+from app.devices.common.server_clock import ClockUnknown, ServerClock
 
 MS = timedelta(milliseconds=1)
 SERVER = datetime(2026, 5, 4, 10, 0, 0, 250000, tzinfo=UTC)

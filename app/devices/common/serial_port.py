@@ -1,4 +1,4 @@
-"""Opening the balance's line: a serial device, a pyserial URL, or a pty pair for the simulator."""
+"""Opening a device's line: a serial device, a pyserial URL, or a pty pair for a simulator."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import tty
 
 import serial
 
-from app.devices.scout_pro import SerialSettings
+from app.devices.common.serial_settings import SerialSettings
 
 PTY_SLAVE_MAJORS = range(136, 144)  # Linux Unix98 pty slaves, /dev/pts/N
 

@@ -1,8 +1,8 @@
-"""The bridge's spool: exercise events kept on disk until the server has answered for each.
+"""A device's spool: its events kept on disk until the server has answered for each.
 
 A JSON-lines file, appended to (and fsynced) as things happen; it is rewritten only when it
 is opened and closed, atomically (a temporary file renamed over it), keeping what is pending
-and what is held.
+and what is held. For the scale (app/devices/scale/spool.py):
 
     {"type": "spool", "version": 1, "bridge_id": "scale-1f2e3d4c", "session_id": 7, ...}
     {"type": "event", "seq": 1, "clock": "server", "event": {"id": "scale-1f2e3d4c-1",
@@ -12,17 +12,16 @@ and what is held.
     {"type": "done", "id": "scale-1f2e3d4c-1", "status": "accepted", "reason": null, "at": ...}
     {"type": "state", "next_seq": 2, "baseline_grams": 6.21, "pencil_grams": 6.2}
 
-An event is stamped in the server's time (``clock`` "server"), or with the bridge's own
+An event is stamped in the server's time (``clock`` "server"), or with the device's own
 clock (``clock`` "local") while the server's time is not yet known; a local one is restamped
 in server time before it is first posted. An event is pending until the server answers. One
 it would not count (rejected, or refused with 409/422) is never deleted: it is ``held``, no
 longer posted, until a clinician accepts or discards it on the server. It leaves the spool
 when a ``done`` line names it (accepted, duplicate, discarded). Keys ``<bridge_id>-<seq>``
-are never reused: the bridge id is made once per spool and ``next_seq`` survives the
-rewrite, so a restarted bridge resends what is pending under the same keys and the server
-answers ``duplicate`` for those it already has. ``baseline_grams`` is the last settled
-weight (also each event's ``weight_grams``), so a restarted bridge counts pencils moved
-while it was down.
+are never reused: the bridge id (``<device>-<8 hex digits>``) is made once per spool and
+``next_seq`` survives the rewrite, so a restarted device resends what is pending under the
+same keys and the server answers ``duplicate`` for those it already has. What else a device
+must remember across a restart goes in the ``state`` line (``_notes``).
 """
 
 from __future__ import annotations
@@ -39,7 +38,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-log = logging.getLogger("attune.scale.spool")
+log = logging.getLogger("attune.spool")
 VERSION = 1
 # "rejected" and "dropped" settled events in spools written before events were held.
 SETTLED = ("accepted", "duplicate", "discarded", "rejected", "dropped")
@@ -47,7 +46,7 @@ CLOCKS = ("server", "local")
 
 
 class SpoolError(Exception):
-    """A spool that cannot be used for this bridge: another session's, or not a spool at all."""
+    """A spool that cannot be used for this device: another session's, or not a spool at all."""
 
 
 def _now() -> datetime:
@@ -59,7 +58,10 @@ def _seq(key: str) -> int:
 
 
 class EventSpool:
-    """The pending exercise events of one session's bridge, in the order they were counted."""
+    """The pending events of one session's device, in the order they happened."""
+
+    device = "device"
+    """Names the spool (an Attune scale spool) and starts its bridge id ("scale-1f2e3d4c")."""
 
     def __init__(
         self, path: str | os.PathLike[str], *, session_id: int, now: Callable[[], datetime] = _now
@@ -74,8 +76,6 @@ class EventSpool:
         # Which clock stamped each event; None: a spool written before stamps were marked.
         self._clocks: dict[str, str | None] = {}
         self.next_seq = 1
-        self.baseline_grams: float | None = None
-        self.pencil_grams: float | None = None
         self.bridge_id = ""
         self.created_at = now().isoformat()
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -85,7 +85,7 @@ class EventSpool:
             fcntl.flock(self._lockfile, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             self._lockfile.close()
-            raise SpoolError(f"{self.path} is in use by another bridge") from None
+            raise SpoolError(f"{self.path} is in use by another {self.device} bridge") from None
         try:
             self._open()
         except BaseException:
@@ -97,7 +97,7 @@ class EventSpool:
         if self.resumed:
             self._load()
         else:
-            self.bridge_id = f"scale-{secrets.token_hex(4)}"
+            self.bridge_id = f"{self.device}-{secrets.token_hex(4)}"
         self._rewrite()
         self._file = self.path.open("a", encoding="utf-8")
 
@@ -114,7 +114,9 @@ class EventSpool:
                 continue
             if header is None:
                 if kind != "spool" or record.get("version") != VERSION:
-                    raise SpoolError(f"{self.path} is not an Attune scale spool (version 1)")
+                    raise SpoolError(
+                        f"{self.path} is not an Attune {self.device} spool (version {VERSION})"
+                    )
                 header = record
                 continue
             if kind == "event":
@@ -124,8 +126,7 @@ class EventSpool:
                 if record.get("held"):
                     self._hold(event["id"], record["held"])
                 self.next_seq = max(self.next_seq, int(record["seq"]) + 1)
-                if event.get("weight_grams") is not None:
-                    self.baseline_grams = event["weight_grams"]
+                self._spooled(event)
             elif kind == "restamp" and record["id"] in self._pending:
                 self._pending[record["id"]]["occurred_at"] = record["occurred_at"]
                 self._clocks[record["id"]] = "server"
@@ -135,10 +136,7 @@ class EventSpool:
                 self._forget(record["id"])
             elif kind == "state":
                 self.next_seq = max(self.next_seq, int(record.get("next_seq", 1)))
-                if "baseline_grams" in record:
-                    self.baseline_grams = record["baseline_grams"]
-                if record.get("pencil_grams") is not None:
-                    self.pencil_grams = record["pencil_grams"]
+                self._noted(record)
         if header is None:
             raise SpoolError(f"{self.path} has no spool header")
         if header.get("session_id") != self.session_id:
@@ -149,13 +147,18 @@ class EventSpool:
         self.bridge_id = str(header["bridge_id"])
         self.created_at = header.get("created_at", self.created_at)
 
+    def _notes(self) -> dict[str, Any]:
+        """What the device remembers besides its events, written on each state line."""
+        return {}
+
+    def _noted(self, state: dict[str, Any]) -> None:
+        """Take back what ``_notes`` wrote, from a state line of the file being loaded."""
+
+    def _spooled(self, event: dict[str, Any]) -> None:
+        """An event was added (or loaded): a device may learn from it (the scale's baseline)."""
+
     def _state(self) -> dict[str, Any]:
-        return {
-            "type": "state",
-            "next_seq": self.next_seq,
-            "baseline_grams": self.baseline_grams,
-            "pencil_grams": self.pencil_grams,
-        }
+        return {"type": "state", "next_seq": self.next_seq, **self._notes()}
 
     def _rewrite(self) -> None:
         header = {
@@ -205,34 +208,22 @@ class EventSpool:
         self._reasons.pop(key, None)
         self._clocks.pop(key, None)
 
-    def add(
-        self,
-        *,
-        occurred_at: datetime,
-        count: int,
-        weight_grams: float | None,
-        clock: str = "server",
-    ) -> dict:
-        """Spool a counted exercise under a new key; returns the event as it will be posted.
+    def add(self, *, occurred_at: datetime, clock: str = "server", **fields: Any) -> dict:
+        """Spool an event under a new key; returns the event as it will be posted.
 
-        ``clock`` "local": stamped by the bridge's own clock, to be restamped before posting.
+        ``clock`` "local": stamped by the device's own clock, to be restamped before posting.
         """
         if clock not in CLOCKS:
             raise ValueError(f"clock is one of {CLOCKS}, not {clock!r}")
         with self._lock:
             seq = self.next_seq
-            event = {
-                "id": f"{self.bridge_id}-{seq}",
-                "occurred_at": occurred_at.isoformat(),
-                "count": count,
-                "weight_grams": None if weight_grams is None else round(weight_grams, 2),
-            }
+            event = {"id": f"{self.bridge_id}-{seq}", "occurred_at": occurred_at.isoformat()}
+            event.update(fields)
             self._append({"type": "event", "seq": seq, "clock": clock, "event": event})
             self.next_seq = seq + 1
             self._pending[event["id"]] = event
             self._clocks[event["id"]] = clock
-            if weight_grams is not None:
-                self.baseline_grams = event["weight_grams"]
+            self._spooled(event)
             return dict(event)
 
     def pending(self, limit: int | None = None) -> list[dict[str, Any]]:
@@ -292,15 +283,9 @@ class EventSpool:
                     )
                     self._forget(key)
 
-    def note(
-        self, *, baseline_grams: float | None = None, pencil_grams: float | None = None
-    ) -> None:
-        """Write down a new baseline or pencil weight, for a restarted bridge."""
+    def note(self) -> None:
+        """Write down the device's notes as they are now, for a restarted device."""
         with self._lock:
-            if baseline_grams is not None:
-                self.baseline_grams = round(baseline_grams, 2)
-            if pencil_grams is not None:
-                self.pencil_grams = pencil_grams
             self._append(self._state())
 
     def close(self) -> None:

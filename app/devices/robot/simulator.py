@@ -8,38 +8,34 @@ when the session ends (status finished or aborted, or the token has expired: 401
 may follow ``GET /api/sessions/{id}/stream`` (Server-Sent Events) instead, but the stream needs
 a clinician's sign-in, which a robot does not have. docs/robot.md describes what a real robot
 controller must implement.
+
+It reports what it performs: ``POST /api/sessions/{id}/robot-status`` with ``{"command_version",
+"healthy", "detail"}`` at once after acting on a new command and every ``status_seconds``
+(2 s) otherwise, so the dashboard shows it ready, behind or missing. A server without that
+endpoint (404) is told nothing more; the robot follows its commands all the same.
 """
 
 from __future__ import annotations
 
-import argparse
 import logging
-import os
-import signal
-import sys
+import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import httpx
 
-from app.arguments import positive_float, positive_int, server_url
+from app.devices.common.http import detail, device_client, transport_error
 
 log = logging.getLogger("attune.robot")
 
 EXIT_OK = 0
-EXIT_USAGE = 2
 EXIT_REFUSED = 3
 ENDED = ("finished", "aborted")
-
-
-def _detail(response: httpx.Response) -> str:
-    try:
-        body = response.json()
-    except ValueError:
-        return response.text.strip()[:200] or response.reason_phrase
-    return str(body.get("detail", body)) if isinstance(body, dict) else str(body)[:200]
+STATUS_SECONDS = 2.0
+"""How often the robot says what it performs (the server calls it missing after 15 s)."""
 
 
 def describe(command: dict[str, Any], line: int = 0) -> str:
@@ -85,42 +81,98 @@ class RobotSimulator:
         *,
         poll_seconds: float = 1.0,
         max_retry_seconds: float = 30.0,
+        status_seconds: float = STATUS_SECONDS,
         timeout: float = 5.0,
         transport: httpx.BaseTransport | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.server = server.rstrip("/")
         self.session_id = session_id
         self.poll_seconds = poll_seconds
         self.max_retry_seconds = max(max_retry_seconds, poll_seconds)
-        self.client = httpx.Client(
-            base_url=self.server,
-            headers={"Authorization": f"Bearer {token}"},
-            timeout=httpx.Timeout(timeout, connect=min(timeout, 3.0)),
-            transport=transport,
-        )
+        self.status_seconds = status_seconds
+        self.client = device_client(self.server, token, timeout=timeout, transport=transport)
+        self.clock = clock
         self.performed: list[Performed] = []
         self.version: int | None = None
         self.status: str | None = None
         self.ended: str | None = None
         self.reachable: bool | None = None
+        self.doing: str | None = None
+        """What the robot does now, in words: the ``detail`` of its status reports."""
+        self.reports_taken = 0
         self._lines = 0
+        self._performing: str | None = None
+        self._reported_at: float | None = None
+        self._status_taken = True
+        self._status_problem: str | None = None
 
     @property
     def url(self) -> str:
         return f"/api/sessions/{self.session_id}/robot-command"
+
+    @property
+    def status_url(self) -> str:
+        return f"/api/sessions/{self.session_id}/robot-status"
+
+    @property
+    def status_due(self) -> float:
+        """When the next status report is due (monotonic seconds); inf: none to send."""
+        if self.version is None or not self._status_taken or self.ended:
+            return math.inf
+        if self._reported_at is None:
+            return self.clock()
+        return self._reported_at + self.status_seconds
+
+    def report(self) -> None:
+        """Tell the server which command the robot performs; a failure only logs a warning."""
+        if self.status_due == math.inf:
+            return
+        self._reported_at = self.clock()
+        body = {"command_version": self.version, "healthy": True, "detail": self.doing}
+        try:
+            response = self.client.post(self.status_url, json=body)
+        except httpx.TransportError as exc:
+            self._status_failed(f"cannot send the robot's status: {transport_error(exc)}")
+            return
+        if response.is_success:
+            self.reports_taken += 1
+            if self._status_problem is not None:
+                log.info("the server takes the robot's status again")
+            self._status_problem = None
+        elif response.status_code == 404:
+            self._status_taken = False
+            log.warning(
+                "the server takes no robot status (HTTP 404: %s): the dashboard cannot show "
+                "whether this robot is ready; following the commands all the same",
+                detail(response),
+            )
+        elif response.status_code != 401:  # 401: the session has just ended; the read says so
+            self._status_failed(
+                f"the robot's status was refused (HTTP {response.status_code}: {detail(response)})"
+            )
+
+    def _status_failed(self, problem: str) -> None:
+        if problem != self._status_problem:
+            log.warning(problem)
+        self._status_problem = problem
+
+    def _report_if_due(self, performed: bool) -> None:
+        if performed or self.clock() >= self.status_due:
+            self.report()
 
     def step(self) -> int | None:
         """Read the command once and act on it; an exit code once the robot is to stop."""
         try:
             response = self.client.get(self.url)
         except httpx.TransportError as exc:
-            return self._unreachable(f"{type(exc).__name__}: {exc}")
+            return self._unreachable(transport_error(exc))
         if response.status_code >= 500 or response.status_code in (408, 429):
-            return self._unreachable(f"HTTP {response.status_code}: {_detail(response)}")
+            return self._unreachable(f"HTTP {response.status_code}: {detail(response)}")
         if response.status_code == 401 and self.status is not None:
             # Robot tokens expire when their session ends.
             self.ended = "token expired"
-            log.info("%s: the session has ended; stopping", _detail(response))
+            log.info("%s: the session has ended; stopping", detail(response))
             return EXIT_OK
         if response.status_code != 200:
             hint = {
@@ -128,12 +180,16 @@ class RobotSimulator:
                 403: "this is not the session's robot token",
                 404: "no such session on this server (or the --server URL is wrong)",
             }.get(response.status_code, "the server refuses the robot")
-            log.error("HTTP %d: %s: %s", response.status_code, _detail(response), hint)
+            log.error("HTTP %d: %s: %s", response.status_code, detail(response), hint)
             return EXIT_REFUSED
         if self.reachable is False:
             log.info("the server is reachable again")
         self.reachable = True
-        return self._follow(response.json())
+        known = len(self.performed)
+        code = self._follow(response.json())
+        if code is None:
+            self._report_if_due(performed=len(self.performed) > known)
+        return code
 
     def _unreachable(self, reason: str) -> None:
         if self.reachable is not False:
@@ -165,6 +221,7 @@ class RobotSimulator:
                 log.info("behaviour %d%s: %s", command["version"], trial, text)
             else:
                 log.info("behaviour %d, once the session runs: %s", command["version"], text)
+            self._performing = text
         if status != previous:
             if status == "paused":
                 log.info("the session is paused: holding still")
@@ -176,6 +233,10 @@ class RobotSimulator:
             self.ended = status
             log.info("the session is %s: stopping", status)
             return EXIT_OK
+        self.doing = {
+            "paused": "holding still: the session is paused",
+            "created": "waiting: the session has not started",
+        }.get(status, self._performing)
         return None
 
     def run(self, stop: threading.Event | None = None) -> int:
@@ -187,82 +248,23 @@ class RobotSimulator:
             self.server,
             self.poll_seconds,
         )
-        wait = self.poll_seconds
+        wait, read_at = self.poll_seconds, self.clock()
         try:
             while not stop.is_set():
-                code = self.step()
-                if code is not None:
-                    return code
-                # Back off while the server is away; poll at the usual pace otherwise.
-                if self.reachable is False:
-                    wait = min(wait * 2, self.max_retry_seconds)
-                else:
-                    wait = self.poll_seconds
-                stop.wait(wait)
+                if self.clock() >= read_at:
+                    code = self.step()
+                    if code is not None:
+                        return code
+                    # Back off while the server is away; poll at the usual pace otherwise.
+                    if self.reachable is False:
+                        wait = min(wait * 2, self.max_retry_seconds)
+                    else:
+                        wait = self.poll_seconds
+                    read_at = self.clock() + wait
+                elif self.reachable:
+                    self._report_if_due(performed=False)  # between reads when --poll is long
+                due = read_at if not self.reachable else min(read_at, self.status_due)
+                stop.wait(max(due - self.clock(), 0.0))
             return EXIT_OK
         finally:
             self.client.close()
-
-
-# Command line ----------------------------------------------------------------------------
-
-
-def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``attune robot simulate``."""
-    parser.description = parser.description or (
-        "A simulated robot: polls a session's robot command and logs what it would do (move "
-        "to the distance at the speed, say the style's lines) whenever the behaviour changes. "
-        "Exit codes: 0 the session ended (or Ctrl-C), 2 bad arguments, 3 the server refused "
-        "the token or session."
-    )
-    parser.add_argument("--server", required=True, type=server_url, help="clinic server URL")
-    parser.add_argument("--session", required=True, type=positive_int, help="session id")
-    parser.add_argument(
-        "--token",
-        default=os.environ.get("ATTUNE_ROBOT_TOKEN"),
-        help="the session's robot token (default: $ATTUNE_ROBOT_TOKEN; one that starts with "
-        "'-' is given as --token=TOKEN)",
-    )
-    parser.add_argument(
-        "--poll", type=positive_float, default=1.0, help="seconds between reads (default 1)"
-    )
-
-
-def robot_main(
-    args: argparse.Namespace,
-    *,
-    stop: threading.Event | None = None,
-    configure_logging: Callable[[], None] | None = None,
-) -> int:
-    """Run ``attune robot simulate``; returns the exit code (0, 2 usage, 3 refused)."""
-    if not args.token:
-        print(
-            "attune robot simulate: error: give the session's robot token with --token or "
-            "$ATTUNE_ROBOT_TOKEN",
-            file=sys.stderr,
-        )
-        return EXIT_USAGE
-    if configure_logging is not None:
-        configure_logging()
-    elif not logging.getLogger().handlers:
-        logging.basicConfig(format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
-    logging.getLogger("attune.robot").setLevel(logging.INFO)
-    stop = stop or threading.Event()
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    robot = RobotSimulator(args.server, args.session, args.token, poll_seconds=args.poll)
-    try:
-        return robot.run(stop)
-    except KeyboardInterrupt:
-        return EXIT_OK
-
-
-def run_robot(argv: list[str] | None = None) -> int:
-    """``attune robot simulate`` as a program of its own."""
-    parser = argparse.ArgumentParser(prog="attune robot simulate")
-    add_robot_arguments(parser)
-    return robot_main(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(run_robot())

@@ -3,12 +3,12 @@
 Tapus 2008 Sec. IV: the patient moves pencils into a bin on the balance; each pencil is one
 exercise. The bridge asks the balance for its weight (``P`` every ``--poll`` seconds; it also
 reads whatever the balance auto-prints), turns stable weight changes into exercises by the rule
-in app/devices/exercise_counter.py (stable increases over the last settled baseline, rounded to
+in app/devices/scale/counter.py (stable increases over the last settled baseline, rounded to
 whole pencils; noise under half a pencil, tares, removals, a bin off the pan and non-gram
 units count nothing) and posts them as exercise events.
 
 Nothing lost, nothing counted twice: each exercise is first written to the spool
-(app/devices/event_spool.py) under a key ``<bridge id>-<seq>`` that is never reused, then
+(app/devices/scale/spool.py) under a key ``<bridge id>-<seq>`` that is never reused, then
 posted in order; it leaves the spool only when the server has answered for it (accepted or
 duplicate). While the server cannot be reached (no connection, a timeout, 5xx) the events
 wait in the spool and are resent with backoff; a restarted bridge resends what its spool
@@ -16,7 +16,7 @@ holds. 401/403/404 (token wrong or expired, session gone): logged and the bridge
 code 3.
 
 No event lost to a wrong clock: events are stamped in the server's time
-(app/devices/server_clock.py: learned from ``GET /api/time`` before the first post and
+(app/devices/common/server_clock.py: learned from ``GET /api/time`` before the first post and
 every ``clock_sync_seconds``, carried on by the monotonic clock), never by this computer's
 wall clock; one counted before the server's time is known is stamped locally and restamped
 (the measured offset applied) before it is posted. An event the server will not count
@@ -27,19 +27,14 @@ dashboard, and leaves the spool only when the server says which.
 Health (``ScaleBridge.health()``, and logged when a problem starts or ends): the scale silent,
 readings unstable for too long, the server unreachable, events waiting in the spool, events
 held, this computer's clock offset from the server's, the last reading. It goes to the
-``on_health`` hook (the command line's posts it to the server's ``/scale-health`` for the
-dashboard) when a problem starts or ends and every minute.
+``on_health`` hook (``attune scale bridge``, app/devices/scale/cli.py, posts it to the
+server's ``/scale-health`` for the dashboard) when a problem starts or ends and every minute.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
-import dataclasses
 import logging
-import os
-import signal
-import sys
 import termios
 import threading
 import time
@@ -51,37 +46,25 @@ from typing import Any
 
 import serial
 
-from app.arguments import server_url
-from app.devices.event_spool import EventSpool, SpoolError
-from app.devices.exercise_counter import CounterSettings, Decision, ExerciseCounter
-from app.devices.exercise_poster import (
-    Answered,
-    ExercisePoster,
-    Fatal,
-    Outcome,
-    Refused,
-    Unreachable,
-)
-from app.devices.scale_simulator import add_serial_arguments, serial_settings
-from app.devices.scout_pro import (
+from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
+from app.devices.common.server_clock import ClockUnknown, ServerClock
+from app.devices.scale.counter import Decision, ExerciseCounter
+from app.devices.scale.poster import ExercisePoster
+from app.devices.scale.scout_pro import (
     Print,
     Reading,
     ScaleProtocolError,
-    SerialSettings,
     encode_command,
     parse_reading,
 )
-from app.devices.serial_port import open_port
-from app.devices.server_clock import ClockUnknown, ServerClock
+from app.devices.scale.spool import ScaleSpool
 
 log = logging.getLogger("attune.scale.bridge")
 
 EXIT_OK = 0
 EXIT_SERIAL = 1
-EXIT_USAGE = 2
 EXIT_REFUSED = 3
 MAX_LINE_BYTES = 256
-DEFAULT_PENCIL_GRAMS = 6.2
 PORT_ERRORS = (serial.SerialException, OSError, ValueError, termios.error)
 
 
@@ -161,7 +144,7 @@ class ScaleBridge:
         *,
         open_port: Callable[[], Any],
         poster: ExercisePoster,
-        spool: EventSpool,
+        spool: ScaleSpool,
         counter: ExerciseCounter,
         settings: BridgeSettings | None = None,
         clock: Callable[[], float] = time.monotonic,
@@ -684,191 +667,3 @@ class ScaleBridge:
         """Close the spool (rewritten with what is pending) and the server connection."""
         self.spool.close()
         self.poster.close()
-
-
-# Command line ----------------------------------------------------------------------------
-
-
-def _number(kind: type, low: float, *, above: bool = False) -> Callable[[str], Any]:
-    def parse(text: str) -> Any:
-        try:
-            value = kind(text)
-        except ValueError:
-            name = "a whole number" if kind is int else "a number"
-            raise argparse.ArgumentTypeError(f"{text!r} is not {name}") from None
-        if value != value or value in (float("inf"), float("-inf")):
-            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-        if value < low or (above and value == low):
-            raise argparse.ArgumentTypeError(
-                f"{text} must be {'more than' if above else 'at least'} {low:g}"
-            )
-        return value
-
-    return parse
-
-
-def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``attune scale bridge``."""
-    parser.description = parser.description or (
-        "Read an OHAUS Scout Pro balance on RS232 and post each pencil dropped into the bin "
-        "as an exercise of a session. Events wait in a spool file while the server cannot be "
-        "reached. Exit codes: 0 stopped, 1 serial port failed, 2 bad arguments, 3 the server "
-        "refused the token or session."
-    )
-    parser.add_argument(
-        "--serial",
-        required=True,
-        metavar="DEVICE_OR_URL",
-        help="the balance's port: /dev/ttyUSB0, a pty, or a pyserial URL (socket://HOST:PORT)",
-    )
-    add_serial_arguments(parser)
-    parser.add_argument("--server", required=True, type=server_url, help="clinic server URL")
-    parser.add_argument("--session", required=True, type=_number(int, 1), help="session id")
-    parser.add_argument(
-        "--token",
-        default=os.environ.get("ATTUNE_SCALE_TOKEN"),
-        help="the session's scale token (default: $ATTUNE_SCALE_TOKEN; one that starts with "
-        "'-' is given as --token=TOKEN)",
-    )
-    weight = parser.add_mutually_exclusive_group()
-    weight.add_argument(
-        "--pencil-grams",
-        type=_number(float, 0, above=True),
-        help=f"grams per pencil (default: the spool's calibration, else {DEFAULT_PENCIL_GRAMS})",
-    )
-    weight.add_argument(
-        "--calibrate",
-        type=_number(int, 1),
-        metavar="N",
-        help="weigh N pencils put into the empty, tared bin to learn the pencil weight",
-    )
-    parser.add_argument(
-        "--spool", help="spool file (default: scale-spool-session-ID.jsonl in this folder)"
-    )
-    parser.add_argument(
-        "--poll",
-        type=_number(float, 0),
-        default=BridgeSettings.poll_seconds,
-        help="send P this often, seconds (default 0.5; 0: rely on the balance's auto-print)",
-    )
-    parser.add_argument(
-        "--stable-readings",
-        type=_number(int, 1),
-        default=CounterSettings.stable_readings,
-        help="consecutive stable readings before a weight counts (default 3)",
-    )
-    parser.add_argument(
-        "--hold-seconds",
-        type=_number(float, 0),
-        default=CounterSettings.hold_seconds,
-        help="and for at least this long (default 0.5)",
-    )
-    parser.add_argument(
-        "--max-pencils",
-        type=_number(int, 1),
-        default=CounterSettings.max_pencils_per_step,
-        help="more pencils than this at once is not an exercise (default 10, at most 50)",
-    )
-    parser.add_argument(
-        "--retry-seconds",
-        type=_number(float, 0, above=True),
-        default=BridgeSettings.retry_seconds,
-        help="first wait before resending to an unreachable server (default 1, doubling to 30)",
-    )
-    parser.add_argument(
-        "--silent-after",
-        type=_number(float, 0, above=True),
-        default=BridgeSettings.silent_seconds,
-        help="report the scale silent after this many seconds (default 5)",
-    )
-    parser.add_argument(
-        "--unstable-after",
-        type=_number(float, 0, above=True),
-        default=BridgeSettings.unstable_seconds,
-        help="report the scale unstable after this many seconds (default 30)",
-    )
-    parser.add_argument("--verbose", "-v", action="store_true", help="log every decision")
-
-
-def open_bridge(args: argparse.Namespace) -> ScaleBridge:
-    """A bridge as the arguments describe it; SpoolError/ValueError for ones that cannot work."""
-    if not args.token:
-        raise ValueError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
-    if args.max_pencils > 50:
-        raise ValueError("--max-pencils is at most 50 (the server's limit for one event)")
-    line: SerialSettings = serial_settings(args)
-    if args.poll > 0:
-        # A read waits at most until the next poll is due.
-        line = dataclasses.replace(line, timeout=min(line.timeout, args.poll))
-    spool = EventSpool(
-        args.spool or f"scale-spool-session-{args.session}.jsonl", session_id=args.session
-    )
-    pencil = args.pencil_grams or spool.pencil_grams or DEFAULT_PENCIL_GRAMS
-    if args.pencil_grams and args.pencil_grams != spool.pencil_grams:
-        spool.note(pencil_grams=args.pencil_grams)
-    counter = ExerciseCounter(
-        CounterSettings(
-            pencil_grams=pencil,
-            stable_readings=args.stable_readings,
-            hold_seconds=args.hold_seconds,
-            max_pencils_per_step=args.max_pencils,
-        ),
-        baseline=spool.baseline_grams,
-    )
-    poster = ExercisePoster(args.server, args.session, args.token)
-    bridge = ScaleBridge(
-        open_port=lambda: open_port(args.serial, line),
-        poster=poster,
-        spool=spool,
-        counter=counter,
-        settings=BridgeSettings(
-            poll_seconds=args.poll,
-            retry_seconds=args.retry_seconds,
-            max_retry_seconds=max(30.0, args.retry_seconds),
-            silent_seconds=args.silent_after,
-            unstable_seconds=args.unstable_after,
-        ),
-        server_clock=ServerClock(),
-        on_health=poster.post_health,
-    )
-    if args.calibrate:
-        bridge.calibrate(args.calibrate)
-    return bridge
-
-
-def _configure_logging(verbose: bool) -> None:
-    root = logging.getLogger()
-    if not root.handlers:
-        logging.basicConfig(format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    logging.getLogger("attune.scale").setLevel(logging.DEBUG if verbose else logging.INFO)
-
-
-def bridge_main(args: argparse.Namespace, *, stop: threading.Event | None = None) -> int:
-    """Run ``attune scale bridge``; returns the exit code (0, 1 serial, 2 usage, 3 refused)."""
-    _configure_logging(args.verbose)
-    try:
-        bridge = open_bridge(args)
-    except (SpoolError, ValueError, OSError) as exc:
-        print(f"attune scale bridge: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    stop = stop or threading.Event()
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        return bridge.run(stop)
-    except KeyboardInterrupt:
-        bridge.stop()
-        return EXIT_OK
-    finally:
-        bridge.close()
-
-
-def run_bridge(argv: list[str] | None = None) -> int:
-    """``attune scale bridge`` as a program of its own."""
-    parser = argparse.ArgumentParser(prog="attune scale bridge")
-    add_bridge_arguments(parser)
-    return bridge_main(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(run_bridge())

@@ -35,7 +35,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from app.devices.scout_pro import Reading
+from app.devices.scale.scout_pro import Reading
+
+MAX_PENCILS_PER_EVENT = 50
+"""The most exercises the server takes in one event: no more may count in one step."""
 
 Kind = Literal[
     "baseline", "counted", "noise", "removed", "tare", "off_pan", "too_many", "unit_ignored"
@@ -59,8 +62,11 @@ class CounterSettings:
             raise ValueError("at least one stable reading is needed")
         if self.hold_seconds < 0:
             raise ValueError("the hold time cannot be negative")
-        if not 1 <= self.max_pencils_per_step <= 50:
-            raise ValueError("at most 1-50 pencils can count in one step (the server's limit)")
+        if not 1 <= self.max_pencils_per_step <= MAX_PENCILS_PER_EVENT:
+            raise ValueError(
+                f"at most 1-{MAX_PENCILS_PER_EVENT} pencils can count in one step "
+                "(the server's limit)"
+            )
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,9 @@
-"""The OHAUS Scout Pro balance's RS232 protocol as data: readings, commands, line settings.
+"""The OHAUS Scout Pro balance's RS232 protocol as data: readings and commands.
 
 Tapus 2008 Sec. IV-A: the bin the patient fills with pencils stands on a Scout Pro on RS232.
-Pure: nothing here reads a port or a clock (app/devices/serial_port.py opens ports).
+Pure: nothing here reads a port or a clock (app/devices/common/serial_port.py opens ports;
+the balance's line settings, 2400 7N1, are SerialSettings' defaults in
+app/devices/common/serial_settings.py).
 
 Output line (ASCII, CRLF): a right-justified 12-character weight field, a space, the unit, a
 space, ``?`` when unstable (blank when stable), optionally a legend (``TOTAL`` in accumulate
@@ -232,31 +234,3 @@ def encode_command(command: Command, terminator: str = "\r\n") -> bytes:
     if terminator not in ("\r", "\r\n"):
         raise ScaleProtocolError("a command ends in CR or CRLF")
     return (format_command(command) + terminator).encode("ascii")
-
-
-# Line settings ---------------------------------------------------------------------------
-
-PARITIES = ("N", "E", "O", "M", "S")
-
-
-@dataclass(frozen=True)
-class SerialSettings:
-    """The RS232 line settings; the defaults are the balance's factory settings (2400 7N1)."""
-
-    baudrate: int = 2400
-    bytesize: int = 7
-    parity: str = "N"
-    stopbits: float = 1
-    timeout: float = 0.1
-
-    def __post_init__(self) -> None:
-        if self.baudrate <= 0:
-            raise ValueError(f"baud rate {self.baudrate} must be positive")
-        if self.bytesize not in (5, 6, 7, 8):
-            raise ValueError(f"data bits {self.bytesize} must be 5, 6, 7 or 8")
-        if self.parity not in PARITIES:
-            raise ValueError(f"parity {self.parity!r} must be one of {', '.join(PARITIES)}")
-        if self.stopbits not in (1, 1.5, 2):
-            raise ValueError(f"stop bits {self.stopbits} must be 1, 1.5 or 2")
-        if not self.timeout > 0:
-            raise ValueError("the read timeout must be positive")

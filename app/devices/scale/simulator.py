@@ -1,33 +1,26 @@
 """A simulated OHAUS Scout Pro on a serial line, to run the bridge without the balance.
 
-It answers the Scout Pro commands (app/devices/scout_pro.py), prints on demand, on stability,
-continuously or every n seconds, adds weight noise, and marks readings unstable while the pan
-settles after a change. Pencils are dropped into or taken out of the bin with ``drop`` and
-``remove`` from any thread. Time comes from ``clock`` so tests need not wait for it.
+It answers the Scout Pro commands (app/devices/scale/scout_pro.py), prints on demand, on
+stability, continuously or every n seconds, adds weight noise, and marks readings unstable while
+the pan settles after a change. Pencils are dropped into or taken out of the bin with ``drop``
+and ``remove`` from any thread. Time comes from ``clock`` so tests need not wait for it. It
+talks on a Link (app/devices/scale/links.py); ``attune scale simulate`` is in
+app/devices/scale/cli.py.
 """
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import errno
 import logging
-import os
 import random
-import select
-import socket
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, replace
-from typing import Protocol
+from dataclasses import dataclass
 
-from app.arguments import non_negative_float, positive_float
-from app.devices.scout_pro import (
+from app.devices.common.serial_port import open_pty_pair
+from app.devices.scale.links import Link, PtyLink
+from app.devices.scale.scout_pro import (
     GRAMS_PER_UNIT,
-    MAX_INTERVAL,
-    PARITIES,
     UNITS,
     AutoPrint,
     AutoPrintMode,
@@ -35,7 +28,6 @@ from app.devices.scout_pro import (
     Print,
     Reading,
     ScaleProtocolError,
-    SerialSettings,
     SetUnit,
     StableOnly,
     Tare,
@@ -50,121 +42,6 @@ log = logging.getLogger("attune.scale.simulator")
 
 VERSION_LINE = "SCOUT PRO SIMULATOR 1.00"
 DECIMALS = {"g": 2, "oz": 3, "ozt": 3, "dwt": 2, "lb": 4, "PCS": 0}
-
-
-class Link(Protocol):
-    """Bytes in and out of the simulated balance's RS232 port."""
-
-    def read(self, timeout: float) -> bytes: ...
-
-    def write(self, data: bytes) -> None: ...
-
-    def close(self) -> None: ...
-
-
-class PtyLink:
-    """The master side of a pty; the bridge opens the slave path as if it were the balance."""
-
-    def __init__(self, master: int, slave: int | None = None) -> None:
-        self.master = master
-        self.slave = slave  # held open so the master never reads EIO while no bridge is there
-
-    def read(self, timeout: float) -> bytes:
-        ready, _, _ = select.select([self.master], [], [], timeout)
-        if not ready:
-            return b""
-        try:
-            return os.read(self.master, 1024)
-        except (BlockingIOError, InterruptedError):
-            return b""
-        except OSError as exc:
-            if exc.errno == errno.EIO:
-                return b""
-            raise
-
-    def write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            try:
-                view = view[os.write(self.master, view) :]
-            except BlockingIOError:
-                # Nobody is reading and the pty is full: as on a real line, the bytes are lost.
-                return
-
-    def close(self) -> None:
-        for fd in (self.master, self.slave):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-
-
-class SerialLink:
-    """A pyserial port (a device, a pty slave, a ``socket://`` or other pyserial URL)."""
-
-    def __init__(self, port) -> None:
-        self.port = port
-
-    def read(self, timeout: float) -> bytes:
-        # The port's own timeout bounds the wait; ``timeout`` is only a hint here.
-        return self.port.read(self.port.in_waiting or 1)
-
-    def write(self, data: bytes) -> None:
-        self.port.write(data)
-
-    def close(self) -> None:
-        self.port.close()
-
-
-class TcpListenLink:
-    """A TCP port the bridge reaches as ``socket://HOST:PORT``; one connection at a time."""
-
-    def __init__(self, host: str = "127.0.0.1", port: int = 0) -> None:
-        self.server = socket.create_server((host, port))
-        self.server.setblocking(False)
-        self.address = self.server.getsockname()[:2]
-        self.client: socket.socket | None = None
-
-    @property
-    def url(self) -> str:
-        return f"socket://{self.address[0]}:{self.address[1]}"
-
-    def read(self, timeout: float) -> bytes:
-        watched = [self.server] + ([self.client] if self.client else [])
-        ready, _, _ = select.select(watched, [], [], timeout)
-        if self.server in ready:
-            client, _ = self.server.accept()
-            client.setblocking(False)
-            self._drop_client()
-            self.client = client
-        if self.client is not None and self.client in ready:
-            try:
-                data = self.client.recv(1024)
-            except (BlockingIOError, InterruptedError):
-                return b""
-            except OSError:
-                data = b""
-            if not data:
-                self._drop_client()
-            return data
-        return b""
-
-    def write(self, data: bytes) -> None:
-        if self.client is None:
-            return
-        try:
-            self.client.sendall(data)
-        except OSError:
-            self._drop_client()
-
-    def _drop_client(self) -> None:
-        if self.client is not None:
-            with contextlib.suppress(OSError):
-                self.client.close()
-            self.client = None
-
-    def close(self) -> None:
-        self._drop_client()
-        self.server.close()
 
 
 @dataclass(frozen=True)
@@ -445,202 +322,5 @@ def pty_simulator(
     settings: SimulatorSettings | None = None, *, clock: Callable[[], float] = time.monotonic
 ) -> tuple[ScaleSimulator, str]:
     """A simulator on a fresh pty pair, and the slave path the bridge should open."""
-    from app.devices.serial_port import open_pty_pair
-
     master, slave, path = open_pty_pair()
     return ScaleSimulator(PtyLink(master, slave), settings, clock=clock), path
-
-
-# Command line ----------------------------------------------------------------------------
-
-
-def _auto_print(text: str) -> AutoPrintMode:
-    if text in ("off", "stable", "continuous"):
-        return text
-    if text.isdigit() and 1 <= int(text) <= MAX_INTERVAL:
-        return int(text)
-    raise argparse.ArgumentTypeError(
-        f"{text!r}: use off, stable, continuous or an interval of 1-{MAX_INTERVAL} seconds"
-    )
-
-
-def _host_port(text: str) -> tuple[str, int]:
-    host, _, port = text.rpartition(":")
-    if not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r} is not HOST:PORT")
-    return host or "127.0.0.1", int(port)
-
-
-def add_serial_arguments(parser: argparse.ArgumentParser) -> None:
-    """--baud, --bytesize, --parity, --stopbits, defaulting to the balance's 2400 7N1."""
-    defaults = SerialSettings()
-    parser.add_argument(
-        "--baud", type=int, default=defaults.baudrate, help="baud rate (default 2400)"
-    )
-    parser.add_argument(
-        "--bytesize", type=int, choices=(5, 6, 7, 8), default=defaults.bytesize, help="data bits"
-    )
-    parser.add_argument("--parity", choices=PARITIES, default=defaults.parity, help="parity")
-    parser.add_argument(
-        "--stopbits", type=float, choices=(1, 1.5, 2), default=defaults.stopbits, help="stop bits"
-    )
-
-
-def serial_settings(args: argparse.Namespace) -> SerialSettings:
-    """The line settings the --baud/--bytesize/--parity/--stopbits options give."""
-    stopbits = int(args.stopbits) if args.stopbits in (1, 2) else args.stopbits
-    return SerialSettings(
-        baudrate=args.baud, bytesize=args.bytesize, parity=args.parity, stopbits=stopbits
-    )
-
-
-def add_simulator_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``attune scale simulate``."""
-    parser.description = parser.description or (
-        "A simulated OHAUS Scout Pro balance on a serial line. Without --port or --listen it "
-        "makes a pty pair and prints the path for the bridge's --serial. Type 'drop [N]', "
-        "'remove [N]', 'tare', 'put GRAMS' or 'quit' on its standard input."
-    )
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--port", metavar="PTY_OR_URL", help="serial device, pty or pyserial URL to talk on"
-    )
-    where.add_argument(
-        "--listen",
-        type=_host_port,
-        metavar="HOST:PORT",
-        help="serve on a TCP port; the bridge uses --serial socket://HOST:PORT",
-    )
-    add_serial_arguments(parser)
-    d = SimulatorSettings()
-    parser.add_argument(
-        "--pencil-grams", type=positive_float, default=d.pencil_grams, help="grams per pencil (6.2)"
-    )
-    parser.add_argument(
-        "--noise-sd", type=non_negative_float, default=d.noise_sd, help="weight noise sd, g (0.02)"
-    )
-    parser.add_argument(
-        "--settle-seconds",
-        type=non_negative_float,
-        default=d.settle_seconds,
-        help="readings are unstable this long after a change (1.5)",
-    )
-    parser.add_argument(
-        "--auto-print",
-        type=_auto_print,
-        default=d.auto_print,
-        help="off, stable, continuous or N seconds (default off: prints on P)",
-    )
-    parser.add_argument("--stable-only", action="store_true", help="print stable readings only")
-    parser.add_argument("--unit", choices=UNITS, default=d.unit, help="unit (default g)")
-    parser.add_argument("--seed", type=int, default=None, help="noise seed")
-    parser.add_argument(
-        "--drop-every", type=positive_float, default=None, help="drop a pencil every S seconds"
-    )
-    parser.add_argument(
-        "--duration", type=positive_float, default=None, help="stop after S seconds"
-    )
-
-
-def _console(simulator: ScaleSimulator, stop: threading.Event, say: Callable[[str], None]) -> None:
-    try:
-        for raw in sys.stdin:
-            words = raw.split()
-            if not words:
-                continue
-            verb, count = words[0].lower(), words[1] if len(words) > 1 else "1"
-            try:
-                if verb in ("d", "drop"):
-                    simulator.drop(int(count))
-                elif verb in ("r", "remove"):
-                    simulator.remove(int(count))
-                elif verb in ("t", "tare"):
-                    simulator.tare()
-                elif verb in ("p", "put"):
-                    simulator.put(float(count))
-                elif verb in ("q", "quit", "exit"):
-                    stop.set()
-                    return
-                else:
-                    say("commands: drop [N], remove [N], tare, put GRAMS, quit")
-                    continue
-            except ValueError:
-                say(f"not a number: {count!r}")
-                continue
-            say(f"bin: {simulator.net_grams:.2f} g net")
-    except (OSError, ValueError):
-        return  # no usable standard input (a service, or under a test runner)
-
-
-def simulator_main(
-    args: argparse.Namespace,
-    *,
-    stop: threading.Event | None = None,
-    say: Callable[[str], None] = lambda text: print(text, flush=True),
-) -> int:
-    """Run ``attune scale simulate``; returns the exit code."""
-    try:
-        settings = SimulatorSettings(
-            pencil_grams=args.pencil_grams,
-            noise_sd=args.noise_sd,
-            settle_seconds=args.settle_seconds,
-            auto_print=args.auto_print,
-            stable_only=args.stable_only,
-            unit=args.unit,
-            seed=args.seed,
-        )
-        line_settings = serial_settings(args)
-    except ValueError as exc:
-        say(f"attune scale simulate: error: {exc}")
-        return 2
-    stop = stop or threading.Event()
-    link: Link
-    try:
-        if args.listen:
-            tcp = TcpListenLink(*args.listen)
-            link, where = tcp, f"listening on {tcp.url}"
-            hint = tcp.url
-        elif args.port:
-            from app.devices.serial_port import open_port
-
-            link = SerialLink(open_port(args.port, replace(line_settings, timeout=0.02)))
-            where = hint = args.port
-        else:
-            from app.devices.serial_port import open_pty_pair
-
-            master, slave, path = open_pty_pair()
-            link, where, hint = PtyLink(master, slave), f"on pty {path}", path
-    except (OSError, ValueError) as exc:
-        say(f"attune scale simulate: error: cannot open the line: {exc}")
-        return 1
-    simulator = ScaleSimulator(link, settings)
-    say(f"Simulated Scout Pro {where}")
-    say(f"  bridge: attune scale bridge --serial {hint} --server URL --session ID --token TOKEN")
-    threading.Thread(target=_console, args=(simulator, stop, say), daemon=True).start()
-    started = time.monotonic()
-    next_drop = started + (args.drop_every or 0)
-    try:
-        simulator.start()
-        while not stop.wait(0.05):
-            now = time.monotonic()
-            if args.duration and now - started >= args.duration:
-                break
-            if args.drop_every and now >= next_drop:
-                next_drop += args.drop_every
-                simulator.drop()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        simulator.close()
-    return 0
-
-
-def run_simulator(argv: list[str] | None = None) -> int:
-    """``attune scale simulate`` as a program of its own."""
-    parser = argparse.ArgumentParser(prog="attune scale simulate")
-    add_simulator_arguments(parser)
-    return simulator_main(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(run_simulator())

@@ -1,0 +1,1 @@
+"""What every device shares: the HTTP client, the event poster and spool, the server's clock."""
