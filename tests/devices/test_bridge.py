@@ -635,7 +635,8 @@ def test_bad_arguments_exit_2_with_a_message(capsys, tmp_path):
     cases = [
         ([], "--serial"),
         ([*base[:2], "--session", "1"], "--server"),
-        ([*base, "--token", "t", "--pencil-grams", "-3"], "more than 0"),
+        ([*base, "--token", "t", "--pencil-grams", "-3"], "positive number"),
+        ([*base, "--token", "t", "--max-pencils", "80"], "more than 50"),
         ([*base, "--token", "t", "--pencil-grams", "6", "--calibrate", "5"], "not allowed"),
         ([*base, "--token", "t", "--calibrate", "0"], "at least 1"),
         (["--serial", "x", "--server", "ftp://h", "--session", "1", "--token", "t"], "http"),
@@ -659,7 +660,6 @@ def test_usage_errors_found_after_parsing_exit_2(capsys, tmp_path, monkeypatch):
     ScaleSpool(spool, session_id=7).close()
     assert run_bridge([*base, "--session", "1", "--token", "t"]) == EXIT_USAGE
     assert "session 7" in capsys.readouterr().err
-    assert run_bridge([*base, "--session", "7", "--token", "t", "--max-pencils", "80"]) == 2
 
 
 def test_a_serial_port_that_cannot_open_exits_1(tmp_path, caplog):

@@ -23,8 +23,8 @@ in the window it was dropped in:
 Otherwise a pencil dropped just before the end would be stamped after it (and count in the
 next window) or arrive after the clock had moved past it (and be refused as before the clock).
 
-The clinic's controls. The patient looks at the robot command before each pencil and every
-``look_every`` wall seconds: a new behaviour (a clinician's override) changes the pencils still
+The clinic's controls. The patient looks at the robot command every ``look_every`` wall
+seconds: a new behaviour (a clinician's override) changes the pencils still
 to come; a pause holds session time and the patient rests until the session runs again (the
 bridge holds what it counted meanwhile, so nothing is refused); a stop or an abort ends the
 play.
@@ -291,7 +291,7 @@ class ClosedLoop:
                 # The next pencil's time, then the window's end (the clock waits just before it).
                 target = times[i] if i < len(times) else end
                 reached = clock.advance(target, budget=max(look_at - time.monotonic(), 0.0))
-                if not reached or i < len(times):
+                if not reached or (i < len(times) and time.monotonic() >= look_at):
                     # The patient looks at the robot: a clinician may have changed, paused or
                     # ended the session.
                     look_at = time.monotonic() + self.settings.look_every
