@@ -262,6 +262,62 @@ def test_the_patient_stops_when_the_clinician_stops_the_session(clinic_factory):
         assert clinic.total(sid) == result.pencils == sum(w.pencils for w in result.windows)
 
 
+def test_the_patient_rests_while_the_clinician_pauses_and_no_pencil_is_refused(
+    clinic_factory, caplog
+):
+    caplog.set_level(logging.INFO, logger="attune.simulate")
+    patient = simulated_patient()
+    with clinic_factory() as clinic:
+        session = simulated_session(clinic, patient, session_minutes=2)
+        sid = session["id"]
+        loops: list[Any] = []
+        seen: dict[str, Any] = {}
+
+        def pause_rest_resume() -> None:
+            # From the dashboard: no 'at', the pause is at the session's clock.
+            seen["pause"] = clinic.client.post(f"/api/sessions/{sid}/pause").status_code
+            wait_for(lambda: "the patient rests" in caplog.text, what="the patient resting")
+            seen["resting"] = loops[0].pencils
+            threading.Event().wait(0.3)  # 18 s of session time at 60x, were it running
+            seen["rested"] = loops[0].pencils
+            seen["resume"] = clinic.client.post(f"/api/sessions/{sid}/resume").status_code
+
+        def on_window(record) -> None:
+            if record.index == 0:
+                threading.Timer(0.1, pause_rest_resume).start()
+
+        result = play(
+            clinic, session, patient, speed=60, on_window=on_window, on_ready=loops.append
+        )
+        assert seen["pause"] == seen["resume"] == 200
+        assert seen["resting"] == seen["rested"]
+        assert result.ok and result.consistent and result.status == "finished"
+        assert len(result.windows) == 4
+        log = log_of(clinic, sid)
+        types = [e["type"] for e in log]
+        assert "exercise_held" not in types and "held_events" not in types
+        paused, resumed = types.index("paused"), types.index("resumed")
+        assert "exercise_counted" not in types[paused:resumed]
+        assert clinic.total(sid) == result.pencils
+    assert "but the server counts" not in caplog.text
+
+
+def test_the_patient_stops_when_the_clinician_aborts_mid_window(clinic_factory):
+    patient = simulated_patient()
+    with clinic_factory() as clinic:
+        session = simulated_session(clinic, patient, session_minutes=2)
+        sid = session["id"]
+
+        def on_window(record) -> None:
+            if record.index == 0:
+                abort = lambda: clinic.client.post(f"/api/sessions/{sid}/abort")  # noqa: E731
+                threading.Timer(0.1, abort).start()
+
+        result = play(clinic, session, patient, speed=60, on_window=on_window)
+        assert result.status == "aborted" and len(result.windows) == 1
+        assert result.exercise_total == clinic.total(sid) <= result.pencils
+
+
 def test_an_existing_running_session_is_played_from_where_it_is(clinic_factory):
     patient = simulated_patient()
     with clinic_factory() as clinic:
