@@ -24,7 +24,6 @@ from app.arguments import (
     non_negative_float,
     non_negative_int,
     port,
-    port_or_zero,
     positive_float,
     positive_int,
     server_url,
@@ -45,6 +44,7 @@ from app.bench.listing import add_commands as add_list_bench
 from app.bench.proxemics import bench_main as proxemics_bench_main
 from app.bench.proxemics import simulate_local_main as proxemics_simulate_local
 from app.db import make_engine, make_sessionmaker
+from app.demo import add_commands as add_demo_commands
 from app.devices.robot.cli import add_commands as add_robot_commands
 from app.devices.scale.cli import add_commands as add_scale_commands
 from app.devices.scale.cli import pencils_per_step as _max_pencils
@@ -111,24 +111,6 @@ def _settings(args: argparse.Namespace) -> SessionSettings:
         window_seconds=args.window,
         gate_mode=args.gate,
         threshold=args.threshold,
-    )
-
-
-def cmd_demo(args: argparse.Namespace) -> int:
-    from app.demo import run_demo
-
-    data_dir = Settings().data_dir
-    # The demo has a database of its own, made afresh each time, beside the clinic's.
-    demo_db = f"sqlite:///{(data_dir / 'demo.db').resolve()}"
-    settings = Settings(data_dir=data_dir, database_url=demo_db, cookie_secure=False)
-    return run_demo(
-        settings=settings,
-        host=args.host,
-        port=args.port,
-        speed=args.speed,
-        seed=args.seed,
-        learner=args.learner,
-        keep_serving=not args.exit,
     )
 
 
@@ -491,31 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     add_approach_commands(commands)
 
-    demo = commands.add_parser(
-        "demo",
-        help="a demo clinic server with a simulated session to watch",
-        description="Makes a fresh demo database (ATTUNE_DATA_DIR/demo.db) with a demo "
-        "clinician and patients, starts the server, plays a simulated-clock session in which a "
-        "simulated patient drops pencils on a simulated scale read by the scale bridge, prints "
-        "the URL and credentials, and serves on.",
-    )
-    demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    demo.add_argument("--port", type=port_or_zero, default=8000, help="port (0: any free one)")
-    demo.add_argument(
-        "--speed",
-        type=non_negative_float,
-        default=30.0,
-        help="simulated minutes per real minute (default 30; 0: as fast as possible)",
-    )
-    demo.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
-    demo.add_argument(
-        "--learner",
-        default="thompson",
-        choices=sorted(set(LEARNERS) - {"oracle"}),
-        help="learner (default thompson)",
-    )
-    demo.add_argument("--exit", action="store_true", help="stop when the session has finished")
-    demo.set_defaults(run=cmd_demo)
+    add_demo_commands(commands)
 
     simulate = commands.add_parser("simulate", help="simulated sessions")
     simulations = simulate.add_subparsers(dest="simulation", metavar="KIND", required=True)

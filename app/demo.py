@@ -1,30 +1,36 @@
 """`attune demo`: a clinic server with a demo clinician, patients and a simulated session.
 
 The session runs through the whole path a clinic's would: a simulated patient drops pencils on
-a simulated scale on a pty, the scale bridge posts them, the robot command adapts.
+a simulated scale on a pty, the scale bridge posts them, the robot command adapts. So that a
+newcomer sees it from its start, the session waits until someone opens it on the dashboard
+(its live page follows the session's event stream); then the dashboard's Pause, Resume, Stop
+and Abort act on the simulated patient as on a real one.
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
+import re
 import socket
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
-import uvicorn
 
 from app.accounts.service import create_clinician
+from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
+from app.arguments import non_negative_float, non_negative_int, port_or_zero
 from app.db import make_engine, make_sessionmaker
 from app.devices.closed_loop import ClosedLoop, ClosedLoopError, LoopResult, LoopSettings
-from app.main import create_app
 from app.migrate import upgrade
 from app.settings import Settings
 from app.simulation.cohorts import builtin_cohort
@@ -33,6 +39,40 @@ from app.simulation.patient import SimulatedPatient
 USERNAME = "demo"
 PASSWORD = "attune-demo"
 PATIENTS = 3
+STREAM = re.compile(r"^/api/sessions/(\d+)/stream$")
+
+
+class Viewers:
+    """ASGI middleware that notes the sessions someone has opened on the dashboard.
+
+    The live page follows its session's event stream: a stream answered 200 is a viewer.
+    """
+
+    def __init__(self, app: Callable[..., Any]) -> None:
+        self.app = app
+        self._watched: set[int] = set()
+        self._changed = threading.Condition()
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        match = STREAM.match(scope.get("path", "")) if scope["type"] == "http" else None
+        if match is None:
+            await self.app(scope, receive, send)
+            return
+        session_id = int(match.group(1))
+
+        async def noting(message: dict[str, Any]) -> None:
+            if message["type"] == "http.response.start" and message["status"] == 200:
+                with self._changed:
+                    self._watched.add(session_id)
+                    self._changed.notify_all()
+            await send(message)
+
+        await self.app(scope, receive, noting)
+
+    def wait_for(self, session_id: int, timeout: float | None = None) -> bool:
+        """Block until someone has opened the session; False after ``timeout`` seconds."""
+        with self._changed:
+            return self._changed.wait_for(lambda: session_id in self._watched, timeout)
 
 
 def free_port(host: str) -> int:
@@ -42,10 +82,22 @@ def free_port(host: str) -> int:
 
 
 @contextlib.contextmanager
-def running_server(settings: Settings, host: str, port: int) -> Iterator[str]:
-    """Serve the app in a background thread until the block ends."""
+def running_server(
+    settings: Settings,
+    host: str,
+    port: int,
+    *,
+    wrap: Callable[[Any], Any] = lambda app: app,
+) -> Iterator[str]:
+    """Serve the app (through ``wrap``, an ASGI middleware) in a background thread until the
+    block ends."""
+    # Imported here: the web app loads when a server runs, not with every `attune` command.
+    import uvicorn
+
+    from app.main import create_app
+
     server = uvicorn.Server(
-        uvicorn.Config(create_app(settings), host=host, port=port, log_level="warning")
+        uvicorn.Config(wrap(create_app(settings)), host=host, port=port, log_level="warning")
     )
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
@@ -164,11 +216,23 @@ def run_demo(
     seed: int,
     learner: str,
     keep_serving: bool,
-    say=print,
+    wait_for_viewer: bool = False,
+    say: Callable[[str], None] = lambda text: print(text, flush=True),
 ) -> int:
-    """Prepare, serve, play one simulated session through the API, and report it."""
+    """Prepare, serve, play one simulated session through the API, and report it.
+
+    ``wait_for_viewer``: the session starts when someone opens it on the dashboard.
+    """
     prepare_database(settings)
-    with running_server(settings, host, port or free_port(host)) as url:
+    viewers: Viewers | None = None
+
+    def watched(app: Any) -> Viewers:
+        nonlocal viewers
+        viewers = Viewers(app)
+        return viewers
+
+    with running_server(settings, host, port or free_port(host), wrap=watched) as url:
+        assert viewers is not None
         with httpx.Client(base_url=url, timeout=30) as client:
             sign_in(client)
             record, patient = add_patients(client, seed)[0]
@@ -191,6 +255,16 @@ def run_demo(
                 f"({session['personality']}), learner {learner}, "
                 f"simulated clock at {speed:g}x" + (" (as fast as it goes)" if not speed else "")
             )
+            if wait_for_viewer:
+                say(
+                    f"  open {url}/#/sessions/{session['id']} and sign in: the simulated "
+                    "session starts when someone opens it (Ctrl-C to stop)"
+                )
+                try:
+                    viewers.wait_for(session["id"])
+                except KeyboardInterrupt:
+                    return 0
+                say("  someone is watching: the simulated patient starts")
             start = datetime.now(UTC).replace(microsecond=0)
             try:
                 played = play_session(
@@ -199,24 +273,25 @@ def run_demo(
             except ClosedLoopError as exc:
                 print(f"attune demo: error: {exc}", file=sys.stderr)
                 return 1
-            # As in Tapus 2008, the patient states their preferences after the session.
-            space = get_protocol(session["protocol"]).space(session["personality"])
-            preferred = patient.preference(space)
-            client.post(
-                f"/api/sessions/{session['id']}/survey",
-                json={"preferred": space.as_dict(preferred)},
-            ).raise_for_status()
+            if played.status == "finished":
+                # As in Tapus 2008, the patient states their preferences after the session.
+                space = get_protocol(session["protocol"]).space(session["personality"])
+                preferred = patient.preference(space)
+                client.post(
+                    f"/api/sessions/{session['id']}/survey",
+                    json={"preferred": space.as_dict(preferred)},
+                ).raise_for_status()
             say(summary(client, session["id"]))
-            say(
-                "The patient's stated preference: "
-                + ", ".join(d["label"] for d in space.describe(preferred))
-            )
+            if played.status == "finished":
+                say(
+                    "The patient's stated preference: "
+                    + ", ".join(d["label"] for d in space.describe(preferred))
+                )
             say(
                 f"Pencils in the simulated bin: {played.pencils}; counted by the server: "
-                f"{played.counted}"
-                + ("" if played.ok else " -- they differ: the scale path lost or added some")
+                f"{played.counted}" + ("" if played.ok else _difference(played))
             )
-            if not played.ok:
+            if not played.ok and not played.cut_short:
                 return 1
         if keep_serving:
             say(f"Serving {url} until Ctrl-C")
@@ -224,3 +299,70 @@ def run_demo(
                 while True:
                     time.sleep(3600)
     return 0
+
+
+def _difference(played: LoopResult) -> str:
+    if played.cut_short:
+        return f" (the session was {played.status} from the dashboard as the last fell)"
+    return " -- they differ: the scale path lost or added some"
+
+
+# attune demo ------------------------------------------------------------------------------
+
+DESCRIPTION = (
+    "Makes a fresh demo database (ATTUNE_DATA_DIR/demo.db) with a demo clinician and patients, "
+    "starts the server, plays a simulated-clock session in which a simulated patient drops "
+    "pencils on a simulated scale read by the scale bridge, prints the URL and credentials, and "
+    "serves on. The session waits until someone opens it on the dashboard (the printed link, "
+    "after signing in), so that they watch it from the start; with --speed 0 or --exit it "
+    "starts at once. While it plays, the dashboard's Pause, Resume, Stop and Abort act on the "
+    "simulated patient: paused, the patient rests."
+)
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """``attune demo``."""
+    demo = subparsers.add_parser(
+        "demo",
+        help="a demo clinic server with a simulated session to watch",
+        description=DESCRIPTION,
+    )
+    demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    demo.add_argument("--port", type=port_or_zero, default=8000, help="port (0: any free one)")
+    demo.add_argument(
+        "--speed",
+        type=non_negative_float,
+        default=30.0,
+        help="simulated minutes per real minute (default 30; 0: as fast as possible, at once)",
+    )
+    demo.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
+    demo.add_argument(
+        "--learner",
+        default="thompson",
+        choices=sorted(set(LEARNERS) - {"oracle"}),
+        help="learner (default thompson)",
+    )
+    demo.add_argument(
+        "--exit",
+        action="store_true",
+        help="start the session at once and stop when it has finished",
+    )
+    demo.set_defaults(run=demo_main)
+
+
+def demo_main(args: argparse.Namespace) -> int:
+    """Run ``attune demo``; 0 when the server counted every pencil, 1 when not."""
+    data_dir = Settings().data_dir
+    # The demo has a database of its own, made afresh each time, beside the clinic's.
+    demo_db = f"sqlite:///{(data_dir / 'demo.db').resolve()}"
+    settings = Settings(data_dir=data_dir, database_url=demo_db, cookie_secure=False)
+    return run_demo(
+        settings=settings,
+        host=args.host,
+        port=args.port,
+        speed=args.speed,
+        seed=args.seed,
+        learner=args.learner,
+        keep_serving=not args.exit,
+        wait_for_viewer=bool(args.speed) and not args.exit,
+    )

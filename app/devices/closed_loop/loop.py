@@ -108,6 +108,8 @@ class LoopResult:
     consistent: bool | None = None
     serial_port: str = ""
     bridge_id: str = ""
+    cut_short: bool = False
+    """The clinic stopped or aborted the session before its length."""
 
     @property
     def counted(self) -> int:
@@ -253,6 +255,8 @@ class ClosedLoop:
         final = self.session.session()
         result.status, result.exercise_total = final["status"], final["exercise_total"]
         result.pencils = self.pencils
+        played = result.windows[-1].end if result.windows else t
+        result.cut_short = final["status"] == "aborted" or played < length - 1e-9
         result.consistent = self.session.consistent()
         result.wall_seconds = time.monotonic() - began
         return result
