@@ -8,12 +8,12 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import signal
 import sys
 import threading
 
 from app.arguments import positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
+from app.devices.common.process import run_alone, stop_on_sigterm
 from app.devices.robot.simulator import EXIT_OK, RobotSimulator
 
 EXIT_USAGE = 2
@@ -57,9 +57,7 @@ def robot_main(
     configure_logging(
         "attune.robot", logging.INFO, fmt="%(asctime)s %(message)s", datefmt="%H:%M:%S"
     )
-    stop = stop or threading.Event()
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop = stop_on_sigterm(stop)
     robot = RobotSimulator(args.server, args.session, args.token, poll_seconds=args.poll)
     try:
         return robot.run(stop)
@@ -81,9 +79,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
 
 def run_robot(argv: list[str] | None = None) -> int:
     """``attune robot simulate`` as a program of its own."""
-    parser = argparse.ArgumentParser(prog="attune robot simulate")
-    add_robot_arguments(parser)
-    return robot_main(parser.parse_args(argv))
+    return run_alone("attune robot simulate", add_robot_arguments, robot_main, argv)
 
 
 if __name__ == "__main__":

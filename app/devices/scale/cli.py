@@ -10,7 +10,6 @@ import argparse
 import dataclasses
 import logging
 import os
-import signal
 import sys
 import threading
 import time
@@ -19,6 +18,7 @@ from dataclasses import replace
 
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
+from app.devices.common.process import run_alone, stop_on_sigterm
 from app.devices.common.serial_port import open_port, open_pty_pair
 from app.devices.common.serial_settings import (
     SerialSettings,
@@ -188,9 +188,7 @@ def bridge_main(args: argparse.Namespace, *, stop: threading.Event | None = None
     except (SpoolError, ValueError, OSError) as exc:
         print(f"attune scale bridge: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    stop = stop or threading.Event()
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop = stop_on_sigterm(stop)
     try:
         return bridge.run(stop)
     except KeyboardInterrupt:
@@ -350,16 +348,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
 
 def run_bridge(argv: list[str] | None = None) -> int:
     """``attune scale bridge`` as a program of its own."""
-    parser = argparse.ArgumentParser(prog="attune scale bridge")
-    add_bridge_arguments(parser)
-    return bridge_main(parser.parse_args(argv))
+    return run_alone("attune scale bridge", add_bridge_arguments, bridge_main, argv)
 
 
 def run_simulator(argv: list[str] | None = None) -> int:
     """``attune scale simulate`` as a program of its own."""
-    parser = argparse.ArgumentParser(prog="attune scale simulate")
-    add_simulator_arguments(parser)
-    return simulator_main(parser.parse_args(argv))
+    return run_alone("attune scale simulate", add_simulator_arguments, simulator_main, argv)
 
 
 def main(argv: list[str] | None = None) -> int:
