@@ -303,7 +303,9 @@ def run_demo(
 
 def _difference(played: LoopResult) -> str:
     if played.cut_short:
-        return f" (the session was {played.status} from the dashboard as the last fell)"
+        ended = "stopped" if played.status == "finished" else played.status
+        late = played.pencils - played.counted
+        return f" ({late} fell as the session was {ended} from the dashboard)"
     return " -- they differ: the scale path lost or added some"
 
 
