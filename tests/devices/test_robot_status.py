@@ -85,9 +85,11 @@ def test_paused_and_waiting_say_so_and_an_ended_session_reports_nothing():
     assert server.reports[-1]["command_version"] == 3
     assert server.reports[-1]["detail"] == "holding still: the session is paused"
     server.command = {**server.command, "status": "running"}
-    clock.advance(2.0)
-    simulated.step()
+    simulated.step()  # it moves again: said at once
     assert server.reports[-1]["detail"].startswith("moving to 1.2 m")
+    server.command = {**server.command, "version": 4, "script": ["Lift it. " * 100]}
+    simulated.step()
+    assert len(server.reports[-1]["detail"]) == 500  # the most the server takes
     server.command = {**server.command, "status": "finished"}
     clock.advance(2.0)
     sent = len(server.reports)

@@ -10,9 +10,10 @@ a clinician's sign-in, which a robot does not have. docs/robot.md describes what
 controller must implement.
 
 It reports what it performs: ``POST /api/sessions/{id}/robot-status`` with ``{"command_version",
-"healthy", "detail"}`` at once after acting on a new command and every ``status_seconds``
-(2 s) otherwise, so the dashboard shows it ready, behind or missing. A server without that
-endpoint (404) is told nothing more; the robot follows its commands all the same.
+"healthy", "detail"}`` at once after acting on a new command (or when what it does changes: a
+pause) and every ``status_seconds`` (2 s) otherwise, so the dashboard shows it ready, behind
+or missing. A server without that endpoint (404) is told nothing more; the robot follows its
+commands all the same.
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ log = logging.getLogger("attune.robot")
 EXIT_OK = 0
 EXIT_REFUSED = 3
 ENDED = ("finished", "aborted")
+DETAIL_CHARACTERS = 500
+"""The most of its ``detail`` the server takes."""
 STATUS_SECONDS = 2.0
 """How often the robot says what it performs (the server calls it missing after 15 s)."""
 
@@ -129,7 +132,8 @@ class RobotSimulator:
         if self.status_due == math.inf:
             return
         self._reported_at = self.clock()
-        body = {"command_version": self.version, "healthy": True, "detail": self.doing}
+        doing = None if self.doing is None else self.doing[:DETAIL_CHARACTERS]
+        body = {"command_version": self.version, "healthy": True, "detail": doing}
         try:
             response = self.client.post(self.status_url, json=body)
         except httpx.TransportError as exc:
@@ -157,8 +161,8 @@ class RobotSimulator:
             log.warning(problem)
         self._status_problem = problem
 
-    def _report_if_due(self, performed: bool) -> None:
-        if performed or self.clock() >= self.status_due:
+    def _report_if_due(self, changed: bool) -> None:
+        if changed or self.clock() >= self.status_due:
             self.report()
 
     def step(self) -> int | None:
@@ -185,10 +189,10 @@ class RobotSimulator:
         if self.reachable is False:
             log.info("the server is reachable again")
         self.reachable = True
-        known = len(self.performed)
+        known, doing = len(self.performed), self.doing
         code = self._follow(response.json())
         if code is None:
-            self._report_if_due(performed=len(self.performed) > known)
+            self._report_if_due(changed=len(self.performed) > known or self.doing != doing)
         return code
 
     def _unreachable(self, reason: str) -> None:
@@ -262,7 +266,7 @@ class RobotSimulator:
                         wait = self.poll_seconds
                     read_at = self.clock() + wait
                 elif self.reachable:
-                    self._report_if_due(performed=False)  # between reads when --poll is long
+                    self._report_if_due(changed=False)  # between reads when --poll is long
                 due = read_at if not self.reachable else min(read_at, self.status_due)
                 stop.wait(max(due - self.clock(), 0.0))
             return EXIT_OK
