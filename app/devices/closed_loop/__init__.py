@@ -5,7 +5,7 @@
 
 from app.devices.closed_loop.clock import SessionClock
 from app.devices.closed_loop.loop import ClosedLoop, LoopResult, WindowRecord
-from app.devices.closed_loop.output import describe_behaviour, format_window
+from app.devices.closed_loop.output import format_window
 from app.devices.closed_loop.session_client import sign_in
 from app.devices.closed_loop.settings import ClosedLoopError, LoopSettings
 
@@ -16,7 +16,6 @@ __all__ = [
     "LoopSettings",
     "SessionClock",
     "WindowRecord",
-    "describe_behaviour",
     "format_window",
     "sign_in",
 ]

@@ -5,7 +5,9 @@
 one of four outcomes the device acts on: Answered (200: one result per event), Unreachable (no
 connection, a timeout, 408/425/429, 5xx: try again later), Refused (409/422 and other client
 errors about the events: those events can never be stored) and Fatal (401/403 token wrong or
-expired, 404 session or server path wrong: retrying cannot help).
+expired, 404 session or server path wrong: retrying cannot help). A device whose endpoint
+takes another body (motion capture's pose batches) sends it with ``send`` and reads the answer
+with ``classify``.
 """
 
 from __future__ import annotations
@@ -56,6 +58,23 @@ class Fatal:
 Outcome = Answered | Unreachable | Refused | Fatal
 
 
+def classify(response: httpx.Response) -> Unreachable | Refused | Fatal | None:
+    """What an answer other than 200 means for the events sent; None for a 200."""
+    status = response.status_code
+    if status == 200:
+        return None
+    reason = detail(response)
+    if status >= 500 or status in RETRY_STATUSES:
+        return Unreachable(f"HTTP {status}: {reason}")
+    if status in REFUSED_STATUSES:
+        return Refused(status, reason)
+    if status in FATAL_STATUSES:
+        return Fatal(status, reason)
+    where = response.headers.get("location")
+    hint = f" (redirected to {where}: use that as --server)" if where else ""
+    return Fatal(status, f"unexpected answer HTTP {status}{hint}: {reason}")
+
+
 class EventPoster:
     """A device's connection to one session on the server, with the device's token."""
 
@@ -80,37 +99,25 @@ class EventPoster:
 
     def post(self, events: list[dict[str, Any]]) -> Outcome:
         """Send events in one request and classify the answer."""
+        response = self.send(self.events_url, {"events": events})
+        if not isinstance(response, httpx.Response):
+            return response
+        failed = classify(response)
+        if failed is not None:
+            return failed
         try:
-            response = self.client.post(self.events_url, json={"events": events})
+            body = response.json()
+            results = [(r["id"], r["status"], r.get("reason")) for r in body["results"]]
+        except (ValueError, KeyError, TypeError):
+            return Unreachable(f"the server's answer is not an event result: {detail(response)}")
+        return Answered(results, body.get("exercise_total"))
+
+    def send(self, path: str, body: dict[str, Any]) -> httpx.Response | Unreachable:
+        """POST ``body`` to ``path``; Unreachable when no answer came."""
+        try:
+            return self.client.post(path, json=body)
         except httpx.TransportError as exc:
             return Unreachable(transport_error(exc))
-        status = response.status_code
-        if status == 200:
-            try:
-                body = response.json()
-                results = [(r["id"], r["status"], r.get("reason")) for r in body["results"]]
-            except (ValueError, KeyError, TypeError):
-                return Unreachable(
-                    f"the server's answer is not an event result: {detail(response)}"
-                )
-            return Answered(results, body.get("exercise_total"))
-        reason = detail(response)
-        if status >= 500 or status in RETRY_STATUSES:
-            return Unreachable(f"HTTP {status}: {reason}")
-        if status in REFUSED_STATUSES:
-            return Refused(status, reason)
-        if status in FATAL_STATUSES:
-            return Fatal(status, reason)
-        where = response.headers.get("location")
-        hint = f" (redirected to {where}: use that as --server)" if where else ""
-        return Fatal(status, f"unexpected answer HTTP {status}{hint}: {reason}")
-
-    def server_up(self) -> bool:
-        """Whether ``GET /api/health`` answers 200."""
-        try:
-            return self.client.get("/api/health").status_code == 200
-        except httpx.TransportError:
-            return False
 
     def close(self) -> None:
         self.client.close()
