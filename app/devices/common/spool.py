@@ -38,7 +38,6 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-log = logging.getLogger("attune.spool")
 VERSION = 1
 # "rejected" and "dropped" settled events in spools written before events were held.
 SETTLED = ("accepted", "duplicate", "discarded", "rejected", "dropped")
@@ -110,6 +109,7 @@ class EventSpool:
                 kind = record["type"]
             except (ValueError, KeyError, TypeError):
                 # A torn last line (the bridge died while writing) or a damaged one: skip it.
+                log = logging.getLogger(f"attune.{self.device}.spool")
                 log.warning("spool %s line %d is not a spool record; skipped", self.path, number)
                 continue
             if header is None:
