@@ -16,7 +16,6 @@ from app.arguments import (
     command_group,
     non_negative_float,
     non_negative_int,
-    port_or_zero,
     positive_int,
     server_url,
 )
@@ -29,35 +28,11 @@ from app.cli.session_options import (
     cohort_from,
     session_settings,
 )
-from app.operations.startup import load_settings
+from app.demo import add_commands as add_demo_commands
+from app.devices.scale.cli import pencils_per_step
 from app.simulation.cohorts import Cohort
 from app.simulation.patient import SimulatedPatient
 from app.simulation.report import format_session
-
-
-def _max_pencils(text: str) -> int:
-    value = positive_int(text)
-    if value > 50:
-        raise argparse.ArgumentTypeError(f"{text} is more than 50 (the server's limit per event)")
-    return value
-
-
-def cmd_demo(args: argparse.Namespace) -> int:
-    from app.demo import run_demo
-
-    settings = load_settings()
-    # The demo has a database of its own, made afresh each time, beside the clinic's.
-    demo_db = f"sqlite:///{(settings.data_dir / 'demo.db').resolve()}"
-    settings = settings.model_copy(update={"database_url": demo_db, "cookie_secure": False})
-    return run_demo(
-        settings=settings,
-        host=args.host,
-        port=args.port,
-        speed=args.speed,
-        seed=args.seed,
-        learner=args.learner,
-        keep_serving=not args.exit,
-    )
 
 
 def cmd_simulate_local(args: argparse.Namespace) -> int:
@@ -178,34 +153,6 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
     return 0 if result.ok and result.consistent is not False else 1
 
 
-def _add_demo(commands: argparse._SubParsersAction) -> None:
-    demo = commands.add_parser(
-        "demo",
-        help="a demo clinic server with a simulated session to watch",
-        description="Makes a fresh demo database (ATTUNE_DATA_DIR/demo.db) with a demo "
-        "clinician and patients, starts the server, plays a simulated-clock session in which a "
-        "simulated patient drops pencils on a simulated scale read by the scale bridge, prints "
-        "the URL and credentials, and serves on.",
-    )
-    demo.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    demo.add_argument("--port", type=port_or_zero, default=8000, help="port (0: any free one)")
-    demo.add_argument(
-        "--speed",
-        type=non_negative_float,
-        default=30.0,
-        help="simulated minutes per real minute (default 30; 0: as fast as possible)",
-    )
-    demo.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
-    demo.add_argument(
-        "--learner",
-        default="thompson",
-        choices=sorted(set(LEARNERS) - {"oracle"}),
-        help="learner (default thompson)",
-    )
-    demo.add_argument("--exit", action="store_true", help="stop when the session has finished")
-    demo.set_defaults(run=cmd_demo)
-
-
 def _add_session(simulations: argparse._SubParsersAction) -> None:
     """The closed loop against a server session."""
     closed = simulations.add_parser(
@@ -254,7 +201,7 @@ def _add_session(simulations: argparse._SubParsersAction) -> None:
     )
     closed.add_argument(
         "--max-pencils",
-        type=_max_pencils,
+        type=pencils_per_step,
         default=10,
         help="the bridge counts at most this many pencils at once (default 10)",
     )
@@ -264,7 +211,7 @@ def _add_session(simulations: argparse._SubParsersAction) -> None:
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
     """``attune demo`` and ``attune simulate local|session``."""
-    _add_demo(commands)
+    add_demo_commands(commands)
     simulations = command_group(commands, "simulate", "simulated sessions", "KIND")
     local = add_session_command(
         simulations, "local", "one simulated session in memory, printed window by window"

@@ -1,0 +1,123 @@
+"""Posting a device's events to the clinic server in idempotent batches, and what the answer means.
+
+``POST /api/sessions/{id}/<events path>`` with the session's device token and
+``{"events": [...]}``, each event carrying its idempotency key ``id``. Every answer falls into
+one of four outcomes the device acts on: Answered (200: one result per event), Unreachable (no
+connection, a timeout, 408/425/429, 5xx: try again later), Refused (409/422 and other client
+errors about the events: those events can never be stored) and Fatal (401/403 token wrong or
+expired, 404 session or server path wrong: retrying cannot help). A device whose endpoint
+takes another body (motion capture's pose batches) sends it with ``send`` and reads the answer
+with ``classify``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import httpx
+
+from app.devices.common.http import detail, device_client, transport_error
+
+RETRY_STATUSES = {408, 425, 429}
+FATAL_STATUSES = {401, 403, 404}
+REFUSED_STATUSES = {400, 409, 413, 422}
+
+
+@dataclass(frozen=True)
+class Answered:
+    """The server answered for each event: (id, accepted|duplicate|rejected, reason)."""
+
+    results: list[tuple[str, str, str | None]]
+    exercise_total: int | None
+
+
+@dataclass(frozen=True)
+class Unreachable:
+    """Nothing was stored for sure; the same events are to be sent again later."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class Refused:
+    """The server refused the request and stored nothing; these events will never do."""
+
+    status: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class Fatal:
+    """Wrong or expired token, session gone, wrong URL: the device must stop."""
+
+    status: int
+    reason: str
+
+
+Outcome = Answered | Unreachable | Refused | Fatal
+
+
+def classify(response: httpx.Response) -> Unreachable | Refused | Fatal | None:
+    """What an answer other than 200 means for the events sent; None for a 200."""
+    status = response.status_code
+    if status == 200:
+        return None
+    reason = detail(response)
+    if status >= 500 or status in RETRY_STATUSES:
+        return Unreachable(f"HTTP {status}: {reason}")
+    if status in REFUSED_STATUSES:
+        return Refused(status, reason)
+    if status in FATAL_STATUSES:
+        return Fatal(status, reason)
+    where = response.headers.get("location")
+    hint = f" (redirected to {where}: use that as --server)" if where else ""
+    return Fatal(status, f"unexpected answer HTTP {status}{hint}: {reason}")
+
+
+class EventPoster:
+    """A device's connection to one session on the server, with the device's token."""
+
+    def __init__(
+        self,
+        server: str,
+        session_id: int,
+        token: str,
+        *,
+        events_path: str,
+        timeout: float = 5.0,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        self.server = server.rstrip("/")
+        self.session_id = session_id
+        self.client = device_client(self.server, token, timeout=timeout, transport=transport)
+        self.events_url = f"{self.session_url}/{events_path}"
+
+    @property
+    def session_url(self) -> str:
+        return f"/api/sessions/{self.session_id}"
+
+    def post(self, events: list[dict[str, Any]]) -> Outcome:
+        """Send events in one request and classify the answer."""
+        response = self.send(self.events_url, {"events": events})
+        if not isinstance(response, httpx.Response):
+            return response
+        failed = classify(response)
+        if failed is not None:
+            return failed
+        try:
+            body = response.json()
+            results = [(r["id"], r["status"], r.get("reason")) for r in body["results"]]
+        except (ValueError, KeyError, TypeError):
+            return Unreachable(f"the server's answer is not an event result: {detail(response)}")
+        return Answered(results, body.get("exercise_total"))
+
+    def send(self, path: str, body: dict[str, Any]) -> httpx.Response | Unreachable:
+        """POST ``body`` to ``path``; Unreachable when no answer came."""
+        try:
+            return self.client.post(path, json=body)
+        except httpx.TransportError as exc:
+            return Unreachable(transport_error(exc))
+
+    def close(self) -> None:
+        self.client.close()
