@@ -6,8 +6,9 @@ from pathlib import Path
 
 APP = Path(__file__).resolve().parents[1] / "app"
 ALLOWED = {
-    "adaptation": {"numpy", "app.adaptation"},
-    "simulation": {"numpy", "app.adaptation", "app.simulation"},
+    # app.errors is the domain errors' base, the standard library only (checked below).
+    "adaptation": {"numpy", "app.adaptation", "app.errors"},
+    "simulation": {"numpy", "app.adaptation", "app.simulation", "app.errors"},
 }
 
 
@@ -38,6 +39,10 @@ def test_engine_and_simulation_stay_pure():
                 if not allowed(name, prefixes):
                     offenders.append(f"{path.relative_to(APP)} imports {name}")
     assert offenders == []
+
+
+def test_the_errors_base_is_pure():
+    assert all(allowed(n, set()) for n in imports(APP / "errors.py"))
 
 
 def test_the_session_machine_is_pure():

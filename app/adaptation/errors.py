@@ -1,7 +1,9 @@
 """Errors the engine raises when it is given something it cannot use."""
 
+from app.errors import Invalid
 
-class AdaptationError(ValueError):
+
+class AdaptationError(Invalid):
     """Invalid input to the adaptation engine; the message says what is wrong."""
 
 

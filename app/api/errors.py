@@ -10,47 +10,31 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DataError, OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 
-from app.adaptation.errors import AdaptationError
+from app.api.field_errors import field_of, message_of
 from app.db import DatabaseBusy
 from app.errors import DomainError
-from app.intake.instruments import IntakeError
-from app.sessions.machine import SessionStateError
 
 RETRY_AFTER_SECONDS = 1
 log = logging.getLogger("attune")
 
 
-def _status_of(exc: Exception) -> int:
-    if isinstance(exc, DomainError):
-        return exc.status
-    if isinstance(exc, SessionStateError):
-        return 409
-    if isinstance(exc, AdaptationError | IntakeError):
-        return 422
-    return 500
-
-
-def _location(loc: tuple) -> str:
-    parts = [str(p) for p in loc if p not in ("body", "query", "path")]
-    return ".".join(parts) or "body"
-
-
 def install_error_handlers(app: FastAPI) -> None:
     """One place maps errors to a status and a message that says what was wrong."""
 
-    async def domain(_request: Request, exc: Exception) -> JSONResponse:
-        headers = {"WWW-Authenticate": "Bearer"} if _status_of(exc) == 401 else None
-        if getattr(exc, "retry_after", None):  # a lock-out says when to try again
+    async def domain(_request: Request, exc: DomainError) -> JSONResponse:
+        headers = {"WWW-Authenticate": "Bearer"} if exc.status == 401 else None
+        if exc.retry_after:  # a lock-out says when to try again
             headers = {"Retry-After": str(exc.retry_after)}
-        return JSONResponse({"detail": str(exc)}, status_code=_status_of(exc), headers=headers)
+        return JSONResponse({"detail": str(exc)}, status_code=exc.status, headers=headers)
 
     async def validation(_request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = [
             {"field": "body", "message": "the body is not valid JSON"}
             if e["type"] == "json_invalid"
-            else {"field": _location(tuple(e["loc"])), "message": e["msg"]}
+            else {"field": field_of(tuple(e["loc"])), "message": message_of(e)}
             for e in exc.errors()
         ]
+        # The messages are a clinician's words; the summary names the fields for scripts too.
         summary = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
         return JSONResponse({"detail": summary, "errors": errors}, status_code=422)
 
@@ -79,8 +63,7 @@ def install_error_handlers(app: FastAPI) -> None:
         message = "a value in the request cannot be stored (a NUL byte, or a number out of range)"
         return JSONResponse({"detail": message}, status_code=422)
 
-    for cls in (DomainError, AdaptationError, IntakeError):
-        app.add_exception_handler(cls, domain)
+    app.add_exception_handler(DomainError, domain)
     app.add_exception_handler(DataError, unstorable)
     app.add_exception_handler(OverflowError, unstorable)
     app.add_exception_handler(RequestValidationError, validation)

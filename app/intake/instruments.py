@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 from numbers import Real
 from typing import Any
 
+from app.errors import Invalid
+
 KINDS = ("questionnaire", "scale-scores")
 KEYS = ("+", "-")
 EXTROVERT = "extrovert"
@@ -37,7 +39,7 @@ NOT_A_DIAGNOSIS = (
 )
 
 
-class IntakeError(ValueError):
+class IntakeError(Invalid):
     """Invalid intake input; the message says exactly what is wrong."""
 
 

@@ -39,7 +39,7 @@ class PatientCreate(BaseModel):
         value = value.strip()
         if not CODE.fullmatch(value):
             # Not echoed: someone may have typed a name into the code field.
-            raise PydanticCustomError("patient_code", f"code must be {CODE_RULE}")
+            raise PydanticCustomError("patient_code", f"Code must be {CODE_RULE}")
         return value
 
     @field_validator("birth_year")
@@ -50,7 +50,7 @@ class PatientCreate(BaseModel):
         if value is not None and not FIRST_BIRTH_YEAR <= value <= this_year:
             raise PydanticCustomError(
                 "birth_year_range",
-                f"birth_year must be {FIRST_BIRTH_YEAR}-{this_year}, not {value}",
+                f"Birth year must be between {FIRST_BIRTH_YEAR} and {this_year} (got {value})",
             )
         return value
 

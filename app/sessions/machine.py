@@ -56,6 +56,12 @@ RECORDS = ("note", "survey", "scale_health", *HELD)
 class SessionStateError(AdaptationError):
     """An input the session cannot take in its present state (e.g. exercises while paused)."""
 
+    status = 409
+
+
+class TimeWentBackwards(SessionStateError):
+    """An input stamped before the session's clock: a session's time only moves forward."""
+
 
 @dataclass(frozen=True)
 class Entry:
@@ -178,7 +184,7 @@ class SessionMachine:
 
     def _check_time(self, at: float) -> None:
         if self.clock is not None and at < self.clock - 1e-6:
-            raise SessionStateError(
+            raise TimeWentBackwards(
                 f"{_at(at).isoformat()} is before the session's clock "
                 f"({_at(self.clock).isoformat()}): time cannot go backwards"
             )

@@ -22,7 +22,14 @@ from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 from app.intake.service import latest_intake
 from app.patients.service import get_patient
 from app.sessions import machines, summary
-from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for, replay
+from app.sessions.machine import (
+    Entry,
+    SessionMachine,
+    SessionStateError,
+    TimeWentBackwards,
+    machine_for,
+    replay,
+)
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.notify import announce
 from app.sessions.prior import choose_prior
@@ -386,7 +393,7 @@ def post_exercises(
                 at, event.count, event.weight_grams, event.occurred_at.isoformat()
             )
         except SessionStateError as exc:
-            if session.clock == "simulated" and "backwards" in str(exc):
+            if session.clock == "simulated" and isinstance(exc, TimeWentBackwards):
                 raise Conflict(f"event {event.id!r}: {exc}") from None
             results[i] = {"id": event.id, "status": "rejected", "reason": str(exc)}
             continue

@@ -47,7 +47,7 @@ def test_one_run_at_a_time(client, alice, app):
     [
         ({"experiment": "grid"}, "needs a scenario"),
         ({"experiment": "train"}, "needs an env"),
-        ({**GRID, "agents": 0}, "greater than or equal to 1"),
+        ({**GRID, "agents": 0}, "Agents must be at least 1 (got 0)"),
         ({**GRID, "scenario": "S4"}, "S1"),
         ({"experiment": "dance"}, "grid"),
     ],

@@ -90,13 +90,15 @@ def test_bad_input_is_422_naming_the_field(app, client, alice, body, field):
 def test_bad_code_and_birth_year_messages_say_what_is_allowed(client, alice):
     bad_code = client.post("/api/patients", headers=alice, json={"code": "Jane Doe"})
     assert bad_code.json()["detail"] == (
-        "code: code must be 1-32 characters: letters, digits, '-', '_' or '.'"
+        "code: Code must be 1-32 characters: letters, digits, '-', '_' or '.'"
     )
     # A name typed into the code field is not echoed back.
     assert "Jane" not in bad_code.text
     year = utcnow().year
     old = client.post("/api/patients", headers=alice, json={"code": "P-1", "birth_year": 1850})
-    assert old.json()["detail"] == f"birth_year: birth_year must be 1900-{year}, not 1850"
+    assert old.json()["detail"] == (
+        f"birth_year: Birth year must be between 1900 and {year} (got 1850)"
+    )
 
 
 def test_a_clinician_sees_only_their_own_patients(client, alice, bob):

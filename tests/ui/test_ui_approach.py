@@ -19,7 +19,7 @@ def test_run_a_grid_experiment_and_see_its_figures(page: Page, console):
 
     page.get_by_label("Agents").fill("0")
     page.get_by_role("button", name="Run the experiment").click()
-    expect(page.get_by_text(re.compile("greater than or equal to 1"))).to_be_visible()
+    expect(page.get_by_text(re.compile("Agents must be at least 1"))).to_be_visible()
 
     page.get_by_label("Agents").fill("3")
     page.get_by_label("Steps per agent").fill("2000")

@@ -26,7 +26,7 @@ def test_new_session_errors_are_said_next_to_the_field_that_caused_them(page: Pa
     page.get_by_role("button", name="Create session").click()
     expect(window).to_have_attribute("aria-invalid", "true")
     expect(page.locator(f"#{window.get_attribute('id')}-error")).to_have_text(
-        "Input should be greater than or equal to 5"
+        "Window length must be at least 5 seconds (got 2)"
     )
     window.fill("30")
     page.get_by_label("Adaptation gate").select_option("fixed")
