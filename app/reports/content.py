@@ -14,6 +14,7 @@ from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.adaptation.space import Parameter, Space
 from app.intake.instruments import INSTRUMENTS
+from app.sessions.entry_types import CLINICIAN_MARKS
 from app.sessions.machine import Entry, SessionMachine
 from app.sessions.timeline import timeline
 
@@ -321,15 +322,8 @@ def _controls(entries: list[Entry], clock: SessionClock, elapsed: float) -> list
     return periods
 
 
-MARKED = (
-    "clinician_override",
-    "override_cleared",
-    "learning_frozen",
-    "learning_unfrozen",
-    "note",
-    "paused",
-    "resumed",
-)
+# The clinician's marks on the timeline; the survey has a section of its own.
+MARKED = tuple(m for m in CLINICIAN_MARKS if m != "survey")
 
 
 def content_of(document: dict[str, Any]) -> SessionContent:

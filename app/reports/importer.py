@@ -8,7 +8,6 @@ with new device tokens (never shown: an imported session takes no device), and i
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -29,9 +28,10 @@ from app.reports import import_rules
 from app.reports.import_rules import ImportRefused
 from app.reports.schemas import SessionExportIn
 from app.reports.service import DOCUMENT_KIND, SCHEMA_VERSION
-from app.sessions.machine import INPUTS, Entry, SessionMachine, replay
+from app.sessions.entry_types import INPUTS
+from app.sessions.machine import Entry, SessionMachine
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.service import store_summary, verify
+from app.sessions.service import Logged, append_log, as_json, replay_mismatches, verify
 
 
 @dataclass(frozen=True)
@@ -43,10 +43,6 @@ class Imported:
     source_session_id: int
     exported_at: datetime | None
     entries: int
-
-
-def _normal(data: Any) -> Any:
-    return json.loads(json.dumps(data))
 
 
 def read_document(raw: bytes | str) -> dict[str, Any]:
@@ -111,21 +107,9 @@ def check_replay(export: SessionExportIn) -> SessionMachine:
     """Replay the file's log; it must give every logged entry and the file's state exactly."""
     log = _log(export)
     try:
-        machine, entries = replay(log)
+        machine, mismatches = replay_mismatches(log, export.state, kept="the state in the file")
     except (AdaptationError, KeyError, TypeError, ValueError) as exc:
         raise ImportRefused(f"the export's log does not replay: {exc!s}") from None
-    mismatches = []
-    for seq, (logged, replayed) in enumerate(zip(log, entries, strict=False), start=1):
-        if (logged.type, logged.at, _normal(logged.data)) != (
-            replayed.type,
-            replayed.at,
-            _normal(replayed.data),
-        ):
-            mismatches.append(f"entry {seq} ({logged.type}) is not what the replay gives")
-    if len(log) != len(entries):
-        mismatches.append(f"the log has {len(log)} entries, the replay gives {len(entries)}")
-    if _normal(machine.to_json()) != _normal(export.state):
-        mismatches.append("the state in the file differs from the replayed one")
     session = export.session
     if (machine.status, machine.exercise_total) != (session.status, session.exercise_total):
         mismatches.append(
@@ -171,13 +155,13 @@ def _intake(
         same = (
             intake.instrument,
             intake.version,
-            _normal(intake.scores),
+            as_json(intake.scores),
             intake.answers,
             intake.created_at,
         ) == (
             given.instrument,
             given.version,
-            _normal(given.scores),
+            as_json(given.scores),
             given.answers,
             given.created_at,
         )
@@ -259,8 +243,8 @@ def import_session(
         status=machine.status,
         seed=given.seed,
         state=export.state,
-        last_seq=len(export.events),
-        exercise_total=machine.exercise_total,
+        last_seq=0,
+        exercise_total=0,
         scale_token_hash=token_hash(new_token()),
         robot_token_hash=token_hash(new_token()),
         created_at=given.created_at,
@@ -268,26 +252,23 @@ def import_session(
     )
     db.add(session)
     db.flush()
+    logged = []
     for event in export.events:
         data = event.data
         if event.type == "created":
             # The ids in the first entry name rows of this database, not the exporting one's.
             data = {**data, "patient_id": patient.id, "intake_id": intake.id}
-        db.add(
-            SessionEvent(
-                session_id=session.id,
-                seq=event.seq,
-                type=event.type,
-                at=event.at,
-                recorded_at=event.recorded_at or now,
-                data=data,
-                # Kept, so that a device's retry of an old event is still a duplicate.
-                idempotency_key=event.idempotency_key if event.type in INPUTS else None,
-                body_hash=event.body_hash if event.type in INPUTS else None,
+        # Keys are kept, so that a device's retry of an old event is still a duplicate.
+        keyed = event.type in INPUTS
+        logged.append(
+            Logged(
+                Entry(event.type, event.at, data),
+                event.recorded_at or now,
+                event.idempotency_key if keyed else None,
+                event.body_hash if keyed else None,
             )
         )
-    db.flush()
-    store_summary(db, session=session)
+    append_log(db, session, machine, logged, now=given.updated_at)
     verdict = verify(db, session=session)
     if not verdict["consistent"]:  # checked before storing; this would be a bug here
         raise ImportRefused(

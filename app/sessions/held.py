@@ -18,7 +18,7 @@ from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
 from app.errors import Conflict, NotFound
-from app.sessions.machine import HELD
+from app.sessions.entry_types import ENTRY_TYPES, HELD
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import ExerciseEventIn
 from app.sessions.service import _append, _body_hash, _clock_of, machine_of
@@ -58,7 +58,8 @@ def _when(session: TherapySession, now: datetime) -> datetime:
 
 def _record(db: Session, session: TherapySession, type: str, data: dict, now: datetime) -> None:
     machine = machine_of(session)
-    _append(db, session, machine, machine.record(_when(session, now), type, data), now=now)
+    entries = ENTRY_TYPES[type].apply(machine, _when(session, now), data)
+    _append(db, session, machine, entries, now=now)
 
 
 def report_held(

@@ -3,34 +3,20 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, BackgroundTasks, Path, Request
-from pydantic import AwareDatetime, BaseModel, Field
+from fastapi import APIRouter, Path
+from pydantic import BaseModel, Field
 
-from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
+from app.api.deps import DbSession, UnitOfWorkRoute
 from app.db import utcnow
-from app.sessions import held, service
-from app.sessions.router import DeviceToken, SessionId
-from app.sessions.schemas import ExerciseEventIn, Strict
+from app.sessions import held
+from app.sessions.auth import ClinicianSession, ScaleSession, SessionId
+from app.sessions.router import Control, ControlDep, WakeStreams
+from app.sessions.schemas import HeldBatchIn
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
 EventId = Annotated[str, Path(description="the held event's id (its idempotency key)")]
-
-
-class HeldEventIn(ExerciseEventIn):
-    reason: str = Field(min_length=1, max_length=300, description="why the server did not count it")
-    estimated_at: AwareDatetime | None = Field(
-        None,
-        description="the bridge's best estimate of when it happened in the server's time "
-        "(its own clock corrected by the offset it measured), if it differs from occurred_at",
-    )
-
-
-class HeldBatchIn(BaseModel):
-    model_config = Strict
-
-    events: list[HeldEventIn] = Field(min_length=1, max_length=500, description="1-500 events")
 
 
 class HeldResult(BaseModel):
@@ -57,10 +43,6 @@ class HeldEventRead(BaseModel):
     resolved_at: datetime | None = Field(None, description="when")
 
 
-def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
-    background.add_task(request.app.state.hub.notify, session_id)
-
-
 @router.post(
     "/sessions/{session_id}/held-events",
     response_model=HeldResults,
@@ -69,21 +51,10 @@ def _notify(request: Request, background: BackgroundTasks, session_id: int) -> N
     "answer says for each whether it is still held, was accepted (counted) or discarded, "
     "so the bridge can let it go.",
 )
-def report_held(
-    session_id: SessionId,
-    body: HeldBatchIn,
-    credentials: DeviceToken,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
-) -> dict:
-    token = credentials.credentials if credentials else None
-    session = service.session_for_device(
-        db, session_id=session_id, token=token, device="scale", lock=True
-    )
+def report_held(body: HeldBatchIn, session: ScaleSession, db: DbSession, wake: WakeStreams) -> dict:
     events = [e.model_dump(mode="json") for e in body.events]
     results = held.report_held(db, session=session, events=events, now=utcnow())
-    _notify(request, background, session_id)
+    wake(session.id)
     return {"results": results}
 
 
@@ -92,42 +63,37 @@ def report_held(
     response_model=list[HeldEventRead],
     summary="Events the scale bridge holds because the server did not count them",
 )
-def list_held(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> list:
-    session = service.get_session(db, clinician=clinician, session_id=session_id)
+def list_held(session: ClinicianSession, db: DbSession) -> list:
     return held.held_events(db, session=session)
 
 
-def _resolve(resolution: str):
-    def endpoint(
-        session_id: SessionId,
-        event_id: EventId,
-        clinician: CurrentClinician,
-        db: DbSession,
-        request: Request,
-        background: BackgroundTasks,
-    ) -> dict:
-        session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
-        event = held.resolve_held(
-            db,
-            session=session,
-            event_id=event_id,
-            resolution=resolution,
-            clinician=clinician,
-            now=utcnow(),
-        )
-        _notify(request, background, session_id)
-        return event
-
-    return endpoint
+def _resolve(control: Control, session_id: int, event_id: str, resolution: str) -> dict[str, Any]:
+    session = control.session(session_id)
+    event = held.resolve_held(
+        control.db,
+        session=session,
+        event_id=event_id,
+        resolution=resolution,
+        clinician=control.clinician,
+        now=utcnow(),
+    )
+    control.wake(session_id)
+    return event
 
 
-router.post(
+@router.post(
     "/sessions/{session_id}/held-events/{event_id}/accept",
     response_model=HeldEventRead,
     summary="Count a held event now, in the running window (its time stays in the log)",
-)(_resolve("accepted"))
-router.post(
+)
+def accept_held(session_id: SessionId, event_id: EventId, control: ControlDep) -> dict:
+    return _resolve(control, session_id, event_id, "accepted")
+
+
+@router.post(
     "/sessions/{session_id}/held-events/{event_id}/discard",
     response_model=HeldEventRead,
     summary="Discard a held event: it is never counted",
-)(_resolve("discarded"))
+)
+def discard_held(session_id: SessionId, event_id: EventId, control: ControlDep) -> dict:
+    return _resolve(control, session_id, event_id, "discarded")

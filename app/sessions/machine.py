@@ -3,7 +3,8 @@
 Every input (start, an exercise, a clock call, pause, an override, ...) returns the list
 of log entries it causes, in order, the input's own entry among them. Nothing here reads
 a clock or a database: the service stores the entries, and replaying the inputs of a log
-through a fresh machine gives the same entries and the same state.
+through a fresh machine gives the same entries and the same state (app/sessions/entry_types.py
+says which entries are inputs and how each is fed in).
 
 Session time ("active seconds") runs only while the session runs: a pause stops it, and
 windows are cut from it, so a pause neither closes nor shortens a window.
@@ -26,31 +27,8 @@ from app.adaptation.rng import generator
 from app.adaptation.space import Behaviour
 
 STATUSES = ("created", "running", "paused", "finished", "aborted")
-# Entries that come from outside; every other entry is derived from these by the machine.
-INPUTS = (
-    "created",
-    "started",
-    "exercise_counted",
-    "clock",
-    "paused",
-    "resumed",
-    "clinician_override",
-    "override_cleared",
-    "learning_frozen",
-    "learning_unfrozen",
-    "note",
-    "survey",
-    "stopped",
-    "aborted",
-    "scale_health",
-    "exercise_held",
-    "held_resolved",
-    "pose_sampled",
-)
-# Events the server would not count, kept for a clinician to accept or discard
-# (app/sessions/held.py); recorded like notes, even before the start.
-HELD = ("exercise_held", "held_resolved")
-RECORDS = ("note", "survey", "scale_health", *HELD)
+# A session in one of these has ended: it takes no more inputs and its device tokens expire.
+ENDED = ("finished", "aborted")
 
 
 class SessionStateError(AdaptationError):
@@ -483,11 +461,11 @@ class SessionMachine:
         return self._set_control(at, "learning_unfrozen", {}, lambda: None, "learner")
 
     @_atomic
-    def record(self, at: datetime, type: str, data: dict[str, Any]) -> list[Entry]:
+    def record(
+        self, at: datetime, type: str, data: dict[str, Any], *, before_start: bool = False
+    ) -> list[Entry]:
         """An entry with no effect on the robot: a note, a survey, the scale's health."""
-        if self.status == "aborted" or (
-            self.status == "created" and type not in ("note", "scale_health", *HELD)
-        ):
+        if self.status == "aborted" or (self.status == "created" and not before_start):
             raise SessionStateError(f"cannot record a {type}: the session is {self.status}")
         t = _seconds(at)
         if self.clock is not None:
@@ -527,7 +505,7 @@ class SessionMachine:
 
     @property
     def ended(self) -> bool:
-        return self.status in ("finished", "aborted")
+        return self.status in ENDED
 
     def current_behaviour(self) -> Behaviour:
         """What the robot does now: before the start, where it starts; after the end, what it
@@ -571,46 +549,3 @@ def machine_for(created: dict[str, Any]) -> SessionMachine:
         ),
         learner_options=created["learner_options"],
     )
-
-
-def apply_input(machine: SessionMachine, type: str, at: datetime, data: dict) -> list[Entry]:
-    """Feed one logged input back into a machine: what replaying a log does."""
-    if type == "started":
-        return machine.start(at)
-    if type == "exercise_counted":
-        return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
-    if type == "clock":
-        return machine.tick(at, source=data["source"])
-    if type == "paused":
-        return machine.pause(at)
-    if type == "resumed":
-        return machine.resume(at)
-    if type == "stopped":
-        return machine.stop(at, data["reason"])
-    if type == "aborted":
-        return machine.abort(at, data["reason"])
-    if type == "clinician_override":
-        return machine.override(at, data["parameters"])
-    if type == "override_cleared":
-        return machine.clear_override(at)
-    if type == "learning_frozen":
-        return machine.freeze(at)
-    if type == "learning_unfrozen":
-        return machine.unfreeze(at)
-    if type in RECORDS:
-        return machine.record(at, type, data)
-    if type == "pose_sampled":
-        return machine.pose(at, data)
-    raise AdaptationError(f"{type!r} is not an input entry")
-
-
-def replay(log: list[Entry]) -> tuple[SessionMachine, list[Entry]]:
-    """Rebuild a session from the inputs of its log; returns the machine and every entry."""
-    if not log or log[0].type != "created":
-        raise AdaptationError("a session log starts with its 'created' entry")
-    machine = machine_for(log[0].data)
-    entries = [log[0]]
-    for entry in log[1:]:
-        if entry.type in INPUTS:
-            entries.extend(apply_input(machine, entry.type, entry.at, entry.data))
-    return machine, entries

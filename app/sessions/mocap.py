@@ -5,10 +5,10 @@ from __future__ import annotations
 import hashlib
 import json
 from datetime import UTC, datetime
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
-from fastapi import APIRouter, BackgroundTasks, Request
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+from fastapi import APIRouter
+from pydantic import BaseModel, Field
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
@@ -17,39 +17,12 @@ from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
 from app.db import utcnow
 from app.errors import Conflict
 from app.sessions import service
+from app.sessions.auth import MocapSession
 from app.sessions.machine import SessionStateError
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.router import DeviceToken, SessionId
+from app.sessions.router import WakeStreams
+from app.sessions.schemas import PoseBatchIn, PoseSampleIn
 from app.settings import Settings
-
-Strict = ConfigDict(extra="forbid")
-
-
-class PoseIn(BaseModel):
-    model_config = Strict
-
-    x: float = Field(description="forehead position on the horizontal plane, mm")
-    y: float = Field(description="forehead position on the horizontal plane, mm")
-    heading: float = Field(description="where the face points: radians counter-clockwise from x")
-
-
-class PoseSampleIn(BaseModel):
-    model_config = Strict
-
-    t: AwareDatetime = Field(description="when the frame was captured (ISO 8601)")
-    human: PoseIn = Field(description="the person's forehead")
-    robot: PoseIn = Field(description="the robot's forehead")
-
-
-class PoseBatchIn(BaseModel):
-    model_config = Strict
-
-    batch_id: Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9._:-]+$")] = (
-        Field(description="idempotency key: the same batch sent again is not counted twice")
-    )
-    samples: list[PoseSampleIn] = Field(
-        min_length=1, max_length=3600, description="1-3600 frames (up to a minute at 60 Hz)"
-    )
 
 
 class SampleProblem(BaseModel):
@@ -164,18 +137,12 @@ router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
     "(409).",
 )
 def post_pose(
-    session_id: SessionId,
     body: PoseBatchIn,
-    credentials: DeviceToken,
+    session: MocapSession,
     db: DbSession,
     settings: SettingsDep,
-    request: Request,
-    background: BackgroundTasks,
+    wake: WakeStreams,
 ) -> dict:
-    token = credentials.credentials if credentials else None
-    session = service.session_for_device(
-        db, session_id=session_id, token=token, device="mocap", lock=True
-    )
     result = post_pose_samples(db, session=session, batch=body, now=utcnow(), settings=settings)
-    background.add_task(request.app.state.hub.notify, session_id)
+    wake(session.id)
     return result

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import date
+from datetime import date, datetime
 from typing import Annotated, Any
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
-from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
@@ -17,24 +17,19 @@ from app.accounts.models import Clinician
 from app.accounts.service import still_signed_in
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
-from app.api.deps import (
-    CurrentClinician,
-    DbSession,
-    SettingsDep,
-    SignInToken,
-    UnitOfWorkRoute,
-    current_clinician,
-    sign_in_token,
-)
-from app.api.ids import MAX_ID, id_in_path
+from app.api.deps import CurrentClinician, DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
+from app.api.ids import MAX_ID
 from app.db import utcnow
-from app.errors import DomainError
 from app.sessions import listing, prior, service, views
+from app.sessions.auth import ClinicianSession, RobotOrClinicianSession, ScaleSession, SessionId
+from app.sessions.entry_types import TYPES
 from app.sessions.hub import Sent, sent
+from app.sessions.models import TherapySession
 from app.sessions.schemas import (
     At,
     ClockIn,
     EventRead,
+    EventTypes,
     ExerciseBatchIn,
     ExerciseResults,
     NoteIn,
@@ -49,17 +44,28 @@ from app.sessions.schemas import (
     SurveyIn,
     VerifyRead,
 )
-from app.sessions.survey_intervals import survey_intervals
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
-device_bearer = HTTPBearer(auto_error=False, description="the session's scale or robot token")
-DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
-SessionId = id_in_path("session")
 
 
-def _notify(request: Request, background: BackgroundTasks, session_id: int) -> None:
+def wake_streams(request: Request, background: BackgroundTasks) -> Callable[[int], None]:
+    """Wakes a session's streams once the response is sent."""
     # Background tasks run after the response, so after the commit: streams read it.
-    background.add_task(request.app.state.hub.notify, session_id)
+    return lambda session_id: background.add_task(request.app.state.hub.notify, session_id)
+
+
+WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
+
+
+@router.get(
+    "/event-types",
+    response_model=EventTypes,
+    summary="Every kind of entry a session's log holds",
+    description="Who sends each, whether it ends the session, whether the timeline marks it; "
+    "a stream names its events by these types.",
+)
+def list_event_types(_: CurrentClinician) -> dict:
+    return {"items": [t.to_json() for t in TYPES]}
 
 
 @router.get("/protocols", summary="The protocols a session can run")
@@ -158,69 +164,105 @@ def list_priors(
 
 
 @router.get("/sessions/{session_id}", response_model=SessionRead, summary="One session")
-def get_session(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
-    session = service.get_session(db, clinician=clinician, session_id=session_id)
+def get_session(session: ClinicianSession, db: DbSession) -> dict:
     return views.session_read(db, session, now=utcnow())
 
 
 @dataclass(frozen=True)
 class Control:
-    """What a clinician's action on a session needs: who, the transaction, the notifier."""
+    """What a clinician's control of a session needs: who, the transaction, the streams."""
 
     clinician: Clinician
     db: Session
-    request: Request
-    background: BackgroundTasks
+    wake: Callable[[int], None]
 
-    def act(self, session_id: int, action: str, **data: Any) -> dict:
-        now = utcnow()
-        session = service.get_session(
+    def session(self, session_id: int) -> TherapySession:
+        return service.get_session(
             self.db, clinician=self.clinician, session_id=session_id, lock=True
         )
-        service.act(self.db, session=session, action=action, now=now, **data)
-        # Background tasks run after the response, so after the commit: streams read it.
-        self.background.add_task(self.request.app.state.hub.notify, session_id)
+
+    def done(self, session: TherapySession, now: datetime) -> dict:
+        self.wake(session.id)
         return views.session_read(self.db, session, now=now)
 
+    def act(self, session_id: int, action: str, **given: Any) -> dict:
+        now = utcnow()
+        session = self.session(session_id)
+        service.act(self.db, session=session, action=action, now=now, **given)
+        return self.done(session, now)
 
-def _control(
-    clinician: CurrentClinician, db: DbSession, request: Request, background: BackgroundTasks
-) -> Control:
-    return Control(clinician, db, request, background)
+
+def _control(clinician: CurrentClinician, db: DbSession, wake: WakeStreams) -> Control:
+    return Control(clinician, db, wake)
 
 
 ControlDep = Annotated[Control, Depends(_control)]
 
-ACTIONS = {
-    "start": "Start the session (simulated sessions give 'at')",
-    "pause": "Pause: session time stops, exercises are not counted",
-    "resume": "Resume a paused session",
-    "freeze": "Freeze learning: the robot holds its behaviour until unfrozen",
-    "unfreeze": "Let the learner adapt again",
-}
-ENDINGS = {
-    "stop": "Stop the session; it is finished (simulated sessions give 'at')",
-    "abort": "Abort the session: it ends without counting as finished",
-}
+
+@router.post(
+    "/sessions/{session_id}/start",
+    response_model=SessionRead,
+    summary="Start the session (simulated sessions give 'at')",
+)
+def start_session(session_id: SessionId, control: ControlDep, body: At | None = None) -> dict:
+    return control.act(session_id, "start", at=(body or At()).at)
 
 
-def _register(action: str, summary: str, body_type: type[At]) -> None:
-    def endpoint(session_id: SessionId, control: ControlDep, body=None) -> dict:
-        data = (body or body_type()).model_dump()
-        return control.act(session_id, action, **data)
-
-    # The body's type is this action's (set here: string annotations cannot name it).
-    endpoint.__annotations__["body"] = body_type | None
-    endpoint.__name__ = f"{action}_session"
-    router.post(f"/sessions/{{session_id}}/{action}", response_model=SessionRead, summary=summary)(
-        endpoint
-    )
+@router.post(
+    "/sessions/{session_id}/pause",
+    response_model=SessionRead,
+    summary="Pause: session time stops, exercises are not counted",
+)
+def pause_session(session_id: SessionId, control: ControlDep, body: At | None = None) -> dict:
+    return control.act(session_id, "pause", at=(body or At()).at)
 
 
-for _action, _summary in ACTIONS.items():
-    _register(_action, _summary, At)
-for _action, _summary in ENDINGS.items():
-    _register(_action, _summary, StopIn)
+@router.post(
+    "/sessions/{session_id}/resume", response_model=SessionRead, summary="Resume a paused session"
+)
+def resume_session(session_id: SessionId, control: ControlDep, body: At | None = None) -> dict:
+    return control.act(session_id, "resume", at=(body or At()).at)
+
+
+@router.post(
+    "/sessions/{session_id}/freeze",
+    response_model=SessionRead,
+    summary="Freeze learning: the robot holds its behaviour until unfrozen",
+)
+def freeze_session(session_id: SessionId, control: ControlDep, body: At | None = None) -> dict:
+    return control.act(session_id, "freeze", at=(body or At()).at)
+
+
+@router.post(
+    "/sessions/{session_id}/unfreeze",
+    response_model=SessionRead,
+    summary="Let the learner adapt again",
+)
+def unfreeze_session(session_id: SessionId, control: ControlDep, body: At | None = None) -> dict:
+    return control.act(session_id, "unfreeze", at=(body or At()).at)
+
+
+@router.post(
+    "/sessions/{session_id}/stop",
+    response_model=SessionRead,
+    summary="Stop the session; it is finished",
+    description="An optional reason is logged and shown in the report. Without 'at', a "
+    "simulated session stops at its clock.",
+)
+def stop_session(session_id: SessionId, control: ControlDep, body: StopIn | None = None) -> dict:
+    body = body or StopIn()
+    return control.act(session_id, "stop", at=body.at, data={"reason": body.reason})
+
+
+@router.post(
+    "/sessions/{session_id}/abort",
+    response_model=SessionRead,
+    summary="Abort the session: it ends without counting as finished",
+    description="An optional reason is logged and shown in the report.",
+)
+def abort_session(session_id: SessionId, control: ControlDep, body: StopIn | None = None) -> dict:
+    body = body or StopIn()
+    return control.act(session_id, "abort", at=body.at, data={"reason": body.reason})
 
 
 @router.post(
@@ -229,7 +271,7 @@ for _action, _summary in ENDINGS.items():
     summary="Set parameters by hand (logged as a clinician override); learning waits",
 )
 def override(session_id: SessionId, body: OverrideIn, control: ControlDep) -> dict:
-    return control.act(session_id, "override", parameters=body.parameters)
+    return control.act(session_id, "override", data={"parameters": body.parameters})
 
 
 @router.delete(
@@ -248,7 +290,7 @@ def clear_override(session_id: SessionId, control: ControlDep) -> dict:
     summary="Add a note to the session's timeline",
 )
 def add_note(session_id: SessionId, body: NoteIn, control: ControlDep) -> dict:
-    return control.act(session_id, "note", text=body.text)
+    return control.act(session_id, "note", data={"text": body.text})
 
 
 @router.post(
@@ -258,13 +300,10 @@ def add_note(session_id: SessionId, body: NoteIn, control: ControlDep) -> dict:
     summary="Record the patient's post-session survey (Tapus 2008 Sec. IV-B)",
 )
 def add_survey(session_id: SessionId, body: SurveyIn, control: ControlDep) -> dict:
-    session = service.get_session(control.db, clinician=control.clinician, session_id=session_id)
-    space = service.machine_of(session).engine.space
-    preferred = space.as_dict(space.check(body.preferred))
-    survey: dict[str, Any] = {"preferred": preferred, "ratings": body.ratings}
-    if body.acceptable:
-        survey["acceptable"] = survey_intervals(space, body.acceptable)
-    return control.act(session_id, "survey", survey=survey)
+    now = utcnow()
+    session = control.session(session_id)
+    service.record_survey(control.db, session=session, survey=body, now=now)
+    return control.done(session, now)
 
 
 @router.post(
@@ -285,22 +324,16 @@ def move_clock(session_id: SessionId, body: ClockIn, control: ControlDep) -> dic
     "request is stored.",
 )
 def post_exercise_events(
-    session_id: SessionId,
     body: ExerciseBatchIn,
-    credentials: DeviceToken,
+    session: ScaleSession,
     db: DbSession,
     settings: SettingsDep,
-    request: Request,
-    background: BackgroundTasks,
+    wake: WakeStreams,
 ) -> dict:
-    token = credentials.credentials if credentials else None
-    session = service.session_for_device(
-        db, session_id=session_id, token=token, device="scale", lock=True
-    )
     results = service.post_exercises(
         db, session=session, events=body.events, now=utcnow(), settings=settings
     )
-    _notify(request, background, session_id)
+    wake(session.id)
     return {"results": results, "exercise_total": session.exercise_total}
 
 
@@ -312,23 +345,10 @@ def post_exercise_events(
     "the latest report.",
 )
 def post_scale_health(
-    session_id: SessionId,
-    body: ScaleHealthIn,
-    credentials: DeviceToken,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
+    body: ScaleHealthIn, session: ScaleSession, db: DbSession, wake: WakeStreams
 ) -> Response:
-    token = credentials.credentials if credentials else None
-    session = service.session_for_device(
-        db, session_id=session_id, token=token, device="scale", lock=True
-    )
-    now = utcnow()
-    # Logged at the session's clock; a simulated session not yet started has none.
-    at = None if session.clock == "live" else service.machine_of(session).clock_time() or now
-    health = body.model_dump()
-    service.act(db, session=session, action="scale_health", now=now, at=at, health=health)
-    _notify(request, background, session_id)
+    service.record_scale_health(db, session=session, health=body, now=utcnow())
+    wake(session.id)
     return Response(status_code=204)
 
 
@@ -339,18 +359,7 @@ def post_scale_health(
     description="Poll it, or follow the stream; `version` changes whenever the behaviour "
     "changes. Levels are numbered as the paper's Ids, from 1.",
 )
-def get_robot_command(
-    session_id: SessionId, request: Request, credentials: DeviceToken, db: DbSession
-) -> dict:
-    token = credentials.credentials if credentials else None
-    try:
-        session = service.session_for_device(db, session_id=session_id, token=token, device="robot")
-    except DomainError as device_error:
-        try:
-            clinician = current_clinician(db, sign_in_token(request, token))
-        except DomainError:
-            raise device_error from None
-        session = service.get_session(db, clinician=clinician, session_id=session_id)
+def get_robot_command(session: RobotOrClinicianSession) -> dict:
     return views.robot_command(session)
 
 
@@ -360,14 +369,12 @@ def get_robot_command(
     summary="The session's log after a sequence number",
 )
 def get_events(
-    session_id: SessionId,
-    clinician: CurrentClinician,
+    session: ClinicianSession,
     db: DbSession,
     after: Annotated[int, Query(ge=0, description="return entries with seq > after")] = 0,
     limit: Annotated[int, Query(ge=1, le=5000, description="at most this many entries")] = 1000,
 ) -> list:
-    service.get_session(db, clinician=clinician, session_id=session_id)
-    return service.events_of(db, session_id=session_id, after=after, limit=limit)
+    return service.events_of(db, session_id=session.id, after=after, limit=limit)
 
 
 @router.get(
@@ -461,8 +468,7 @@ async def stream(
 
 
 @router.get("/sessions/{session_id}/timeline", summary="What the dashboard draws")
-def get_timeline(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
-    session = service.get_session(db, clinician=clinician, session_id=session_id)
+def get_timeline(session: ClinicianSession, db: DbSession) -> dict:
     return views.session_timeline(db, session, now=utcnow())
 
 
@@ -471,6 +477,5 @@ def get_timeline(session_id: SessionId, clinician: CurrentClinician, db: DbSessi
     response_model=VerifyRead,
     summary="Replay the log and check it gives the stored state exactly",
 )
-def verify(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
-    session = service.get_session(db, clinician=clinician, session_id=session_id)
+def verify(session: ClinicianSession, db: DbSession) -> dict:
     return service.verify(db, session=session)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
 
 from app.adaptation.gate import GATE_MODES
 
+# Who sends a log entry; the server derives the rest from what the others sent.
+Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
 # NaN and Infinity are no measurement: refused, as JSON itself refuses them.
 Strict = ConfigDict(extra="forbid", allow_inf_nan=False)
 
@@ -103,7 +105,9 @@ class At(BaseModel):
 
 
 class StopIn(At):
-    reason: str | None = Field(None, max_length=200, description="why the session ended")
+    reason: str | None = Field(
+        None, max_length=500, description="why the session ended, in the clinician's words"
+    )
 
 
 class ClockIn(BaseModel):
@@ -134,6 +138,21 @@ class ExerciseBatchIn(BaseModel):
     events: list[ExerciseEventIn] = Field(
         min_length=1, max_length=500, description="1-500 events, in any order"
     )
+
+
+class HeldEventIn(ExerciseEventIn):
+    reason: str = Field(min_length=1, max_length=300, description="why the server did not count it")
+    estimated_at: AwareDatetime | None = Field(
+        None,
+        description="the bridge's best estimate of when it happened in the server's time "
+        "(its own clock corrected by the offset it measured), if it differs from occurred_at",
+    )
+
+
+class HeldBatchIn(BaseModel):
+    model_config = Strict
+
+    events: list[HeldEventIn] = Field(min_length=1, max_length=500, description="1-500 events")
 
 
 class ExerciseResult(BaseModel):
@@ -234,6 +253,37 @@ class ScaleHealthIn(BaseModel):
     )
 
 
+# Motion capture's frames: not allow_inf_nan=False, the tracker's checks judge them.
+PoseStrict = ConfigDict(extra="forbid")
+
+
+class PoseIn(BaseModel):
+    model_config = PoseStrict
+
+    x: float = Field(description="forehead position on the horizontal plane, mm")
+    y: float = Field(description="forehead position on the horizontal plane, mm")
+    heading: float = Field(description="where the face points: radians counter-clockwise from x")
+
+
+class PoseSampleIn(BaseModel):
+    model_config = PoseStrict
+
+    t: AwareDatetime = Field(description="when the frame was captured (ISO 8601)")
+    human: PoseIn = Field(description="the person's forehead")
+    robot: PoseIn = Field(description="the robot's forehead")
+
+
+class PoseBatchIn(BaseModel):
+    model_config = PoseStrict
+
+    batch_id: Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9._:-]+$")] = (
+        Field(description="idempotency key: the same batch sent again is not counted twice")
+    )
+    samples: list[PoseSampleIn] = Field(
+        min_length=1, max_length=3600, description="1-3600 frames (up to a minute at 60 Hz)"
+    )
+
+
 class ParameterValue(BaseModel):
     name: str = Field(description="parameter name, e.g. 'style', 'distance', 'speed'")
     level: int | None = Field(description="level Id as in the paper's tables, from 1")
@@ -273,6 +323,11 @@ class SessionRead(BaseModel):
     )
     status: Literal["created", "running", "paused", "finished", "aborted"] = Field(
         description="where the session is in its life"
+    )
+    ended: bool = Field(description="whether it has ended (finished or aborted): no more inputs")
+    end_reason: str | None = Field(
+        description="why it ended (the clinician's reason, or 'session length reached'); "
+        "null while it has not"
     )
     settings: dict[str, Any] = Field(description="the settings in force, defaults filled in")
     created_at: datetime = Field(description="server time it was created")
@@ -321,6 +376,7 @@ class SessionCreated(SessionRead):
 class RobotCommand(BaseModel):
     session_id: int = Field(description="the session's id")
     status: str = Field(description="session status; the robot acts only while 'running'")
+    ended: bool = Field(description="whether the session has ended: the robot may stop polling")
     version: int = Field(description="changes whenever the behaviour changes")
     protocol: str = Field(description="the protocol the session runs")
     personality: str = Field(description="the patient's personality, extrovert or introvert")
@@ -341,6 +397,20 @@ class EventRead(BaseModel):
     at: datetime = Field(description="session clock time of the entry")
     recorded_at: datetime = Field(description="server time it was stored")
     data: dict[str, Any] = Field(description="what the entry says; depends on its type")
+
+
+class EventTypeRead(BaseModel):
+    type: str = Field(description="the log entry's type, as a stream names its events")
+    label: str = Field(description="what a clinician calls it")
+    sent_by: Sender = Field(
+        description="who sends it; 'server': the session derives it from what others sent"
+    )
+    ends_session: bool = Field(description="whether it ends the session")
+    marks_timeline: bool = Field(description="whether the timeline marks it")
+
+
+class EventTypes(BaseModel):
+    items: list[EventTypeRead] = Field(description="every type a session's log holds")
 
 
 class VerifyRead(BaseModel):

@@ -22,18 +22,20 @@ from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 from app.intake.service import latest_intake
 from app.patients.service import get_patient
 from app.sessions import machines, summary
+from app.sessions.entry_types import ACTIONS, replay
 from app.sessions.machine import (
+    ENDED,
     Entry,
     SessionMachine,
     SessionStateError,
     TimeWentBackwards,
     machine_for,
-    replay,
 )
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.notify import announce
 from app.sessions.prior import choose_prior
-from app.sessions.schemas import ExerciseEventIn, SessionCreate
+from app.sessions.schemas import ExerciseEventIn, ScaleHealthIn, SessionCreate, SurveyIn
+from app.sessions.survey_intervals import survey_intervals
 from app.settings import Settings
 
 # Options a session's settings pass to each learner, and which learners take them.
@@ -52,7 +54,7 @@ def _as_entry(event: SessionEvent) -> Entry:
     return Entry(event.type, event.at, event.data)
 
 
-def _normal(data: Any) -> Any:
+def as_json(data: Any) -> Any:
     """Data as the database gives it back (JSON), for comparing entries."""
     return json.loads(json.dumps(data))
 
@@ -178,7 +180,7 @@ def session_for_device(
     expected = (None if session is None else getattr(session, f"{device}_token_hash")) or ""
     if not hmac.compare_digest(expected, token_hash(token)) or session is None:
         raise Forbidden(f"this is not session {session_id}'s {device} token")
-    if session.status in ("finished", "aborted"):
+    if session.status in ENDED:
         raise Unauthorized(
             f"the {device} token has expired: session {session_id} is {session.status}"
         )
@@ -216,29 +218,39 @@ def last_seqs(db: Session, *, session_ids: list[int]) -> dict[int, int]:
 # --- appending -------------------------------------------------------------------------
 
 
-def _append(
+@dataclass(frozen=True)
+class Logged:
+    """An entry as the log stores it: when it was recorded, and a device's idempotency key."""
+
+    entry: Entry
+    recorded_at: datetime
+    key: str | None = None
+    body_hash: str | None = None
+
+
+def append_log(
     db: Session,
     session: TherapySession,
     machine: SessionMachine,
-    entries: list[Entry],
+    logged: list[Logged],
     *,
     now: datetime,
-    key: str | None = None,
-    body_hash: str | None = None,
 ) -> list[SessionEvent]:
-    """Append entries to the log and store the machine's new state, in this transaction."""
+    """The one way into a session's log: append entries, keep the row's summary and the
+    machine's new state, in this transaction."""
     events = []
-    for entry in entries:
+    for item in logged:
+        entry = item.entry
         session.last_seq += 1
         event = SessionEvent(
             session_id=session.id,
             seq=session.last_seq,
             type=entry.type,
             at=entry.at,
-            recorded_at=now,
+            recorded_at=item.recorded_at,
             data=entry.data,
-            idempotency_key=key if entry.input else None,
-            body_hash=body_hash if entry.input else None,
+            idempotency_key=item.key,
+            body_hash=item.body_hash,
         )
         db.add(event)
         events.append(event)
@@ -257,6 +269,21 @@ def _append(
     return events
 
 
+def _append(
+    db: Session,
+    session: TherapySession,
+    machine: SessionMachine,
+    entries: list[Entry],
+    *,
+    now: datetime,
+    key: str | None = None,
+    body_hash: str | None = None,
+) -> list[SessionEvent]:
+    """Append what the machine just produced; the input's own entry carries the key."""
+    logged = [Logged(e, now, key, body_hash) if e.input else Logged(e, now) for e in entries]
+    return append_log(db, session, machine, logged, now=now)
+
+
 # Device modules of their own (app/sessions/mocap.py) append through the same path.
 append_entries = _append
 
@@ -269,18 +296,22 @@ def _time(
     *,
     required: bool,
 ) -> datetime:
-    """The time an action happens: the server's for live sessions, the client's otherwise."""
+    """The time a control happens: the server's for live sessions, the client's otherwise.
+
+    Sent without a time, it happens where the session's clock is if that is ahead: a live
+    session's clock may run ahead of this server's (another worker's clock, a tick's), a
+    simulated one's is the client's, and a control must not be refused for that.
+    """
+    clock = machine.clock_time()
     if session.clock == "live":
         if at is not None:
             raise Invalid("a live session follows the server's clock; leave out 'at'")
-        return now
+        return now if clock is None else max(now, clock)
     if at is not None:
         return at
     if required:
         raise Invalid("a simulated session needs the time: give 'at' (ISO 8601)")
-    if machine.clock is None:
-        return now  # not started: the machine refuses what needs the session's clock
-    return datetime.fromtimestamp(machine.clock, now.tzinfo)
+    return now if clock is None else clock  # not started: the machine refuses what needs it
 
 
 def act(
@@ -290,33 +321,39 @@ def act(
     action: str,
     now: datetime,
     at: datetime | None = None,
-    **data: Any,
+    data: dict[str, Any] | None = None,
 ) -> list[SessionEvent]:
-    """Start, pause, resume, stop, abort, override, freeze... a locked session.
+    """A clinician's control (start, pause, stop, override, a note...) on a locked session.
 
     ``clock`` moves a simulated session's clock to ``at``, closing the windows that ended.
     """
+    kind = ACTIONS[action]
     if action == "clock" and session.clock != "simulated":
         raise Conflict("only simulated sessions take clock calls; live ones follow the server")
     machine = machine_to_change(session)
-    when = _time(session, machine, at, now, required=action in ("start", "stop", "clock"))
-    handlers = {
-        "start": lambda: machine.start(when),
-        "clock": lambda: machine.tick(when, source="client"),
-        "pause": lambda: machine.pause(when),
-        "resume": lambda: machine.resume(when),
-        "stop": lambda: machine.stop(when, data.get("reason") or "stopped by the clinician"),
-        "abort": lambda: machine.abort(when, data.get("reason") or "aborted by the clinician"),
-        "override": lambda: machine.override(when, data["parameters"]),
-        "clear_override": lambda: machine.clear_override(when),
-        "freeze": lambda: machine.freeze(when),
-        "unfreeze": lambda: machine.unfreeze(when),
-        "note": lambda: machine.record(when, "note", {"text": data["text"]}),
-        "survey": lambda: machine.record(when, "survey", data["survey"]),
-        "scale_health": lambda: machine.record(when, "scale_health", data["health"]),
+    when = _time(session, machine, at, now, required=kind.needs_time)
+    return _append(db, session, machine, kind.apply(machine, when, data or {}), now=now)
+
+
+def record_survey(
+    db: Session, *, session: TherapySession, survey: SurveyIn, now: datetime
+) -> list[SessionEvent]:
+    """The patient's post-session survey, its answers checked against the session's space."""
+    space = machine_of(session).engine.space
+    data: dict[str, Any] = {
+        "preferred": space.as_dict(space.check(survey.preferred)),
+        "ratings": survey.ratings,
     }
-    entries = handlers[action]()
-    return _append(db, session, machine, entries, now=now)
+    if survey.acceptable:
+        data["acceptable"] = survey_intervals(space, survey.acceptable)
+    return act(db, session=session, action="survey", now=now, data=data)
+
+
+def record_scale_health(
+    db: Session, *, session: TherapySession, health: ScaleHealthIn, now: datetime
+) -> list[SessionEvent]:
+    """The scale bridge's report, logged at the session's clock (or now before the start)."""
+    return act(db, session=session, action="scale_health", now=now, data=health.model_dump())
 
 
 def _body_hash(event: ExerciseEventIn) -> str:
@@ -452,31 +489,32 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
     return changed
 
 
-def store_summary(db: Session, *, session: TherapySession) -> None:
-    """Fill a session's summary columns from its log (for rows not made by _append)."""
-    log = ((e.type, e.at, e.data) for e in events_of(db, session_id=session.id))
-    for column, value in summary.summary_of_log(session.state, log).items():
-        setattr(session, column, value)
-    db.flush()
-
-
 # --- checking --------------------------------------------------------------------------
+
+
+def replay_mismatches(
+    log: list[Entry], state: dict[str, Any], *, kept: str = "the stored engine state"
+) -> tuple[SessionMachine, list[str]]:
+    """Replay a log's inputs through a fresh machine: where it differs from the log and from
+    the state ``kept`` with it. Raises what the machine raises on an input it cannot take."""
+    machine, entries = replay(log)
+    mismatches = []
+    for seq, (logged, replayed) in enumerate(zip(log, entries, strict=False), start=1):
+        if (logged.type, logged.at, as_json(logged.data)) != (
+            replayed.type,
+            replayed.at,
+            as_json(replayed.data),
+        ):
+            mismatches.append(f"entry {seq}: logged {logged.type}, replay gives {replayed.type}")
+    if len(log) != len(entries):
+        mismatches.append(f"the log has {len(log)} entries, the replay {len(entries)}")
+    if as_json(machine.to_json()) != as_json(state):
+        mismatches.append(f"{kept} differs from the replayed one")
+    return machine, mismatches
 
 
 def verify(db: Session, *, session: TherapySession) -> dict[str, Any]:
     """Replay the log's inputs through a fresh machine and compare with what is stored."""
     log = [_as_entry(e) for e in events_of(db, session_id=session.id)]
-    machine, entries = replay(log)
-    mismatches = []
-    for seq, (logged, replayed) in enumerate(zip(log, entries, strict=False), start=1):
-        if (logged.type, logged.at, _normal(logged.data)) != (
-            replayed.type,
-            replayed.at,
-            _normal(replayed.data),
-        ):
-            mismatches.append(f"entry {seq}: logged {logged.type}, replay gives {replayed.type}")
-    if len(log) != len(entries):
-        mismatches.append(f"the log has {len(log)} entries, the replay {len(entries)}")
-    if _normal(machine.to_json()) != _normal(session.state):
-        mismatches.append("the stored engine state differs from the replayed one")
+    _, mismatches = replay_mismatches(log, session.state)
     return {"entries": len(log), "consistent": not mismatches, "mismatches": mismatches[:20]}

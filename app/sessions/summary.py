@@ -10,7 +10,7 @@ from collections.abc import Iterable
 from datetime import UTC, datetime
 from typing import Any
 
-ENDINGS = ("finished", "stopped", "aborted")
+from app.sessions.entry_types import ENDINGS
 
 
 def window_ends_at(state: dict[str, Any]) -> datetime | None:

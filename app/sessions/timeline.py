@@ -6,18 +6,7 @@ from datetime import datetime
 from typing import Any
 
 from app.adaptation.space import Space
-
-MARKS = (
-    "clinician_override",
-    "override_cleared",
-    "learning_frozen",
-    "learning_unfrozen",
-    "note",
-    "paused",
-    "resumed",
-    "adaptation_gated",
-    "survey",
-)
+from app.sessions.entry_types import MARKS
 
 
 class _SessionClock:

@@ -8,6 +8,7 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from app.adaptation.protocols import get_protocol
+from app.sessions.entry_types import ENDINGS
 from app.sessions.machine import SessionMachine
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.prior import prior_of
@@ -34,6 +35,7 @@ def robot_command(session: TherapySession) -> dict[str, Any]:
     return {
         "session_id": session.id,
         "status": session.status,
+        "ended": machine.ended,
         "version": machine.behaviour_version,
         "protocol": session.protocol,
         "personality": session.personality,
@@ -71,6 +73,8 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "clock": session.clock,
         "personality": session.personality,
         "status": session.status,
+        "ended": machine.ended,
+        "end_reason": _end_reason(events),
         "settings": session.settings,
         "created_at": session.created_at,
         "started_at": _time(machine.started),
@@ -99,6 +103,12 @@ def _latest(events: list[SessionEvent], type: str) -> dict[str, Any] | None:
         if event.type == type:
             return {**event.data, "at": event.at}
     return None
+
+
+def _end_reason(events: list[SessionEvent]) -> str | None:
+    # The first ending counts: a stop logged as the length is reached ends nothing more.
+    ending = next((e for e in events if e.type in ENDINGS), None)
+    return None if ending is None else ending.data.get("reason")
 
 
 def session_timeline(db: Session, session: TherapySession, *, now: datetime) -> dict[str, Any]:

@@ -284,5 +284,7 @@ def test_live_sessions_refuse_at_and_simulated_ones_need_it(make_patient, make_s
     assert simulated.read()["status"] == "created"
     started = simulated.control("start", at=simulated.at(0))
     assert started["started_at"].replace("Z", "+00:00") == simulated.at(0)
-    assert "'at'" in simulated.control("stop", expect=422)["detail"]
-    assert simulated.read()["status"] == "running"
+    # A stop without a time ends a simulated session where its clock is (issue 15).
+    stopped = simulated.control("stop")
+    assert stopped["status"] == "finished"
+    assert stopped["clock_time"].replace("Z", "+00:00") == simulated.at(0)

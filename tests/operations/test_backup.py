@@ -17,7 +17,7 @@ from sqlalchemy.engine import make_url
 from app.db import make_engine, make_sessionmaker
 from app.operations.backup import BackupError, _engine_rows, backup, restore
 from app.sessions import service
-from app.sessions.machine import replay
+from app.sessions.entry_types import replay
 from app.sessions.models import TherapySession
 
 ATTUNE = str(Path(sys.executable).with_name("attune"))

@@ -14,7 +14,8 @@ from pypdf import PdfReader
 from report_helpers import COUNTS, NOTE, Played, as_json, at, unzip
 
 from app.reports.models import ExportRecord
-from app.sessions.machine import Entry, replay
+from app.sessions.entry_types import replay
+from app.sessions.machine import Entry
 
 FORMATS = ("pdf", "html", "csv", "json", "fhir")
 WINDOW_ROW = re.compile(

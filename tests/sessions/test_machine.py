@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.sessions.machine import Entry, SessionStateError, machine_for, replay
+from app.sessions.entry_types import replay
+from app.sessions.machine import Entry, SessionStateError, machine_for
 
 T0 = datetime(2026, 3, 2, 9, 0, tzinfo=UTC)
 CREATED = {

@@ -1,0 +1,79 @@
+"""Who may reach a session: its clinician, or a device holding the session's own token.
+
+Every refusal of a device token answers alike, whether the session exists or not
+(service.session_for_device): a token tells no one which session ids exist.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from app.accounts.models import Clinician
+from app.api.deps import CurrentClinician, DbSession, current_clinician, sign_in_token
+from app.api.ids import id_in_path
+from app.errors import DomainError
+from app.sessions import service
+from app.sessions.models import TherapySession
+
+device_bearer = HTTPBearer(
+    auto_error=False, description="the session's scale, robot or motion-capture token"
+)
+DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
+SessionId = id_in_path("session")
+
+
+def _token(credentials: HTTPAuthorizationCredentials | None) -> str | None:
+    return credentials.credentials if credentials else None
+
+
+def _device_session(device: str):
+    """The session, locked for this request, that the ``device`` token belongs to."""
+
+    def dependency(session_id: SessionId, credentials: DeviceToken, db: DbSession):
+        return service.session_for_device(
+            db, session_id=session_id, token=_token(credentials), device=device, lock=True
+        )
+
+    return dependency
+
+
+ScaleSession = Annotated[TherapySession, Depends(_device_session("scale"))]
+MocapSession = Annotated[TherapySession, Depends(_device_session("mocap"))]
+
+
+def _signed_in(db: DbSession, request: Request, token: str | None) -> Clinician | None:
+    try:
+        return current_clinician(db, sign_in_token(request, token))
+    except DomainError:
+        return None
+
+
+def robot_or_clinician_session(
+    session_id: SessionId, request: Request, credentials: DeviceToken, db: DbSession
+) -> TherapySession:
+    """The session by its robot token, or for a signed-in clinician (the dashboard reads the
+    robot's command too); a refusal is the robot token's, as for every device."""
+    token = _token(credentials)
+    try:
+        return service.session_for_device(db, session_id=session_id, token=token, device="robot")
+    except DomainError as refused:
+        clinician = _signed_in(db, request, token)
+        if clinician is None:
+            raise refused from None
+    return service.get_session(db, clinician=clinician, session_id=session_id)
+
+
+RobotOrClinicianSession = Annotated[TherapySession, Depends(robot_or_clinician_session)]
+
+
+def clinician_session(
+    session_id: SessionId, clinician: CurrentClinician, db: DbSession
+) -> TherapySession:
+    """A session of the signed-in clinician's patients (any, for an admin), to read."""
+    return service.get_session(db, clinician=clinician, session_id=session_id)
+
+
+ClinicianSession = Annotated[TherapySession, Depends(clinician_session)]

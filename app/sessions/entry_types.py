@@ -1,0 +1,261 @@
+"""Every kind of session log entry, defined once: who sends it, what it does, how it reads.
+
+The machine's inputs and replaying a log, the service's controls, the timeline's and the
+report's marks, the ends of a session and GET /api/event-types are all read from here.
+An input has a handler (how the machine takes it); the others the machine derives.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel
+
+from app.adaptation.errors import AdaptationError
+from app.sessions.machine import Entry, SessionMachine, machine_for
+from app.sessions.schemas import (
+    At,
+    ClockIn,
+    ExerciseEventIn,
+    HeldEventIn,
+    NoteIn,
+    OverrideIn,
+    PoseBatchIn,
+    ScaleHealthIn,
+    Sender,
+    SessionCreate,
+    StopIn,
+    SurveyIn,
+)
+
+Handler = Callable[[SessionMachine, datetime, dict[str, Any]], list[Entry]]
+
+
+@dataclass(frozen=True)
+class EntryType:
+    """One kind of log entry."""
+
+    name: str
+    label: str  # what a clinician calls it
+    sent_by: Sender
+    handler: Handler | None = None  # an input's: how the machine takes it (and replays it)
+    schema: type[BaseModel] | None = None  # what its sender posts
+    action: str | None = None  # the clinician's control that sends it (service.act)
+    needs_time: bool = False  # a simulated session must say when it happens
+    ends_session: bool = False
+    marks_timeline: bool = False
+
+    @property
+    def input(self) -> bool:
+        return self.handler is not None
+
+    def apply(self, machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+        """Feed this input to the machine; the entries it causes, its own among them."""
+        if self.handler is None:
+            raise AdaptationError(f"{self.name!r} is not an input entry")
+        return self.handler(machine, at, data)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "type": self.name,
+            "label": self.label,
+            "sent_by": self.sent_by,
+            "ends_session": self.ends_session,
+            "marks_timeline": self.marks_timeline,
+        }
+
+
+def _record(name: str, *, before_start: bool = False, **kind: Any) -> EntryType:
+    """An entry with no effect on the robot, kept in the log (notes, the scale's health...)."""
+
+    def handler(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+        return machine.record(at, name, data, before_start=before_start)
+
+    return EntryType(name, handler=handler, **kind)
+
+
+def _created_again(_machine: SessionMachine, _at: datetime, _data: dict[str, Any]) -> list:
+    raise AdaptationError("'created' is not an input entry")
+
+
+def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
+
+
+TYPES = (
+    EntryType(
+        "created",
+        "Session created",
+        "clinician",
+        _created_again,
+        SessionCreate,
+        marks_timeline=False,
+    ),
+    EntryType(
+        "started",
+        "Session started",
+        "clinician",
+        lambda m, at, _: m.start(at),
+        At,
+        action="start",
+        needs_time=True,
+    ),
+    EntryType("exercise_counted", "Exercise counted", "scale", _exercise, ExerciseEventIn),
+    EntryType(
+        "clock",
+        "Time passed",
+        "server",
+        # A clinician's client moves a simulated session's clock; the server a live one's.
+        lambda m, at, d: m.tick(at, source=d.get("source", "client")),
+        ClockIn,
+        action="clock",
+        needs_time=True,
+    ),
+    EntryType(
+        "paused",
+        "Paused",
+        "clinician",
+        lambda m, at, _: m.pause(at),
+        At,
+        action="pause",
+        marks_timeline=True,
+    ),
+    EntryType(
+        "resumed",
+        "Resumed",
+        "clinician",
+        lambda m, at, _: m.resume(at),
+        At,
+        action="resume",
+        marks_timeline=True,
+    ),
+    EntryType(
+        "clinician_override",
+        "Set by hand",
+        "clinician",
+        lambda m, at, d: m.override(at, d["parameters"]),
+        OverrideIn,
+        action="override",
+        marks_timeline=True,
+    ),
+    EntryType(
+        "override_cleared",
+        "Back to the learner",
+        "clinician",
+        lambda m, at, _: m.clear_override(at),
+        action="clear_override",
+        marks_timeline=True,
+    ),
+    EntryType(
+        "learning_frozen",
+        "Learning paused: the behaviour holds",
+        "clinician",
+        lambda m, at, _: m.freeze(at),
+        At,
+        action="freeze",
+        marks_timeline=True,
+    ),
+    EntryType(
+        "learning_unfrozen",
+        "Learning again",
+        "clinician",
+        lambda m, at, _: m.unfreeze(at),
+        At,
+        action="unfreeze",
+        marks_timeline=True,
+    ),
+    _record(
+        "note",
+        before_start=True,
+        label="Note",
+        sent_by="clinician",
+        schema=NoteIn,
+        action="note",
+        marks_timeline=True,
+    ),
+    _record(
+        "survey",
+        label="Patient's survey",
+        sent_by="clinician",
+        schema=SurveyIn,
+        action="survey",
+        marks_timeline=True,
+    ),
+    EntryType(
+        "stopped",
+        "Stopped",
+        "clinician",
+        lambda m, at, d: m.stop(at, d.get("reason") or "stopped by the clinician"),
+        StopIn,
+        action="stop",
+        ends_session=True,
+    ),
+    EntryType(
+        "aborted",
+        "Aborted",
+        "clinician",
+        lambda m, at, d: m.abort(at, d.get("reason") or "aborted by the clinician"),
+        StopIn,
+        action="abort",
+        ends_session=True,
+    ),
+    _record(
+        "scale_health",
+        before_start=True,
+        label="Scale's state",
+        sent_by="scale",
+        schema=ScaleHealthIn,
+        action="scale_health",
+    ),
+    # Events the server would not count, kept for a clinician to accept or discard
+    # (app/sessions/held.py); recorded like notes, even before the start.
+    _record(
+        "exercise_held",
+        before_start=True,
+        label="Exercise held for a decision",
+        sent_by="scale",
+        schema=HeldEventIn,
+    ),
+    _record("held_resolved", before_start=True, label="Held exercise decided", sent_by="clinician"),
+    EntryType(
+        "pose_sampled",
+        "Motion-capture samples",
+        "mocap",
+        lambda m, at, d: m.pose(at, d),
+        PoseBatchIn,
+    ),
+    EntryType("behaviour_changed", "The robot's behaviour changed", "server"),
+    EntryType("window_closed", "Window closed", "server"),
+    EntryType("learner_iteration", "The learner updated", "server"),
+    EntryType("adaptation_gated", "Adapting switched on or off", "server", marks_timeline=True),
+    EntryType("finished", "Session length reached", "server", ends_session=True),
+)
+ENTRY_TYPES = {t.name: t for t in TYPES}
+INPUTS = tuple(t.name for t in TYPES if t.input)
+HELD = ("exercise_held", "held_resolved")
+ENDINGS = tuple(t.name for t in TYPES if t.ends_session)
+MARKS = tuple(t.name for t in TYPES if t.marks_timeline)
+CLINICIAN_MARKS = tuple(t.name for t in TYPES if t.marks_timeline and t.sent_by == "clinician")
+ACTIONS = {t.action: t for t in TYPES if t.action is not None}
+
+
+def apply_input(machine: SessionMachine, type: str, at: datetime, data: dict) -> list[Entry]:
+    """Feed one logged input back into a machine: what replaying a log does."""
+    if type not in ENTRY_TYPES:
+        raise AdaptationError(f"{type!r} is not an input entry")
+    return ENTRY_TYPES[type].apply(machine, at, data)
+
+
+def replay(log: list[Entry]) -> tuple[SessionMachine, list[Entry]]:
+    """Rebuild a session from the inputs of its log; returns the machine and every entry."""
+    if not log or log[0].type != "created":
+        raise AdaptationError("a session log starts with its 'created' entry")
+    machine = machine_for(log[0].data)
+    entries = [log[0]]
+    for entry in log[1:]:
+        if entry.type in INPUTS:
+            entries.extend(apply_input(machine, entry.type, entry.at, entry.data))
+    return machine, entries
