@@ -7,8 +7,6 @@ from datetime import datetime
 import pytest
 from argon2 import PasswordHasher
 
-from app.accounts import service
-
 PASSWORD = "correct-horse-battery"
 
 
@@ -52,13 +50,14 @@ def test_a_client_guessing_many_accounts_is_locked_out(client):
 def test_an_unknown_username_is_checked_against_a_dummy_hash(client, make_user, monkeypatch):
     make_user("alice")
     checked: list[str] = []
+    verify = PasswordHasher.verify
 
-    class Counting(PasswordHasher):
-        def verify(self, hash: str | bytes, password: str | bytes) -> bool:
-            checked.append(str(hash))
-            return super().verify(hash, password)
+    def counting(hasher: PasswordHasher, hash: str | bytes, password: str | bytes) -> bool:
+        checked.append(str(hash))
+        return verify(hasher, hash, password)
 
-    monkeypatch.setattr(service, "_hasher", Counting(time_cost=1, memory_cost=1024, parallelism=1))
+    # Whatever hasher the server holds, each sign-in costs one argon2 check.
+    monkeypatch.setattr(PasswordHasher, "verify", counting)
     for username in ("alice", "nobody", "no\x00body"):
         assert sign_in(client, username, "wrong-password").status_code == 401
     assert len(checked) == 3
