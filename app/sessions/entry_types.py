@@ -86,14 +86,8 @@ def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> li
 
 
 TYPES = (
-    EntryType(
-        "created",
-        "Session created",
-        "clinician",
-        _created_again,
-        SessionCreate,
-        marks_timeline=False,
-    ),
+    # The first entry of every log: replay builds the machine from it, never feeds it in.
+    EntryType("created", "Session created", "clinician", _created_again, SessionCreate),
     EntryType(
         "started",
         "Session started",

@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
 
 from app.adaptation.gate import GATE_MODES
+from app.sessions.machine import STATUSES
 
 # Who sends a log entry; the server derives the rest from what the others sent.
 Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
@@ -321,7 +322,7 @@ class SessionRead(BaseModel):
     personality: Literal["extrovert", "introvert"] = Field(
         description="from the patient's latest intake; picks the parameter set"
     )
-    status: Literal["created", "running", "paused", "finished", "aborted"] = Field(
+    status: Literal[STATUSES] = Field(  # type: ignore[valid-type]
         description="where the session is in its life"
     )
     ended: bool = Field(description="whether it has ended (finished or aborted): no more inputs")
@@ -430,7 +431,7 @@ class SessionSummary(BaseModel):
     learner: str = Field(description="the learner that adapts the robot")
     clock: Literal["live", "simulated"] = Field(description="whose clock the session follows")
     personality: Literal["extrovert", "introvert"] = Field(description="the parameter set")
-    status: Literal["created", "running", "paused", "finished", "aborted"] = Field(
+    status: Literal[STATUSES] = Field(  # type: ignore[valid-type]
         description="where the session is in its life"
     )
     created_at: datetime = Field(description="server time it was created")
