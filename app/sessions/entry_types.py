@@ -10,27 +10,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any
-
-from pydantic import BaseModel
+from typing import Any, Literal
 
 from app.adaptation.errors import AdaptationError
 from app.sessions.machine import Entry, SessionMachine, machine_for
-from app.sessions.schemas import (
-    At,
-    ClockIn,
-    ExerciseEventIn,
-    HeldEventIn,
-    NoteIn,
-    OverrideIn,
-    PoseBatchIn,
-    ScaleHealthIn,
-    Sender,
-    SessionCreate,
-    StopIn,
-    SurveyIn,
-)
 
+Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
 Handler = Callable[[SessionMachine, datetime, dict[str, Any]], list[Entry]]
 
 
@@ -42,7 +27,6 @@ class EntryType:
     label: str  # what a clinician calls it
     sent_by: Sender
     handler: Handler | None = None  # an input's: how the machine takes it (and replays it)
-    schema: type[BaseModel] | None = None  # what its sender posts
     action: str | None = None  # the clinician's control that sends it (service.act)
     needs_time: bool = False  # a simulated session must say when it happens
     ends_session: bool = False
@@ -87,24 +71,22 @@ def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> li
 
 TYPES = (
     # The first entry of every log: replay builds the machine from it, never feeds it in.
-    EntryType("created", "Session created", "clinician", _created_again, SessionCreate),
+    EntryType("created", "Session created", "clinician", _created_again),
     EntryType(
         "started",
         "Session started",
         "clinician",
         lambda m, at, _: m.start(at),
-        At,
         action="start",
         needs_time=True,
     ),
-    EntryType("exercise_counted", "Exercise counted", "scale", _exercise, ExerciseEventIn),
+    EntryType("exercise_counted", "Exercise counted", "scale", _exercise),
     EntryType(
         "clock",
         "Time passed",
         "server",
         # A clinician's client moves a simulated session's clock; the server a live one's.
         lambda m, at, d: m.tick(at, source=d.get("source", "client")),
-        ClockIn,
         action="clock",
         needs_time=True,
     ),
@@ -113,7 +95,6 @@ TYPES = (
         "Paused",
         "clinician",
         lambda m, at, _: m.pause(at),
-        At,
         action="pause",
         marks_timeline=True,
     ),
@@ -122,7 +103,6 @@ TYPES = (
         "Resumed",
         "clinician",
         lambda m, at, _: m.resume(at),
-        At,
         action="resume",
         marks_timeline=True,
     ),
@@ -131,7 +111,6 @@ TYPES = (
         "Set by hand",
         "clinician",
         lambda m, at, d: m.override(at, d["parameters"]),
-        OverrideIn,
         action="override",
         marks_timeline=True,
     ),
@@ -148,7 +127,6 @@ TYPES = (
         "Learning paused: the behaviour holds",
         "clinician",
         lambda m, at, _: m.freeze(at),
-        At,
         action="freeze",
         marks_timeline=True,
     ),
@@ -157,7 +135,6 @@ TYPES = (
         "Learning again",
         "clinician",
         lambda m, at, _: m.unfreeze(at),
-        At,
         action="unfreeze",
         marks_timeline=True,
     ),
@@ -166,7 +143,6 @@ TYPES = (
         before_start=True,
         label="Note",
         sent_by="clinician",
-        schema=NoteIn,
         action="note",
         marks_timeline=True,
     ),
@@ -174,7 +150,6 @@ TYPES = (
         "survey",
         label="Patient's survey",
         sent_by="clinician",
-        schema=SurveyIn,
         action="survey",
         marks_timeline=True,
     ),
@@ -183,7 +158,6 @@ TYPES = (
         "Stopped",
         "clinician",
         lambda m, at, d: m.stop(at, d.get("reason") or "stopped by the clinician"),
-        StopIn,
         action="stop",
         ends_session=True,
     ),
@@ -192,7 +166,6 @@ TYPES = (
         "Aborted",
         "clinician",
         lambda m, at, d: m.abort(at, d.get("reason") or "aborted by the clinician"),
-        StopIn,
         action="abort",
         ends_session=True,
     ),
@@ -201,7 +174,6 @@ TYPES = (
         before_start=True,
         label="Scale's state",
         sent_by="scale",
-        schema=ScaleHealthIn,
         action="scale_health",
     ),
     # Events the server would not count, kept for a clinician to accept or discard
@@ -211,7 +183,6 @@ TYPES = (
         before_start=True,
         label="Exercise held for a decision",
         sent_by="scale",
-        schema=HeldEventIn,
     ),
     _record("held_resolved", before_start=True, label="Held exercise decided", sent_by="clinician"),
     EntryType(
@@ -219,7 +190,6 @@ TYPES = (
         "Motion-capture samples",
         "mocap",
         lambda m, at, d: m.pose(at, d),
-        PoseBatchIn,
     ),
     EntryType("behaviour_changed", "The robot's behaviour changed", "server"),
     EntryType("window_closed", "Window closed", "server"),

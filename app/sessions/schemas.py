@@ -8,10 +8,9 @@ from typing import Annotated, Any, Literal
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
 
 from app.adaptation.gate import GATE_MODES
+from app.sessions.entry_types import Sender
 from app.sessions.machine import STATUSES
 
-# Who sends a log entry; the server derives the rest from what the others sent.
-Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
 # NaN and Infinity are no measurement: refused, as JSON itself refuses them.
 Strict = ConfigDict(extra="forbid", allow_inf_nan=False)
 
