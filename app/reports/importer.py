@@ -17,7 +17,6 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.accounts.service import new_token, token_hash
 from app.adaptation.errors import AdaptationError
 from app.errors import Conflict
 from app.intake.instruments import IntakeError, score_intake
@@ -31,7 +30,14 @@ from app.reports.service import DOCUMENT_KIND, SCHEMA_VERSION
 from app.sessions.entry_types import INPUTS
 from app.sessions.machine import Entry, SessionMachine
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.service import Logged, append_log, as_json, replay_mismatches, verify
+from app.sessions.service import (
+    Logged,
+    append_log,
+    as_json,
+    open_session,
+    replay_mismatches,
+    verify,
+)
 
 
 @dataclass(frozen=True)
@@ -230,28 +236,18 @@ def import_session(
         )
     intake, new_intake = _intake(db, export, patient, clinician)
     given = export.session
-    session = TherapySession(
-        patient_id=patient.id,
-        # A session belongs to its patient's clinician (as when it is created).
-        clinician_id=patient.clinician_id,
-        intake_id=intake.id,
-        protocol=given.protocol,
-        learner=given.learner,
+    # New device tokens, never shown: an imported session takes no device.
+    session = open_session(
+        db,
+        patient=patient,
+        intake=intake,
+        machine=machine,
         clock=given.clock,
-        personality=given.personality,
         settings=given.settings,
-        status=machine.status,
         seed=given.seed,
-        state=export.state,
-        last_seq=0,
-        exercise_total=0,
-        scale_token_hash=token_hash(new_token()),
-        robot_token_hash=token_hash(new_token()),
         created_at=given.created_at,
         updated_at=given.updated_at,
-    )
-    db.add(session)
-    db.flush()
+    ).session
     logged = []
     for event in export.events:
         data = event.data

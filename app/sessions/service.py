@@ -19,7 +19,9 @@ from app.adaptation.learners import learner_class
 from app.adaptation.protocols import get_protocol
 from app.db import reader, utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
+from app.intake.models import Intake
 from app.intake.service import latest_intake
+from app.patients.models import Patient
 from app.patients.service import get_patient
 from app.sessions import machines, summary
 from app.sessions.entry_types import ACTIONS, replay
@@ -124,17 +126,45 @@ def create_session(
         },
     }
     machine = machine_for(created)
+    opened = open_session(
+        db,
+        patient=patient,
+        intake=intake,
+        machine=machine,
+        clock=data.clock,
+        settings=created["settings"],
+        seed=seed,
+        created_at=now,
+        updated_at=now,
+    )
+    _append(db, opened.session, machine, [Entry("created", now, created, True)], now=now)
+    return opened
+
+
+def open_session(
+    db: Session,
+    *,
+    patient: Patient,
+    intake: Intake,
+    machine: SessionMachine,
+    clock: str,
+    settings: dict[str, Any],
+    seed: int,
+    created_at: datetime,
+    updated_at: datetime,
+) -> CreatedSession:
+    """A session's row with new device tokens, its log still empty (append_log fills it)."""
     scale_token, robot_token = new_token(), new_token()
-    mocap_token = new_token() if protocol.reward == "pose" else None
+    mocap_token = new_token() if machine.scored_by_pose else None
     session = TherapySession(
         patient_id=patient.id,
         clinician_id=patient.clinician_id,  # an admin's session belongs to the patient's clinician
         intake_id=intake.id,
-        protocol=protocol.name,
-        learner=data.learner,
-        clock=data.clock,
-        personality=intake.personality,
-        settings=created["settings"],
+        protocol=machine.protocol,
+        learner=machine.engine.learner.name,
+        clock=clock,
+        personality=machine.personality,
+        settings=settings,
         status=machine.status,
         seed=seed,
         state=machine.to_json(),
@@ -143,12 +173,11 @@ def create_session(
         scale_token_hash=token_hash(scale_token),
         robot_token_hash=token_hash(robot_token),
         mocap_token_hash=None if mocap_token is None else token_hash(mocap_token),
-        created_at=now,
-        updated_at=now,
+        created_at=created_at,
+        updated_at=updated_at,
     )
     db.add(session)
     db.flush()
-    _append(db, session, machine, [Entry("created", now, created, True)], now=now)
     return CreatedSession(session, scale_token, robot_token, mocap_token)
 
 
