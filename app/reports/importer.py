@@ -236,18 +236,6 @@ def import_session(
         )
     intake, new_intake = _intake(db, export, patient, clinician)
     given = export.session
-    # New device tokens, never shown: an imported session takes no device.
-    session = open_session(
-        db,
-        patient=patient,
-        intake=intake,
-        machine=machine,
-        clock=given.clock,
-        settings=given.settings,
-        seed=given.seed,
-        created_at=given.created_at,
-        updated_at=given.updated_at,
-    ).session
     logged = []
     for event in export.events:
         data = event.data
@@ -264,6 +252,11 @@ def import_session(
                 event.body_hash if keyed else None,
             )
         )
+    # New device tokens, never shown: an imported session takes no device.
+    created = logged[0].entry.data
+    session = open_session(
+        db, patient=patient, intake=intake, machine=machine, created=created, now=given.created_at
+    ).session
     append_log(db, session, machine, logged, now=given.updated_at)
     verdict = verify(db, session=session)
     if not verdict["consistent"]:  # checked before storing; this would be a bug here

@@ -69,132 +69,67 @@ def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> li
     return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
 
 
+def _control(name: str, label: str, action: str, handler: Handler | None = None, **kind: Any):
+    """A clinician's control; unless told, the machine's method named as the control is."""
+
+    def by_name(machine: SessionMachine, at: datetime, _data: dict[str, Any]) -> list[Entry]:
+        return getattr(machine, action)(at)
+
+    return EntryType(name, label, "clinician", handler or by_name, action=action, **kind)
+
+
+def _tick(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    # A clinician's client moves a simulated session's clock; the server a live one's.
+    return machine.tick(at, source=data.get("source", "client"))
+
+
+def _stop(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.stop(at, data.get("reason") or "stopped by the clinician")
+
+
+def _abort(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.abort(at, data.get("reason") or "aborted by the clinician")
+
+
+def _override(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.override(at, data["parameters"])
+
+
+MARK = {"marks_timeline": True}
 TYPES = (
     # The first entry of every log: replay builds the machine from it, never feeds it in.
     EntryType("created", "Session created", "clinician", _created_again),
-    EntryType(
-        "started",
-        "Session started",
-        "clinician",
-        lambda m, at, _: m.start(at),
-        action="start",
-        needs_time=True,
-    ),
+    _control("started", "Session started", "start", needs_time=True),
     EntryType("exercise_counted", "Exercise counted", "scale", _exercise),
-    EntryType(
-        "clock",
-        "Time passed",
-        "server",
-        # A clinician's client moves a simulated session's clock; the server a live one's.
-        lambda m, at, d: m.tick(at, source=d.get("source", "client")),
-        action="clock",
-        needs_time=True,
-    ),
-    EntryType(
-        "paused",
-        "Paused",
-        "clinician",
-        lambda m, at, _: m.pause(at),
-        action="pause",
-        marks_timeline=True,
-    ),
-    EntryType(
-        "resumed",
-        "Resumed",
-        "clinician",
-        lambda m, at, _: m.resume(at),
-        action="resume",
-        marks_timeline=True,
-    ),
-    EntryType(
-        "clinician_override",
-        "Set by hand",
-        "clinician",
-        lambda m, at, d: m.override(at, d["parameters"]),
-        action="override",
-        marks_timeline=True,
-    ),
-    EntryType(
-        "override_cleared",
-        "Back to the learner",
-        "clinician",
-        lambda m, at, _: m.clear_override(at),
-        action="clear_override",
-        marks_timeline=True,
-    ),
-    EntryType(
-        "learning_frozen",
-        "Learning paused: the behaviour holds",
-        "clinician",
-        lambda m, at, _: m.freeze(at),
-        action="freeze",
-        marks_timeline=True,
-    ),
-    EntryType(
-        "learning_unfrozen",
-        "Learning again",
-        "clinician",
-        lambda m, at, _: m.unfreeze(at),
-        action="unfreeze",
-        marks_timeline=True,
-    ),
-    _record(
-        "note",
-        before_start=True,
-        label="Note",
-        sent_by="clinician",
-        action="note",
-        marks_timeline=True,
-    ),
-    _record(
-        "survey",
-        label="Patient's survey",
-        sent_by="clinician",
-        action="survey",
-        marks_timeline=True,
-    ),
-    EntryType(
-        "stopped",
-        "Stopped",
-        "clinician",
-        lambda m, at, d: m.stop(at, d.get("reason") or "stopped by the clinician"),
-        action="stop",
-        ends_session=True,
-    ),
-    EntryType(
-        "aborted",
-        "Aborted",
-        "clinician",
-        lambda m, at, d: m.abort(at, d.get("reason") or "aborted by the clinician"),
-        action="abort",
-        ends_session=True,
-    ),
+    EntryType("clock", "Time passed", "server", _tick, action="clock", needs_time=True),
+    _control("paused", "Paused", "pause", **MARK),
+    _control("resumed", "Resumed", "resume", **MARK),
+    _control("clinician_override", "Set by hand", "override", _override, **MARK),
+    _control("override_cleared", "Back to the learner", "clear_override", **MARK),
+    _control("learning_frozen", "Learning paused: the behaviour holds", "freeze", **MARK),
+    _control("learning_unfrozen", "Learning again", "unfreeze", **MARK),
+    _record("note", label="Note", sent_by="clinician", action="note", before_start=True, **MARK),
+    _record("survey", label="Patient's survey", sent_by="clinician", action="survey", **MARK),
+    _control("stopped", "Stopped", "stop", _stop, ends_session=True),
+    _control("aborted", "Aborted", "abort", _abort, ends_session=True),
     _record(
         "scale_health",
-        before_start=True,
         label="Scale's state",
         sent_by="scale",
         action="scale_health",
+        before_start=True,
     ),
     # Events the server would not count, kept for a clinician to accept or discard
     # (app/sessions/held.py); recorded like notes, even before the start.
     _record(
-        "exercise_held",
-        before_start=True,
-        label="Exercise held for a decision",
-        sent_by="scale",
+        "exercise_held", label="Exercise held for a decision", sent_by="scale", before_start=True
     ),
-    _record("held_resolved", before_start=True, label="Held exercise decided", sent_by="clinician"),
-    EntryType(
-        "pose_sampled",
-        "Motion-capture samples",
-        "mocap",
-        lambda m, at, d: m.pose(at, d),
-    ),
+    _record("held_resolved", label="Held exercise decided", sent_by="clinician", before_start=True),
+    EntryType("pose_sampled", "Motion-capture samples", "mocap", lambda m, at, d: m.pose(at, d)),
     EntryType("behaviour_changed", "The robot's behaviour changed", "server"),
     EntryType("window_closed", "Window closed", "server"),
     EntryType("learner_iteration", "The learner updated", "server"),
-    EntryType("adaptation_gated", "Adapting switched on or off", "server", marks_timeline=True),
+    EntryType("adaptation_gated", "Adapting switched on or off", "server", **MARK),
     EntryType("finished", "Session length reached", "server", ends_session=True),
 )
 ENTRY_TYPES = {t.name: t for t in TYPES}

@@ -127,15 +127,7 @@ def create_session(
     }
     machine = machine_for(created)
     opened = open_session(
-        db,
-        patient=patient,
-        intake=intake,
-        machine=machine,
-        clock=data.clock,
-        settings=created["settings"],
-        seed=seed,
-        created_at=now,
-        updated_at=now,
+        db, patient=patient, intake=intake, machine=machine, created=created, now=now
     )
     _append(db, opened.session, machine, [Entry("created", now, created, True)], now=now)
     return opened
@@ -147,13 +139,11 @@ def open_session(
     patient: Patient,
     intake: Intake,
     machine: SessionMachine,
-    clock: str,
-    settings: dict[str, Any],
-    seed: int,
-    created_at: datetime,
-    updated_at: datetime,
+    created: dict[str, Any],
+    now: datetime,
 ) -> CreatedSession:
-    """A session's row with new device tokens, its log still empty (append_log fills it)."""
+    """A session's row with new device tokens for the log ``created`` begins, still empty
+    (append_log fills it)."""
     scale_token, robot_token = new_token(), new_token()
     mocap_token = new_token() if machine.scored_by_pose else None
     session = TherapySession(
@@ -162,19 +152,19 @@ def open_session(
         intake_id=intake.id,
         protocol=machine.protocol,
         learner=machine.engine.learner.name,
-        clock=clock,
+        clock=created["clock"],
         personality=machine.personality,
-        settings=settings,
+        settings=created["settings"],
         status=machine.status,
-        seed=seed,
+        seed=created["seed"],
         state=machine.to_json(),
         last_seq=0,
         exercise_total=0,
         scale_token_hash=token_hash(scale_token),
         robot_token_hash=token_hash(robot_token),
         mocap_token_hash=None if mocap_token is None else token_hash(mocap_token),
-        created_at=created_at,
-        updated_at=updated_at,
+        created_at=now,
+        updated_at=now,
     )
     db.add(session)
     db.flush()
