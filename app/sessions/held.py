@@ -21,7 +21,7 @@ from app.errors import Conflict, NotFound
 from app.sessions.entry_types import ENTRY_TYPES, HELD
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import ExerciseEventIn
-from app.sessions.service import _append, _body_hash, _clock_of, machine_of
+from app.sessions.service import append_entries, exercise_body_hash, machine_of
 
 RESOLUTIONS = ("accepted", "discarded")
 
@@ -59,7 +59,7 @@ def _when(session: TherapySession, now: datetime) -> datetime:
 def _record(db: Session, session: TherapySession, type: str, data: dict, now: datetime) -> None:
     machine = machine_of(session)
     entries = ENTRY_TYPES[type].apply(machine, _when(session, now), data)
-    _append(db, session, machine, entries, now=now)
+    append_entries(db, session, machine, entries, now=now)
 
 
 def report_held(
@@ -121,13 +121,13 @@ def _body(event: dict[str, Any]) -> ExerciseEventIn:
 
 
 def _digest(event: dict[str, Any]) -> str:
-    return _body_hash(_body(event))
+    return exercise_body_hash(_body(event))
 
 
 def _count(db: Session, session: TherapySession, event: dict[str, Any], now: datetime) -> None:
     """Count a held event in the window running now; its best-known time stays in the log."""
     body = _body(event)
-    digest = _body_hash(body)
+    digest = exercise_body_hash(body)
     taken = db.scalar(
         select(SessionEvent.body_hash).where(
             SessionEvent.session_id == session.id, SessionEvent.idempotency_key == body.id
@@ -146,9 +146,9 @@ def _count(db: Session, session: TherapySession, event: dict[str, Any], now: dat
         raise Conflict("the session is paused: resume it, then accept the event")
     # Like a late event from a spool: closed windows stay closed, it counts in the running one.
     occurred = datetime.fromisoformat(event.get("estimated_at") or event["occurred_at"])
-    ceiling = now if session.clock == "live" else _clock_of(machine, now)
-    at = max(min(occurred, ceiling), _clock_of(machine, now))
+    ceiling = now if session.clock == "live" else machine.clock_time() or now
+    at = max(min(occurred, ceiling), machine.clock_time() or now)
     entries, counted = machine.exercise(at, body.count, body.weight_grams, occurred.isoformat())
     if not counted:
         raise Conflict(f"not counted: the session is {machine.status}")
-    _append(db, session, machine, entries, now=now, key=body.id, body_hash=digest)
+    append_entries(db, session, machine, entries, now=now, key=body.id, body_hash=digest)

@@ -7,7 +7,7 @@ import hmac
 import json
 import secrets
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import select
@@ -129,7 +129,7 @@ def create_session(
     opened = open_session(
         db, patient=patient, intake=intake, machine=machine, created=created, now=now
     )
-    _append(db, opened.session, machine, [Entry("created", now, created, True)], now=now)
+    append_entries(db, opened.session, machine, [Entry("created", now, created, True)], now=now)
     return opened
 
 
@@ -288,7 +288,7 @@ def append_log(
     return events
 
 
-def _append(
+def append_entries(
     db: Session,
     session: TherapySession,
     machine: SessionMachine,
@@ -301,10 +301,6 @@ def _append(
     """Append what the machine just produced; the input's own entry carries the key."""
     logged = [Logged(e, now, key, body_hash) if e.input else Logged(e, now) for e in entries]
     return append_log(db, session, machine, logged, now=now)
-
-
-# Device modules of their own (app/sessions/mocap.py) append through the same path.
-append_entries = _append
 
 
 def _time(
@@ -351,7 +347,7 @@ def act(
         raise Conflict("only simulated sessions take clock calls; live ones follow the server")
     machine = machine_to_change(session)
     when = _time(session, machine, at, now, required=kind.needs_time)
-    return _append(db, session, machine, kind.apply(machine, when, data or {}), now=now)
+    return append_entries(db, session, machine, kind.apply(machine, when, data or {}), now=now)
 
 
 def record_survey(
@@ -375,17 +371,13 @@ def record_scale_health(
     return act(db, session=session, action="scale_health", now=now, data=health.model_dump())
 
 
-def _body_hash(event: ExerciseEventIn) -> str:
+def exercise_body_hash(event: ExerciseEventIn) -> str:
     body = {
         "occurred_at": event.occurred_at.isoformat(),
         "count": event.count,
         "weight_grams": event.weight_grams,
     }
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
-
-
-def _clock_of(machine: SessionMachine, default: datetime) -> datetime:
-    return default if machine.clock is None else datetime.fromtimestamp(machine.clock, UTC)
 
 
 def post_exercises(
@@ -413,7 +405,7 @@ def post_exercises(
     order = sorted(range(len(events)), key=lambda i: events[i].occurred_at)
     for i in order:
         event = events[i]
-        digest = _body_hash(event)
+        digest = exercise_body_hash(event)
         previous = stored[event.id].body_hash if event.id in stored else seen.get(event.id)
         if previous is not None:
             if previous != digest:
@@ -443,7 +435,7 @@ def post_exercises(
                 continue
             # A live session counts in the window running now: an event from a bridge's spool
             # after an outage is late, not lost, and one slightly ahead is not yet due.
-            at = max(min(at, now), _clock_of(machine, now))
+            at = max(min(at, now), machine.clock_time() or now)
         try:
             entries, counted = machine.exercise(
                 at, event.count, event.weight_grams, event.occurred_at.isoformat()
@@ -453,7 +445,7 @@ def post_exercises(
                 raise Conflict(f"event {event.id!r}: {exc}") from None
             results[i] = {"id": event.id, "status": "rejected", "reason": str(exc)}
             continue
-        _append(
+        append_entries(
             db,
             session,
             machine,
@@ -500,10 +492,10 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
             if session is None or session.window_ends_at is None or session.window_ends_at > now:
                 continue  # skipped, or another worker closed it meanwhile
             machine = machine_to_change(session)
-            when = max(now, _clock_of(machine, now))
+            when = max(now, machine.clock_time() or now)
             entries = machine.tick(when, source="server")
             if entries:
-                _append(db, session, machine, entries, now=when)
+                append_entries(db, session, machine, entries, now=when)
                 changed.append(session_id)
     return changed
 
