@@ -52,6 +52,9 @@ def test_a_stop_keeps_its_reason_and_the_session_says_it_ended(running):
     )
     assert running.events()[-1]["data"]["reason"] == reason
     assert running.read()["end_reason"] == reason
+    # The dashboard reads the robot's command too, and sees it has ended.
+    command = running.client.get(running.url("/robot-command"), headers=running.clinician)
+    assert command.json()["ended"] is True
 
 
 def test_an_abort_without_a_body_still_works(simulated):
