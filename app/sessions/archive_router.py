@@ -7,7 +7,7 @@ from fastapi import APIRouter
 from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
 from app.db import utcnow
 from app.sessions import archive, service, views
-from app.sessions.router import SessionId
+from app.sessions.auth import SessionId
 from app.sessions.schemas import SessionRead
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)

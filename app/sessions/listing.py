@@ -20,9 +20,9 @@ from app.accounts.models import Clinician
 from app.adaptation.protocols import get_protocol
 from app.errors import Invalid
 from app.patients.models import Patient
+from app.sessions.machine import STATUSES
 from app.sessions.models import TherapySession
 
-STATUSES = ("created", "running", "paused", "finished", "aborted")
 ARCHIVED = ("false", "true", "all")
 IN_PROGRESS = ("running", "paused")
 

@@ -20,6 +20,7 @@ from sqlalchemy.orm import Session
 
 from app.errors import Invalid
 from app.sessions import service
+from app.sessions.entry_types import ENTRY_TYPES
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import Strict
 
@@ -78,7 +79,7 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
     machine = service.machine_to_change(session)
     # A simulated session: the robot's time, else the session's clock (none before the start).
     when = now if session.clock == "live" else body.at or machine.clock_time() or now
-    entries = machine.record(when, "robot_status", data)
+    entries = ENTRY_TYPES["robot_status"].apply(machine, when, data)
     service.append_entries(db, session, machine, entries, now=now)
     return True
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, BackgroundTasks, Request, Response
+from fastapi import APIRouter, Response
 
 from app.api.deps import DbSession, UnitOfWorkRoute
 from app.db import utcnow
-from app.sessions import robot_status, service
+from app.sessions import robot_status
+from app.sessions.auth import RobotSession
 from app.sessions.robot_status import RobotStatusIn
-from app.sessions.router import DeviceToken, SessionId
+from app.sessions.router import WakeStreams
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
 
@@ -22,18 +23,8 @@ router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
     "a `robot_status` entry when the report changes, and every 30 s otherwise.",
 )
 def post_robot_status(
-    session_id: SessionId,
-    body: RobotStatusIn,
-    credentials: DeviceToken,
-    db: DbSession,
-    request: Request,
-    background: BackgroundTasks,
+    body: RobotStatusIn, session: RobotSession, db: DbSession, wake: WakeStreams
 ) -> Response:
-    token = credentials.credentials if credentials else None
-    session = service.session_for_device(
-        db, session_id=session_id, token=token, device="robot", lock=True
-    )
     if robot_status.report(db, session=session, body=body, now=utcnow()):
-        # Background tasks run after the response, so after the commit: streams read it.
-        background.add_task(request.app.state.hub.notify, session_id)
+        wake(session.id)
     return Response(status_code=204)

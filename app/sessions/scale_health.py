@@ -36,7 +36,6 @@ def report(db: Session, *, session: TherapySession, body: ScaleHealthIn, now: da
         and now - latest.recorded_at < robot_status.RESTATED
     ):
         return False
-    # Logged at the session's clock; a simulated session not yet started has none.
-    at = None if session.clock == "live" else service.machine_of(session).clock_time() or now
-    service.act(db, session=session, action="scale_health", now=now, at=at, health=health)
+    # Logged at the session's clock (or now before the start), as service.act places it.
+    service.act(db, session=session, action="scale_health", now=now, data=health)
     return True

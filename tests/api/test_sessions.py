@@ -150,6 +150,8 @@ def test_device_tokens_are_shown_once_and_stored_hashed(app, client, alice, make
     assert len(scale) >= 32 and len(robot) >= 32 and scale != robot
     read = client.get(f"/api/sessions/{created['id']}", headers=alice).json()
     assert "scale_token" not in read and "robot_token" not in read
+    for answer in (created, read):  # when each answer was made
+        del answer["devices"]["checked_at"]
     assert {k: v for k, v in created.items() if not k.endswith("_token")} == read
     listed = client.get("/api/sessions", headers=alice).json()["items"]
     assert [s["id"] for s in listed] == [created["id"]]
@@ -284,5 +286,7 @@ def test_live_sessions_refuse_at_and_simulated_ones_need_it(make_patient, make_s
     assert simulated.read()["status"] == "created"
     started = simulated.control("start", at=simulated.at(0))
     assert started["started_at"].replace("Z", "+00:00") == simulated.at(0)
-    assert "'at'" in simulated.control("stop", expect=422)["detail"]
-    assert simulated.read()["status"] == "running"
+    # A stop without a time ends a simulated session where its clock is (issue 15).
+    stopped = simulated.control("stop")
+    assert stopped["status"] == "finished"
+    assert stopped["clock_time"].replace("Z", "+00:00") == simulated.at(0)

@@ -1,0 +1,161 @@
+"""Every kind of session log entry, defined once: who sends it, what it does, how it reads.
+
+The machine's inputs and replaying a log, the service's controls, the timeline's and the
+report's marks, the ends of a session and GET /api/event-types are all read from here.
+An input has a handler (how the machine takes it); the others the machine derives.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any, Literal
+
+from app.adaptation.errors import AdaptationError
+from app.sessions.machine import Entry, SessionMachine, machine_for
+
+Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
+Handler = Callable[[SessionMachine, datetime, dict[str, Any]], list[Entry]]
+
+
+@dataclass(frozen=True)
+class EntryType:
+    """One kind of log entry."""
+
+    name: str
+    label: str  # what a clinician calls it
+    sent_by: Sender
+    handler: Handler | None = None  # an input's: how the machine takes it (and replays it)
+    action: str | None = None  # the clinician's control that sends it (service.act)
+    needs_time: bool = False  # a simulated session must say when it happens
+    ends_session: bool = False
+    marks_timeline: bool = False
+
+    @property
+    def input(self) -> bool:
+        return self.handler is not None
+
+    def apply(self, machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+        """Feed this input to the machine; the entries it causes, its own among them."""
+        if self.handler is None:
+            raise AdaptationError(f"{self.name!r} is not an input entry")
+        return self.handler(machine, at, data)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "type": self.name,
+            "label": self.label,
+            "sent_by": self.sent_by,
+            "ends_session": self.ends_session,
+            "marks_timeline": self.marks_timeline,
+        }
+
+
+def _record(name: str, *, before_start: bool = False, **kind: Any) -> EntryType:
+    """An entry with no effect on the robot, kept in the log (notes, the scale's health...)."""
+
+    def handler(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+        return machine.record(at, name, data, before_start=before_start)
+
+    return EntryType(name, handler=handler, **kind)
+
+
+def _created_again(_machine: SessionMachine, _at: datetime, _data: dict[str, Any]) -> list:
+    raise AdaptationError("'created' is not an input entry")
+
+
+def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
+
+
+def _control(name: str, label: str, action: str, handler: Handler | None = None, **kind: Any):
+    """A clinician's control; unless told, the machine's method named as the control is."""
+
+    def by_name(machine: SessionMachine, at: datetime, _data: dict[str, Any]) -> list[Entry]:
+        return getattr(machine, action)(at)
+
+    return EntryType(name, label, "clinician", handler or by_name, action=action, **kind)
+
+
+def _tick(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    # A clinician's client moves a simulated session's clock; the server a live one's.
+    return machine.tick(at, source=data.get("source", "client"))
+
+
+def _stop(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.stop(at, data.get("reason") or "stopped by the clinician")
+
+
+def _abort(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.abort(at, data.get("reason") or "aborted by the clinician")
+
+
+def _override(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    return machine.override(at, data["parameters"])
+
+
+MARK = {"marks_timeline": True}
+TYPES = (
+    # The first entry of every log: replay builds the machine from it, never feeds it in.
+    EntryType("created", "Session created", "clinician", _created_again),
+    _control("started", "Session started", "start", needs_time=True),
+    EntryType("exercise_counted", "Exercise counted", "scale", _exercise),
+    EntryType("clock", "Time passed", "server", _tick, action="clock", needs_time=True),
+    _control("paused", "Paused", "pause", **MARK),
+    _control("resumed", "Resumed", "resume", **MARK),
+    _control("clinician_override", "Set by hand", "override", _override, **MARK),
+    _control("override_cleared", "Back to the learner", "clear_override", **MARK),
+    _control("learning_frozen", "Learning paused: the behaviour holds", "freeze", **MARK),
+    _control("learning_unfrozen", "Learning again", "unfreeze", **MARK),
+    _record("note", label="Note", sent_by="clinician", action="note", before_start=True, **MARK),
+    _record("survey", label="Patient's survey", sent_by="clinician", action="survey", **MARK),
+    _control("stopped", "Stopped", "stop", _stop, ends_session=True),
+    _control("aborted", "Aborted", "abort", _abort, ends_session=True),
+    _record(
+        "scale_health",
+        label="Scale's state",
+        sent_by="scale",
+        action="scale_health",
+        before_start=True,
+    ),
+    _record("robot_status", label="Robot's state", sent_by="robot", before_start=True),
+    # Events the server would not count, kept for a clinician to accept or discard
+    # (app/sessions/held.py); recorded like notes, even before the start.
+    _record(
+        "exercise_held", label="Exercise held for a decision", sent_by="scale", before_start=True
+    ),
+    _record("held_resolved", label="Held exercise decided", sent_by="clinician", before_start=True),
+    EntryType("pose_sampled", "Motion-capture samples", "mocap", lambda m, at, d: m.pose(at, d)),
+    EntryType("behaviour_changed", "The robot's behaviour changed", "server"),
+    EntryType("window_closed", "Window closed", "server"),
+    EntryType("learner_iteration", "The learner updated", "server"),
+    EntryType("adaptation_gated", "Adapting switched on or off", "server", **MARK),
+    EntryType("finished", "Session length reached", "server", ends_session=True),
+)
+ENTRY_TYPES = {t.name: t for t in TYPES}
+INPUTS = tuple(t.name for t in TYPES if t.input)
+HELD = ("exercise_held", "held_resolved")
+ENDINGS = tuple(t.name for t in TYPES if t.ends_session)
+MARKS = tuple(t.name for t in TYPES if t.marks_timeline)
+CLINICIAN_MARKS = tuple(t.name for t in TYPES if t.marks_timeline and t.sent_by == "clinician")
+ACTIONS = {t.action: t for t in TYPES if t.action is not None}
+
+
+def apply_input(machine: SessionMachine, type: str, at: datetime, data: dict) -> list[Entry]:
+    """Feed one logged input back into a machine: what replaying a log does."""
+    if type not in ENTRY_TYPES:
+        raise AdaptationError(f"{type!r} is not an input entry")
+    return ENTRY_TYPES[type].apply(machine, at, data)
+
+
+def replay(log: list[Entry]) -> tuple[SessionMachine, list[Entry]]:
+    """Rebuild a session from the inputs of its log; returns the machine and every entry."""
+    if not log or log[0].type != "created":
+        raise AdaptationError("a session log starts with its 'created' entry")
+    machine = machine_for(log[0].data)
+    entries = [log[0]]
+    for entry in log[1:]:
+        if entry.type in INPUTS:
+            entries.extend(apply_input(machine, entry.type, entry.at, entry.data))
+    return machine, entries
