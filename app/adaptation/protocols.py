@@ -1,110 +1,28 @@
-"""The registry of protocols, and the two experiments of Tapus 2008."""
+"""The protocols, by name: each is one module and one ``register_protocol`` line here."""
 
 from __future__ import annotations
 
-from app.adaptation import scripts
-from app.adaptation.errors import UnknownNameError
+from app.adaptation.checks import check_protocol
 from app.adaptation.mitsunaga import MITSUNAGA_PROXEMICS
-from app.adaptation.protocol import ALL_LEVELS, Protocol
-from app.adaptation.space import OrdinalParameter, Space
+from app.adaptation.protocol import Protocol
+from app.adaptation.registry import Registry
+from app.adaptation.tapus import TAPUS_EXP1, TAPUS_EXP2
 
-TAPUS = (
-    "Tapus, Tapus & Mataric 2008, Hands-off therapist robot behavior adaptation "
-    "to user personality for post-stroke rehabilitation therapy"
-)
+PROTOCOLS: Registry[Protocol] = Registry("protocol", check_protocol)
 
 
-def _distance(values: tuple[float, ...]) -> OrdinalParameter:
-    # Tapus 2008, Table III (levels) and Table I (start at Id=1, step one level = 0.5 m).
-    return OrdinalParameter(
-        name="distance",
-        title="Interaction distance",
-        labels=tuple(f"{v:g} m" for v in values),
-        values=values,
-        unit="m",
-    )
+def register_protocol(protocol: Protocol) -> Protocol:
+    """Make ``protocol`` available by its name; refuses a taken name or an unsound protocol."""
+    return PROTOCOLS.register(protocol)
 
 
-def _speed(values: tuple[float, ...]) -> OrdinalParameter:
-    # Tapus 2008, Table III; Table I's step (0.1 m/s extrovert, 0.05 m/s introvert) is one level.
-    return OrdinalParameter(
-        name="speed",
-        title="Robot speed",
-        labels=tuple(f"{v:g} m/s" for v in values),
-        values=values,
-        unit="m/s",
-    )
+register_protocol(TAPUS_EXP1)
+register_protocol(TAPUS_EXP2)
+register_protocol(MITSUNAGA_PROXEMICS)
 
-
-EXTROVERT_DISTANCES = (0.7, 1.2, 1.7)
-INTROVERT_DISTANCES = (1.2, 1.7, 2.2)
-EXTROVERT_SPEEDS = (0.1, 0.2, 0.3)
-INTROVERT_SPEEDS = (0.1, 0.15, 0.2)
-
-
-def _style(styles: dict[str, tuple[str, ...]]) -> OrdinalParameter:
-    # Tapus 2008, Table II: four therapy styles per personality, start at Id=1.
-    return OrdinalParameter(name="style", title="Therapy style", labels=tuple(styles))
-
-
-TAPUS_EXP1 = Protocol(
-    name="tapus-exp1",
-    title="Therapy style, interaction distance and speed (Tapus 2008, Experiment 1)",
-    citation=TAPUS + ", Sec. IV-B-1, Tables I-III",
-    spaces={
-        "extrovert": Space(
-            (
-                _style(scripts.EXTROVERT_STYLES),
-                _distance(EXTROVERT_DISTANCES),
-                _speed(EXTROVERT_SPEEDS),
-            )
-        ),
-        "introvert": Space(
-            (
-                _style(scripts.INTROVERT_STYLES),
-                _distance(INTROVERT_DISTANCES),
-                _speed(INTROVERT_SPEEDS),
-            )
-        ),
-    },
-    scripts={"extrovert": scripts.EXTROVERT_STYLES, "introvert": scripts.INTROVERT_STYLES},
-    script_parameter="style",
-)
-
-# Tapus 2008, Table IV: the robot's personality as voice gender and English accent.
-VOICE = OrdinalParameter(
-    name="voice",
-    title="Voice",
-    labels=(
-        "Female with accent",
-        "Male with accent",
-        "Male without accent",
-        "Female without accent",
-    ),
-    ordered=False,
-)
-
-TAPUS_EXP2 = Protocol(
-    name="tapus-exp2",
-    title="Voice, interaction distance and speed (Tapus 2008, Experiment 2)",
-    citation=TAPUS + ", Sec. IV-B-2, Tables III-IV",
-    spaces={
-        "extrovert": Space((VOICE, _distance(EXTROVERT_DISTANCES), _speed(EXTROVERT_SPEEDS))),
-        "introvert": Space((VOICE, _distance(INTROVERT_DISTANCES), _speed(INTROVERT_SPEEDS))),
-    },
-    scripts={
-        "extrovert": {ALL_LEVELS: scripts.CHALLENGE_SCENARIO},
-        "introvert": {ALL_LEVELS: scripts.NURTURING_SCENARIO},
-    },
-)
-
-PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (TAPUS_EXP1, TAPUS_EXP2, MITSUNAGA_PROXEMICS)}
 # The protocols a simulated exercising patient (app/simulation/patient.py) can run.
 EXERCISE_PROTOCOLS = tuple(n for n, p in PROTOCOLS.items() if p.reward == "exercise-rate")
 
 
 def get_protocol(name: str) -> Protocol:
-    try:
-        return PROTOCOLS[name]
-    except KeyError:
-        raise UnknownNameError("protocol", name, list(PROTOCOLS)) from None
+    return PROTOCOLS.named(name)

@@ -8,8 +8,8 @@ import pytest
 from app.adaptation.engine import Engine
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import MAX_ALLOWANCE, FatigueTrend, Gate
-from app.adaptation.protocols import TAPUS_EXP1
 from app.adaptation.rng import generator
+from app.adaptation.tapus import TAPUS_EXP1
 
 SPACE = TAPUS_EXP1.space("extrovert")
 

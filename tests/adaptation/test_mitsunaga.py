@@ -5,7 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
+from app.adaptation.checks import check_learner, check_protocol
 from app.adaptation.errors import AdaptationError
+from app.adaptation.learners.pgrl import PGRL
 from app.adaptation.mitsunaga import (
     HALL_ZONES,
     INTERACTIONS,
@@ -117,3 +119,10 @@ def test_pgrl_with_t_10_updates_after_ten_behaviours():
         records.append(learner.tell(float(k)))
     assert [r is not None for r in records] == ([False] * 9 + [True]) * 2
     assert np.isfinite(records[-1]["policy_after"]).all()
+
+
+def test_the_protocol_is_sound_and_its_pgrl_keeps_the_learner_contract():
+    assert check_protocol(MITSUNAGA_PROXEMICS) == "mitsunaga-proxemics"
+    # T = 10 trials per iteration: 24 windows (six held) hold an iteration's update.
+    options = MITSUNAGA_PROXEMICS.learner_defaults["pgrl"]
+    check_learner(PGRL, MITSUNAGA_PROXEMICS.space("extrovert"), options=options, windows=24)

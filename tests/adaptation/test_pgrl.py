@@ -8,12 +8,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.adaptation.checks import check_learner
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import learner_from_json, make_learner
-from app.adaptation.learners.pgrl import normalised_step, partial_derivative, sign_averages
-from app.adaptation.protocols import TAPUS_EXP1
+from app.adaptation.learners.pgrl import PGRL, normalised_step, partial_derivative, sign_averages
+from app.adaptation.mitsunaga import MITSUNAGA_PROXEMICS
 from app.adaptation.rng import generator
 from app.adaptation.space import ContinuousParameter, OrdinalParameter, Space
+from app.adaptation.tapus import TAPUS_EXP1
 
 THREE = Space(
     tuple(
@@ -182,3 +184,16 @@ def test_json_round_trip_continues_identically(seed, rewards, split):
         assert a.ask() == b.ask()
         assert a.tell(r) == b.tell(r)
     assert a.to_json() == b.to_json()
+
+
+@pytest.mark.parametrize(
+    ("space", "options"),
+    [
+        (TAPUS_EXP1.space("extrovert"), {}),
+        (THREE, {"perturbations": 2, "eta": 2.0}),
+        (MITSUNAGA_PROXEMICS.space("extrovert"), {"perturbations": 4}),
+    ],
+    ids=["tapus-exp1", "ordinal-k2", "mitsunaga-continuous"],
+)
+def test_pgrl_keeps_the_learner_contract(space, options):
+    check_learner(PGRL, space, options=options)

@@ -1,11 +1,15 @@
-"""The Tapus 2008 protocols carry the paper's tables."""
+"""The Tapus 2008 protocols carry the paper's tables; registration refuses unsound protocols."""
+
+import dataclasses
 
 import pytest
 
+from app.adaptation.checks import check_protocol
 from app.adaptation.errors import AdaptationError, UnknownNameError
 from app.adaptation.protocol import Protocol
-from app.adaptation.protocols import get_protocol
+from app.adaptation.protocols import PROTOCOLS, get_protocol, register_protocol
 from app.adaptation.space import OrdinalParameter, Space
+from app.adaptation.tapus import TAPUS_EXP1, TAPUS_EXP2
 
 
 def levels(protocol, personality, name):
@@ -85,3 +89,53 @@ def test_a_protocol_must_script_every_style():
             scripts={"extrovert": {"a": ("x",)}, "introvert": {"a": ("x",), "b": ("y",)}},
             script_parameter="style",
         )
+
+
+@pytest.mark.parametrize("protocol", [TAPUS_EXP1, TAPUS_EXP2], ids=lambda p: p.name)
+def test_the_tapus_protocols_are_sound_and_registered(protocol):
+    assert check_protocol(protocol) == protocol.name
+    assert get_protocol(protocol.name) is protocol
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"name": "Tapus_exp9"}, "protocol name 'Tapus_exp9' must be lowercase"),
+        ({"name": "tapus-exp1"}, "'tapus-exp1' is already registered"),
+        ({"title": " "}, "needs a title"),
+        ({"window_seconds": 0}, "window_seconds must be a positive number"),
+        ({"session_minutes": 0.25}, "a window is longer than the session"),
+        ({"gate": "sometimes"}, "gate must be one of off, fixed, auto"),
+        ({"learner_defaults": {"sgd": {}}}, "unknown learner 'sgd'"),
+        ({"learner_defaults": {"pgrl": {"k": 3}}}, "learner 'pgrl' has no option 'k'"),
+        ({"schedule": "hug"}, "schedule must be a function"),
+    ],
+)
+def test_registration_refuses_an_unsound_protocol_and_keeps_the_registry(change, message):
+    protocol = dataclasses.replace(TAPUS_EXP1, **{"name": "tapus-exp9", **change})
+    before = dict(PROTOCOLS)
+    with pytest.raises(AdaptationError, match=message):
+        register_protocol(protocol)
+    assert dict(PROTOCOLS) == before
+
+
+def test_every_personality_needs_the_same_parameters():
+    exp1, exp2 = TAPUS_EXP1, TAPUS_EXP2
+    mixed = dataclasses.replace(
+        exp2,
+        name="mixed",
+        spaces={"extrovert": exp2.space("extrovert"), "introvert": exp1.space("introvert")},
+        scripts={"extrovert": exp2.scripts["extrovert"], "introvert": exp2.scripts["introvert"]},
+    )
+    with pytest.raises(AdaptationError, match="the same parameters, by name and kind"):
+        check_protocol(mixed)
+
+
+def test_a_protocols_learner_defaults_must_make_a_working_learner():
+    continuous = dataclasses.replace(
+        get_protocol("mitsunaga-proxemics"),
+        name="proxemics-thompson",
+        learner_defaults={"thompson": {}},
+    )
+    with pytest.raises(AdaptationError, match="thompson"):
+        check_protocol(continuous)

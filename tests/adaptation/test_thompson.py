@@ -5,11 +5,13 @@ import json
 import numpy as np
 import pytest
 
+from app.adaptation.checks import check_learner
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import learner_from_json, make_learner
-from app.adaptation.protocols import TAPUS_EXP1, TAPUS_EXP2
+from app.adaptation.learners.thompson import Thompson
 from app.adaptation.rng import generator
 from app.adaptation.space import ContinuousParameter, Space
+from app.adaptation.tapus import TAPUS_EXP1, TAPUS_EXP2
 
 EXTROVERT = TAPUS_EXP1.space("extrovert")
 
@@ -100,3 +102,15 @@ def test_same_seed_same_choices_and_json_round_trip():
     b = learner_from_json(EXTROVERT, json.loads(json.dumps(b.to_json())))
     assert run(a, 10, noise_a) == run(b, 10, noise_b)
     assert a.to_json() == b.to_json()
+
+
+@pytest.mark.parametrize(
+    ("space", "options"),
+    [
+        (EXTROVERT, {}),
+        (TAPUS_EXP2.space("introvert"), {"gentle": True, "temper": 1.0}),
+    ],
+    ids=["tapus-exp1", "tapus-exp2-voices-gentle"],
+)
+def test_thompson_keeps_the_learner_contract(space, options):
+    check_learner(Thompson, space, options=options)

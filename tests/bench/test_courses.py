@@ -9,7 +9,7 @@ import pytest
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.prior import population_options
-from app.adaptation.protocols import TAPUS_EXP1
+from app.adaptation.tapus import TAPUS_EXP1
 from app.bench.adaptation import PatientSeeds, Visit, run_benchmark, run_course
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient

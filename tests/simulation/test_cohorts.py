@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 
 from app.adaptation.errors import UnknownNameError
 from app.adaptation.learners.thompson import SENSITIVITIES
-from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS, TAPUS_EXP1
+from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS
 from app.adaptation.rng import generator
+from app.adaptation.tapus import TAPUS_EXP1
 from app.simulation.cohorts import (
     BUILTIN,
     PER_PARAMETER,

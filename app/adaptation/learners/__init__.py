@@ -1,4 +1,4 @@
-"""The learners, by name."""
+"""The learners, by name: each is one module and one ``register_learner`` line here."""
 
 from __future__ import annotations
 
@@ -6,23 +6,31 @@ from typing import Any
 
 import numpy as np
 
-from app.adaptation.errors import UnknownNameError
-from app.adaptation.learners.base import Learner
+from app.adaptation.learners.base import Learner, check_learner_class
 from app.adaptation.learners.baselines import Fixed, Oracle, Random
 from app.adaptation.learners.pgrl import PGRL
 from app.adaptation.learners.thompson import Thompson
+from app.adaptation.registry import Registry
 from app.adaptation.space import Space
 
-LEARNERS: dict[str, type[Learner]] = {
-    cls.name: cls for cls in (PGRL, Thompson, Fixed, Random, Oracle)
-}
+LEARNERS: Registry[type[Learner]] = Registry("learner", check_learner_class)
+
+
+def register_learner(cls: type[Learner]) -> type[Learner]:
+    """Make ``cls`` available by its name; refuses a taken name or an incomplete class."""
+    return LEARNERS.register(cls)
+
+
+# In this order in `attune bench adaptation --learner all` and the API's list.
+register_learner(PGRL)
+register_learner(Thompson)
+register_learner(Fixed)
+register_learner(Random)
+register_learner(Oracle)
 
 
 def learner_class(name: str) -> type[Learner]:
-    try:
-        return LEARNERS[name]
-    except KeyError:
-        raise UnknownNameError("learner", name, list(LEARNERS)) from None
+    return LEARNERS.named(name)
 
 
 def make_learner(name: str, space: Space, rng: np.random.Generator, **options: Any) -> Learner:
@@ -34,4 +42,12 @@ def learner_from_json(space: Space, data: dict[str, Any]) -> Learner:
     return learner_class(str(data.get("learner"))).from_json(space, data)
 
 
-__all__ = ["LEARNERS", "Learner", "learner_class", "learner_from_json", "make_learner"]
+__all__ = [
+    "LEARNERS",
+    "Learner",
+    "check_learner_class",
+    "learner_class",
+    "learner_from_json",
+    "make_learner",
+    "register_learner",
+]

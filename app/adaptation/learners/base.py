@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
+import json
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -11,6 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
+from app.adaptation.registry import check_name
 from app.adaptation.rng import rng_from_json, rng_to_json
 from app.adaptation.space import Behaviour, Space
 
@@ -139,3 +142,31 @@ class Learner(ABC):
         learner.windows_told = int(data["windows_told"])
         learner._restore(data["state"])
         return learner
+
+
+def check_learner_class(cls: object) -> str:
+    """Refuse a class that does not declare what every learner declares; return its name."""
+    if not (isinstance(cls, type) and issubclass(cls, Learner)):
+        raise AdaptationError(
+            f"a learner must be a subclass of Learner (ask, tell, best, to_json, from_json), "
+            f"not {cls!r}"
+        )
+    name = check_name("learner", getattr(cls, "name", None))
+    if inspect.isabstract(cls):
+        missing = ", ".join(sorted(cls.__abstractmethods__))
+        raise AdaptationError(f"learner {name!r} does not implement {missing}")
+    summary = getattr(cls, "summary_line", None)
+    if not isinstance(summary, str) or not summary.strip():
+        raise AdaptationError(f"learner {name!r} needs a summary_line (one line for --help)")
+    defaults = cls.option_defaults
+    if not isinstance(defaults, Mapping) or not all(isinstance(k, str) for k in defaults):
+        raise AdaptationError(f"learner {name!r}: option_defaults must map names to values")
+    if "start" in defaults:
+        raise AdaptationError(f"learner {name!r}: 'start' is every learner's option already")
+    try:
+        json.dumps(dict(defaults), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise AdaptationError(
+            f"learner {name!r}: option defaults are not plain JSON: {exc}"
+        ) from None
+    return name
