@@ -1,8 +1,15 @@
-"""The layers of ARCHITECTURE.md: the engine imports numpy and the standard library only."""
+"""The layers of ../shared/ARCHITECTURE.md: the engine imports numpy and the standard library
+only, and the session machine never reads a clock."""
 
 import ast
 import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from datetime import UTC, date, datetime, timedelta
 from pathlib import Path
+
+from app.sessions.machine import Entry, machine_for, replay
 
 APP = Path(__file__).resolve().parents[1] / "app"
 ALLOWED = {
@@ -42,10 +49,71 @@ def test_engine_and_simulation_stay_pure():
 
 def test_the_session_machine_is_pure():
     path = APP / "sessions" / "machine.py"
-    # It converts the times it is given (datetime) but never reads a clock.
+    # It converts the times it is given (datetime); test_the_session_machine_never_reads_a_clock
+    # shows it never asks datetime for the time.
     names = imports(path) - {"datetime"}
     assert all(allowed(n, {"numpy", "app.adaptation"}) for n in names), names
-    assert ".now(" not in path.read_text() and "time.time" not in path.read_text()
+
+
+# Who each clock belongs to: time.time() is the time module's, datetime.now() the class's.
+CLOCKS = {
+    **{name: (time,) for name in ("time", "time_ns", "monotonic", "monotonic_ns", "perf_counter")},
+    "now": (datetime,),
+    "utcnow": (datetime,),
+    "today": (datetime, date),
+}
+
+
+@contextmanager
+def clocks_read() -> Iterator[list[str]]:
+    """The clocks read by the code run inside, however it reaches them (a profile hook)."""
+    seen: list[str] = []
+
+    def hook(frame, event, function) -> None:
+        owners = CLOCKS.get(function.__name__, ()) if event == "c_call" else ()
+        if any(getattr(function, "__self__", None) is owner for owner in owners):
+            seen.append(f"{function.__qualname__} from {frame.f_code.co_filename}")
+
+    sys.setprofile(hook)
+    try:
+        yield seen
+    finally:
+        sys.setprofile(None)
+
+
+def test_the_session_machine_never_reads_a_clock():
+    with clocks_read() as seen:
+        datetime.now(UTC)
+    assert seen, "the hook must see a clock being read"
+    t0 = datetime(2026, 3, 2, 9, 0, tzinfo=UTC)
+    created = {
+        "protocol": "tapus-exp1",
+        "personality": "introvert",
+        "learner": "thompson",
+        "learner_options": {},
+        "seed": 3,
+        "settings": {
+            "window_seconds": 30.0,
+            "session_minutes": 3.0,
+            "gate": "auto",
+            "threshold": None,
+            "gate_fraction": 0.9,
+        },
+    }
+    with clocks_read() as seen:
+        machine = machine_for(created)
+        log = [Entry("created", t0, created, True), *machine.start(t0)]
+        for second in range(1, 100, 4):
+            at = t0 + timedelta(seconds=second)
+            log += machine.exercise(at, 1, None, f"e-{second}")[0]
+        log += machine.pause(t0 + timedelta(seconds=101))
+        log += machine.resume(t0 + timedelta(seconds=130))
+        log += machine.override(t0 + timedelta(seconds=131), {"distance": 2})
+        log += machine.tick(t0 + timedelta(seconds=170), source="server")
+        log += machine.stop(t0 + timedelta(seconds=175), "done")
+        replayed, _ = replay(log)
+    assert replayed.to_json() == machine.to_json() and machine.ended
+    assert seen == []
 
 
 def test_domain_services_never_import_the_web_framework():

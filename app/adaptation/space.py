@@ -146,7 +146,7 @@ class OrdinalParameter:
             "unit": self.unit,
         }
 
-    # --- how the parameter shows itself (ARCHITECTURE principle 9) -----------------------
+    # --- how the parameter shows itself (../shared/ARCHITECTURE.md, principle 9) ---------
 
     trace = "steps"  # the robot moves from level to level: a policy chart draws steps
 
@@ -254,7 +254,7 @@ class ContinuousParameter:
             "unit": self.unit,
         }
 
-    # --- how the parameter shows itself (ARCHITECTURE principle 9) -----------------------
+    # --- how the parameter shows itself (../shared/ARCHITECTURE.md, principle 9) ---------
 
     trace = "line"  # a value that moves by fractions of a step: a policy chart draws a trace
 

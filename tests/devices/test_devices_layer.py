@@ -1,4 +1,4 @@
-"""ARCHITECTURE.md: devices may import engine types, httpx and pyserial, never the database."""
+"""../shared/ARCHITECTURE.md: devices import engine types, httpx and pyserial, not the database."""
 
 import ast
 import sys
