@@ -12,7 +12,7 @@ import numpy as np
 
 from app.adaptation.engine import HOLDS
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners import learner_class
+from app.adaptation.learners import LEARNERS, learner_class
 from app.adaptation.prior import patient_options, population_options
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
@@ -486,7 +486,9 @@ def add_paper_check(benches: Any, add_session_options: Any) -> None:
         "paper-check", help="how often a learner reproduces Tapus Fig. 6 (10 of 11), over seeds"
     )
     add_session_options(check)
-    check.add_argument("--learner", default="pgrl", choices=["pgrl", "thompson", "fixed", "random"])
+    # The oracle runs each patient's preference from the start: nothing to check there.
+    learners = [name for name in LEARNERS if name != ORACLE]
+    check.add_argument("--learner", default="pgrl", choices=learners)
     check.add_argument("--seeds", type=positive_int, default=100, help="seeds to run (default 100)")
     check.add_argument(
         "--hold",
