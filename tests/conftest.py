@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -27,27 +28,52 @@ def sqlite_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-@pytest.fixture(scope="session")
-def postgres_migrated() -> Iterator[str]:
-    """A database of this test run's own on the PostgreSQL server, migrated by Alembic.
+@contextmanager
+def _own_database(suffix: str) -> Iterator[str]:
+    """A database of this test process's own on the PostgreSQL server, dropped at the end.
 
-    Made beside the one ATTUNE_TEST_DATABASE_URL names and dropped at the end, so that two
-    runs at once (a developer's and CI's) never touch each other's tables.
+    Made beside the one ATTUNE_TEST_DATABASE_URL names, named by the process (one per pytest
+    or xdist worker), so that two runs at once (a developer's and CI's) never touch each
+    other's tables. Dropping a database waits for a checkpoint of the whole server (seconds,
+    a minute when the server is busy): done once a run, never once a test.
     """
     assert POSTGRES_URL is not None
     base = make_url(POSTGRES_URL)
     assert base.get_backend_name() == "postgresql"
-    name = f"{base.database}_run_{os.getpid()}"
+    name = f"{base.database}_run_{os.getpid()}{suffix}"
     admin = create_engine(base, isolation_level="AUTOCOMMIT")
     with admin.connect() as connection:
         connection.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
         connection.execute(text(f'CREATE DATABASE "{name}"'))
-    url = base.set(database=name).render_as_string(hide_password=False)
-    upgrade(url)
-    yield url
+    yield base.set(database=name).render_as_string(hide_password=False)
     with admin.connect() as connection:
         connection.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
     admin.dispose()
+
+
+@pytest.fixture(scope="session")
+def postgres_migrated() -> Iterator[str]:
+    """This run's PostgreSQL database, migrated by Alembic."""
+    with _own_database("") as url:
+        upgrade(url)
+        yield url
+
+
+@pytest.fixture(scope="session")
+def _postgres_spare() -> Iterator[str]:
+    with _own_database("_spare") as url:
+        yield url
+
+
+@pytest.fixture
+def empty_postgres(_postgres_spare: str) -> Iterator[str]:
+    """A PostgreSQL database with nothing in it (to restore or migrate into), emptied after."""
+    yield _postgres_spare
+    engine = create_engine(_postgres_spare, isolation_level="AUTOCOMMIT")
+    with engine.connect() as connection:
+        connection.execute(text("DROP SCHEMA public CASCADE"))
+        connection.execute(text("CREATE SCHEMA public"))
+    engine.dispose()
 
 
 def _truncate(url: str) -> None:

@@ -11,8 +11,7 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import pytest
-from sqlalchemy import create_engine, text
-from sqlalchemy.engine import make_url
+from sqlalchemy import text
 
 from app.db import make_engine, make_sessionmaker
 from app.operations.backup import BackupError, _engine_rows, backup, restore
@@ -66,21 +65,12 @@ def clinic(client, alice) -> dict[str, int]:
 
 
 @pytest.fixture
-def empty_target(database_url, tmp_path) -> Iterator[str]:
-    """A database to restore into, of the same kind as the test's, that does not exist yet."""
+def empty_target(database_url, tmp_path, request) -> Iterator[str]:
+    """A database to restore into, of the same kind as the test's, with nothing in it."""
     if database_url.startswith("sqlite"):
         yield f"sqlite:///{tmp_path / 'restored' / 'attune.db'}"
         return
-    base = make_url(database_url)
-    name = f"{base.database}_restore"
-    admin = create_engine(base.set(database="postgres"), isolation_level="AUTOCOMMIT")
-    with admin.connect() as connection:
-        connection.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-        connection.execute(text(f'CREATE DATABASE "{name}"'))
-    yield base.set(database=name).render_as_string(hide_password=False)
-    with admin.connect() as connection:
-        connection.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-    admin.dispose()
+    yield request.getfixturevalue("empty_postgres")
 
 
 def snapshot(url: str) -> tuple[list, dict[int, dict]]:
