@@ -18,6 +18,14 @@ from app.models import Base
 
 POSTGRES_URL = os.environ.get("ATTUNE_TEST_DATABASE_URL")
 BACKENDS = ["sqlite", *(["postgresql"] if POSTGRES_URL else [])]
+UI = Path(__file__).parent / "ui"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under xdist, the browser tests run on one worker: one Chromium, one page for them all."""
+    for item in items:
+        if item.path.is_relative_to(UI):
+            item.add_marker(pytest.mark.xdist_group("browser"))
 
 
 @pytest.fixture(scope="session")

@@ -72,15 +72,18 @@ def check_protocol(protocol: Protocol) -> str:
     for personality, space in zip(PERSONALITIES, spaces, strict=True):
         if Space.from_json(plain_json(space.to_json(), "a space")) != space:
             raise refuse(f"the {personality} space does not come back from its JSON")
-        lines = protocol.script_lines(personality, space.check(space.initial()))
-        if not all(isinstance(line, str) for line in lines):
+        scripts = protocol.scripts[personality].values()
+        if not all(isinstance(line, str) for lines in scripts for line in lines):
             raise refuse(f"the {personality} script lines must be text")
     if not isinstance(protocol.learner_defaults, Mapping):
         raise refuse("learner_defaults must map a learner's name to its options")
     for learner, options in protocol.learner_defaults.items():
-        cls = LEARNERS.named(learner)
-        for space in spaces:  # the defaults must make a working learner
-            cls(space, generator(0), **options)
+        try:
+            cls = LEARNERS.named(learner)
+            for space in spaces:  # the defaults must make a working learner
+                cls(space, generator(0), **options)
+        except AdaptationError as exc:
+            raise refuse(f"learner_defaults: {exc}") from None
     if protocol.schedule is not None:
         if not callable(protocol.schedule):
             raise refuse("schedule must be a function of (seed, window) or None")

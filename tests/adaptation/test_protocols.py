@@ -139,3 +139,9 @@ def test_a_protocols_learner_defaults_must_make_a_working_learner():
     )
     with pytest.raises(AdaptationError, match="thompson"):
         check_protocol(continuous)
+
+
+def test_script_lines_must_be_text():
+    scripts = {"extrovert": {"*": ("Well done!", 3)}, "introvert": TAPUS_EXP2.scripts["introvert"]}
+    with pytest.raises(AdaptationError, match="the extrovert script lines must be text"):
+        check_protocol(dataclasses.replace(TAPUS_EXP2, name="numbers", scripts=scripts))
