@@ -12,26 +12,25 @@ TAPUS = (
 )
 
 
+def _measured(name: str, title: str, unit: str, values: tuple[float, ...]) -> OrdinalParameter:
+    """Levels that are physical values, labelled with their unit."""
+    return OrdinalParameter(
+        name=name,
+        title=title,
+        labels=tuple(f"{v:g} {unit}" for v in values),
+        values=values,
+        unit=unit,
+    )
+
+
 def _distance(values: tuple[float, ...]) -> OrdinalParameter:
     # Tapus 2008, Table III (levels) and Table I (start at Id=1, step one level = 0.5 m).
-    return OrdinalParameter(
-        name="distance",
-        title="Interaction distance",
-        labels=tuple(f"{v:g} m" for v in values),
-        values=values,
-        unit="m",
-    )
+    return _measured("distance", "Interaction distance", "m", values)
 
 
 def _speed(values: tuple[float, ...]) -> OrdinalParameter:
     # Tapus 2008, Table III; Table I's step (0.1 m/s extrovert, 0.05 m/s introvert) is one level.
-    return OrdinalParameter(
-        name="speed",
-        title="Robot speed",
-        labels=tuple(f"{v:g} m/s" for v in values),
-        values=values,
-        unit="m/s",
-    )
+    return _measured("speed", "Robot speed", "m/s", values)
 
 
 EXTROVERT_DISTANCES = (0.7, 1.2, 1.7)
