@@ -9,7 +9,8 @@ from contextlib import contextmanager
 from datetime import UTC, date, datetime, timedelta
 from pathlib import Path
 
-from app.sessions.machine import Entry, machine_for, replay
+from app.sessions.entry_types import replay
+from app.sessions.machine import ENDED, Entry, machine_for
 
 APP = Path(__file__).resolve().parents[1] / "app"
 ALLOWED = {
@@ -117,7 +118,7 @@ def test_the_session_machine_never_reads_a_clock():
         log += machine.tick(t0 + timedelta(seconds=170), source="server")
         log += machine.stop(t0 + timedelta(seconds=175), "done")
         replayed, _ = replay(log)
-    assert replayed.to_json() == machine.to_json() and machine.ended
+    assert replayed.to_json() == machine.to_json() and machine.status in ENDED
     assert seen == []
 
 

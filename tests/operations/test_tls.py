@@ -16,7 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 from fastapi.testclient import TestClient
-from playwright.sync_api import Browser, Page, expect, sync_playwright
+from playwright.sync_api import Browser, Page, Playwright, expect
 from test_startup import free_port
 
 from app.accounts.service import create_clinician
@@ -112,13 +112,12 @@ def test_a_nurse_signs_in_over_https_served_by_attune_itself(environment, certif
 
 
 @pytest.fixture
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as playwright:
-        # The tablet opens the server by a clinic name, not localhost (which browsers trust).
-        args = ["--headless", "--no-sandbox", f"--host-resolver-rules=MAP {TABLET_HOST} 127.0.0.1"]
-        launched = playwright.chromium.launch(executable_path="/usr/bin/chromium", args=args)
-        yield launched
-        launched.close()
+def browser(playwright: Playwright) -> Iterator[Browser]:
+    # The tablet opens the server by a clinic name, not localhost (which browsers trust).
+    args = ["--headless", "--no-sandbox", f"--host-resolver-rules=MAP {TABLET_HOST} 127.0.0.1"]
+    launched = playwright.chromium.launch(executable_path="/usr/bin/chromium", args=args)
+    yield launched
+    launched.close()
 
 
 def sign_in_on_the_page(page: Page, url: str) -> None:
