@@ -1,39 +1,32 @@
 // Following a session's log over Server-Sent Events; ids are sequence numbers, so a reconnect
 // (the browser's, with Last-Event-ID, or ours, with ?after=) resumes where the stream stopped.
 
-// Every type the log holds (docs/server.md, "The event log"): EventSource delivers named
-// events only to listeners for that name.
-export const EVENT_TYPES = [
-  "created",
-  "started",
-  "exercise_counted",
-  "clock",
-  "paused",
-  "resumed",
-  "clinician_override",
-  "override_cleared",
-  "learning_frozen",
-  "learning_unfrozen",
-  "note",
-  "survey",
-  "scale_health",
-  "exercise_held",
-  "held_resolved",
-  "pose_sampled",
-  "stopped",
-  "aborted",
-  "behaviour_changed",
-  "window_closed",
-  "learner_iteration",
-  "adaptation_gated",
-  "finished",
-  "message",
-];
+import { api } from "./api.js";
+
+let types = null;
+
+/**
+ * Every type the log holds, from the server's one definition (GET /api/event-types):
+ * EventSource delivers named events only to listeners for that name.
+ */
+export function eventTypes() {
+  if (!types) {
+    types = api("GET", "/event-types").then(
+      (answer) => answer.items.map((item) => item.type),
+      (error) => {
+        types = null;
+        throw error;
+      },
+    );
+  }
+  return types;
+}
 
 /**
  * follow(sessionId, {after, onEvent, onConnection}) -> stop().
- * onEvent(entry) for each log entry; onConnection("live" | "reconnecting") when that changes,
- * "live" also after every reconnect, so the page can catch up on anything it missed.
+ * onEvent(entry) for each log entry; onConnection("live" | "reconnecting" | "unavailable") when
+ * that changes, "live" also after every reconnect, so the page can catch up on anything it
+ * missed; "unavailable": the list of event types could not be read, the page does not follow.
  */
 export function follow(sessionId, { after = 0, onEvent, onConnection }) {
   let last = after;
@@ -42,7 +35,8 @@ export function follow(sessionId, { after = 0, onEvent, onConnection }) {
   let stopped = false;
   let delay = 1000;
 
-  function open() {
+  function open(names) {
+    if (stopped) return;
     source = new EventSource(`/api/sessions/${sessionId}/stream?after=${last}`);
     source.addEventListener("open", () => {
       delay = 1000;
@@ -61,7 +55,7 @@ export function follow(sessionId, { after = 0, onEvent, onConnection }) {
       }
       onEvent(entry);
     };
-    for (const type of EVENT_TYPES) source.addEventListener(type, handle);
+    for (const type of names) source.addEventListener(type, handle);
     source.addEventListener("error", () => {
       if (stopped) return;
       onConnection("reconnecting");
@@ -70,13 +64,29 @@ export function follow(sessionId, { after = 0, onEvent, onConnection }) {
       if (source.readyState === EventSource.CLOSED) {
         source.close();
         clearTimeout(retry);
-        retry = setTimeout(open, delay);
+        retry = setTimeout(() => open(names), delay);
         delay = Math.min(delay * 2, 15000);
       }
     });
   }
 
-  open();
+  function start() {
+    eventTypes().then(open, (error) => {
+      if (stopped) return;
+      if (error.status === 0) {
+        // The server does not answer yet: ask again, as the stream itself would.
+        onConnection("reconnecting");
+        retry = setTimeout(start, delay);
+        delay = Math.min(delay * 2, 15000);
+        return;
+      }
+      // No guessed list instead: a page that silently missed a new type would show stale data.
+      console.error(`Live updates are off: GET /api/event-types failed (${error.message})`);
+      onConnection("unavailable");
+    });
+  }
+
+  start();
   return () => {
     stopped = true;
     clearTimeout(retry);

@@ -1,0 +1,85 @@
+// The exercises so far and the session's time; whether the learner adapts. Offline, the figures
+// say they are from the last update and the clock stops.
+
+import { clock, h } from "../dom.js";
+import { adaptationWords, CONTROL_WORDS, hasEnded } from "./session-state.js";
+
+/** Session seconds now: a live running session's time moves on between reads (not offline). */
+export function elapsedNow({ session: s, fetchedAt, connection }) {
+  const moving = s.clock === "live" && s.status === "running" && connection !== "lost";
+  return Math.min(moving ? s.active_seconds + (Date.now() - fetchedAt) / 1000 : s.active_seconds, s.session_seconds);
+}
+
+export function exercisesPart({ clock: clinic }) {
+  const total = h("p", { class: "big-number", id: "exercise-total" });
+  const windowLine = h("p", {});
+  const progress = h("progress", { max: 1, value: 0, "aria-label": "Session time" });
+  const timeLine = h("p", { class: "muted" });
+  const stale = h("p", { class: "stale-note", hidden: true });
+  const el = h("section", { class: "card exercises", "aria-labelledby": "ex-title" }, h("h2", { id: "ex-title" }, "Exercises"), total, windowLine, progress, timeLine, stale);
+
+  function tick(view) {
+    const s = view.session;
+    const elapsed = elapsedNow(view);
+    progress.value = s.session_seconds ? elapsed / s.session_seconds : 0;
+    timeLine.textContent = `Session time ${clock(elapsed)} of ${clock(s.session_seconds)}${s.status === "paused" ? " (paused)" : ""}`;
+  }
+
+  function update(view) {
+    const s = view.session;
+    total.textContent = String(s.exercise_total);
+    if (s.window) {
+      windowLine.textContent = `This window: ${s.window.exercises} (window ${s.window.index + 1}, ${clock(s.window.start)}–${clock(s.window.end)})`;
+    } else {
+      const last = s.windows[s.windows.length - 1];
+      windowLine.textContent = last ? `${s.windows.length} windows; the last one: ${last.exercises}` : "No window has run yet.";
+    }
+    const offline = view.connection === "lost" && !hasEnded(s);
+    el.classList.toggle("stale", offline);
+    stale.hidden = !offline;
+    stale.textContent = offline ? `As of ${clinic.time(new Date(view.fetchedAt).toISOString())}: not updated while the connection is lost.` : "";
+    tick(view);
+  }
+
+  /** The exercise total from an event, before the page re-reads the rest. */
+  function showTotal(n) {
+    total.textContent = String(n);
+  }
+  return { el, update, tick, showTotal };
+}
+
+function learnerLine(summary) {
+  if (!summary) return "";
+  if (summary.learner === "pgrl") {
+    return `Iteration ${summary.iteration + 1}, trial ${Math.min(summary.trial, summary.trials_per_iteration)} of ${summary.trials_per_iteration}.`;
+  }
+  return "";
+}
+
+export function adaptationPart() {
+  const state = h("p", { class: "adapt-state" });
+  const learnt = h("p", {});
+  const control = h("p", { class: "muted" });
+  const gate = h("p", { class: "muted" });
+  const engine = h("p", { class: "muted" });
+  const el = h(
+    "section",
+    { class: "card adaptation", "aria-labelledby": "ad-title" },
+    h("h2", { id: "ad-title" }, "Adaptation"),
+    state,
+    learnt,
+    control,
+    h("details", { class: "advanced" }, h("summary", {}, "Advanced: the learner's state"), gate, engine),
+  );
+  function update({ session: s }) {
+    const [words, cls] = adaptationWords(s);
+    state.textContent = words;
+    state.className = `adapt-state ${cls}`;
+    const n = s.learner_summary ? s.learner_summary.windows : s.windows.length;
+    learnt.textContent = `${n} window${n === 1 ? "" : "s"} learnt from.`;
+    control.textContent = hasEnded(s) || s.status === "created" ? "" : CONTROL_WORDS[s.control] || "";
+    gate.textContent = s.gate_message ? `Gate: ${s.gate_message}` : "";
+    engine.textContent = `Learner ${s.learner}. ${learnerLine(s.learner_summary)}`;
+  }
+  return { el, update };
+}
