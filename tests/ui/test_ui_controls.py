@@ -14,6 +14,7 @@ from harness import (
     sign_in,
 )
 from playwright.sync_api import Page, expect
+from test_ui_live_states import contract_stand_ins  # noqa: F401  (the contracts' stand-ins)
 
 
 def test_new_session_errors_are_said_next_to_the_field_that_caused_them(page: Page, api, console):
@@ -49,7 +50,7 @@ def test_pause_resume_freeze_and_unfreeze_from_the_page(page: Page, api):
     session, _ = running_session(api)
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
-    expect(page.locator(".connection")).to_have_text("Live")
+    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
     page.get_by_role("button", name="Pause").click()
     expect(page.locator(".badge.status-paused")).to_be_visible()
     expect(page.get_by_text(re.compile(r"Session time .* \(paused\)"))).to_be_visible()
@@ -63,9 +64,11 @@ def test_pause_resume_freeze_and_unfreeze_from_the_page(page: Page, api):
     assert api.get(f"/api/sessions/{session['id']}").json()["control"] == "frozen"
     page.get_by_role("button", name="Unfreeze learning").click()
     expect(page.get_by_text("The learner decides the behaviour.")).to_be_visible()
-    # Keyboard: the stop asks first, and "Keep going" leaves the session running.
+    # Keyboard: the stop asks for a reason first, and "Keep going" leaves the session running.
     page.get_by_role("button", name="Stop session").focus()
     page.keyboard.press("Enter")
+    expect(page.get_by_label("Reason for stopping (optional)")).to_be_focused()
+    page.keyboard.press("Tab")
     expect(page.get_by_role("button", name="Yes, stop")).to_be_focused()
     page.keyboard.press("Tab")
     page.keyboard.press("Enter")

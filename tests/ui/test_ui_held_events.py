@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from harness import add_patient, create_session, sign_in
 from playwright.sync_api import Page, expect
+from test_ui_live_states import contract_stand_ins  # noqa: F401  (the contracts' stand-ins)
 
 
 def test_held_pencils_are_shown_and_counted_or_discarded(page: Page, server, api):
@@ -19,7 +20,7 @@ def test_held_pencils_are_shown_and_counted_or_discarded(page: Page, server, api
     ]
     sign_in(page)
     page.goto(f"/#/sessions/{sid}")
-    expect(page.locator(".connection")).to_have_text("Live")
+    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
     expect(page.get_by_text("Pencils not counted")).to_be_hidden()
     api.post(f"/api/sessions/{sid}/held-events", json={"events": held}, headers=scale)
     # Arrives over the stream: no reload.

@@ -7,6 +7,7 @@ from datetime import datetime, timedelta
 
 from harness import STREAM_TIMEOUT_MS, add_patient, sign_in, unlabelled
 from playwright.sync_api import Page, expect
+from test_ui_live_states import contract_stand_ins  # noqa: F401  (the contracts' stand-ins)
 
 TOTAL = "#exercise-total"
 
@@ -53,10 +54,11 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
     page.get_by_role("link", name="Open the live session").click()
 
     # Not started: the robot's starting behaviour in large type; start it from the page.
-    expect(page.locator(".tag")).to_have_text("Not started")
+    expect(page.locator(".state-badge")).to_have_text("Not started")
+    expect(page.locator(".tag")).to_have_text("Starting behaviour")
     page.get_by_role("button", name="Start session").click()
     expect(page.locator(".badge.status-running")).to_be_visible()
-    expect(page.locator(".connection")).to_have_text("Live")
+    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
     assert unlabelled(page) == []
     page.evaluate("window.__notReloaded = true")
 
@@ -90,15 +92,14 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
     expect(page.get_by_text(re.compile(r"This window: 0 \(window 2"))).to_be_visible(
         timeout=STREAM_TIMEOUT_MS
     )
-    assert bars(page, "exercises, trial window") + bars(page, "exercises, holding") == [5]
+    assert bars(page, "exercises per window") == [5]
     exercises(32, 33, 34)
     clock(61)
     expect(page.locator(TOTAL)).to_have_text("8", timeout=STREAM_TIMEOUT_MS)
     expect(page.get_by_text(re.compile(r"This window: 0 \(window 3"))).to_be_visible(
         timeout=STREAM_TIMEOUT_MS
     )
-    closed = bars(page, "exercises, trial window") + bars(page, "exercises, holding")
-    assert sorted(closed) == [3, 5]
+    assert bars(page, "exercises per window") == [5, 3]
     style = next(t for t in chart(page, "hist-style") if t["name"] == "time at level")
     assert round(sum(style["y"])) == 100  # shares of the 61 s so far
     expect(page.get_by_text("2 windows learnt from")).to_be_visible()
@@ -160,9 +161,7 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
     survey = api.get(f"/api/sessions/{session_id}").json()["survey"]
     assert survey["preferred"] == {"style": 3, "distance": 2, "speed": 1}
     assert survey["ratings"] == {"friendly": 6}
-    report = page.get_by_role("link", name="Open the session report")
-    assert report.get_attribute("href") == f"/api/sessions/{session_id}/report?format=html"
-    for fmt in ("pdf", "csv", "json", "fhir"):
+    for fmt in ("html", "pdf", "csv", "json", "fhir"):
         link = page.locator(f"a[data-format={fmt}]")
         assert link.get_attribute("href") == f"/api/sessions/{session_id}/report?format={fmt}"
 

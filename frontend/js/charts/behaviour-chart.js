@@ -146,7 +146,7 @@ function changeShapes(changes, top) {
   ]);
 }
 
-function actionTraces(marks) {
+function actionTraces(marks, axis) {
   return Object.entries(ACTION_MARKS)
     .map(([type, [word, symbol]]) => {
       const mine = marks.filter((m) => m.type === type);
@@ -161,7 +161,7 @@ function actionTraces(marks) {
         marker: { symbol, size: 11, color: ACTION_INK, line: { color: ACTION_INK, width: 1.5 } },
         hovertemplate: "%{customdata}<extra></extra>",
         xaxis: "x",
-        yaxis: "y99",
+        yaxis: `y${axis}`,
         cliponaxis: false,
       };
     })
@@ -177,6 +177,7 @@ export function behaviourChart(el, timeline, session) {
   const marks = actionMarks(timeline.marks, span);
   const actionTop = EXERCISE_SHARE + GAP + ACTION_SHARE;
   const top = actionTop + GAP;
+  const actionAxis = n + 2; // after the exercises' axis and one per parameter
   const layout = {
     height: 230 + 105 * n,
     margin: { l: 150, r: 16, t: 24, b: 96 },
@@ -185,9 +186,9 @@ export function behaviourChart(el, timeline, session) {
     hovermode: "closest",
     xaxis: { range: [0, minutes(span)], title: { text: "session time (min)" }, gridcolor: GRID, zeroline: false, anchor: "y" },
     yaxis: { domain: [0, EXERCISE_SHARE], title: { text: "exercises" }, gridcolor: GRID, rangemode: "tozero", fixedrange: true },
-    yaxis99: { domain: [EXERCISE_SHARE + GAP, actionTop], range: [LANES - 0.5, -0.5], visible: false, fixedrange: true, anchor: "x" },
+    [`yaxis${actionAxis}`]: { domain: [EXERCISE_SHARE + GAP, actionTop], range: [LANES - 0.5, -0.5], showticklabels: false, showgrid: false, zeroline: false, fixedrange: true, anchor: "x" },
     shapes: [],
-    annotations: [{ text: "<b>Your actions</b>", xref: "paper", yref: "y99 domain", x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", showarrow: false, font: { size: 12 } }],
+    annotations: [{ text: "<b>Your actions</b>", xref: "paper", yref: `y${actionAxis} domain`, x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", showarrow: false, font: { size: 12 } }],
   };
   const data = exerciseBars(windows, session);
   params.forEach((p, i) => {
@@ -213,7 +214,7 @@ export function behaviourChart(el, timeline, session) {
     yaxis: "y2",
     hoverinfo: "skip",
   });
-  data.push(...actionTraces(marks));
+  data.push(...actionTraces(marks, actionAxis));
   const summary =
     `How the robot's behaviour changed over ${Math.round(minutes(timeline.elapsed))} min: ` +
     `${changes.length} window${changes.length === 1 ? "" : "s"} with a new behaviour, ${windows.length} windows closed, ` +

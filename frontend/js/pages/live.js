@@ -76,7 +76,7 @@ export async function render(root, { id }) {
     banner,
     survey.el,
     h("div", { class: "live-grid" }, robotNow.el, exercises.el, adaptation.el, devices.el, notes.el),
-    charts.el,
+    ...charts.el,
     report.el,
   );
 

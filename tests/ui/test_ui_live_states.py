@@ -1,0 +1,150 @@
+"""The live page's one state: the badge, the connection lost and back, the clinic's time zone."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+
+import pytest
+from harness import STREAM_TIMEOUT_MS, add_patient, create_session, running_session, sign_in
+from playwright.sync_api import Error, Page, Route, expect
+
+# What the contracts C1 (GET /api/event-types) and C5 (GET /api/report-formats) serve, for a
+# server that predates them; a server that has them answers for itself.
+EVENT_TYPES = [
+    "created", "started", "exercise_counted", "clock", "paused", "resumed", "clinician_override",
+    "override_cleared", "learning_frozen", "learning_unfrozen", "note", "survey", "scale_health",
+    "robot_status", "exercise_held", "held_resolved", "pose_sampled", "stopped", "aborted",
+    "behaviour_changed", "window_closed", "learner_iteration", "adaptation_gated", "finished",
+    "message",
+]  # fmt: skip
+REPORT_FORMATS = [
+    {"name": "html", "label": "HTML", "media_type": "text/html", "extension": "html", "inline": True},
+    {"name": "pdf", "label": "PDF", "media_type": "application/pdf", "extension": "pdf", "inline": False},
+    {"name": "csv", "label": "CSV tables (zip)", "media_type": "application/zip", "extension": "zip", "inline": False},
+    {"name": "json", "label": "JSON (for import)", "media_type": "application/json", "extension": "json", "inline": False},
+    {"name": "fhir", "label": "FHIR bundle", "media_type": "application/fhir+json", "extension": "json", "inline": False},
+]  # fmt: skip
+STAND_INS = {
+    "**/api/event-types": {
+        "items": [
+            {"type": t, "label": t, "sent_by": "server", "ends_session": False, "marks_timeline": False}
+            for t in EVENT_TYPES
+        ]
+    },
+    "**/api/report-formats": {"items": REPORT_FORMATS},
+}
+
+
+def _unless_served(body: dict) -> Callable[[Route], None]:
+    def handle(route: Route) -> None:
+        try:
+            answer = route.fetch()
+            if answer.status == 404:
+                route.fulfill(json=body)
+            else:
+                route.fulfill(response=answer)
+        except Error:
+            pass  # the page moved on (the test ended) while the server answered
+
+    return handle
+
+
+@pytest.fixture(autouse=True)
+def contract_stand_ins(page: Page) -> Iterator[None]:
+    """The contracts' answers where this branch's server does not give them yet."""
+    for pattern, body in STAND_INS.items():
+        page.route(pattern, _unless_served(body))
+    yield
+    # Leave the page first: a request after the unroute would meet the server's 404.
+    if page.url.startswith("http"):
+        page.evaluate("localStorage.clear()")  # the next test starts signed out
+    page.goto("about:blank")
+    for pattern in STAND_INS:
+        page.unroute(pattern)
+
+
+def session_read_with(page: Page, session_id: int, **fields) -> dict:
+    """Make GET /api/sessions/{id} carry ``fields`` (e.g. devices), as a server would send them;
+    returns the dict to change them in later."""
+    extra = dict(fields)
+
+    def handle(route: Route) -> None:
+        answer = route.fetch()
+        route.fulfill(response=answer, json={**answer.json(), **extra})
+
+    page.route(f"**/api/sessions/{session_id}", handle)
+    return extra
+
+
+def test_one_state_badge_from_start_to_finish(page: Page, api):
+    patient = add_patient(api, "P-STATE", "extrovert")
+    session = create_session(api, patient["id"])
+    sign_in(page)
+    page.goto(f"/#/sessions/{session['id']}")
+    badge = page.locator(".state-badge")
+    expect(badge).to_have_text("Not started")
+    expect(page.locator(".adapt-state")).to_have_text("Begins with the session")
+    expect(page).to_have_title(f"Session {session['id']} · P-STATE · Not started · Attune")
+    page.get_by_role("button", name="Start session").click()
+    expect(badge).to_have_text("Running")
+    page.get_by_role("button", name="Pause").click()
+    expect(badge).to_have_text("Paused")
+    expect(page.locator(".adapt-state")).to_have_text("Waiting while paused")
+    # No second state anywhere: the card says who decides, not whether it runs.
+    expect(page.locator(".tag")).to_have_text("The learner decides")
+    page.get_by_role("button", name="Resume").click()
+    page.get_by_role("button", name="Stop session").click()
+    page.get_by_role("button", name="Yes, stop").click()
+    expect(badge).to_have_text("Finished")
+    expect(page).to_have_title(f"Session {session['id']} · P-STATE · Finished · Attune")
+    expect(page.get_by_text("Live", exact=True)).to_have_count(0)
+    expect(page.locator(".adapt-state")).to_have_text("Session over")
+
+
+def test_offline_the_page_says_so_freezes_and_recovers(page: Page, server, api, console):
+    console.allow(r"net::ERR_")  # the browser logs its failed requests while the server is down
+    session, start = running_session(api, "P-OFF")
+    sign_in(page)
+    page.goto(f"/#/sessions/{session['id']}")
+    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
+    pause = page.get_by_role("button", name="Pause")
+    expect(pause).to_be_enabled()
+
+    server.stop()
+    expect(page.locator(".state-badge")).to_have_text("Connection lost")
+    expect(page.get_by_role("alert").filter(has_text="Connection lost")).to_be_visible()
+    expect(page.locator(".stale-note")).to_contain_text("not updated while the connection is lost")
+    expect(pause).to_be_disabled()
+    expect(page.get_by_role("button", name="Add note")).to_be_disabled()
+    expect(page.get_by_role("button", name="Set", exact=True)).to_be_disabled()
+
+    server.start()
+    expect(page.locator(".state-badge")).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
+    expect(pause).to_be_enabled()
+    expect(page.locator(".stale-note")).to_be_hidden()
+
+
+def test_times_are_in_the_clinic_time_zone_and_say_so(page: Page, api):
+    patient = add_patient(api, "P-ZONE", "extrovert")
+    session = create_session(api, patient["id"])
+    page.route(
+        "**/api/time",
+        lambda route: route.fulfill(
+            json={"now": "2026-01-05T12:00:00+00:00", "timezone": "America/New_York"}
+        ),
+    )
+    created = api.get(f"/api/sessions/{session['id']}").json()["created_at"]
+    try:
+        sign_in(page)
+        page.goto(f"/#/sessions/{session['id']}")
+        shown = page.evaluate(
+            """([iso, zones]) => zones.map(timeZone => new Intl.DateTimeFormat(undefined,
+                {dateStyle: "medium", timeStyle: "short", timeZone}).format(new Date(iso)))""",
+            [created, ["America/New_York", "UTC"]],
+        )
+        assert shown[0] != shown[1]  # the clinic's clock, not the browser's (UTC here)
+        expect(page.locator(".live-head .muted").first).to_contain_text(
+            f"created {shown[0]} (America/New_York)"
+        )
+    finally:
+        page.unroute("**/api/time")
