@@ -27,7 +27,13 @@ REPORT_FORMATS = [
 STAND_INS = {
     "**/api/event-types": {
         "items": [
-            {"type": t, "label": t, "sent_by": "server", "ends_session": False, "marks_timeline": False}
+            {
+                "type": t,
+                "label": t,
+                "sent_by": "server",
+                "ends_session": False,
+                "marks_timeline": False,
+            }
             for t in EVENT_TYPES
         ]
     },
@@ -59,8 +65,12 @@ def contract_stand_ins(page: Page) -> Iterator[None]:
     if page.url.startswith("http"):
         page.evaluate("localStorage.clear()")  # the next test starts signed out
     page.goto("about:blank")
-    for pattern in STAND_INS:
+    for pattern in [*STAND_INS, *_changed_reads]:
         page.unroute(pattern)
+    _changed_reads.clear()
+
+
+_changed_reads: list[str] = []  # the routes session_read_with made, undone after each test
 
 
 def session_read_with(page: Page, session_id: int, **fields) -> dict:
@@ -69,10 +79,15 @@ def session_read_with(page: Page, session_id: int, **fields) -> dict:
     extra = dict(fields)
 
     def handle(route: Route) -> None:
-        answer = route.fetch()
-        route.fulfill(response=answer, json={**answer.json(), **extra})
+        try:
+            answer = route.fetch()
+            route.fulfill(response=answer, json={**answer.json(), **extra})
+        except Error:
+            pass  # the page moved on (the test ended) while the server answered
 
-    page.route(f"**/api/sessions/{session_id}", handle)
+    pattern = f"**/api/sessions/{session_id}"
+    page.route(pattern, handle)
+    _changed_reads.append(pattern)
     return extra
 
 
