@@ -28,7 +28,8 @@ COUNT_CHANGES = """sel => {
 def focused_key(page: Page) -> str:
     """The focused control's name, and whether it shows its focus ring."""
     return page.evaluate(
-        "() => `${document.activeElement.textContent.trim()}|${document.activeElement.matches(':focus-visible')}`"
+        """() => { const el = document.activeElement;
+                   return `${el.textContent.trim()}|${el.matches(':focus-visible')}`; }"""
     )
 
 

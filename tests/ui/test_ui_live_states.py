@@ -17,13 +17,17 @@ EVENT_TYPES = [
     "behaviour_changed", "window_closed", "learner_iteration", "adaptation_gated", "finished",
     "message",
 ]  # fmt: skip
+FORMATS = [  # name, label, media type, extension, shown in the browser
+    ("html", "HTML", "text/html", "html", True),
+    ("pdf", "PDF", "application/pdf", "pdf", False),
+    ("csv", "CSV tables (zip)", "application/zip", "zip", False),
+    ("json", "JSON (for import)", "application/json", "json", False),
+    ("fhir", "FHIR bundle", "application/fhir+json", "json", False),
+]
 REPORT_FORMATS = [
-    {"name": "html", "label": "HTML", "media_type": "text/html", "extension": "html", "inline": True},
-    {"name": "pdf", "label": "PDF", "media_type": "application/pdf", "extension": "pdf", "inline": False},
-    {"name": "csv", "label": "CSV tables (zip)", "media_type": "application/zip", "extension": "zip", "inline": False},
-    {"name": "json", "label": "JSON (for import)", "media_type": "application/json", "extension": "json", "inline": False},
-    {"name": "fhir", "label": "FHIR bundle", "media_type": "application/fhir+json", "extension": "json", "inline": False},
-]  # fmt: skip
+    dict(zip(("name", "label", "media_type", "extension", "inline"), f, strict=True))
+    for f in FORMATS
+]
 STAND_INS = {
     "**/api/event-types": {
         "items": [
@@ -118,7 +122,7 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
 
 def test_offline_the_page_says_so_freezes_and_recovers(page: Page, server, api, console):
     console.allow(r"net::ERR_")  # the browser logs its failed requests while the server is down
-    session, start = running_session(api, "P-OFF")
+    session, _ = running_session(api, "P-OFF")
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
     expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
