@@ -147,7 +147,9 @@ function changeShapes(changes, top) {
 }
 
 function actionTraces(marks, axis) {
-  return Object.entries(ACTION_MARKS)
+  // An empty trace keeps the actions' strip (and its title) in place before the first action.
+  const strip = { type: "scatter", mode: "markers", x: [null], y: [null], showlegend: false, hoverinfo: "skip", xaxis: "x", yaxis: `y${axis}` };
+  const traces = Object.entries(ACTION_MARKS)
     .map(([type, [word, symbol]]) => {
       const mine = marks.filter((m) => m.type === type);
       if (!mine.length) return null;
@@ -166,6 +168,7 @@ function actionTraces(marks, axis) {
       };
     })
     .filter(Boolean);
+  return [strip, ...traces];
 }
 
 /** The chart on ``el`` from the timeline (GET .../timeline) and the session (GET .../{id}). */

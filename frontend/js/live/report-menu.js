@@ -36,7 +36,7 @@ export function reportMenuPart({ id }) {
         fill(
           el,
           h("span", {}, "The session report: "),
-          opened.flatMap((f, i) => [i ? " · " : "", h("a", { href: url(f.name), target: "_blank", rel: "noopener", "data-format": f.name }, `Open ${f.label}`)]),
+          opened.flatMap((f, i) => [i ? " · " : "", h("a", { href: url(f.name), target: "_blank", rel: "noopener", "data-format": f.name }, `Open the report (${f.label})`)]),
           opened.length ? h("span", { class: "hint" }, " (opens in a new tab)") : null,
           downloaded.length ? " · download: " : null,
           downloaded.flatMap((f, i) => [i ? " · " : "", h("a", { href: url(f.name), download: "", "data-format": f.name }, f.label)]),
