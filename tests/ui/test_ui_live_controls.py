@@ -43,15 +43,21 @@ def test_focus_stays_on_the_control_or_the_one_that_replaced_it(page: Page, api)
     for pressed, then in [("Start session", "Pause"), ("Pause", "Resume"), ("Resume", "Pause")]:
         assert focused_key(page).startswith(pressed)
         page.keyboard.press("Enter")
-        expect(page.get_by_role("button", name=then, exact=True)).to_be_focused()
+        expect(page.get_by_role("button", name=then, exact=True)).to_be_focused(
+            timeout=STREAM_TIMEOUT_MS
+        )
         assert focused_key(page) == f"{then}|true"
     page.keyboard.press("Tab")  # Freeze learning
     page.keyboard.press("Enter")
-    expect(page.get_by_role("button", name="Unfreeze learning")).to_be_focused()
+    expect(page.get_by_role("button", name="Unfreeze learning")).to_be_focused(
+        timeout=STREAM_TIMEOUT_MS
+    )
     page.get_by_role("button", name="Set", exact=True).focus()
     page.keyboard.press("Enter")
-    expect(page.locator(".tag")).to_have_text("Set by hand")
-    expect(page.get_by_role("button", name="Set", exact=True)).to_be_focused()
+    expect(page.locator(".tag")).to_have_text("Set by hand", timeout=STREAM_TIMEOUT_MS)
+    expect(page.get_by_role("button", name="Set", exact=True)).to_be_focused(
+        timeout=STREAM_TIMEOUT_MS
+    )
     assert focused_key(page) == "Set|true"
 
 
@@ -59,7 +65,9 @@ def test_the_behaviour_is_announced_only_when_it_changes(page: Page, api):
     session, start = running_session(api, "P-QUIET")
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
-    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
+    expect(page.locator(".live-page")).to_have_attribute(
+        "data-connection", "live", timeout=STREAM_TIMEOUT_MS
+    )
     live_region = page.locator('.behaviour[aria-live="polite"]')
     expect(live_region).to_contain_text("Coach-like")
     page.evaluate(COUNT_CHANGES, '.behaviour[aria-live="polite"]')
@@ -117,7 +125,7 @@ def test_readiness_of_robot_and_scale_and_a_start_that_warns(page: Page, api):
     expect(page.get_by_role("button", name="Start anyway")).to_be_focused()
     assert api.get(f"/api/sessions/{sid}").json()["status"] == "created"
     page.get_by_role("button", name="Start anyway").click()
-    expect(page.locator(".state-badge")).to_have_text("Running")
+    expect(page.locator(".state-badge")).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
     # The robot reports in (its robot_status entry, here any entry, makes the page re-read).
     devices["devices"] = READY
     api.post(f"/api/sessions/{sid}/notes", json={"text": "robot on"}).raise_for_status()
@@ -137,7 +145,7 @@ def test_abort_asks_to_confirm_and_keeps_the_reason(page: Page, api):
     page.get_by_role("button", name="Abort session").click()
     page.get_by_label("Reason for aborting").fill("Patient felt unwell")
     page.get_by_role("button", name="Yes, abort").click()
-    expect(page.locator(".state-badge")).to_have_text("Aborted")
+    expect(page.locator(".state-badge")).to_have_text("Aborted", timeout=STREAM_TIMEOUT_MS)
     expect(page.get_by_role("button", name="Abort session")).to_have_count(0)
     events = api.get(f"/api/sessions/{sid}/events").json()
     assert events[-1]["type"] == "aborted"

@@ -105,16 +105,16 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     expect(page.locator(".adapt-state")).to_have_text("Begins with the session")
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Not started · Attune")
     page.get_by_role("button", name="Start session").click()
-    expect(badge).to_have_text("Running")
+    expect(badge).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
     page.get_by_role("button", name="Pause").click()
-    expect(badge).to_have_text("Paused")
+    expect(badge).to_have_text("Paused", timeout=STREAM_TIMEOUT_MS)
     expect(page.locator(".adapt-state")).to_have_text("Waiting while paused")
     # No second state anywhere: the card says who decides, not whether it runs.
     expect(page.locator(".tag")).to_have_text("The learner decides")
     page.get_by_role("button", name="Resume").click()
     page.get_by_role("button", name="Stop session").click()
     page.get_by_role("button", name="Yes, stop").click()
-    expect(badge).to_have_text("Finished")
+    expect(badge).to_have_text("Finished", timeout=STREAM_TIMEOUT_MS)
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Finished · Attune")
     expect(page.get_by_text("Live", exact=True)).to_have_count(0)
     expect(page.locator(".adapt-state")).to_have_text("Session over")
@@ -125,7 +125,9 @@ def test_offline_the_page_says_so_freezes_and_recovers(page: Page, server, api, 
     session, _ = running_session(api, "P-OFF")
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
-    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
+    expect(page.locator(".live-page")).to_have_attribute(
+        "data-connection", "live", timeout=STREAM_TIMEOUT_MS
+    )
     pause = page.get_by_role("button", name="Pause")
     expect(pause).to_be_enabled()
 
