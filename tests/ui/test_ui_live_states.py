@@ -5,7 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 
 import pytest
-from harness import STREAM_TIMEOUT_MS, add_patient, create_session, running_session, sign_in
+from harness import (
+    STREAM_TIMEOUT_MS,
+    add_patient,
+    create_session,
+    finished_session,
+    running_session,
+    sign_in,
+)
 from playwright.sync_api import Error, Page, Route, expect
 
 # What the contracts C1 (GET /api/event-types) and C5 (GET /api/report-formats) serve, for a
@@ -169,3 +176,25 @@ def test_times_are_in_the_clinic_time_zone_and_say_so(page: Page, api):
         )
     finally:
         page.unroute("**/api/time")
+
+
+def test_printed_page_has_the_figures_without_the_controls(page: Page, api):
+    patient = add_patient(api, "P-PRINT", "extrovert")
+    session = finished_session(api, patient["id"], seed=3)
+    sign_in(page)
+    page.goto(f"/#/sessions/{session['id']}")
+    page.locator("#policy-chart .main-svg").first.wait_for()
+    page.emulate_media(media="print")
+    try:
+        for hidden in (".topbar", ".head-controls", ".note-slot", ".override-slot"):
+            expect(page.locator(hidden)).to_be_hidden()
+        expect(page.get_by_role("button")).to_have_count(0)
+        # The charts are drawn at the paper's width, their tables open beside them.
+        page.wait_for_function("document.getElementById('policy-chart').layout.width === 680")
+        table = page.locator("#policy-chart + details table")
+        expect(table).to_be_visible()
+        expect(table.locator("tbody tr")).to_have_count(len(session["windows"]))
+    finally:
+        page.emulate_media(media="screen")
+    page.wait_for_function("document.getElementById('policy-chart').layout.width == null")
+    expect(page.locator("#policy-chart + details table")).to_be_hidden()

@@ -47,6 +47,13 @@ function placeholder(el, words) {
   note.textContent = words;
 }
 
+const PAPER_PX = 680; // A4 or Letter portrait inside the print margins, at 96 px per inch
+
+/** The width a chart has on paper: a histogram half the page, any other the whole. */
+export const paperWidth = (el) => (el.classList.contains("histogram") ? PAPER_PX / 2 : PAPER_PX);
+
+const printWidth = (el) => (window.matchMedia("print").matches ? paperWidth(el) : null);
+
 export async function draw(el, data, layout, summary) {
   el.setAttribute("role", "img");
   el.setAttribute("aria-label", summary);
@@ -60,7 +67,8 @@ export async function draw(el, data, layout, summary) {
   }
   if (!el.isConnected) return null; // the page moved on while plotly.js loaded
   el.querySelector(":scope > .chart-placeholder")?.remove();
-  return Plotly.react(el, data, { font: FONT, paper_bgcolor: "#ffffff", plot_bgcolor: "#ffffff", ...layout }, CONFIG);
+  const width = printWidth(el); // a redraw while printing keeps the paper's width
+  return Plotly.react(el, data, { font: FONT, paper_bgcolor: "#ffffff", plot_bgcolor: "#ffffff", ...layout, ...(width ? { width } : {}) }, CONFIG);
 }
 
 export const minutes = (seconds) => seconds / 60;

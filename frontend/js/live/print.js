@@ -1,7 +1,7 @@
 // Printing the session page (frontend/css/print.css hides what is not for paper): the charts
-// are drawn at the paper's width while printing, so none is cropped.
+// are drawn at the paper's width while printing, so none is cropped, and their tables open.
 
-const PAPER_PX = 680; // A4 or Letter portrait inside the print margins, at 96 px per inch
+import { paperWidth } from "../charts/plotly.js";
 
 /** Fit the charts in ``root`` to paper around each print; returns a function that stops it. */
 export function printableCharts(root) {
@@ -12,7 +12,7 @@ export function printableCharts(root) {
     closed = [...root.querySelectorAll("details.chart-table:not([open])")];
     for (const details of closed) details.open = true;
     if (!window.Plotly) return;
-    for (const el of charts()) window.Plotly.relayout(el, { width: el.classList.contains("histogram") ? PAPER_PX / 2 : PAPER_PX });
+    for (const el of charts()) window.Plotly.relayout(el, { width: paperWidth(el) });
   };
   const after = () => {
     for (const details of closed) details.open = false;
