@@ -12,12 +12,8 @@ from harness import (
     sign_in,
 )
 from playwright.sync_api import Page, expect
-from test_ui_live_states import contract_stand_ins, session_read_with  # noqa: F401
+from test_ui_live_states import READY, contract_stand_ins, session_read_with  # noqa: F401
 
-READY = {
-    "robot": {"state": "ready", "last_seen": None, "command_version": 1, "detail": None},
-    "scale": {"state": "ready", "last_seen": None, "detail": None},
-}
 COUNT_CHANGES = """sel => {
     window.__changes = 0;
     new MutationObserver(() => window.__changes++).observe(document.querySelector(sel),

@@ -35,6 +35,11 @@ REPORT_FORMATS = [
     dict(zip(("name", "label", "media_type", "extension", "inline"), f, strict=True))
     for f in FORMATS
 ]
+# Both devices heard from (C3): Start goes ahead without asking.
+READY = {
+    "robot": {"state": "ready", "last_seen": None, "command_version": 1, "detail": None},
+    "scale": {"state": "ready", "last_seen": None, "detail": None},
+}
 STAND_INS = {
     "**/api/event-types": {
         "items": [
@@ -105,6 +110,7 @@ def session_read_with(page: Page, session_id: int, **fields) -> dict:
 def test_one_state_badge_from_start_to_finish(page: Page, api):
     patient = add_patient(api, "P-STATE", "extrovert")
     session = create_session(api, patient["id"])
+    session_read_with(page, session["id"], devices=READY)
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
     badge = page.locator(".state-badge")
