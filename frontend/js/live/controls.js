@@ -16,14 +16,12 @@ const byKey = (key) => `[data-focus-key="${key}"]`;
 
 /** A confirmation step: the question, an optional reason, "yes" and "keep going". */
 function confirmStep({ name, question, reasonLabel, yes, yesKey, onYes, onNo }) {
-  const reason = reasonLabel
-    ? h("input", { type: "text", name: `${name}-reason`, maxlength: REASON_MAX, "aria-label": reasonLabel, placeholder: reasonLabel, dataset: { focusKey: `${name}-reason` } })
-    : null;
+  const reason = reasonLabel ? h("input", { type: "text", name: `${name}-reason`, maxlength: REASON_MAX, dataset: { focusKey: `${name}-reason` } }) : null;
   return h(
     "span",
     { class: "confirm", role: "group", "aria-label": question },
     h("span", {}, question),
-    reason,
+    reason ? h("label", { class: "reason" }, h("span", {}, reasonLabel), reason) : null,
     button(yes, yesKey, (b) => onYes(b, reason ? reason.value.trim() || null : undefined), "danger"),
     button("Keep going", `${name}-no`, onNo),
   );
