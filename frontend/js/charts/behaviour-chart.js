@@ -9,9 +9,9 @@ const CHANGE_FILL = "rgba(176, 111, 0, 0.10)"; // pale, behind the lines: the st
 const CHANGE_EDGE = "#B06F00"; // 4.1:1 on white
 const ACTION_INK = "#6d28d9"; // 6.4:1 on white
 const EXERCISE_SHARE = 0.24;
-const ACTION_SHARE = 0.1;
+const ACTION_SHARE = 0.12;
 const GAP = 0.05;
-const LANES = 3; // actions close together step down a lane instead of piling up
+const LANES = 4; // actions close together step down a lane instead of piling up
 
 /** What each of the clinician's marks is called on the chart, and its symbol. */
 export const ACTION_MARKS = {
