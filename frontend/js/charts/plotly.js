@@ -4,7 +4,7 @@
 // Okabe-Ito hues, darkened where needed so every one has at least 3:1 contrast on white, and
 // still told apart by people with colour-vision deficiencies.
 export const PALETTE = ["#0072B2", "#B06F00", "#007A5A", "#D55E00", "#2C86BF", "#A8527F", "#8C7A00"];
-export const INK = "#1f2937";
+const INK = "#1f2937";
 export const GRID = "#e5e7eb";
 export const CROSS = { symbol: "x", size: 17, color: "#111827", line: { color: "#ffffff", width: 1.5 } };
 const CONFIG = { displayModeBar: false, responsive: true };

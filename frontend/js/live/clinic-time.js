@@ -27,5 +27,5 @@ export function clinicClock(timeZone) {
   const date = new Intl.DateTimeFormat(undefined, { dateStyle: "medium", timeStyle: "short", timeZone });
   const time = new Intl.DateTimeFormat(undefined, { timeStyle: "medium", timeZone });
   const label = (format) => (iso) => (iso ? `${format.format(new Date(iso))} (${timeZone})` : "—");
-  return { zone: timeZone, when: label(date), time: label(time), bare: (iso) => (iso ? time.format(new Date(iso)) : "—") };
+  return { when: label(date), time: label(time) };
 }

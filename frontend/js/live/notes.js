@@ -41,7 +41,7 @@ export function notesPart({ parameters, act }) {
     h("button", { type: "submit", dataset: { focusKey: "add-note" } }, "Add note"),
   );
   const slot = h("div", { class: "note-slot" });
-  const log = h("div", { class: "log-box", tabindex: 0, role: "region", "aria-label": "Log entries, newest first" });
+  const log = h("div", { class: "log-box", tabindex: 0, role: "region", "aria-label": "Log entries, newest first, at session time (minutes:seconds)" });
   const el = h("section", { class: "card notes", "aria-labelledby": "log-title" }, h("h2", { id: "log-title" }, "Clinician's log"), slot, error, log);
   const drawn = { slot: null, log: "" };
 

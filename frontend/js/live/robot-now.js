@@ -84,7 +84,7 @@ export function robotNowPart(ctx) {
 
   function update({ session: s, command, connection }) {
     const [words, cls] = deciderTag(s);
-    tag.textContent = words;
+    if (tag.textContent !== words) tag.textContent = words;
     tag.className = `tag ${cls}`;
     const key = JSON.stringify(s.behaviour.map((p) => [p.name, p.label]));
     if (key !== drawn.list) {
