@@ -204,3 +204,24 @@ def test_printed_page_has_the_figures_without_the_controls(page: Page, api):
         page.emulate_media(media="screen")
     page.wait_for_function("document.getElementById('policy-chart').layout.width == null")
     expect(page.locator("#policy-chart + details table")).to_be_hidden()
+
+
+def test_a_chart_says_where_its_figures_are_when_plotly_cannot_load(page: Page, api, console):
+    console.allow(r"net::ERR_FAILED")  # the browser logs the blocked chart library
+    patient = add_patient(api, "P-NOPLOT", "extrovert")
+    session = create_session(api, patient["id"])
+    page.route("**/vendor/plotly.min.js", lambda route: route.abort())
+    try:
+        sign_in(page)
+        page.goto(f"/#/sessions/{session['id']}")
+        for chart in ("#policy-chart", "#hist-style"):
+            expect(page.locator(f"{chart} .chart-placeholder")).to_have_text(
+                "The chart could not be drawn; its table has the same figures."
+            )
+        expect(page.get_by_role("alert").filter(has_text="did not load")).to_be_visible()
+        page.get_by_text("Therapy style as a table").click()
+        expect(
+            page.get_by_role("table", name="Therapy style: share of session time")
+        ).to_be_visible()
+    finally:
+        page.unroute("**/vendor/plotly.min.js")
