@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 
 import pytest
 from harness import (
+    LAPTOP,
     STREAM_TIMEOUT_MS,
     add_patient,
     create_session,
     finished_session,
-    running_session,
     sign_in,
 )
-from playwright.sync_api import Error, Page, Route, expect
+from playwright.sync_api import Browser, Error, Page, Route, expect
 
 # What the contracts C1 (GET /api/event-types) and C5 (GET /api/report-formats) serve, for a
 # server that predates them; a server that has them answers for itself.
@@ -133,9 +134,31 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     expect(page.locator(".adapt-state")).to_have_text("Session over")
 
 
-def test_offline_the_page_says_so_freezes_and_recovers(page: Page, server, api, console):
-    console.allow(r"net::ERR_")  # the browser logs its failed requests while the server is down
-    session, _ = running_session(api, "P-OFF")
+@pytest.fixture
+def own_page(browser: Browser, server) -> Iterator[Page]:
+    """A page of its own (its clock can be installed without touching the shared page's),
+    failing the test on any console error but the failed requests of a stopped server."""
+    context = browser.new_context(viewport=LAPTOP, base_url=server.url)
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    page.on(
+        "console",
+        lambda m: m.type == "error" and "net::ERR_" not in m.text and errors.append(m.text),
+    )
+    for pattern, body in STAND_INS.items():
+        page.route(pattern, _unless_served(body))
+    yield page
+    context.close()
+    assert not errors, f"browser console errors: {errors}"
+
+
+def test_offline_the_page_says_so_freezes_and_recovers(own_page: Page, server, api):
+    page = own_page
+    patient = add_patient(api, "P-OFF", "extrovert")
+    session = create_session(api, patient["id"], clock="live")
+    api.post(f"/api/sessions/{session['id']}/start").raise_for_status()
+    page.clock.install()  # the page's clock: moved on below by hand, not by waiting
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
     expect(page.locator(".live-page")).to_have_attribute(
@@ -143,9 +166,16 @@ def test_offline_the_page_says_so_freezes_and_recovers(page: Page, server, api, 
     )
     pause = page.get_by_role("button", name="Pause")
     expect(pause).to_be_enabled()
+    session_time = page.get_by_text(re.compile(r"^Session time \d+:\d\d of"))
+    before = session_time.inner_text()
+    page.clock.run_for(3000)
+    assert session_time.inner_text() != before  # a live session's clock runs on the page
 
     server.stop()
     expect(page.locator(".state-badge")).to_have_text("Connection lost")
+    stopped = session_time.inner_text()
+    page.clock.run_for(3000)
+    assert session_time.inner_text() == stopped  # offline, the clock stops
     expect(page.get_by_role("alert").filter(has_text="Connection lost")).to_be_visible()
     expect(page.locator(".stale-note")).to_contain_text("not updated while the connection is lost")
     expect(pause).to_be_disabled()

@@ -4,10 +4,12 @@
 import { clock, h } from "../dom.js";
 import { adaptationWords, CONTROL_WORDS, hasEnded } from "./session-state.js";
 
-/** Session seconds now: a live running session's time moves on between reads (not offline). */
-export function elapsedNow({ session: s, fetchedAt, connection }) {
-  const moving = s.clock === "live" && s.status === "running" && connection !== "lost";
-  return Math.min(moving ? s.active_seconds + (Date.now() - fetchedAt) / 1000 : s.active_seconds, s.session_seconds);
+/** Session seconds now: a live running session's time moves on between reads, and stops where
+ * it was when the connection was lost. */
+export function elapsedNow({ session: s, fetchedAt, connection, lostAt }) {
+  if (s.clock !== "live" || s.status !== "running") return s.active_seconds;
+  const until = connection === "lost" ? lostAt : Date.now();
+  return Math.min(s.active_seconds + (until - fetchedAt) / 1000, s.session_seconds);
 }
 
 export function exercisesPart({ clock: clinic }) {

@@ -35,7 +35,7 @@ export async function render(root, { id }) {
     clinicZone(),
     api("GET", `/sessions/${id}/robot-command`),
   ]);
-  const view = { session: first, timeline, command, connection: "connecting", fetchedAt: Date.now() };
+  const view = { session: first, timeline, command, connection: "connecting", fetchedAt: Date.now(), lostAt: null };
   const banner = h("p", { class: "notice warning", role: "alert", hidden: true });
   const ctx = {
     id,
@@ -127,6 +127,7 @@ export async function render(root, { id }) {
     if (how === view.connection) return;
     view.connection = how;
     if (how === "lost") {
+      view.lostAt = Date.now();
       banner.textContent = `Connection lost: the figures below are from ${ctx.clock.time(new Date(view.fetchedAt).toISOString())} and the controls are off. The page catches up by itself when the server answers again.`;
       banner.hidden = false;
     }
