@@ -111,6 +111,11 @@ export function timeOfDay(iso) {
   return iso ? formats.time.format(new Date(iso)) : "—";
 }
 
+/** A time of day with its zone, where no column header says it: "14:05:09 (Europe/Paris)". */
+export function zonedTime(iso) {
+  return iso ? `${timeOfDay(iso)} (${timeZoneName()})` : "—";
+}
+
 /** Call ``fn`` at most once per ``ms``, always with the latest call coming through at the end. */
 export function debounce(fn, ms) {
   let timer = null;

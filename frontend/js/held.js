@@ -3,7 +3,7 @@
 // each one now or discards it (GET/POST /api/sessions/{id}/held-events).
 
 import { api, formError, showIn } from "./api.js";
-import { fill, h } from "./dom.js";
+import { fill, h, zonedTime } from "./dom.js";
 
 const HELD_TYPES = new Set(["exercise_held", "held_resolved"]);
 
@@ -12,11 +12,8 @@ export function changesHeld(entry) {
   return HELD_TYPES.has(entry.type);
 }
 
-/**
- * A panel listing the held events with Count and Discard; ``update()`` re-reads them.
- * ``timeOfDay(iso)`` writes a time as the page shows times (the clinic's zone).
- */
-export function heldPanel(sessionId, timeOfDay) {
+/** A panel listing the held events with Count and Discard; ``update()`` re-reads them. */
+export function heldPanel(sessionId) {
   const list = h("ul", { class: "held-events" });
   const error = formError();
   const panel = h(
@@ -44,7 +41,7 @@ export function heldPanel(sessionId, timeOfDay) {
 
   function row(event) {
     const pencils = `${event.count} pencil${event.count === 1 ? "" : "s"}`;
-    const at = timeOfDay(event.estimated_at || event.occurred_at);
+    const at = zonedTime(event.estimated_at || event.occurred_at);
     return h(
       "li",
       { dataset: { heldId: event.id } },

@@ -1,12 +1,12 @@
 // The devices card: whether robot and scale are connected, the scale bridge's own report, and
 // the pencils it holds back for the clinician to decide on.
 
-import { fill, h } from "../dom.js";
+import { fill, h, zonedTime } from "../dom.js";
 import { readinessPart } from "./readiness.js";
 
 const HEALTH_WORDS = { ok: "Working", warning: "Warning", error: "Not working" };
 
-function healthView(health, clock) {
+function healthView(health) {
   if (!health) return h("p", { class: "muted" }, "No report from the scale bridge yet.");
   return [
     h("p", { class: "health-line" }, "Scale bridge: ", h("span", { class: `badge health-${health.status}` }, HEALTH_WORDS[health.status] || health.status)),
@@ -25,13 +25,13 @@ function healthView(health, clock) {
       h("dd", {}, `${health.spool} event${health.spool === 1 ? "" : "s"}`),
       health.held ? [h("dt", {}, "Not counted, held"), h("dd", {}, `${health.held} event${health.held === 1 ? "" : "s"}`)] : null,
       h("dt", {}, "Reported"),
-      h("dd", {}, clock.time(health.at)),
+      h("dd", {}, zonedTime(health.at)),
     ),
   ];
 }
 
-export function devicesPart(ctx, held) {
-  const readiness = readinessPart(ctx);
+export function devicesPart(held) {
+  const readiness = readinessPart();
   const health = h("div", { class: "scale-health" });
   const el = h("section", { class: "card devices", "aria-labelledby": "devices-title" }, h("h2", { id: "devices-title" }, "Robot and scale"), readiness.el, health, held.panel);
   let drawn = "";
@@ -40,7 +40,7 @@ export function devicesPart(ctx, held) {
     const key = JSON.stringify(view.session.scale_health);
     if (key !== drawn) {
       drawn = key;
-      fill(health, healthView(view.session.scale_health, ctx.clock));
+      fill(health, healthView(view.session.scale_health));
     }
     for (const control of held.panel.querySelectorAll("button")) control.disabled = view.connection === "lost";
   }

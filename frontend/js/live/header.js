@@ -1,7 +1,7 @@
 // The page's head: which session, its one state badge, what it is, and (behind "Advanced") the
 // researcher's details; the browser tab names the page and the session.
 
-import { h } from "../dom.js";
+import { h, zoned } from "../dom.js";
 import { stateBadge } from "./session-state.js";
 
 // Where the learner started from (GET /api/sessions/{id}: prior).
@@ -31,7 +31,7 @@ function advanced(session, protocol) {
 }
 
 /** The head; ``controls`` sits in it, always in sight. update(view) keeps badge and title current. */
-export function headerPart({ first, patient, protocol, clock }, controls) {
+export function headerPart({ first, patient, protocol }, controls) {
   const badge = h("span", { class: "badge state-badge", role: "status" });
   const code = patient ? patient.code : `patient ${first.patient_id}`;
   const el = h(
@@ -44,7 +44,7 @@ export function headerPart({ first, patient, protocol, clock }, controls) {
       h(
         "p",
         { class: "muted" },
-        `${protocol ? protocol.title : first.protocol} · ${first.personality} patient · created ${clock.when(first.created_at)}`,
+        `${protocol ? protocol.title : first.protocol} · ${first.personality} patient · created ${zoned(first.created_at)}`,
       ),
       advanced(first, protocol),
     ),

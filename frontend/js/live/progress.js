@@ -1,7 +1,7 @@
 // The exercises so far and the session's time; whether the learner adapts. Offline, the figures
 // say they are from the last update and the clock stops.
 
-import { clock, h } from "../dom.js";
+import { clock, h, zonedTime } from "../dom.js";
 import { adaptationWords, CONTROL_WORDS, hasEnded } from "./session-state.js";
 
 /** Session seconds now: a live running session's time moves on between reads, and stops where
@@ -12,7 +12,7 @@ export function elapsedNow({ session: s, fetchedAt, connection, lostAt }) {
   return Math.min(s.active_seconds + (until - fetchedAt) / 1000, s.session_seconds);
 }
 
-export function exercisesPart({ clock: clinic }) {
+export function exercisesPart() {
   const total = h("p", { class: "big-number", id: "exercise-total" });
   const windowLine = h("p", {});
   const progress = h("progress", { max: 1, value: 0, "aria-label": "Session time" });
@@ -39,7 +39,7 @@ export function exercisesPart({ clock: clinic }) {
     const offline = view.connection === "lost" && !hasEnded(s);
     el.classList.toggle("stale", offline);
     stale.hidden = !offline;
-    stale.textContent = offline ? `As of ${clinic.time(new Date(view.fetchedAt).toISOString())}: not updated while the connection is lost.` : "";
+    stale.textContent = offline ? `As of ${zonedTime(new Date(view.fetchedAt).toISOString())}: not updated while the connection is lost.` : "";
     tick(view);
   }
 

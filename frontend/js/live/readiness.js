@@ -1,7 +1,7 @@
 // Whether the robot and the scale are connected (GET /api/sessions/{id}: devices, refreshed by
 // the stream's robot_status and scale_health entries): shown before and during the session.
 
-import { fill, h } from "../dom.js";
+import { fill, h, zonedTime } from "../dom.js";
 
 const WORDS = {
   robot: {
@@ -25,7 +25,7 @@ export function missingDevices(session) {
 }
 
 /** A line per device: its state, what that means, and when it was last heard from. */
-export function readinessPart({ clock }) {
+export function readinessPart() {
   const el = h("dl", { class: "readiness", "aria-label": "Devices" });
   let drawn = "";
   function update({ session }) {
@@ -52,7 +52,7 @@ export function readinessPart({ clock }) {
             {},
             h("span", { class: `badge device-state device-${device.state}` }, word),
             " ",
-            h("span", { class: "hint" }, [meaning, device.detail ? ` ${device.detail}` : "", device.last_seen ? ` Last heard ${clock.time(device.last_seen)}.` : ""].join("")),
+            h("span", { class: "hint" }, [meaning, device.detail ? ` ${device.detail}` : "", device.last_seen ? ` Last heard ${zonedTime(device.last_seen)}.` : ""].join("")),
           ),
         );
       }),

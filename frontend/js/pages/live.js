@@ -3,12 +3,11 @@
 // stale, stops the clock and disables the controls until the stream is back.
 
 import { api, showIn } from "../api.js";
-import { h } from "../dom.js";
+import { h, zonedTime } from "../dom.js";
 import { loadPlotly } from "../charts/plotly.js";
 import { changesHeld, heldPanel } from "../held.js";
 import { follow } from "../stream.js";
 import { patientsById, protocols as loadProtocols } from "../store.js";
-import { clinicClock, clinicZone } from "../live/clinic-time.js";
 import { controlsPart } from "../live/controls.js";
 import { devicesPart } from "../live/devices.js";
 import { headerPart } from "../live/header.js";
@@ -27,12 +26,11 @@ const POLL_MS = 5000; // time moves on without events: a live clock, a device fa
 export async function render(root, { id }) {
   const title = document.title;
   loadPlotly().catch(() => {}); // start fetching the chart library while the data loads
-  const [first, timeline, protocols, patients, zone, command] = await Promise.all([
+  const [first, timeline, protocols, patients, command] = await Promise.all([
     api("GET", `/sessions/${id}`),
     api("GET", `/sessions/${id}/timeline`),
     loadProtocols(),
     patientsById(),
-    clinicZone(),
     api("GET", `/sessions/${id}/robot-command`),
   ]);
   const view = { session: first, timeline, command, connection: "connecting", fetchedAt: Date.now(), lostAt: null };
@@ -44,11 +42,10 @@ export async function render(root, { id }) {
     parameters: timeline.parameters,
     patient: patients.get(first.patient_id),
     protocol: protocols.find((p) => p.name === first.protocol),
-    clock: clinicClock(zone),
     act,
   };
 
-  const held = heldPanel(id, ctx.clock.time);
+  const held = heldPanel(id);
   const controls = controlsPart(ctx);
   const header = headerPart(ctx, controls.el);
   const survey = surveyPart(ctx, (updated) => {
@@ -56,9 +53,9 @@ export async function render(root, { id }) {
     refresh();
   });
   const robotNow = robotNowPart(ctx);
-  const exercises = exercisesPart(ctx);
+  const exercises = exercisesPart();
   const adaptation = adaptationPart();
-  const devices = devicesPart(ctx, held);
+  const devices = devicesPart(held);
   const notes = notesPart(ctx);
   const charts = timelinePart(ctx, (error) => {
     banner.textContent = error.message;
@@ -128,7 +125,7 @@ export async function render(root, { id }) {
     view.connection = how;
     if (how === "lost") {
       view.lostAt = Date.now();
-      banner.textContent = `Connection lost: the figures below are from ${ctx.clock.time(new Date(view.fetchedAt).toISOString())} and the controls are off. The page catches up by itself when the server answers again.`;
+      banner.textContent = `Connection lost: the figures below are from ${zonedTime(new Date(view.fetchedAt).toISOString())} and the controls are off. The page catches up by itself when the server answers again.`;
       banner.hidden = false;
     }
     draw();
