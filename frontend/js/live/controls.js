@@ -37,10 +37,11 @@ export function controlsPart({ first, act, root }) {
   let asking = null; // the confirmation open: "start" | "stop" | "abort"
   let drawn = "";
 
-  // A simulated session's controls act at its own clock (starting takes the present time).
-  const at = () => (simulated ? { at: view.session.clock_time || new Date().toISOString() } : {});
+  // Controls go without a time: the server places them at the session's clock (a time read
+  // here may be stale by then, and refused). Only a simulated session's start needs one.
   const post = (path, body, b, focus) => act("POST", path, Object.keys(body).length ? body : undefined, { button: b, errorBox: error, focus });
-  const control = (label, key, path, focus, cls, timed = true) => button(label, key, (b) => post(path, timed ? at() : {}, b, byKey(focus)), cls);
+  const control = (label, key, path, focus, cls) => button(label, key, (b) => post(path, {}, b, byKey(focus)), cls);
+  const start = (b) => post("/start", simulated ? { at: new Date().toISOString() } : {}, b, byKey("pause"));
 
   function ask(which, focus) {
     asking = which;
@@ -55,7 +56,7 @@ export function controlsPart({ first, act, root }) {
   // After an ending, the survey (or the report) is what comes next.
   const afterEnd = `.survey input, .report-link a`;
   const end = (path) => async (b, reason) => {
-    if (await post(path, { ...at(), reason }, b, afterEnd)) asking = null;
+    if (await post(path, reason ? { reason } : {}, b, afterEnd)) asking = null;
     draw();
   };
 
@@ -72,7 +73,7 @@ export function controlsPart({ first, act, root }) {
           h("span", {}, `Not connected: ${missing.join(" and ")}. Start anyway?`),
           button("Start anyway", "start-anyway", (b) => {
             asking = null;
-            post("/start", simulated ? { at: new Date().toISOString() } : {}, b, byKey("pause"));
+            start(b);
           }, "primary"),
           button("Wait", "start-wait", back("start")),
         ),
@@ -81,14 +82,14 @@ export function controlsPart({ first, act, root }) {
       list.push(
         button("Start session", "start", (b) => {
           if (missingDevices(view.session).length) return ask("start", "start-anyway");
-          return post("/start", simulated ? { at: new Date().toISOString() } : {}, b, byKey("pause"));
+          return start(b);
         }, "primary"),
       );
     }
     if (s.status === "running") list.push(control("Pause", "pause", "/pause", "resume"));
     if (s.status === "paused") list.push(control("Resume", "resume", "/resume", "pause", "primary"));
-    if (live && s.control === "learner") list.push(control("Freeze learning", "freeze", "/freeze", "unfreeze", "", false));
-    if (live && s.control === "frozen") list.push(control("Unfreeze learning", "unfreeze", "/unfreeze", "freeze", "primary", false));
+    if (live && s.control === "learner") list.push(control("Freeze learning", "freeze", "/freeze", "unfreeze"));
+    if (live && s.control === "frozen") list.push(control("Unfreeze learning", "unfreeze", "/unfreeze", "freeze", "primary"));
     if (live && asking === "stop") {
       list.push(confirmStep({ name: "stop", question: "Stop now? It cannot be resumed.", reasonLabel: "Reason for stopping (optional)", yes: "Yes, stop", yesKey: "stop-yes", onYes: end("/stop"), onNo: back("stop") }));
     } else if (live) {

@@ -1,9 +1,8 @@
 // The session's one state, in the words the page uses everywhere: each part shows its own
 // aspect (who decides, whether the learner adapts) without repeating or contradicting it.
 
-/** Whether the session has ended (GET /api/sessions/{id}: ended; the status where a server
- * predates that field). */
-export const hasEnded = (session) => session.ended ?? (session.status === "finished" || session.status === "aborted");
+/** Whether the session has ended (GET /api/sessions/{id}: ended, the server's one word on it). */
+export const hasEnded = (session) => session.ended;
 
 const STATES = {
   created: "Not started",
