@@ -270,6 +270,27 @@ def play(client: httpx.Client, session: dict, *, until: float, seed: int = 1) ->
     return start
 
 
+def report_devices(
+    client: httpx.Client, session: dict, *, robot: bool = True, scale: bool = True
+) -> None:
+    """The robot and the scale bridge report in, as they do every few seconds, with the tokens
+    the session was created with: GET /api/sessions/{id} calls them ready for 15 s."""
+    sid = session["id"]
+    if robot:
+        version = client.get(f"/api/sessions/{sid}").json()["behaviour_version"]
+        client.post(
+            f"/api/sessions/{sid}/robot-status",
+            json={"command_version": version, "healthy": True, "detail": None},
+            headers={"Authorization": f"Bearer {session['robot_token']}"},
+        ).raise_for_status()
+    if scale:
+        client.post(
+            f"/api/sessions/{sid}/scale-health",
+            json={"status": "ok"},
+            headers={"Authorization": f"Bearer {session['scale_token']}"},
+        ).raise_for_status()
+
+
 # --- the browser ----------------------------------------------------------------------------------
 
 

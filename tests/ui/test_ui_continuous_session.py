@@ -9,7 +9,6 @@ from datetime import datetime, timedelta
 from harness import add_patient, create_session, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 from test_ui_live_session import chart
-from test_ui_live_states import contract_stand_ins  # noqa: F401  (the contracts' stand-ins)
 
 
 def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, api):

@@ -15,7 +15,6 @@ from harness import (
     sign_in,
 )
 from playwright.sync_api import Page, expect
-from test_ui_live_states import contract_stand_ins  # noqa: F401  (the contracts' stand-ins)
 
 
 def test_new_session_errors_are_said_next_to_the_field_that_caused_them(page: Page, api, console):

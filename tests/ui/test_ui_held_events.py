@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from harness import add_patient, create_session, sign_in
 from playwright.sync_api import Page, expect
-from test_ui_live_states import contract_stand_ins  # noqa: F401  (the contracts' stand-ins)
 
 
 def test_held_pencils_are_shown_and_counted_or_discarded(page: Page, server, api):

@@ -8,11 +8,11 @@ from harness import (
     add_patient,
     create_session,
     post_exercises,
+    report_devices,
     running_session,
     sign_in,
 )
 from playwright.sync_api import Page, expect
-from test_ui_live_states import READY, contract_stand_ins, session_read_with  # noqa: F401
 
 COUNT_CHANGES = """sel => {
     window.__changes = 0;
@@ -32,8 +32,8 @@ def focused_key(page: Page) -> str:
 def test_focus_stays_on_the_control_or_the_one_that_replaced_it(page: Page, api):
     patient = add_patient(api, "P-KEYS", "extrovert")
     session = create_session(api, patient["id"])
-    session_read_with(page, session["id"], devices=READY)
     sign_in(page)
+    report_devices(api, session)  # Start goes ahead without asking
     page.goto(f"/#/sessions/{session['id']}")
     page.get_by_role("button", name="Start session").focus()
     for pressed, then in [("Start session", "Pause"), ("Pause", "Resume"), ("Resume", "Pause")]:
@@ -107,10 +107,8 @@ def test_readiness_of_robot_and_scale_and_a_start_that_warns(page: Page, api):
     patient = add_patient(api, "P-READY", "extrovert")
     session = create_session(api, patient["id"])
     sid = session["id"]
-    devices = session_read_with(
-        page, sid, devices={**READY, "robot": {**READY["robot"], "state": "missing"}}
-    )
     sign_in(page)
+    report_devices(api, session, robot=False)  # the scale's bridge reports in, the robot not
     page.goto(f"/#/sessions/{sid}")
     robot = page.locator('.device[data-device="robot"]')
     expect(robot).to_contain_text("Not connected")
@@ -122,9 +120,8 @@ def test_readiness_of_robot_and_scale_and_a_start_that_warns(page: Page, api):
     assert api.get(f"/api/sessions/{sid}").json()["status"] == "created"
     page.get_by_role("button", name="Start anyway").click()
     expect(page.locator(".state-badge")).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
-    # The robot reports in (its robot_status entry, here any entry, makes the page re-read).
-    devices["devices"] = READY
-    api.post(f"/api/sessions/{sid}/notes", json={"text": "robot on"}).raise_for_status()
+    # The robot reports in: its robot_status entry reaches the page, which re-reads.
+    report_devices(api, session, scale=False)
     expect(robot).to_contain_text("Ready", timeout=STREAM_TIMEOUT_MS)
 
 

@@ -5,9 +5,15 @@ from __future__ import annotations
 import re
 from datetime import datetime, timedelta
 
-from harness import STREAM_TIMEOUT_MS, add_patient, open_advanced, sign_in, unlabelled
+from harness import (
+    STREAM_TIMEOUT_MS,
+    add_patient,
+    open_advanced,
+    report_devices,
+    sign_in,
+    unlabelled,
+)
 from playwright.sync_api import Page, expect
-from test_ui_live_states import READY, contract_stand_ins, session_read_with  # noqa: F401
 
 TOTAL = "#exercise-total"
 
@@ -52,7 +58,8 @@ def test_create_start_watch_override_stop_and_survey(page: Page, server, api):
         f"attune scale bridge --serial /dev/ttyUSB0 --server {server.url} "
         f"--session {session_id} --token {scale_token}"
     )
-    session_read_with(page, session_id, devices=READY)  # robot and scale connected
+    tokens = {"robot_token": page.get_by_label("Robot token").input_value()}
+    report_devices(api, {"id": session_id, "scale_token": scale_token, **tokens})
     page.get_by_role("link", name="Open the live session").click()
 
     # Not started: the robot's starting behaviour in large type; start it from the page.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import pytest
 from harness import (
@@ -12,107 +12,17 @@ from harness import (
     add_patient,
     create_session,
     finished_session,
+    report_devices,
     sign_in,
 )
-from playwright.sync_api import Browser, Error, Page, Route, expect
-
-# What the contracts C1 (GET /api/event-types) and C5 (GET /api/report-formats) serve, for a
-# server that predates them; a server that has them answers for itself.
-EVENT_TYPES = [
-    "created", "started", "exercise_counted", "clock", "paused", "resumed", "clinician_override",
-    "override_cleared", "learning_frozen", "learning_unfrozen", "note", "survey", "scale_health",
-    "robot_status", "exercise_held", "held_resolved", "pose_sampled", "stopped", "aborted",
-    "behaviour_changed", "window_closed", "learner_iteration", "adaptation_gated", "finished",
-    "message",
-]  # fmt: skip
-FORMATS = [  # name, label, media type, extension, shown in the browser
-    ("html", "HTML", "text/html", "html", True),
-    ("pdf", "PDF", "application/pdf", "pdf", False),
-    ("csv", "CSV tables (zip)", "application/zip", "zip", False),
-    ("json", "JSON (for import)", "application/json", "json", False),
-    ("fhir", "FHIR bundle", "application/fhir+json", "json", False),
-]
-REPORT_FORMATS = [
-    dict(zip(("name", "label", "media_type", "extension", "inline"), f, strict=True))
-    for f in FORMATS
-]
-# Both devices heard from (C3): Start goes ahead without asking.
-READY = {
-    "robot": {"state": "ready", "last_seen": None, "command_version": 1, "detail": None},
-    "scale": {"state": "ready", "last_seen": None, "detail": None},
-}
-STAND_INS = {
-    "**/api/event-types": {
-        "items": [
-            {
-                "type": t,
-                "label": t,
-                "sent_by": "server",
-                "ends_session": False,
-                "marks_timeline": False,
-            }
-            for t in EVENT_TYPES
-        ]
-    },
-    "**/api/report-formats": {"items": REPORT_FORMATS},
-}
-
-
-def _unless_served(body: dict) -> Callable[[Route], None]:
-    def handle(route: Route) -> None:
-        try:
-            answer = route.fetch()
-            if answer.status == 404:
-                route.fulfill(json=body)
-            else:
-                route.fulfill(response=answer)
-        except Error:
-            pass  # the page moved on (the test ended) while the server answered
-
-    return handle
-
-
-@pytest.fixture(autouse=True)
-def contract_stand_ins(page: Page) -> Iterator[None]:
-    """The contracts' answers where this branch's server does not give them yet."""
-    for pattern, body in STAND_INS.items():
-        page.route(pattern, _unless_served(body))
-    yield
-    # Leave the page first: a request after the unroute would meet the server's 404.
-    if page.url.startswith("http"):
-        page.evaluate("localStorage.clear()")  # the next test starts signed out
-    page.goto("about:blank")
-    for pattern in [*STAND_INS, *_changed_reads]:
-        page.unroute(pattern)
-    _changed_reads.clear()
-
-
-_changed_reads: list[str] = []  # the routes session_read_with made, undone after each test
-
-
-def session_read_with(page: Page, session_id: int, **fields) -> dict:
-    """Make GET /api/sessions/{id} carry ``fields`` (e.g. devices), as a server would send them;
-    returns the dict to change them in later."""
-    extra = dict(fields)
-
-    def handle(route: Route) -> None:
-        try:
-            answer = route.fetch()
-            route.fulfill(response=answer, json={**answer.json(), **extra})
-        except Error:
-            pass  # the page moved on (the test ended) while the server answered
-
-    pattern = f"**/api/sessions/{session_id}"
-    page.route(pattern, handle)
-    _changed_reads.append(pattern)
-    return extra
+from playwright.sync_api import Browser, Page, expect
 
 
 def test_one_state_badge_from_start_to_finish(page: Page, api):
     patient = add_patient(api, "P-STATE", "extrovert")
     session = create_session(api, patient["id"])
-    session_read_with(page, session["id"], devices=READY)
     sign_in(page)
+    report_devices(api, session)  # Start goes ahead without asking
     page.goto(f"/#/sessions/{session['id']}")
     badge = page.locator(".state-badge")
     expect(badge).to_have_text("Not started")
@@ -146,8 +56,6 @@ def own_page(browser: Browser, server) -> Iterator[Page]:
         "console",
         lambda m: m.type == "error" and "net::ERR_" not in m.text and errors.append(m.text),
     )
-    for pattern, body in STAND_INS.items():
-        page.route(pattern, _unless_served(body))
     yield page
     context.close()
     assert not errors, f"browser console errors: {errors}"
