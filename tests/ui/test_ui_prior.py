@@ -32,4 +32,7 @@ def test_the_new_session_page_offers_the_patients_last_session_and_lets_the_clin
     assert newest["id"] != first["id"] and newest["prior"]["source"] == "none"
     # The live page says where its learner started from.
     page.get_by_role("link", name="Open the live session").click()
-    expect(page.locator(".live-head")).to_contain_text("started from nothing (a fresh start)")
+    page.get_by_text("Advanced: the learner and its settings").click()
+    started = page.locator('.live-head dt:text-is("Learner started from") + dd')
+    expect(started).to_be_visible()
+    expect(started).to_have_text("nothing (a fresh start)")
