@@ -1,9 +1,11 @@
-"""The live page's one state: the badge, the connection lost and back, the clinic's time zone."""
+"""The live page's one state: the badge, the connection lost and back, a device gone quiet, the
+clinic's time zone."""
 
 from __future__ import annotations
 
 import re
 from collections.abc import Iterator
+from datetime import datetime, timedelta
 
 import pytest
 from harness import (
@@ -15,7 +17,7 @@ from harness import (
     report_devices,
     sign_in,
 )
-from playwright.sync_api import Browser, Page, expect
+from playwright.sync_api import Browser, Error, Page, Route, expect
 
 
 def test_one_state_badge_from_start_to_finish(page: Page, api):
@@ -94,6 +96,42 @@ def test_offline_the_page_says_so_freezes_and_recovers(own_page: Page, server, a
     expect(page.locator(".state-badge")).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
     expect(pause).to_be_enabled()
     expect(page.locator(".stale-note")).to_be_hidden()
+
+
+def test_a_device_gone_quiet_shows_though_the_stream_says_nothing(own_page: Page, api):
+    page = own_page
+    patient = add_patient(api, "P-SILENT", "extrovert")
+    session = create_session(api, patient["id"])
+    read_url = f"**/api/sessions/{session['id']}"
+    report_devices(api, session)
+    # The page's clock stands still: its timers run only when it is moved on, below.
+    page.clock.install()
+    page.clock.pause_at(datetime.now() + timedelta(seconds=1))
+    sign_in(page)
+    page.goto(f"/#/sessions/{session['id']}")
+    live = page.locator(".live-page")
+    expect(live).to_have_attribute("data-connection", "live", timeout=STREAM_TIMEOUT_MS)
+    robot = page.locator('.device[data-device="robot"]')
+    expect(robot).to_contain_text("Ready")
+    with page.expect_response(read_url):
+        page.clock.run_for(1000)  # the re-read that catches up once the stream is open
+
+    # From now on the server answers as it does once the robot is silent for 15 s: silence
+    # makes no log entry, so only the page's own re-read can bring it.
+    def later(route: Route) -> None:
+        try:
+            answer = route.fetch()
+            read = answer.json()
+            read["devices"]["robot"]["state"] = "missing"
+            route.fulfill(response=answer, json=read)
+        except Error:
+            pass  # the page moved on (the test ended) while the server answered
+
+    page.route(read_url, later)
+    page.clock.run_for(5000)  # the page re-reads the session every 5 s while it is open
+    expect(robot).to_contain_text("Not connected")
+    page.get_by_role("button", name="Start session").click()
+    expect(page.get_by_role("group", name="Start without every device?")).to_be_visible()
 
 
 def test_times_are_in_the_clinic_time_zone_and_say_so(page: Page, api):
