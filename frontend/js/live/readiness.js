@@ -1,7 +1,10 @@
 // Whether the robot and the scale are connected (GET /api/sessions/{id}: devices, refreshed by
-// the stream's robot_status and scale_health entries): shown before and during the session.
+// the stream's robot_status and scale_health entries and the page's re-reads): shown before
+// and during the session; once it has ended nothing waits for them, and "Not connected" would
+// only alarm.
 
 import { fill, h, zonedTime } from "../dom.js";
+import { hasEnded } from "./session-state.js";
 
 const WORDS = {
   robot: {
@@ -30,8 +33,9 @@ export function readinessPart() {
   let drawn = "";
   function update({ session }) {
     const devices = session.devices;
+    el.hidden = hasEnded(session);
     const key = JSON.stringify(devices ?? null);
-    if (key === drawn) return;
+    if (el.hidden || key === drawn) return;
     drawn = key;
     if (!devices) {
       console.warn("GET /api/sessions/{id} has no devices: robot and scale readiness cannot be shown");
