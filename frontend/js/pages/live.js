@@ -89,7 +89,12 @@ export async function render(root, { id }) {
   }
 
   // --- acting and keeping up ---------------------------------------------------------------
-  let busy = false;
+  // One control at a time, in the order pressed: a press while another is on its way waits
+  // for it (a stop confirmed while the resume before it is still re-read is not lost). The
+  // same request pressed again meanwhile is dropped, and so is a control that the answer
+  // before it took off the page (a second "Pause" once it reads "Resume").
+  let acting = Promise.resolve();
+  const inFlight = new Set(); // "POST /pause": the requests pressed and not yet answered
 
   function moveFocus(selector, key) {
     const target = (selector && root.querySelector(selector)) || (key && root.querySelector(`[data-focus-key="${key}"]`));
@@ -97,27 +102,33 @@ export async function render(root, { id }) {
   }
 
   /** Post a control, re-read, and put focus on ``focus`` (a selector) or back where it was. */
-  async function act(method, path, body, { button, errorBox, focus }) {
-    if (busy) return false;
-    busy = true;
-    for (const box of errors) box.hidden = true;
+  function act(method, path, body, { button, errorBox, focus }) {
+    const request = `${method} ${path}`;
+    if (inFlight.has(request)) return Promise.resolve(false);
+    inFlight.add(request);
     const key = document.activeElement && document.activeElement.dataset ? document.activeElement.dataset.focusKey : null;
     // aria-disabled, not disabled: a disabled button would drop the keyboard focus to <body>.
     if (button) button.setAttribute("aria-disabled", "true");
-    try {
-      const updated = await api(method, `/sessions/${id}${path}`, body);
-      if (updated && updated.id) view.session = updated;
-      await refresh();
-      moveFocus(focus, key);
-      return true;
-    } catch (error) {
-      showIn(errorBox, error);
-      moveFocus(null, key);
-      return false;
-    } finally {
-      busy = false;
-      if (button) button.removeAttribute("aria-disabled");
-    }
+    const run = acting.then(async () => {
+      try {
+        if (button && !button.isConnected) return false;
+        for (const box of errors) box.hidden = true;
+        const updated = await api(method, `/sessions/${id}${path}`, body);
+        if (updated && updated.id) view.session = updated;
+        await refresh();
+        moveFocus(focus, key);
+        return true;
+      } catch (error) {
+        showIn(errorBox, error);
+        moveFocus(null, key);
+        return false;
+      } finally {
+        inFlight.delete(request);
+        if (button) button.removeAttribute("aria-disabled");
+      }
+    });
+    acting = run.catch(() => false);
+    return run;
   }
 
   function setConnection(how) {
