@@ -28,6 +28,7 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     page.goto(f"/#/sessions/{session['id']}")
     badge = page.locator(".state-badge")
     expect(badge).to_have_text("Not started")
+    expect(page.locator('.device[data-device="robot"]')).to_contain_text("Ready")
     expect(page.locator(".adapt-state")).to_have_text("Begins with the session")
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Not started · Attune")
     page.get_by_role("button", name="Start session").click()
@@ -44,6 +45,8 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Finished · Attune")
     expect(page.get_by_text("Live", exact=True)).to_have_count(0)
     expect(page.locator(".adapt-state")).to_have_text("Session over")
+    # Nothing waits for the devices any more: no "Not connected" to alarm anyone.
+    expect(page.locator('.device[data-device="robot"]')).to_be_hidden()
 
 
 @pytest.fixture
