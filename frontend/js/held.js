@@ -3,7 +3,7 @@
 // each one now or discards it (GET/POST /api/sessions/{id}/held-events).
 
 import { api, formError, showIn } from "./api.js";
-import { fill, h, timeOfDay } from "./dom.js";
+import { fill, h, zonedTime } from "./dom.js";
 
 const HELD_TYPES = new Set(["exercise_held", "held_resolved"]);
 
@@ -41,7 +41,7 @@ export function heldPanel(sessionId) {
 
   function row(event) {
     const pencils = `${event.count} pencil${event.count === 1 ? "" : "s"}`;
-    const at = timeOfDay(event.estimated_at || event.occurred_at);
+    const at = zonedTime(event.estimated_at || event.occurred_at);
     return h(
       "li",
       { dataset: { heldId: event.id } },

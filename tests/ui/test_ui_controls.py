@@ -52,7 +52,7 @@ def test_pause_resume_freeze_and_unfreeze_from_the_page(page: Page, api):
     session, _ = running_session(api)
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
-    expect(page.locator(".connection")).to_have_text("Live")
+    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
     page.get_by_role("button", name="Pause").click()
     expect(page.locator(".badge.status-paused")).to_be_visible()
     expect(page.get_by_text(re.compile(r"Session time .* \(paused\)"))).to_be_visible()
@@ -66,9 +66,11 @@ def test_pause_resume_freeze_and_unfreeze_from_the_page(page: Page, api):
     assert api.get(f"/api/sessions/{session['id']}").json()["control"] == "frozen"
     page.get_by_role("button", name="Unfreeze learning").click()
     expect(page.get_by_text("The learner decides the behaviour.")).to_be_visible()
-    # Keyboard: the stop asks first, and "Keep going" leaves the session running.
+    # Keyboard: the stop asks for a reason first, and "Keep going" leaves the session running.
     page.get_by_role("button", name="Stop session").focus()
     page.keyboard.press("Enter")
+    expect(page.get_by_label("Reason for stopping (optional)")).to_be_focused()
+    page.keyboard.press("Tab")
     expect(page.get_by_role("button", name="Yes, stop")).to_be_focused()
     page.keyboard.press("Tab")
     page.keyboard.press("Enter")

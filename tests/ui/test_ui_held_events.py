@@ -19,7 +19,7 @@ def test_held_pencils_are_shown_and_counted_or_discarded(page: Page, server, api
     ]
     sign_in(page)
     page.goto(f"/#/sessions/{sid}")
-    expect(page.locator(".connection")).to_have_text("Live")
+    expect(page.locator(".live-page")).to_have_attribute("data-connection", "live")
     expect(page.get_by_text("Pencils not counted")).to_be_hidden()
     api.post(f"/api/sessions/{sid}/held-events", json={"events": held}, headers=scale)
     # Arrives over the stream: no reload.
