@@ -12,6 +12,7 @@ from harness import (
     LAPTOP,
     STREAM_TIMEOUT_MS,
     add_patient,
+    assert_accessible,
     create_session,
     finished_session,
     report_devices,
@@ -31,20 +32,26 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     expect(page.locator('.device[data-device="robot"]')).to_contain_text("Ready")
     expect(page.locator(".adapt-state")).to_have_text("Begins with the session")
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Not started · Attune")
+    assert_accessible(page)
     page.get_by_role("button", name="Start session").click()
     expect(badge).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
+    assert_accessible(page)
     page.get_by_role("button", name="Pause").click()
     expect(badge).to_have_text("Paused", timeout=STREAM_TIMEOUT_MS)
     expect(page.locator(".adapt-state")).to_have_text("Waiting while paused")
+    assert_accessible(page)
     # No second state anywhere: the card says who decides, not whether it runs.
     expect(page.locator(".tag")).to_have_text("The learner decides")
     page.get_by_role("button", name="Resume").click()
     page.get_by_role("button", name="Stop session").click()
+    expect(page.get_by_role("button", name="Yes, stop")).to_be_visible()
+    assert_accessible(page)  # the stop's confirmation, its reason field open
     page.get_by_role("button", name="Yes, stop").click()
     expect(badge).to_have_text("Finished", timeout=STREAM_TIMEOUT_MS)
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Finished · Attune")
     expect(page.get_by_text("Live", exact=True)).to_have_count(0)
     expect(page.locator(".adapt-state")).to_have_text("Session over")
+    assert_accessible(page)
     # Nothing waits for the devices any more: no "Not connected" to alarm anyone.
     expect(page.locator('.device[data-device="robot"]')).to_be_hidden()
 
@@ -94,6 +101,7 @@ def test_offline_the_page_says_so_freezes_and_recovers(own_page: Page, server, a
     expect(pause).to_be_disabled()
     expect(page.get_by_role("button", name="Add note")).to_be_disabled()
     expect(page.get_by_role("button", name="Set", exact=True)).to_be_disabled()
+    assert_accessible(page)
 
     server.start()
     expect(page.locator(".state-badge")).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
