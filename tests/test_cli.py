@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import re
+import sqlite3
 from importlib import resources
 
 import pytest
@@ -330,7 +331,16 @@ def test_demo_serves_a_finished_simulated_session(tmp_path, monkeypatch, capsys)
     total = int(re.search(r"Session 1 finished: (\d+) exercises", out).group(1))
     assert total > 0
     assert f"Pencils in the simulated bin: {total}; counted by the server: {total}\n" in out
-    assert (tmp_path / "demo.db").exists()
+    # The robot the patient watched said what it performed, so the dashboard showed it ready.
+    with sqlite3.connect(tmp_path / "demo.db") as db:
+        said = [
+            json.loads(d)
+            for (d,) in db.execute(
+                "SELECT data FROM session_event WHERE type = 'robot_status' ORDER BY seq"
+            )
+        ]
+    assert said and all(s["healthy"] for s in said)
+    assert said[-1]["command_version"] > 0
 
 
 def test_demo_with_a_port_that_is_no_port_exits_2(capsys):

@@ -52,7 +52,7 @@ from app.adaptation.protocols import get_protocol
 from app.adaptation.space import Behaviour, Space
 from app.devices.closed_loop.clock import SessionClock
 from app.devices.closed_loop.scale_rig import ScaleRig, SessionEnded
-from app.devices.closed_loop.session_client import ENDED, SessionClient, parse_time
+from app.devices.closed_loop.session_client import SessionClient, parse_time
 from app.devices.closed_loop.settings import ClosedLoopError, LoopSettings
 from app.devices.common.http import detail
 from app.devices.scale.bridge import ScaleBridge
@@ -212,7 +212,7 @@ class ClosedLoop:
                 self.clock.origin = self._origin(self.session.session())
                 self.clock.release()
                 log.info("the session runs again")
-        if command is None or command["status"] in ENDED:
+        if command is None or command["ended"]:
             return None
         return command
 
@@ -226,7 +226,7 @@ class ClosedLoop:
                 "simulated-clock session (for a live one, run attune scale simulate and "
                 "attune scale bridge)"
             )
-        if session["status"] in ENDED:
+        if session["ended"]:
             raise ClosedLoopError(f"session {self.session_id} is {session['status']} already")
         if session["status"] == "paused":
             raise ClosedLoopError(f"session {self.session_id} is paused: resume it first")
@@ -327,9 +327,9 @@ class ClosedLoop:
                 return
             response = self.session.post("/clock", {"now": clock.at(end).isoformat()})
             if response.status_code == 409:
-                status = self.session.session()["status"]
-                if status in ENDED:
-                    log.info("the session was %s by the clinic", status)
+                session = self.session.session()
+                if session["ended"]:
+                    log.info("the session was %s by the clinic", session["status"])
                     return
             if response.status_code != 200:
                 raise ClosedLoopError(
@@ -356,6 +356,6 @@ class ClosedLoop:
             result.windows.append(record)
             if self.on_window is not None:
                 self.on_window(record)
-            if session["status"] in ENDED:
+            if session["ended"]:
                 return
             t = end

@@ -4,6 +4,7 @@ and the robot's (the robot command), as a clinic's devices would make them."""
 from __future__ import annotations
 
 import threading
+import time
 from datetime import datetime
 from typing import Any
 
@@ -12,7 +13,8 @@ import httpx
 from app.devices.closed_loop.settings import ClosedLoopError
 from app.devices.common.http import detail, device_client
 
-ENDED = ("finished", "aborted")
+# How often the watched robot says what it performs (docs/robot.md: within 15 s, or "missing").
+STATUS_SECONDS = 2.0
 
 
 def parse_time(text: str) -> datetime:
@@ -50,6 +52,7 @@ class SessionClient:
             str(client.base_url), robot_token, timeout=client.timeout.read or 5.0
         )
         self._lock = threading.Lock()
+        self._reported: tuple[int, float] | None = None  # (version, monotonic time) last said
 
     @property
     def url(self) -> str:
@@ -87,13 +90,27 @@ class SessionClient:
         client = self._robot if self.robot_token else self.client
         response = self._call(client, "GET", "/robot-command")
         # The robot token expires when the session ends.
-        if response.status_code == 401 and self.robot_token and self.session()["status"] in ENDED:
+        if response.status_code == 401 and self.robot_token and self.session()["ended"]:
             return None
         if response.status_code != 200:
             raise ClosedLoopError(
                 f"cannot read the robot command (HTTP {response.status_code}): {detail(response)}"
             )
-        return response.json()
+        command = response.json()
+        if self.robot_token and not command["ended"]:
+            self._report(command["version"])
+        return command
+
+    def _report(self, version: int) -> None:
+        """The patient sees the robot do as it is told: say so, as a robot does (robot-status)."""
+        now = time.monotonic()
+        if self._reported is not None:
+            said, at = self._reported
+            if said == version and now - at < STATUS_SECONDS:
+                return
+        self._reported = (version, now)
+        body = {"command_version": version, "healthy": True, "detail": "simulated robot"}
+        self._call(self._robot, "POST", "/robot-status", json=body)  # a refusal changes nothing
 
     def check_tokens(self, scale_token: str) -> None:
         """Fail before anything starts when a device token is not this session's."""
