@@ -25,7 +25,7 @@ UI = Path(__file__).parent / "ui"
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under xdist, the browser tests run on one worker: one Chromium, one page for them all."""
     for item in items:
-        if item.path.is_relative_to(UI):
+        if item.path.is_relative_to(UI) or "playwright" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group("browser"))
 
 

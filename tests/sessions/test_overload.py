@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import sqlite3
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime, timedelta
 
 import httpx
@@ -80,7 +81,9 @@ def test_a_burst_past_the_thread_pool_is_answered_and_counted_once(database_url,
     ):
         clinician = sign_in(client)
         scales = started_sessions(client, clinician, SESSIONS)
-        answers, health = asyncio.run(burst(base_url, scales))
+        # A thread of its own: a browser test's Playwright may hold this process's event loop.
+        with ThreadPoolExecutor(1) as thread:
+            answers, health = thread.submit(asyncio.run, burst(base_url, scales)).result()
 
         assert health.status_code == 200, health.text
         by_status = Counter(response.status_code for _, _, response in answers)

@@ -88,7 +88,10 @@ def test_offline_the_page_says_so_freezes_and_recovers(own_page: Page, server, a
     expect(pause).to_be_enabled()
     session_time = page.get_by_text(re.compile(r"^Session time \d+:\d\d of"))
     before = session_time.inner_text()
-    page.clock.run_for(3000)
+    for _ in range(5):  # a re-read may land meanwhile and restate the server's time
+        page.clock.run_for(1000)
+        if session_time.inner_text() != before:
+            break
     assert session_time.inner_text() != before  # a live session's clock runs on the page
 
     server.stop()

@@ -96,9 +96,13 @@ export async function render(root, { id }) {
   let acting = Promise.resolve();
   const inFlight = new Set(); // "POST /pause": the requests pressed and not yet answered
 
-  function moveFocus(selector, key) {
+  // Only when the focus is still where the press left it (or was dropped by a redraw): a
+  // keyboard user who has moved on meanwhile, e.g. into the stop's reason, keeps their place.
+  function moveFocus(selector, key, pressed) {
+    const now = document.activeElement;
+    if (now && now !== pressed && now !== document.body && now.isConnected) return;
     const target = (selector && root.querySelector(selector)) || (key && root.querySelector(`[data-focus-key="${key}"]`));
-    if (target && document.activeElement !== target) target.focus();
+    if (target && now !== target) target.focus();
   }
 
   /** Post a control, re-read, and put focus on ``focus`` (a selector) or back where it was. */
@@ -106,7 +110,8 @@ export async function render(root, { id }) {
     const request = `${method} ${path}`;
     if (inFlight.has(request)) return Promise.resolve(false);
     inFlight.add(request);
-    const key = document.activeElement && document.activeElement.dataset ? document.activeElement.dataset.focusKey : null;
+    const pressed = document.activeElement;
+    const key = pressed && pressed.dataset ? pressed.dataset.focusKey : null;
     // aria-disabled, not disabled: a disabled button would drop the keyboard focus to <body>.
     if (button) button.setAttribute("aria-disabled", "true");
     const run = acting.then(async () => {
@@ -116,11 +121,11 @@ export async function render(root, { id }) {
         const updated = await api(method, `/sessions/${id}${path}`, body);
         if (updated && updated.id) view.session = updated;
         await refresh();
-        moveFocus(focus, key);
+        moveFocus(focus, key, pressed);
         return true;
       } catch (error) {
         showIn(errorBox, error);
-        moveFocus(null, key);
+        moveFocus(null, key, pressed);
         return false;
       } finally {
         inFlight.delete(request);
@@ -131,10 +136,14 @@ export async function render(root, { id }) {
     return run;
   }
 
+  // A read sent before the connection was lost and answered after (a stopping server finishes
+  // what it took) says nothing of the connection now: only one sent since brings the page back.
+  let losses = 0;
   function setConnection(how) {
     if (how === view.connection) return;
     view.connection = how;
     if (how === "lost") {
+      losses += 1;
       view.lostAt = Date.now();
       banner.textContent = `Connection lost: the figures below are from ${zonedTime(new Date(view.fetchedAt).toISOString())} and the controls are off. The page catches up by itself when the server answers again.`;
       banner.hidden = false;
@@ -143,8 +152,10 @@ export async function render(root, { id }) {
   }
 
   async function read() {
+    const sentAfter = losses;
     try {
       const [session, timeline] = await Promise.all([api("GET", `/sessions/${id}`), api("GET", `/sessions/${id}/timeline`)]);
+      if (sentAfter !== losses) return;
       if (view.command.version !== session.behaviour_version) view.command = await api("GET", `/sessions/${id}/robot-command`);
       Object.assign(view, { session, timeline, fetchedAt: Date.now() });
       if (view.connection === "lost") view.connection = "live";
