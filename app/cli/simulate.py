@@ -98,7 +98,7 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
                 "a simulated-clock session (a live one takes attune scale simulate and attune "
                 "scale bridge in real time)"
             )
-        if session["status"] in ("paused", "finished", "aborted"):
+        if session["status"] == "paused" or session["ended"]:
             hint = ": resume it first" if session["status"] == "paused" else ""
             raise CommandError(f"session {args.session} is {session['status']}{hint}")
         cohort.check_protocol(get_protocol(session["protocol"]))

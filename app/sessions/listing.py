@@ -20,7 +20,7 @@ from app.accounts.models import Clinician
 from app.adaptation.protocols import get_protocol
 from app.errors import Invalid
 from app.patients.models import Patient
-from app.sessions.machine import STATUSES
+from app.sessions.machine import ENDED, STATUSES
 from app.sessions.models import TherapySession
 
 ARCHIVED = ("false", "true", "all")
@@ -106,6 +106,7 @@ def _item(session: TherapySession, patient_code: str) -> dict[str, Any]:
         "clock": session.clock,
         "personality": session.personality,
         "status": session.status,
+        "ended": session.status in ENDED,
         "created_at": session.created_at,
         "started_at": session.started_at,
         "ended_at": session.ended_at,

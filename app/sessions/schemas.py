@@ -480,6 +480,7 @@ class SessionSummary(BaseModel):
         "null before the start"
     )
     last_seq: int = Field(description="sequence number of the newest log entry")
+    ended: bool = Field(description="whether it has ended (finished or aborted)")
     archived: bool = Field(description="whether it is archived (hidden from the default list)")
     archived_at: datetime | None = Field(description="server time it was archived")
 

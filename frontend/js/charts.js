@@ -64,7 +64,7 @@ export function studyChart(el, parameter, rows) {
  * time. ``spaces`` gives the parameters (titles, labels) of the latest session's protocol.
  */
 export function historyChart(el, sessions, space) {
-  const ran = sessions.filter((s) => s.status === "finished" || s.status === "aborted").slice().reverse();
+  const ran = sessions.filter((s) => s.ended).slice().reverse();
   const categories = ran.map((s) => `S${s.id}<br>${new Date(s.started_at || s.created_at).toLocaleDateString()}`);
   const n = space.length;
   const gap = 0.07;

@@ -84,6 +84,8 @@ def test_filters_combine(client, alice, make_patient, make_session):
 
     assert ids(status=["running", "finished"]) == [stopped.id, running.id]
     assert ids(status="created") == [created.id]
+    ended = {i["id"]: i["ended"] for i in page(client, alice)["items"]}
+    assert ended == {stopped.id: True, running.id: False, created.id: False}
     assert ids(q="ward") == [stopped.id, running.id]
     assert ids(q="ward", status="running") == [running.id]
     assert ids(patient_id=created.created["patient_id"]) == [created.id]

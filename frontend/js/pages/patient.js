@@ -135,7 +135,7 @@ export async function render(view, { id }) {
   showForm(!intakes.length);
 
   const chart = h("div", { class: "chart", id: "history-chart" });
-  const ended = sessions.filter((s) => s.status === "finished" || s.status === "aborted");
+  const ended = sessions.filter((s) => s.ended);
   view.append(
     h(
       "div",
