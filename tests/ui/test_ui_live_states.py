@@ -78,7 +78,6 @@ def test_offline_the_page_says_so_freezes_and_recovers(own_page: Page, server, a
     patient = add_patient(api, "P-OFF", "extrovert")
     session = create_session(api, patient["id"], clock="live")
     api.post(f"/api/sessions/{session['id']}/start").raise_for_status()
-    page.clock.install()  # the page's clock: moved on below by hand, not by waiting
     sign_in(page)
     page.goto(f"/#/sessions/{session['id']}")
     expect(page.locator(".live-page")).to_have_attribute(
@@ -86,18 +85,16 @@ def test_offline_the_page_says_so_freezes_and_recovers(own_page: Page, server, a
     )
     pause = page.get_by_role("button", name="Pause")
     expect(pause).to_be_enabled()
+    # Real time, not a page clock: the server's ticks re-read the session, which restates
+    # the server's time, so only the wall moves this clock for sure.
     session_time = page.get_by_text(re.compile(r"^Session time \d+:\d\d of"))
     before = session_time.inner_text()
-    for _ in range(5):  # a re-read may land meanwhile and restate the server's time
-        page.clock.run_for(1000)
-        if session_time.inner_text() != before:
-            break
-    assert session_time.inner_text() != before  # a live session's clock runs on the page
+    expect(session_time).not_to_have_text(before, timeout=STREAM_TIMEOUT_MS)  # it runs on
 
     server.stop()
     expect(page.locator(".state-badge")).to_have_text("Connection lost")
     stopped = session_time.inner_text()
-    page.clock.run_for(3000)
+    page.wait_for_timeout(2500)
     assert session_time.inner_text() == stopped  # offline, the clock stops
     expect(page.get_by_role("alert").filter(has_text="Connection lost")).to_be_visible()
     expect(page.locator(".stale-note")).to_contain_text("not updated while the connection is lost")
