@@ -10,7 +10,7 @@ nothing was heard from for 15 s of server time is "missing".
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import datetime, timedelta
 from typing import Any
 
@@ -61,6 +61,21 @@ def latest_entry(db: Session, session_id: int, type: str) -> SessionEvent | None
     return db.scalar(query)
 
 
+def is_news(
+    db: Session,
+    session_id: int,
+    type: str,
+    data: dict[str, Any],
+    now: datetime,
+    *,
+    key: Callable[[dict[str, Any]], Any] = lambda data: data,
+) -> bool:
+    """Whether a device's report earns a log entry: it says something other than the last one
+    kept (compared by ``key``), or that one is ``RESTATED`` old."""
+    latest = latest_entry(db, session_id, type)
+    return latest is None or key(latest.data) != key(data) or now - latest.recorded_at >= RESTATED
+
+
 def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: datetime) -> bool:
     """Take the robot's report on a locked session; returns whether the log took an entry."""
     if session.clock == "live" and body.at is not None:
@@ -73,8 +88,7 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
         )
     session.robot_seen_at = now
     data = body.model_dump(exclude={"at"})
-    latest = latest_entry(db, session.id, "robot_status")
-    if latest is not None and latest.data == data and now - latest.recorded_at < RESTATED:
+    if not is_news(db, session.id, "robot_status", data, now):
         return False
     machine = service.machine_to_change(session)
     # A simulated session: the robot's time, else the session's clock (none before the start).
@@ -84,8 +98,9 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
     return True
 
 
-def _latest(events: Sequence[SessionEvent], types: tuple[str, ...]) -> SessionEvent | None:
-    return next((e for e in reversed(events) if e.type in types), None)
+def latest_of(events: Sequence[SessionEvent], type: str) -> SessionEvent | None:
+    """The newest of ``events`` of this type."""
+    return next((e for e in reversed(events) if e.type == type), None)
 
 
 def _heard(seen: datetime | None, now: datetime) -> bool:
@@ -95,7 +110,7 @@ def _heard(seen: datetime | None, now: datetime) -> bool:
 def _robot(
     session: TherapySession, events: Sequence[SessionEvent], now: datetime
 ) -> dict[str, Any]:
-    latest = _latest(events, ("robot_status",))
+    latest = latest_of(events, "robot_status")
     # Heard by this server, per its row: an imported log has reports but no robot here.
     seen = session.robot_seen_at
     said = {"command_version": None, "detail": None} if latest is None else latest.data
@@ -118,7 +133,7 @@ def _robot(
 def _scale(
     session: TherapySession, events: Sequence[SessionEvent], now: datetime
 ) -> dict[str, Any]:
-    health = _latest(events, ("scale_health",))
+    health = latest_of(events, "scale_health")
     seen = session.scale_seen_at  # every health and exercise post, logged or not
     detail = None if health is None else "; ".join(health.data.get("problems") or ()) or None
     if not _heard(seen, now):

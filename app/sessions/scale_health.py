@@ -29,12 +29,7 @@ def report(db: Session, *, session: TherapySession, body: ScaleHealthIn, now: da
     """Take the bridge's report on a locked session; returns whether the log took an entry."""
     session.scale_seen_at = now
     health = body.model_dump()
-    latest = robot_status.latest_entry(db, session.id, "scale_health")
-    if (
-        latest is not None
-        and _health(latest.data) == _health(health)
-        and now - latest.recorded_at < robot_status.RESTATED
-    ):
+    if not robot_status.is_news(db, session.id, "scale_health", health, now, key=_health):
         return False
     # Logged at the session's clock (or now before the start), as service.act places it.
     service.act(db, session=session, action="scale_health", now=now, data=health)

@@ -103,10 +103,8 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
 
 
 def _latest(events: list[SessionEvent], type: str) -> dict[str, Any] | None:
-    for event in reversed(events):
-        if event.type == type:
-            return {**event.data, "at": event.at}
-    return None
+    event = robot_status.latest_of(events, type)
+    return None if event is None else {**event.data, "at": event.at}
 
 
 def _end_reason(events: list[SessionEvent]) -> str | None:

@@ -8,6 +8,7 @@ from datetime import datetime, timedelta
 
 import pytest
 from sqlalchemy import select
+from test_session_events import read_stream
 
 from app.db import utcnow
 from app.sessions import robot_status, scale_health, views
@@ -214,31 +215,15 @@ def test_a_quiet_healthy_scale_stays_ready_between_the_entries_the_log_keeps(app
     assert read_later(app, s, 36)["devices"]["scale"]["state"] == "missing"
 
 
-def read_events(lines, until_seq: int, deadline: float) -> list[dict]:
-    """Server-Sent Events from ``lines`` until the entry ``until_seq`` arrives."""
-    received, current = [], {}
-    for line in lines:
-        assert time.monotonic() < deadline, f"the stream stopped at {received[-1:]}"
-        if line.startswith(("id:", "event:", "data:")):
-            key, _, value = line.partition(":")
-            current[key] = value.strip()
-        elif line == "" and current:
-            received.append(current)
-            current = {}
-            if int(received[-1]["id"]) >= until_seq:
-                return received
-    raise AssertionError(f"the stream ended after {received[-1:]}")
-
-
 def test_the_stream_delivers_a_change_of_the_robots_status(running):
     s = running
     last = s.read()["last_seq"]
     with s.client.stream("GET", s.url("/stream"), headers=s.clinician) as response:
         deadline = time.monotonic() + 10
         lines = response.iter_lines()
-        read_events(lines, last, deadline)
+        read_stream(lines, last, deadline)
         tell(s, command_version=1, healthy=False, detail="speech off")
-        (pushed,) = read_events(lines, last + 1, deadline)
+        (pushed,) = read_stream(lines, last + 1, deadline)
     assert pushed["event"] == "robot_status"
     assert json.loads(pushed["data"])["data"] == {
         "command_version": 1,
