@@ -30,6 +30,7 @@ from app.sessions.notify import listen, listens
 from app.sessions.robot_status_router import router as robot_status_router
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
+from app.sessions.tokens_router import router as tokens_router
 from app.settings import Settings
 
 log = logging.getLogger("attune")
@@ -105,6 +106,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         held_router,
         robot_status_router,
         archive_router,
+        tokens_router,
         server_time_router,
         approach_router,
     ):

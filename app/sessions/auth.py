@@ -78,3 +78,14 @@ def clinician_session(
 
 
 ClinicianSession = Annotated[TherapySession, Depends(clinician_session)]
+
+
+def session_to_manage(
+    session_id: SessionId, clinician: CurrentClinician, db: DbSession
+) -> TherapySession:
+    """A session of the signed-in clinician's patients (any, for an admin), locked to change
+    its device tokens; another clinician's answers as a missing one (404)."""
+    return service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
+
+
+ManagedSession = Annotated[TherapySession, Depends(session_to_manage)]

@@ -30,8 +30,9 @@ class TherapySession(Base):
     state: Mapped[dict[str, Any]] = mapped_column(JSON)
     last_seq: Mapped[int] = mapped_column(default=0)
     exercise_total: Mapped[int] = mapped_column(default=0)
-    scale_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
-    robot_token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    # None once the clinician revokes it (app/sessions/tokens.py).
+    scale_token_hash: Mapped[str | None] = mapped_column(String(64), unique=True)
+    robot_token_hash: Mapped[str | None] = mapped_column(String(64), unique=True)
     # Only sessions of a protocol scored by motion capture have one (Mitsunaga 2008).
     mocap_token_hash: Mapped[str | None] = mapped_column(String(64), unique=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, index=True)
