@@ -1,5 +1,5 @@
 // The devices card: whether robot and scale are connected, the scale bridge's own report, and
-// the pencils it holds back for the clinician to decide on.
+// the pencils it holds back for the clinician to decide on, and the devices' tokens.
 
 import { fill, h, zonedTime } from "../dom.js";
 import { readinessPart } from "./readiness.js";
@@ -30,13 +30,14 @@ function healthView(health) {
   ];
 }
 
-export function devicesPart(held) {
+export function devicesPart(held, tokens) {
   const readiness = readinessPart();
   const health = h("div", { class: "scale-health" });
-  const el = h("section", { class: "card devices", "aria-labelledby": "devices-title" }, h("h2", { id: "devices-title" }, "Robot and scale"), readiness.el, health, held.panel);
+  const el = h("section", { class: "card devices", "aria-labelledby": "devices-title" }, h("h2", { id: "devices-title" }, "Robot and scale"), readiness.el, health, held.panel, tokens.el);
   let drawn = "";
   function update(view) {
     readiness.update(view);
+    tokens.update(view);
     const key = JSON.stringify(view.session.scale_health);
     if (key !== drawn) {
       drawn = key;

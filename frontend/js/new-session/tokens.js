@@ -4,7 +4,7 @@
 import { copyText, field, h } from "../dom.js";
 
 /** A read-only value with a Copy button that says whether the copy worked. */
-function copyRow(label, value, name, long = false) {
+export function copyRow(label, value, name, long = false) {
   // A long command wraps in a text area, so all of it can be read before it is run.
   const input = long
     ? h("textarea", { readonly: true, value, class: "mono", name, spellcheck: "false", rows: 3 })

@@ -10,6 +10,7 @@ import { follow } from "../stream.js";
 import { patientsById, protocols as loadProtocols } from "../store.js";
 import { controlsPart } from "../live/controls.js";
 import { devicesPart } from "../live/devices.js";
+import { deviceTokensPart } from "../live/tokens.js";
 import { headerPart } from "../live/header.js";
 import { notesPart } from "../live/notes.js";
 import { adaptationPart, exercisesPart } from "../live/progress.js";
@@ -55,7 +56,7 @@ export async function render(root, { id }) {
   const robotNow = robotNowPart(ctx);
   const exercises = exercisesPart();
   const adaptation = adaptationPart();
-  const devices = devicesPart(held);
+  const devices = devicesPart(held, deviceTokensPart(ctx));
   const notes = notesPart(ctx);
   const charts = timelinePart(ctx, (error) => {
     banner.textContent = error.message;
