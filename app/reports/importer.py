@@ -219,7 +219,7 @@ def import_session(
     not replay exactly. The caller's transaction holds it all: commit, or roll back."""
     export = _checked(document)
     import_rules.check_patient(export.patient.code, export.patient.birth_year)
-    import_rules.check_inputs(export.events, INPUTS)
+    import_rules.check_inputs(export.events)
     _check_intake(export)
     machine = check_replay(export)
     import_rules.check_survey_levels(export.events, machine.engine.space)

@@ -1,8 +1,9 @@
 """Every kind of session log entry, defined once: who sends it, what it does, how it reads.
 
 The machine's inputs and replaying a log, the service's controls, the timeline's and the
-report's marks, the ends of a session and GET /api/event-types are all read from here.
-An input has a handler (how the machine takes it); the others the machine derives.
+report's marks, the ends of a session, GET /api/event-types and the checks of an imported log
+(app/reports/import_rules.py) are all read from here. An input has a handler (how the machine
+takes it) and the schema its endpoint validates it with; the others the machine derives.
 """
 
 from __future__ import annotations
@@ -10,13 +11,49 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any, Literal
+from typing import Any
+
+from pydantic import BaseModel
 
 from app.adaptation.errors import AdaptationError
 from app.sessions.machine import Entry, SessionMachine, machine_for
+from app.sessions.schemas import (
+    At,
+    ClockIn,
+    ExerciseEventIn,
+    HeldDecision,
+    HeldEventIn,
+    NoteIn,
+    OverrideIn,
+    PoseBatchIn,
+    RobotStatusIn,
+    ScaleHealthIn,
+    Sender,
+    SessionSettingsIn,
+    StopIn,
+    SurveyIn,
+)
 
-Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
 Handler = Callable[[SessionMachine, datetime, dict[str, Any]], list[Entry]]
+Made = Callable[[dict[str, Any], datetime], Any]
+
+
+def _as_sent(data: dict[str, Any], _at: datetime) -> dict[str, Any]:
+    return data
+
+
+@dataclass(frozen=True)
+class Schema:
+    """How the API validates an input: the model its endpoint reads (an endpoint taking a
+    batch reads a list of them), and the body a logged entry was made of (None: the entry
+    holds only what the server derived, which replaying the log checks)."""
+
+    model: type[BaseModel]
+    made_of: Made | None = _as_sent
+
+    def check(self, data: dict[str, Any], at: datetime) -> BaseModel | None:
+        """The logged entry's body validated as the endpoint validated it (ValidationError)."""
+        return None if self.made_of is None else self.model.model_validate(self.made_of(data, at))
 
 
 @dataclass(frozen=True)
@@ -27,6 +64,7 @@ class EntryType:
     label: str  # what a clinician calls it
     sent_by: Sender
     handler: Handler | None = None  # an input's: how the machine takes it (and replays it)
+    schema: Schema | None = None  # an input's: what its endpoint validates
     action: str | None = None  # the clinician's control that sends it (service.act)
     needs_time: bool = False  # a simulated session must say when it happens
     ends_session: bool = False
@@ -61,6 +99,28 @@ def _record(name: str, *, before_start: bool = False, **kind: Any) -> EntryType:
     return EntryType(name, handler=handler, **kind)
 
 
+def _created_settings(data: dict[str, Any], _at: datetime) -> Any:
+    settings = data.get("settings")
+    if isinstance(settings, dict) and isinstance(settings.get("prior"), dict):
+        # The log records where the prior came from; the request named only its source.
+        settings = {**settings, "prior": settings["prior"].get("source")}
+    return settings
+
+
+def _exercise_sent(data: dict[str, Any], at: datetime) -> dict[str, Any]:
+    # The log keeps what the machine needs; the key and the bridge's fields are the row's.
+    return {
+        "id": "imported",
+        "occurred_at": data.get("occurred_at") or at.isoformat(),
+        "count": data.get("count"),
+        "weight_grams": data.get("weight_grams"),
+    }
+
+
+def _ending_sent(data: dict[str, Any], _at: datetime) -> dict[str, Any]:
+    return {"reason": data.get("reason")}
+
+
 def _created_again(_machine: SessionMachine, _at: datetime, _data: dict[str, Any]) -> list:
     raise AdaptationError("'created' is not an input entry")
 
@@ -75,6 +135,7 @@ def _control(name: str, label: str, action: str, handler: Handler | None = None,
     def by_name(machine: SessionMachine, at: datetime, _data: dict[str, Any]) -> list[Entry]:
         return getattr(machine, action)(at)
 
+    kind.setdefault("schema", Schema(At, made_of=None))  # its time only: the rest is derived
     return EntryType(name, label, "clinician", handler or by_name, action=action, **kind)
 
 
@@ -98,35 +159,114 @@ def _override(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> li
 MARK = {"marks_timeline": True}
 TYPES = (
     # The first entry of every log: replay builds the machine from it, never feeds it in.
-    EntryType("created", "Session created", "clinician", _created_again),
+    # POST /sessions takes its settings as SessionCreate.settings.
+    EntryType(
+        "created",
+        "Session created",
+        "clinician",
+        _created_again,
+        schema=Schema(SessionSettingsIn, _created_settings),
+    ),
     _control("started", "Session started", "start", needs_time=True),
-    EntryType("exercise_counted", "Exercise counted", "scale", _exercise),
-    EntryType("clock", "Time passed", "server", _tick, action="clock", needs_time=True),
+    # The scale's batch (ExerciseBatchIn) holds one ExerciseEventIn per event.
+    EntryType(
+        "exercise_counted",
+        "Exercise counted",
+        "scale",
+        _exercise,
+        schema=Schema(ExerciseEventIn, _exercise_sent),
+    ),
+    EntryType(
+        "clock",
+        "Time passed",
+        "server",
+        _tick,
+        schema=Schema(ClockIn, made_of=None),
+        action="clock",
+        needs_time=True,
+    ),
     _control("paused", "Paused", "pause", **MARK),
     _control("resumed", "Resumed", "resume", **MARK),
-    _control("clinician_override", "Set by hand", "override", _override, **MARK),
-    _control("override_cleared", "Back to the learner", "clear_override", **MARK),
+    _control(
+        "clinician_override",
+        "Set by hand",
+        "override",
+        _override,
+        schema=Schema(OverrideIn),
+        **MARK,
+    ),
+    # DELETE .../override takes no body: the machine derives all the entry holds.
+    _control("override_cleared", "Back to the learner", "clear_override", schema=None, **MARK),
     _control("learning_frozen", "Learning paused: the behaviour holds", "freeze", **MARK),
     _control("learning_unfrozen", "Learning again", "unfreeze", **MARK),
-    _record("note", label="Note", sent_by="clinician", action="note", before_start=True, **MARK),
-    _record("survey", label="Patient's survey", sent_by="clinician", action="survey", **MARK),
-    _control("stopped", "Stopped", "stop", _stop, ends_session=True),
-    _control("aborted", "Aborted", "abort", _abort, ends_session=True),
+    _record(
+        "note",
+        label="Note",
+        sent_by="clinician",
+        action="note",
+        schema=Schema(NoteIn),
+        before_start=True,
+        **MARK,
+    ),
+    _record(
+        "survey",
+        label="Patient's survey",
+        sent_by="clinician",
+        action="survey",
+        schema=Schema(SurveyIn),
+        **MARK,
+    ),
+    _control(
+        "stopped", "Stopped", "stop", _stop, schema=Schema(StopIn, _ending_sent), ends_session=True
+    ),
+    _control(
+        "aborted",
+        "Aborted",
+        "abort",
+        _abort,
+        schema=Schema(StopIn, _ending_sent),
+        ends_session=True,
+    ),
     _record(
         "scale_health",
         label="Scale's state",
         sent_by="scale",
         action="scale_health",
+        schema=Schema(ScaleHealthIn),
         before_start=True,
     ),
-    _record("robot_status", label="Robot's state", sent_by="robot", before_start=True),
-    # Events the server would not count, kept for a clinician to accept or discard
-    # (app/sessions/held.py); recorded like notes, even before the start.
     _record(
-        "exercise_held", label="Exercise held for a decision", sent_by="scale", before_start=True
+        "robot_status",
+        label="Robot's state",
+        sent_by="robot",
+        schema=Schema(RobotStatusIn),
+        before_start=True,
     ),
-    _record("held_resolved", label="Held exercise decided", sent_by="clinician", before_start=True),
-    EntryType("pose_sampled", "Motion-capture samples", "mocap", lambda m, at, d: m.pose(at, d)),
+    # Events the server would not count, kept for a clinician to accept or discard
+    # (app/sessions/held.py); recorded like notes, even before the start. The bridge's batch
+    # (HeldBatchIn) holds one HeldEventIn per event.
+    _record(
+        "exercise_held",
+        label="Exercise held for a decision",
+        sent_by="scale",
+        schema=Schema(HeldEventIn),
+        before_start=True,
+    ),
+    _record(
+        "held_resolved",
+        label="Held exercise decided",
+        sent_by="clinician",
+        schema=Schema(HeldDecision),
+        before_start=True,
+    ),
+    # The log keeps the 5 Hz points the server derived from the batch; replay checks them.
+    EntryType(
+        "pose_sampled",
+        "Motion-capture samples",
+        "mocap",
+        lambda m, at, d: m.pose(at, d),
+        schema=Schema(PoseBatchIn, made_of=None),
+    ),
     EntryType("behaviour_changed", "The robot's behaviour changed", "server"),
     EntryType("window_closed", "Window closed", "server"),
     EntryType("learner_iteration", "The learner updated", "server"),

@@ -14,7 +14,6 @@ from collections.abc import Callable, Sequence
 from datetime import datetime, timedelta
 from typing import Any
 
-from pydantic import AwareDatetime, BaseModel, Field
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
@@ -22,32 +21,10 @@ from app.errors import Invalid
 from app.sessions import service
 from app.sessions.entry_types import ENTRY_TYPES
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.schemas import Strict
+from app.sessions.schemas import RobotStatusIn
 
 SILENCE = timedelta(seconds=15)  # a device not heard for longer is missing
 RESTATED = timedelta(seconds=30)  # an unchanged device report is logged at most this often
-
-
-class RobotStatusIn(BaseModel):
-    """The robot's report: which command it performs and whether it can."""
-
-    model_config = Strict
-
-    command_version: int = Field(
-        strict=True,
-        ge=0,
-        le=2**31 - 1,
-        description="the `version` of the robot-command it performs now",
-    )
-    healthy: bool = Field(
-        strict=True, description="whether it can perform it (motors, speech, sensors)"
-    )
-    detail: str | None = Field(
-        None, max_length=500, description="what it says about itself, e.g. 'battery 15%'"
-    )
-    at: AwareDatetime | None = Field(
-        None, description="simulated sessions: the session's time of the report (ISO 8601)"
-    )
 
 
 def latest_entry(db: Session, session_id: int, type: str) -> SessionEvent | None:

@@ -8,11 +8,11 @@ from typing import Annotated, Any, Literal
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
 
 from app.adaptation.gate import GATE_MODES
-from app.sessions.entry_types import Sender
 from app.sessions.machine import STATUSES
 
 # NaN and Infinity are no measurement: refused, as JSON itself refuses them.
 Strict = ConfigDict(extra="forbid", allow_inf_nan=False)
+Sender = Literal["clinician", "scale", "robot", "mocap", "server"]
 
 
 class SessionSettingsIn(BaseModel):
@@ -155,6 +155,17 @@ class HeldBatchIn(BaseModel):
     events: list[HeldEventIn] = Field(min_length=1, max_length=500, description="1-500 events")
 
 
+class HeldDecision(BaseModel):
+    """What a ``held_resolved`` entry records: the event and the decision (the request's path)
+    and who decided (its sign-in)."""
+
+    model_config = Strict
+
+    id: str = Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9._:-]+$")
+    resolution: Literal["accepted", "discarded"]
+    by: str = Field(min_length=1, max_length=64, description="the clinician's username")
+
+
 class ExerciseResult(BaseModel):
     id: str = Field(description="the event's idempotency key")
     status: Literal["accepted", "duplicate", "rejected"] = Field(
@@ -250,6 +261,28 @@ class ScaleHealthIn(BaseModel):
     last_reading_grams: float | None = Field(None, description="the last stable weight")
     seconds_since_reading: float | None = Field(
         None, ge=0, description="seconds since the balance last sent a reading"
+    )
+
+
+class RobotStatusIn(BaseModel):
+    """The robot's report: which command it performs and whether it can."""
+
+    model_config = Strict
+
+    command_version: int = Field(
+        strict=True,
+        ge=0,
+        le=2**31 - 1,
+        description="the `version` of the robot-command it performs now",
+    )
+    healthy: bool = Field(
+        strict=True, description="whether it can perform it (motors, speech, sensors)"
+    )
+    detail: str | None = Field(
+        None, max_length=500, description="what it says about itself, e.g. 'battery 15%'"
+    )
+    at: AwareDatetime | None = Field(
+        None, description="simulated sessions: the session's time of the report (ISO 8601)"
     )
 
 
