@@ -16,6 +16,7 @@ from app.api.server_time import router as server_time_router
 from app.api.static_files import mount_frontend
 from app.api.unit_of_work import DatabaseSlots, check_routes
 from app.approach.router import router as approach_router
+from app.audit.router import router as audit_router
 from app.db import make_engine, make_sessionmaker, reader
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
@@ -107,6 +108,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         archive_router,
         server_time_router,
         approach_router,
+        audit_router,
     ):
         app.include_router(router, prefix="/api")
     check_routes(app.routes)

@@ -97,6 +97,11 @@ class Settings(BaseSettings):
         "127.0.0.1",
         description="addresses of the reverse proxy whose X-Forwarded-* headers are trusted",
     )
+    password_hash_cost: Literal["standard", "quick"] = Field(
+        "standard",
+        description="argon2 cost of new password hashes: standard (RFC 9106, 64 MiB), or "
+        "quick for tests only (production mode refuses it)",
+    )
     site_name: str | None = Field(None, description="the clinic's name, printed on reports")
     admin_username: str | None = Field(
         None, description="attune start creates this admin if it does not exist"

@@ -176,12 +176,10 @@ def admin(make_user) -> dict[str, str]:
 
 @pytest.fixture(autouse=True, scope="session")
 def quick_password_hashing() -> Iterator[None]:
-    """Argon2 at its real cost takes ~0.15 s a hash here; the tests are not about its cost."""
-    from argon2 import PasswordHasher
+    """Argon2 at its real cost takes ~0.15 s a hash here; the tests are not about its cost.
 
-    from app.accounts import service
-
-    real = service._hasher
-    service._hasher = PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1)
-    yield
-    service._hasher = real
+    Set in the environment, so the servers and commands the tests start hash quickly too.
+    """
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("ATTUNE_PASSWORD_HASH_COST", "quick")
+        yield

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import ForeignKey, String
+from sqlalchemy import ForeignKey, Index, String
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
@@ -20,10 +20,18 @@ class Clinician(Base):
     password_hash: Mapped[str] = mapped_column(String(255))
     role: Mapped[str] = mapped_column(String(16), default="clinician")
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    # RFC 6238 TOTP: the confirmed secret (base32), one being enrolled, the last step used.
+    totp_secret: Mapped[str | None] = mapped_column(String(64))
+    totp_pending: Mapped[str | None] = mapped_column(String(64))
+    totp_last_step: Mapped[int | None] = mapped_column()
 
     @property
     def is_admin(self) -> bool:
         return self.role == "admin"
+
+    @property
+    def totp(self) -> bool:
+        return self.totp_secret is not None
 
 
 class AccessToken(Base):
@@ -36,3 +44,17 @@ class AccessToken(Base):
     clinician_id: Mapped[int] = mapped_column(ForeignKey("clinician.id", ondelete="CASCADE"))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     expires_at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+
+class SignInFailure(Base):
+    """One failed sign-in, counted per account and per client by every server process."""
+
+    __tablename__ = "sign_in_failure"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    scope: Mapped[str] = mapped_column(String(8))  # "account" or "client"
+    # The SHA-256 of the username or address: bounded, and safe for any bytes a client sends.
+    key: Mapped[str] = mapped_column(String(64))
+    at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+    __table_args__ = (Index("ix_sign_in_failure_scope_key_at", "scope", "key", "at"),)

@@ -33,6 +33,7 @@ class MeRead(BaseModel):
     id: int = Field(description="the clinician's id")
     username: str = Field(description="the name the clinician signs in with")
     role: Role = Field(description="`admin` manages accounts and sees every patient")
+    totp: bool = Field(description="whether sign-in also asks for an authenticator code")
 
 
 class ClinicianCreate(BaseModel):
@@ -64,4 +65,52 @@ class ClinicianRead(BaseModel):
     id: int = Field(description="the clinician's id")
     username: str = Field(description="the name the clinician signs in with")
     role: Role = Field(description="`admin` or `clinician`")
+    totp: bool = Field(description="whether sign-in also asks for an authenticator code")
     created_at: datetime = Field(description="when the account was created (UTC)")
+
+
+# The upper bounds keep a huge body from costing a long argon2 hash.
+NewPassword = Field(
+    max_length=256, description="at least 8 characters; stored only as an argon2 hash"
+)
+
+
+class PasswordChange(BaseModel):
+    """The signed-in clinician's current password and the new one."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    current_password: str = Field(max_length=256, description="the password signed in with")
+    new_password: str = NewPassword
+
+
+class PasswordReset(BaseModel):
+    """An admin's new password for another account."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    password: str = NewPassword
+
+
+class TotpEnrolment(BaseModel):
+    """A secret to put in an authenticator app; it counts once a code is confirmed."""
+
+    secret: str = Field(description="the base32 secret, to type into the app")
+    otpauth_uri: str = Field(description="the same as an otpauth:// URI (what a QR code holds)")
+
+
+class TotpCode(BaseModel):
+    """A 6-digit code from the authenticator app."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    code: str = Field(max_length=16, description="the 6 digits the app shows now")
+
+
+class TotpDisable(BaseModel):
+    """Turning the second factor off takes the password and a current code."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    password: str = Field(max_length=256, description="the account's password")
+    code: str = Field(max_length=16, description="the 6 digits the app shows now")

@@ -9,12 +9,23 @@ from collections.abc import Sequence
 from app.adaptation.errors import AdaptationError
 from app.approach import cli as approach
 from app.arguments import CommandError
-from app.cli import bench, devices, exports, server, session_import, simulate, user
+from app.cli import audit, bench, devices, exports, server, session_import, simulate, user
 from app.operations import commands as operations
 from app.operations.startup import StartError
 
 # In the order `attune --help` lists them.
-GROUPS = (approach, simulate, bench, server, devices, user, session_import, exports, operations)
+GROUPS = (
+    approach,
+    simulate,
+    bench,
+    server,
+    devices,
+    user,
+    session_import,
+    exports,
+    audit,
+    operations,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

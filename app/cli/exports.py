@@ -22,9 +22,19 @@ def _system_user() -> str | None:
 
 def record_from_cli(db: Session, **record: Any) -> None:
     """Record an export (or import) made on this computer, with who ran the command."""
+    from app.audit.service import record as audit
     from app.reports.service import record_export
 
-    record_export(db, via="cli", system_user=_system_user(), **record)
+    user = _system_user()
+    exported = record_export(db, via="cli", system_user=user, **record)
+    sessions = exported.session_ids
+    audit(
+        db,
+        actor="cli",
+        action=exported.kind.replace(" ", "."),
+        target=f"session:{sessions[0]}" if len(sessions) == 1 else "study",
+        detail={"format": exported.format, "export": exported.id, "system_user": user},
+    )
 
 
 def _patient_ids(values: list[str] | None) -> list[int] | None:

@@ -45,6 +45,11 @@ def production_problems(settings: Settings) -> list[str]:
             "(e.g. `openssl rand -base64 24`), set it in PostgreSQL and in ATTUNE_DATABASE_URL "
             "(or ATTUNE_DATABASE_URL_FILE)"
         )
+    if settings.password_hash_cost != "standard":
+        problems.append(
+            f"ATTUNE_PASSWORD_HASH_COST={settings.password_hash_cost} hashes passwords cheaply "
+            "(for test suites): a stolen database would give them up fast. Remove it"
+        )
     password = settings.admin_password
     if password is not None and (password in DEFAULT_SECRETS or len(password) < MIN_PASSWORD):
         problems.append(

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query, status
+from fastapi import APIRouter, Query, Request, status
 
 from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
 from app.api.ids import id_in_path
+from app.audit.service import record_access
 from app.intake import service as intakes
 from app.patients import service
 from app.patients.models import Patient
@@ -80,7 +81,12 @@ def list_patients(
     ),
     responses={**UNAUTHORIZED, 404: {"description": "no such patient, or not yours"}},
 )
-def get_patient(patient_id: PatientId, clinician: CurrentClinician, db: DbSession) -> PatientRead:
+def get_patient(
+    patient_id: PatientId, clinician: CurrentClinician, request: Request, db: DbSession
+) -> PatientRead:
     patient = service.get_patient(db, clinician=clinician, patient_id=patient_id)
     latest = intakes.latest_intake(db, patient_id=patient.id)
+    record_access(
+        request, actor=clinician.username, action="patient.read", target=f"patient:{patient.id}"
+    )
     return _read(patient, latest.personality if latest else None)

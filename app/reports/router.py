@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session
 from app.accounts.models import Clinician
 from app.api.deps import CurrentClinician, DbSession, SettingsDep, UnitOfWorkRoute
 from app.api.ids import MAX_ID, id_in_path
+from app.audit.service import client_of, record
 from app.db import utcnow
 from app.errors import Invalid
 from app.reports import service
@@ -55,10 +56,12 @@ def _send(export: service.Export) -> Response:
     return Response(content=export.body, media_type=export.media_type, headers=headers)
 
 
-def _record(request: Request, clinician: Clinician, kind: str, format: str, export) -> None:
+def _record(
+    request: Request, clinician: Clinician, kind: str, format: str, export, target: str
+) -> None:
     # Committed before the file is sent: no export leaves without its record.
     with _writer(request) as db:
-        service.record_export(
+        exported = service.record_export(
             db,
             kind=kind,
             format=format,
@@ -66,6 +69,14 @@ def _record(request: Request, clinician: Clinician, kind: str, format: str, expo
             clinician=clinician,
             via="api",
             now=utcnow(),
+        )
+        record(
+            db,
+            actor=clinician.username,
+            action=kind.replace(" ", "."),
+            target=target,
+            client=client_of(request),
+            detail={"format": format, "export": exported.id},
         )
 
 
@@ -122,7 +133,7 @@ def session_report(
         zone=clinic_zone(settings),
         site=settings.site_name,
     )
-    _record(request, clinician, "session report", format, export)
+    _record(request, clinician, "session report", format, export, f"session:{session_id}")
     return _send(export)
 
 
@@ -162,7 +173,7 @@ def study_export(
     export = service.study_export(
         db, clinician=clinician, patient_ids=_ids(patient_ids), now=utcnow()
     )
-    _record(request, clinician, "study export", "csv", export)
+    _record(request, clinician, "study export", "csv", export, "study")
     return _send(export)
 
 

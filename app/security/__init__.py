@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from fastapi import FastAPI
 
-from app.accounts.throttle import SignInThrottle
 from app.api.openapi import describe_errors_truly
 from app.security.body_limit import BodyLimitMiddleware
 from app.security.csrf import CSRFMiddleware
@@ -12,8 +11,7 @@ from app.security.headers import SecurityHeadersMiddleware
 
 
 def install_defences(app: FastAPI) -> None:
-    """Headers, body size, CSRF before any route; the sign-in throttle."""
-    app.state.sign_in_throttle = SignInThrottle()
+    """Headers, body size, CSRF before any route."""
     describe_errors_truly(app)
     # add_middleware puts each new one outside the last: added last runs first.
     app.add_middleware(CSRFMiddleware)

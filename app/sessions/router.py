@@ -19,6 +19,7 @@ from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import CurrentClinician, DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
+from app.audit.service import client_of, record
 from app.db import utcnow
 from app.sessions import listing, prior, scale_health, service, views
 from app.sessions.auth import ClinicianSession, RobotOrClinicianSession, ScaleSession, SessionId
@@ -94,9 +95,19 @@ def list_learners(_: CurrentClinician) -> list[dict[str, Any]]:
     description="The patient's latest intake picks the protocol's parameter set. The "
     "answer holds the scale's and the robot's device tokens: they are shown only here.",
 )
-def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSession) -> dict:
+def create_session(
+    body: SessionCreate, clinician: CurrentClinician, request: Request, db: DbSession
+) -> dict:
     now = utcnow()
     created = service.create_session(db, clinician=clinician, data=body, now=now)
+    record(
+        db,
+        actor=clinician.username,
+        action="session.create",
+        target=f"session:{created.session.id}",
+        client=client_of(request),
+        detail=body.model_dump(mode="json"),
+    )
     return {
         **views.session_read(db, created.session, now=now),
         "scale_token": created.scale_token,
@@ -195,6 +206,17 @@ class Control:
         service.act(self.db, session=session, action=action, now=now, **given)
         return self.done(session, now)
 
+    def audit(self, request: Request, action: str, session_id: int, **detail: Any) -> None:
+        """Put what the clinician did in the audit log, in the request's transaction."""
+        record(
+            self.db,
+            actor=self.clinician.username,
+            action=action,
+            target=f"session:{session_id}",
+            client=client_of(request),
+            detail=detail,
+        )
+
 
 def _control(clinician: CurrentClinician, db: DbSession, wake: WakeStreams) -> Control:
     return Control(clinician, db, wake)
@@ -274,8 +296,12 @@ def abort_session(session_id: SessionId, control: ControlDep, body: StopIn | Non
     response_model=SessionRead,
     summary="Set parameters by hand (logged as a clinician override); learning waits",
 )
-def override(session_id: SessionId, body: OverrideIn, control: ControlDep) -> dict:
-    return control.act(session_id, "override", data={"parameters": body.parameters})
+def override(
+    session_id: SessionId, body: OverrideIn, control: ControlDep, request: Request
+) -> dict:
+    answer = control.act(session_id, "override", data={"parameters": body.parameters})
+    control.audit(request, "session.override", session_id, parameters=body.parameters)
+    return answer
 
 
 @router.delete(
@@ -283,8 +309,10 @@ def override(session_id: SessionId, body: OverrideIn, control: ControlDep) -> di
     response_model=SessionRead,
     summary="End the clinician override: the learner decides again",
 )
-def clear_override(session_id: SessionId, control: ControlDep) -> dict:
-    return control.act(session_id, "clear_override")
+def clear_override(session_id: SessionId, control: ControlDep, request: Request) -> dict:
+    answer = control.act(session_id, "clear_override")
+    control.audit(request, "session.override_cleared", session_id)
+    return answer
 
 
 @router.post(

@@ -10,6 +10,7 @@ export class ApiError extends Error {
     this.status = status;
     this.detail = detail;
     this.errors = errors; // [{field, message}] for a 422 on the request's fields
+    this.data = null; // the whole answer, e.g. a sign-in's {"second_factor": "totp"}
   }
 }
 
@@ -61,6 +62,7 @@ export async function api(method, path, body, { form } = {}) {
       detailOf(response.status, data, response.statusText),
       (data && data.errors) || [],
     );
+    error.data = data;
     if (response.status === 401 && path !== "/auth/token") onSignedOut(error);
     throw error;
   }

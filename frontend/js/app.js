@@ -12,6 +12,8 @@ import * as newSession from "./pages/new-session.js";
 import * as live from "./pages/live.js";
 import * as study from "./pages/study.js";
 import * as approach from "./pages/approach.js";
+import * as account from "./pages/account.js";
+import * as audit from "./pages/audit.js";
 
 const SIGNED_IN_HINT = "attune.signedIn";
 const RETRY_MS = 5000; // while the server cannot be reached
@@ -29,6 +31,8 @@ const ROUTES = [
   [/^\/patients\/(?<id>\d+)$/, patient, "patients", "Patient"],
   [/^\/study$/, study, "study", "Study"],
   [/^\/approach$/, approach, "approach", "Approach"],
+  [/^\/account$/, account, "account", "Your account"],
+  [/^\/audit$/, audit, "audit", "Audit log"],
 ];
 
 /** "Patients · Attune": the tab and the screen reader say which page this is. */
@@ -125,10 +129,16 @@ async function route() {
   if (document.activeElement === document.body) main.focus({ preventScroll: true });
 }
 
+/** Who is signed in, and the links only an admin may follow (the server checks too). */
+function showWho(account) {
+  who.textContent = `Signed in as ${account.username}`;
+  for (const link of topbar.querySelectorAll("[data-admin]")) link.hidden = account.role !== "admin";
+}
+
 async function onSignedIn(account, next) {
   me = account;
   localStorage.setItem(SIGNED_IN_HINT, "1");
-  who.textContent = `Signed in as ${account.username}`;
+  showWho(account);
   navigate(`#${next || "/"}`);
 }
 
@@ -204,7 +214,7 @@ async function boot() {
       // Only ask who is signed in if this browser signed in before: asking otherwise is a 401.
       if (localStorage.getItem(SIGNED_IN_HINT)) {
         me = await api("GET", "/auth/me");
-        who.textContent = `Signed in as ${me.username}`;
+        showWho(me);
       }
       break;
     } catch (error) {

@@ -52,7 +52,7 @@ def test_sign_in_sets_an_httponly_strict_cookie_that_works_alone(client, make_us
     # No Authorization header: the cookie alone signs the request in.
     me = client.get("/api/auth/me")
     assert me.status_code == 200
-    assert set(me.json()) == {"id", "username", "role"}
+    assert set(me.json()) == {"id", "username", "role", "totp"}
     assert me.json()["role"] == "admin"
 
 
@@ -94,7 +94,7 @@ def test_an_expired_token_is_401(app, client, make_user):
     make_user("alice")
     client.cookies.clear()
     with app.state.sessionmaker() as db, db.begin():
-        token, _ = service.sign_in(
+        token, _, _ = service.sign_in(
             db, username="alice", password=PASSWORD, now=utcnow() - timedelta(hours=13), hours=12
         )
     response = client.get("/api/auth/me", headers={"Authorization": f"Bearer {token}"})
@@ -145,6 +145,12 @@ SIGNED_IN_ENDPOINTS = [
     ("get", "/api/auth/me"),
     ("get", "/api/clinicians"),
     ("post", "/api/clinicians"),
+    ("post", "/api/clinicians/1/password"),
+    ("delete", "/api/clinicians/1/totp"),
+    ("post", "/api/auth/password"),
+    ("post", "/api/auth/totp"),
+    ("post", "/api/auth/totp/confirm"),
+    ("post", "/api/auth/totp/disable"),
     ("get", "/api/patients"),
     ("post", "/api/patients"),
     ("get", "/api/patients/1"),
@@ -170,7 +176,7 @@ def test_admin_creates_a_clinician_who_can_sign_in(client, admin):
     )
     assert response.status_code == 201
     body = response.json()
-    assert set(body) == {"id", "username", "role", "created_at"}
+    assert set(body) == {"id", "username", "role", "created_at", "totp"}
     assert body["username"] == "dr.lee"
     assert body["role"] == "clinician"
     assert "a-long-password" not in response.text

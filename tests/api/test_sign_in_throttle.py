@@ -70,3 +70,20 @@ def test_odd_usernames_are_a_plain_401(client, make_user, username):
     response = sign_in(client, username, PASSWORD)
     assert response.status_code == 401
     assert response.json()["detail"] == "wrong username or password"
+
+
+def test_two_servers_on_one_database_count_the_same_failures(app, client, make_user, settings):
+    """As two workers of `attune serve --workers 2` would: a guesser gains nothing by moving."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    make_user("alice")
+    with TestClient(create_app(settings)) as other:
+        for server in (client, other, client, other):
+            assert sign_in(server, "alice", "wrong-password").status_code == 401
+        assert sign_in(other, "alice", "wrong-password").status_code == 401
+        for server in (client, other):
+            locked = sign_in(server, "alice", PASSWORD)
+            assert locked.status_code == 429
+            assert "for this account" in locked.json()["detail"]

@@ -64,6 +64,7 @@ SAFE = {
     "public_url": "https://attune.clinic.local",
     "database_url": "postgresql+psycopg://attune:q8Xr-long-random@db/attune",
     "admin_password": "a-long-admin-passphrase",
+    "password_hash_cost": "standard",  # the suite's environment says quick
 }
 
 
@@ -82,6 +83,7 @@ def test_production_starts_with_safe_settings_and_development_never_refuses():
         ({"database_url": "postgresql+psycopg://attune@db/attune"}, "database password"),
         ({"admin_password": "change-me"}, "ATTUNE_ADMIN_PASSWORD"),
         ({"tls": "direct"}, "ATTUNE_TLS_CERT_FILE"),
+        ({"password_hash_cost": "quick"}, "ATTUNE_PASSWORD_HASH_COST"),
     ],
 )
 def test_production_refuses_unsafe_settings_and_says_how_to_fix_them(change, says):

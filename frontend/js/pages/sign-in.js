@@ -11,6 +11,16 @@ export function render(view, { next, notice, onSignedIn }) {
     autocomplete: "current-password",
     required: true,
   });
+  // Asked for only when the server says this account needs it (an authenticator app).
+  const code = h("input", {
+    name: "totp",
+    inputmode: "numeric",
+    autocomplete: "one-time-code",
+    pattern: "[0-9 ]{6,7}",
+    maxlength: 7,
+  });
+  const codeField = field("Code from your authenticator app", code, { hint: "6 digits; a new one every 30 seconds." });
+  codeField.hidden = true;
   const button = h("button", { type: "submit", class: "primary" }, "Sign in");
   const form = h(
     "form",
@@ -20,6 +30,7 @@ export function render(view, { next, notice, onSignedIn }) {
     notice ? h("p", { class: "notice", role: "status" }, notice) : null,
     field("Username", username),
     field("Password", password),
+    codeField,
     h("div", { class: "actions" }, button, formError()),
   );
   form.addEventListener("submit", async (event) => {
@@ -27,9 +38,9 @@ export function render(view, { next, notice, onSignedIn }) {
     clearErrors(form);
     button.disabled = true;
     try {
-      const signedIn = await api("POST", "/auth/token", undefined, {
-        form: { username: username.value.trim(), password: password.value },
-      });
+      const sent = { username: username.value.trim(), password: password.value };
+      if (!codeField.hidden) sent.totp = code.value.replace(/\s/g, "");
+      const signedIn = await api("POST", "/auth/token", undefined, { form: sent });
       let account;
       try {
         account = await api("GET", "/auth/me");
@@ -45,6 +56,18 @@ export function render(view, { next, notice, onSignedIn }) {
       }
       await onSignedIn(account, next);
     } catch (error) {
+      if (error.data?.second_factor === "totp" && codeField.hidden) {
+        codeField.hidden = false;
+        code.required = true;
+        clearErrors(form);
+        code.focus();
+        return;
+      }
+      if (!codeField.hidden && error.status === 401) {
+        showError(form, error, { 401: code });
+        code.select();
+        return;
+      }
       showError(form, error, { 401: password });
       password.select();
     } finally {
