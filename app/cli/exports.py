@@ -32,7 +32,7 @@ def record_from_cli(db: Session, **record: Any) -> None:
         db,
         actor="cli",
         action=exported.kind.replace(" ", "."),
-        target=f"session:{sessions[0]}" if len(sessions) == 1 else "study",
+        target="study" if exported.kind == "study export" else f"session:{sessions[0]}",
         detail={"format": exported.format, "export": exported.id, "system_user": user},
     )
 

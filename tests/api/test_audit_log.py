@@ -176,3 +176,15 @@ def test_two_writers_appending_at_once_keep_one_chain(database_url):
         verdict = walk(db)
     engine.dispose()
     assert verdict.intact and verdict.entries == 40
+
+
+def test_a_study_export_from_the_command_line_is_recorded_as_cli(
+    client, admin, running, settings, capsys, monkeypatch, tmp_path
+):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ATTUNE_DATABASE_URL", settings.database_url)
+    assert main(["export", "study", "--out", str(tmp_path / "out")]) == 0
+    latest = audit(client, admin)[0]
+    assert (latest["actor"], latest["action"], latest["target"]) == ("cli", "study.export", "study")
+    assert latest["detail"]["format"] == "csv" and "export" in latest["detail"]
+    assert verify(client, admin)["intact"]
