@@ -30,7 +30,8 @@ from app.api.deps import (
     UnitOfWorkRoute,
 )
 from app.api.ids import id_in_path
-from app.audit.service import FAILED, REFUSED, client_of, record
+from app.audit.service import FAILED, REFUSED, record
+from app.audit.web import client_of
 from app.db import utcnow
 from app.security.plain_http import lost_sign_in_warning
 

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from fastapi import Request
 from sqlalchemy import select, text
 from sqlalchemy.orm import Session
 
@@ -86,20 +85,6 @@ def record_apart(factory: Callable[[], Session], **fields: Any) -> None:
     """Append in a short transaction of its own: for what must be kept though the request fails."""
     with factory() as db, db.begin():
         record(db, **fields)
-
-
-def client_of(request: Request) -> str | None:
-    """The address the request came from (the proxy's X-Forwarded-For when trusted)."""
-    return request.client.host if request.client else None
-
-
-def record_access(request: Request, **fields: Any) -> None:
-    """Record a read, committed before the answer is sent.
-
-    A GET's own transaction only reads (on SQLite it holds no write lock and may not take
-    one later), so its entry is written in a short transaction of its own.
-    """
-    record_apart(request.app.state.sessionmaker, client=client_of(request), **fields)
 
 
 @dataclass(frozen=True)

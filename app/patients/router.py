@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Request, status
 
 from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
 from app.api.ids import id_in_path
-from app.audit.service import record_access
+from app.audit.web import record_access
 from app.intake import service as intakes
 from app.patients import service
 from app.patients.models import Patient

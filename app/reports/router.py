@@ -13,7 +13,8 @@ from sqlalchemy.orm import Session
 from app.accounts.models import Clinician
 from app.api.deps import CurrentClinician, DbSession, SettingsDep, UnitOfWorkRoute
 from app.api.ids import MAX_ID, id_in_path
-from app.audit.service import client_of, record
+from app.audit.service import record
+from app.audit.web import client_of
 from app.db import utcnow
 from app.errors import Invalid
 from app.reports import service

@@ -19,7 +19,8 @@ from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import CurrentClinician, DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
-from app.audit.service import client_of, record
+from app.audit.service import record
+from app.audit.web import client_of
 from app.db import utcnow
 from app.sessions import listing, prior, scale_health, service, views
 from app.sessions.auth import ClinicianSession, RobotOrClinicianSession, ScaleSession, SessionId
