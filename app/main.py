@@ -10,6 +10,7 @@ from collections.abc import AsyncIterator
 from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
+from app.accounts.auth import Anyone
 from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
 from app.api.server_time import router as server_time_router
@@ -21,6 +22,7 @@ from app.intake.router import router as intake_router
 from app.migrate import check_migrated
 from app.patients.router import router as patients_router
 from app.reports.router import router as reports_router
+from app.reports.study_router import router as study_router
 from app.security import install_defences
 from app.sessions.archive_router import router as archive_router
 from app.sessions.held_router import router as held_router
@@ -102,6 +104,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         sessions_router,
         mocap_router,
         reports_router,
+        study_router,
         held_router,
         robot_status_router,
         archive_router,
@@ -111,7 +114,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(router, prefix="/api")
     check_routes(app.routes)
 
-    @app.get("/api/health", tags=["health"], summary="Whether the server and database answer")
+    @app.get(
+        "/api/health",
+        tags=["health"],
+        summary="Whether the server and database answer",
+        dependencies=[Anyone],
+    )
     def health() -> dict[str, str]:
         with engine.connect() as connection:
             connection.exec_driver_sql("SELECT 1")

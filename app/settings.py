@@ -104,6 +104,12 @@ class Settings(BaseSettings):
     admin_password: str | None = Field(
         None, description="the first admin's password (ATTUNE_ADMIN_PASSWORD_FILE to read it)"
     )
+    pseudonym_key: str | None = Field(
+        None,
+        min_length=32,
+        description="the secret that keys researchers' pseudonyms (HMAC of the patient id); "
+        "default: a random key kept in data_dir/pseudonym.key",
+    )
 
     @field_validator("timezone")
     @classmethod

@@ -1,4 +1,4 @@
-"""Clinicians' accounts and their sign-in tokens."""
+"""Accounts (admins, clinicians, researchers) and their sign-in tokens."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
 
-ROLES = ("admin", "clinician")
+# What each may do is in docs/security.md ("who may do what"); the rules are the domains' auth.py.
+ROLES = ("admin", "clinician", "researcher")
 
 
 class Clinician(Base):
@@ -24,6 +25,10 @@ class Clinician(Base):
     @property
     def is_admin(self) -> bool:
         return self.role == "admin"
+
+    @property
+    def is_researcher(self) -> bool:
+        return self.role == "researcher"
 
 
 class AccessToken(Base):

@@ -8,12 +8,11 @@ from fastapi import APIRouter, Depends, Request, Response, status
 from fastapi.security import OAuth2PasswordRequestForm
 
 from app.accounts import service
-from app.accounts.models import Clinician
+from app.accounts.auth import AccountCreator, AccountLister, Anyone, SignedIn
 from app.accounts.schemas import ClinicianCreate, ClinicianRead, MeRead, TokenRead
 from app.accounts.throttle import SignInThrottle
 from app.api.deps import (
     TOKEN_COOKIE,
-    CurrentClinician,
     DbSession,
     SettingsDep,
     SignInToken,
@@ -34,16 +33,6 @@ def sign_in_throttle(request: Request) -> SignInThrottle:
     return request.app.state.sign_in_throttle
 
 
-def admin_only(to: str):
-    """A dependency that lets only an admin through, naming what only an admin can do."""
-
-    def check(clinician: CurrentClinician) -> Clinician:
-        service.require_admin(clinician, to=to)
-        return clinician
-
-    return check
-
-
 @router.post(
     "/auth/token",
     summary="Sign in",
@@ -58,6 +47,7 @@ def admin_only(to: str):
         401: {"description": "wrong username or password"},
         429: {"description": "too many failed sign-ins: locked until the time given"},
     },
+    dependencies=[Anyone],
 )
 def sign_in(
     form: Annotated[OAuth2PasswordRequestForm, Depends()],
@@ -104,7 +94,7 @@ def sign_in(
     responses=UNAUTHORIZED,
 )
 def sign_out(
-    _clinician: CurrentClinician,
+    _account: SignedIn,
     token: SignInToken,
     response: Response,
     db: DbSession,
@@ -122,7 +112,7 @@ def sign_out(
     description="The signed-in clinician's id, username and role.",
     responses=UNAUTHORIZED,
 )
-def me(clinician: CurrentClinician) -> MeRead:
+def me(clinician: SignedIn) -> MeRead:
     return MeRead.model_validate(clinician)
 
 
@@ -132,13 +122,13 @@ def me(clinician: CurrentClinician) -> MeRead:
     summary="Create a clinician's account",
     description=(
         "Admins only. Creates an account that can sign in with the given username and "
-        "password; the password is stored as an argon2 hash and never returned. A username "
-        "that is taken is a 409."
+        "password, with a role: `clinician` (the default), `admin` or `researcher` (reads "
+        "only the pseudonymous study data); any other role is a 422. The password is "
+        "stored as an argon2 hash and never returned. A username that is taken is a 409."
     ),
     responses={**ADMIN_ONLY, 409: {"description": "the username is taken"}},
-    dependencies=[Depends(admin_only("create clinicians"))],
 )
-def create_clinician(body: ClinicianCreate, db: DbSession) -> ClinicianRead:
+def create_clinician(body: ClinicianCreate, _admin: AccountCreator, db: DbSession) -> ClinicianRead:
     clinician = service.create_clinician(
         db, username=body.username, password=body.password, role=body.role
     )
@@ -150,7 +140,6 @@ def create_clinician(body: ClinicianCreate, db: DbSession) -> ClinicianRead:
     summary="List the clinicians' accounts",
     description="Admins only. Every account, oldest first, without passwords.",
     responses=ADMIN_ONLY,
-    dependencies=[Depends(admin_only("list clinicians"))],
 )
-def list_clinicians(db: DbSession) -> list[ClinicianRead]:
+def list_clinicians(_admin: AccountLister, db: DbSession) -> list[ClinicianRead]:
     return [ClinicianRead.model_validate(c) for c in service.list_clinicians(db)]

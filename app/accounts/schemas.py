@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-Role = Literal["admin", "clinician"]
+Role = Literal["admin", "clinician", "researcher"]  # app.accounts.models.ROLES
 
 
 class TokenRead(BaseModel):
@@ -32,7 +32,10 @@ class MeRead(BaseModel):
 
     id: int = Field(description="the clinician's id")
     username: str = Field(description="the name the clinician signs in with")
-    role: Role = Field(description="`admin` manages accounts and sees every patient")
+    role: Role = Field(
+        description="`admin` manages accounts and sees every patient; `clinician` their own "
+        "patients; `researcher` only the pseudonymous study data"
+    )
 
 
 class ClinicianCreate(BaseModel):
@@ -52,7 +55,8 @@ class ClinicianCreate(BaseModel):
     role: Role = Field(
         "clinician",
         description="`clinician` sees their own patients; `admin` also manages accounts "
-        "and sees every patient",
+        "and sees every patient; `researcher` reads only the pseudonymous study data "
+        "(the study view and export), and changes nothing",
     )
 
 
@@ -63,5 +67,5 @@ class ClinicianRead(BaseModel):
 
     id: int = Field(description="the clinician's id")
     username: str = Field(description="the name the clinician signs in with")
-    role: Role = Field(description="`admin` or `clinician`")
+    role: Role = Field(description="`admin`, `clinician` or `researcher`")
     created_at: datetime = Field(description="when the account was created (UTC)")

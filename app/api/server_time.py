@@ -7,6 +7,7 @@ from datetime import datetime
 from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
+from app.accounts.auth import Anyone
 from app.api.deps import SettingsDep
 from app.db import utcnow
 
@@ -30,6 +31,7 @@ class ServerTime(BaseModel):
     "the round trip) and stamps its events in the server's time, whatever its own clock says. "
     "The Date header of every answer says the same to the second. The dashboard shows times "
     "in `timezone` and labels them with it.",
+    dependencies=[Anyone],
 )
 def server_time(settings: SettingsDep) -> dict[str, object]:
     return {"now": utcnow(), "timezone": settings.timezone}

@@ -9,8 +9,9 @@ from fastapi import APIRouter, Path, Request, status
 from fastapi.responses import FileResponse
 from pydantic import BaseModel, Field, model_validator
 
-from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
+from app.api.deps import DbSession, UnitOfWorkRoute
 from app.api.ids import id_in_path
+from app.approach.auth import ApproachUser, visible
 from app.approach.patient import settled_distance
 from app.errors import Invalid, NotFound
 
@@ -74,11 +75,6 @@ FigureName = Annotated[str, Path(description="a figure's file name, from the run
 PatientId = id_in_path("patient")
 
 
-def visible(run: dict[str, Any], clinician) -> bool:
-    """Experiments are everyone's; a patient's plan is their clinician's (and admins')."""
-    return not run.get("patient") or clinician.is_admin or run["clinician_id"] == clinician.id
-
-
 def visible_run(request: Request, run_id: int, clinician) -> dict[str, Any]:
     run = store(request).get(run_id)
     if not visible(run, clinician):
@@ -87,7 +83,7 @@ def visible_run(request: Request, run_id: int, clinician) -> dict[str, Any]:
 
 
 @router.get("/runs", summary="Every approach run, newest first")
-def list_runs(request: Request, clinician: CurrentClinician) -> list[dict[str, Any]]:
+def list_runs(request: Request, clinician: ApproachUser) -> list[dict[str, Any]]:
     return [run for run in store(request).list() if visible(run, clinician)]
 
 
@@ -96,12 +92,12 @@ def list_runs(request: Request, clinician: CurrentClinician) -> list[dict[str, A
     status_code=status.HTTP_202_ACCEPTED,
     summary="Start an experiment in the background (409 while another runs)",
 )
-def create_run(body: RunCreate, request: Request, clinician: CurrentClinician) -> dict[str, Any]:
+def create_run(body: RunCreate, request: Request, clinician: ApproachUser) -> dict[str, Any]:
     return store(request).start(body.spec(), clinician_id=clinician.id)
 
 
 @router.get("/runs/{run_id}", summary="One run: status, progress, results, figure names")
-def get_run(run_id: RunId, request: Request, clinician: CurrentClinician) -> dict[str, Any]:
+def get_run(run_id: RunId, request: Request, clinician: ApproachUser) -> dict[str, Any]:
     return visible_run(request, run_id, clinician)
 
 
@@ -110,7 +106,7 @@ def get_run(run_id: RunId, request: Request, clinician: CurrentClinician) -> dic
     summary="A figure of a finished run (PNG)",
     response_class=FileResponse,
 )
-def get_figure(run_id: RunId, name: FigureName, request: Request, clinician: CurrentClinician):
+def get_figure(run_id: RunId, name: FigureName, request: Request, clinician: ApproachUser):
     visible_run(request, run_id, clinician)
     return FileResponse(store(request).figure(run_id, name), media_type="image/png")
 
@@ -119,7 +115,7 @@ def get_figure(run_id: RunId, name: FigureName, request: Request, clinician: Cur
     "/patients/{patient_id}",
     summary="The interaction distance the patient's sessions settled on, as approach radii",
 )
-def patient_distance(patient_id: PatientId, clinician: CurrentClinician, db: DbSession) -> dict:
+def patient_distance(patient_id: PatientId, clinician: ApproachUser, db: DbSession) -> dict:
     return settled_distance(db, clinician=clinician, patient_id=patient_id)
 
 
@@ -132,7 +128,7 @@ def create_patient_run(
     patient_id: PatientId,
     body: PatientPlanCreate,
     request: Request,
-    clinician: CurrentClinician,
+    clinician: ApproachUser,
     db: DbSession,
 ) -> dict[str, Any]:
     plan = settled_distance(db, clinician=clinician, patient_id=patient_id)

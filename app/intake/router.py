@@ -4,17 +4,20 @@ from __future__ import annotations
 
 from fastapi import APIRouter, status
 
-from app.api.deps import CurrentClinician, DbSession, SettingsDep, UnitOfWorkRoute
-from app.api.ids import id_in_path
+from app.accounts.auth import ClinicianOnly
+from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
 from app.intake import service
+from app.intake.auth import InstrumentReader, IntakePatient
 from app.intake.instruments import INSTRUMENTS
 from app.intake.schemas import InstrumentRead, IntakeCreate, IntakeRead
 
-PatientId = id_in_path("patient")
 router = APIRouter(tags=["intake"], route_class=UnitOfWorkRoute)
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
-NOT_FOUND = {404: {"description": "no such patient, or not yours"}}
+NOT_FOUND = {
+    403: {"description": "a researcher's account: intakes are for clinicians"},
+    404: {"description": "no such patient, or not yours"},
+}
 
 
 @router.get(
@@ -27,7 +30,7 @@ NOT_FOUND = {404: {"description": "no such patient, or not yours"}}
     ),
     responses=UNAUTHORIZED,
 )
-def list_instruments(_clinician: CurrentClinician) -> list[InstrumentRead]:
+def list_instruments(_account: InstrumentReader) -> list[InstrumentRead]:
     return [InstrumentRead.model_validate(i.to_json()) for i in INSTRUMENTS.values()]
 
 
@@ -49,16 +52,16 @@ def list_instruments(_clinician: CurrentClinician) -> list[InstrumentRead]:
     },
 )
 def record_intake(
-    patient_id: PatientId,
+    patient: IntakePatient,
     body: IntakeCreate,
-    clinician: CurrentClinician,
+    clinician: ClinicianOnly,
     db: DbSession,
     settings: SettingsDep,
 ) -> IntakeRead:
     intake = service.record_intake(
         db,
         clinician=clinician,
-        patient_id=patient_id,
+        patient_id=patient.id,
         instrument=body.instrument,
         scores=body.scores,
         answers=body.answers,
@@ -75,7 +78,7 @@ def record_intake(
     responses={**UNAUTHORIZED, **NOT_FOUND},
 )
 def list_intakes(
-    patient_id: PatientId, clinician: CurrentClinician, db: DbSession
+    patient: IntakePatient, clinician: ClinicianOnly, db: DbSession
 ) -> list[IntakeRead]:
-    intakes = service.list_intakes(db, clinician=clinician, patient_id=patient_id)
+    intakes = service.list_intakes(db, clinician=clinician, patient_id=patient.id)
     return [IntakeRead.model_validate(i) for i in intakes]

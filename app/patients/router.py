@@ -6,17 +6,19 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, status
 
-from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
-from app.api.ids import id_in_path
+from app.api.deps import DbSession, UnitOfWorkRoute
 from app.intake import service as intakes
 from app.patients import service
+from app.patients.auth import OwnPatient, PatientKeeper
 from app.patients.models import Patient
 from app.patients.schemas import PatientCreate, PatientRead
 
-PatientId = id_in_path("patient")
 router = APIRouter(tags=["patients"], route_class=UnitOfWorkRoute)
 
-UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
+UNAUTHORIZED = {
+    401: {"description": "not signed in, or the token is wrong or expired"},
+    403: {"description": "a researcher's account: patients are for clinicians"},
+}
 
 
 def _read(patient: Patient, personality: str | None) -> PatientRead:
@@ -41,7 +43,7 @@ def _read(patient: Patient, personality: str | None) -> PatientRead:
     ),
     responses={**UNAUTHORIZED, 409: {"description": "the code is taken"}},
 )
-def create_patient(body: PatientCreate, clinician: CurrentClinician, db: DbSession) -> PatientRead:
+def create_patient(body: PatientCreate, clinician: PatientKeeper, db: DbSession) -> PatientRead:
     patient = service.create_patient(
         db, clinician=clinician, code=body.code, birth_year=body.birth_year
     )
@@ -59,7 +61,7 @@ def create_patient(body: PatientCreate, clinician: CurrentClinician, db: DbSessi
     responses=UNAUTHORIZED,
 )
 def list_patients(
-    clinician: CurrentClinician,
+    clinician: PatientKeeper,
     db: DbSession,
     search: Annotated[
         str | None,
@@ -80,7 +82,6 @@ def list_patients(
     ),
     responses={**UNAUTHORIZED, 404: {"description": "no such patient, or not yours"}},
 )
-def get_patient(patient_id: PatientId, clinician: CurrentClinician, db: DbSession) -> PatientRead:
-    patient = service.get_patient(db, clinician=clinician, patient_id=patient_id)
+def get_patient(patient: OwnPatient, db: DbSession) -> PatientRead:
     latest = intakes.latest_intake(db, patient_id=patient.id)
     return _read(patient, latest.personality if latest else None)

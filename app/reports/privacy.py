@@ -30,3 +30,16 @@ def shareable_reason(reason: str | None) -> str | None:
     if reason is None or reason in STANDARD_REASONS:
         return reason
     return WITHHELD
+
+
+def for_research(type: str, data: dict[str, Any]) -> dict[str, Any]:
+    """A log entry's data as a researcher gets it: shareable, and without the name of the
+    clinician who resolved it."""
+    data = shareable(type, data)
+    return {**data, "by": WITHHELD} if "by" in data else data
+
+
+def research_document(document: dict[str, Any], pseudonym: str) -> dict[str, Any]:
+    """A session's document as a researcher gets it: the patient under ``pseudonym``."""
+    events = [{**e, "data": for_research(e["type"], e["data"] or {})} for e in document["events"]]
+    return {**document, "patient": {**document["patient"], "code": pseudonym}, "events": events}

@@ -11,11 +11,18 @@ from fastapi import APIRouter, Query, Request, Response
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.api.deps import CurrentClinician, DbSession, SettingsDep, UnitOfWorkRoute
+from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
 from app.api.ids import MAX_ID, id_in_path
 from app.db import utcnow
 from app.errors import Invalid
-from app.reports import service
+from app.reports import service, study
+from app.reports.auth import (
+    ExportRecordReader,
+    FormatReader,
+    ReportReader,
+    StudyExporter,
+    StudyPseudonyms,
+)
 from app.reports.formats import FORMATS, format_help
 from app.reports.schemas import ExportRecordRead, ReportFormat, ReportFormatList
 from app.settings import Settings
@@ -77,7 +84,7 @@ def _record(request: Request, clinician: Clinician, kind: str, format: str, expo
     "name for GET /api/sessions/{id}/report?format=, its label, media type, file extension "
     "and whether the browser shows it inline.",
 )
-def report_formats(clinician: CurrentClinician) -> dict:
+def report_formats(_account: FormatReader) -> dict:
     return {
         "items": [
             {
@@ -108,7 +115,7 @@ def report_formats(clinician: CurrentClinician) -> dict:
 def session_report(
     request: Request,
     session_id: SessionId,
-    clinician: CurrentClinician,
+    clinician: ReportReader,
     db: DbSession,
     settings: SettingsDep,
     format: Annotated[ReportFormat, Query(description=FORMAT_HELP)] = "pdf",
@@ -146,21 +153,37 @@ def _ids(text: str | None) -> list[int] | None:
     description="sessions.csv, windows.csv and events.csv hold a session_id and a "
     "patient_code column; data_dictionary.csv explains every column and unit. Notes and "
     "other free text a clinician typed are left out. A clinician exports their own patients; "
-    "an admin anyone's.",
+    "an admin anyone's. A researcher exports anyone's finished or aborted sessions, each "
+    "patient_code replaced by the participant's pseudonym, and chooses them with "
+    "`participants` (patient_ids is a 403 for a researcher).",
     response_class=Response,
     responses={200: {"content": {"application/zip": {}}, "description": "the zip"}},
 )
 def study_export(
     request: Request,
-    clinician: CurrentClinician,
+    clinician: StudyExporter,
+    pseudonyms: StudyPseudonyms,
     db: DbSession,
     patient_ids: Annotated[
         str | None,
         Query(description="patient ids separated by commas; default every patient you see"),
     ] = None,
+    participants: Annotated[
+        str | None,
+        Query(
+            max_length=20_000,
+            description="participants' pseudonyms (GET /api/studies/participants) separated "
+            "by commas, instead of patient_ids",
+        ),
+    ] = None,
 ) -> Response:
+    ids = _ids(patient_ids)
+    if participants is not None and participants.strip():
+        names = [part.strip() for part in participants.split(",") if part.strip()]
+        chosen = study.patient_ids_of(db, reader=clinician, pseudonyms=pseudonyms, names=names)
+        ids = [*(ids or []), *chosen]
     export = service.study_export(
-        db, clinician=clinician, patient_ids=_ids(patient_ids), now=utcnow()
+        db, clinician=clinician, patient_ids=ids, now=utcnow(), pseudonyms=pseudonyms
     )
     _record(request, clinician, "study export", "csv", export)
     return _send(export)
@@ -172,5 +195,5 @@ def study_export(
     summary="The record of exports and imports, newest first",
     description="An admin sees every record; a clinician their own.",
 )
-def list_exports(clinician: CurrentClinician, db: DbSession) -> list:
+def list_exports(clinician: ExportRecordReader, db: DbSession) -> list:
     return service.list_exports(db, clinician=clinician)

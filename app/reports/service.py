@@ -22,6 +22,9 @@ from app.reports.content import SessionContent, content_of, iso
 from app.reports.filing import UTC_ZONE, Filing
 from app.reports.formats import FORMATS, get_format
 from app.reports.models import ExportRecord
+from app.reports.privacy import research_document
+from app.reports.pseudonyms import Pseudonyms
+from app.sessions.machine import ENDED
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.service import events_of, get_session, machine_of
 
@@ -120,8 +123,20 @@ def session_document(db: Session, *, session: TherapySession, now: datetime) -> 
     return document
 
 
-def session_content(db: Session, *, session: TherapySession, now: datetime) -> SessionContent:
-    return content_of(session_document(db, session=session, now=now))
+def session_content(
+    db: Session, *, session: TherapySession, now: datetime, pseudonyms: Pseudonyms | None = None
+) -> SessionContent:
+    """The session's content; with ``pseudonyms``, as a researcher gets it (privacy.py)."""
+    document = session_document(db, session=session, now=now)
+    if pseudonyms is not None:
+        document = research_document(document, pseudonyms.of(session.patient_id))
+    return content_of(document)
+
+
+def sees_every_patient(reader: Clinician | None) -> bool:
+    """Whose study data a reader gets: the command line's (None), an admin's and a
+    researcher's is every patient's; a clinician's their own patients'."""
+    return reader is None or reader.is_admin or reader.is_researcher
 
 
 # --- reports -------------------------------------------------------------------------------
@@ -177,6 +192,8 @@ def study_patients(
     db: Session, *, clinician: Clinician | None, patient_ids: list[int] | None
 ) -> list[Patient]:
     """The patients asked for, each one ``clinician`` may see (None: the command line, all)."""
+    if clinician is not None and clinician.is_researcher:
+        clinician = None  # a researcher's study data is every patient's, as the command line
     if patient_ids is None:
         if clinician is not None:
             return sorted(list_patients(db, clinician=clinician), key=lambda p: p.id)
@@ -199,21 +216,31 @@ def study_export(
     clinician: Clinician | None,
     patient_ids: list[int] | None,
     now: datetime,
+    pseudonyms: Pseudonyms | None = None,
 ) -> Export:
     """Every session of the chosen patients as tidy CSVs and their data dictionary, zipped.
 
     Without free text: notes and a clinician's own reasons are withheld (app/reports/privacy).
+    A researcher's holds only sessions that are over, each patient under a pseudonym.
     """
+    research = clinician is not None and clinician.is_researcher
+    if research and pseudonyms is None:
+        raise ValueError("a researcher's study export needs the installation's pseudonyms")
     patients = study_patients(db, clinician=clinician, patient_ids=patient_ids)
     query = (
         select(TherapySession)
         .where(TherapySession.patient_id.in_([p.id for p in patients]))
         .order_by(TherapySession.patient_id, TherapySession.id)
     )
-    if clinician is not None and not clinician.is_admin:
+    if not sees_every_patient(clinician):
         query = query.where(TherapySession.clinician_id == clinician.id)
+    if research:
+        query = query.where(TherapySession.status.in_(ENDED))  # not care in progress
     sessions = list(db.scalars(query))
-    contents = [session_content(db, session=s, now=now) for s in sessions]
+    contents = [
+        session_content(db, session=s, now=now, pseudonyms=pseudonyms if research else None)
+        for s in sessions
+    ]
     return Export(
         body=csv_export.study_zip(contents, exported_at=now),
         media_type=FORMATS["csv"].media_type,

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.deps import CurrentClinician, DbSession, UnitOfWorkRoute
+from app.api.deps import DbSession, UnitOfWorkRoute
 from app.db import utcnow
 from app.sessions import archive, service, views
-from app.sessions.auth import SessionId
+from app.sessions.auth import SessionClinician, SessionId
 from app.sessions.schemas import SessionRead
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
@@ -20,7 +20,7 @@ router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
     description="For sessions not started or over; one running or paused is refused (409). "
     "Nothing in the session changes, and its log takes no entry.",
 )
-def archive_session(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
+def archive_session(session_id: SessionId, clinician: SessionClinician, db: DbSession) -> dict:
     now = utcnow()
     session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
     archive.archive(session, now=now)
@@ -32,7 +32,7 @@ def archive_session(session_id: SessionId, clinician: CurrentClinician, db: DbSe
     response_model=SessionRead,
     summary="Bring an archived session back into the list",
 )
-def unarchive_session(session_id: SessionId, clinician: CurrentClinician, db: DbSession) -> dict:
+def unarchive_session(session_id: SessionId, clinician: SessionClinician, db: DbSession) -> dict:
     session = service.get_session(db, clinician=clinician, session_id=session_id, lock=True)
     archive.unarchive(session)
     return views.session_read(db, session, now=utcnow())

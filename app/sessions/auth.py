@@ -1,5 +1,6 @@
-"""Who may reach a session: its clinician, or a device holding the session's own token.
+"""Who may reach a session: its clinician (or an admin), or a device holding its own token.
 
+A researcher reaches no session here: study data is read through app/reports/auth.py.
 Every refusal of a device token answers alike, whether the session exists or not
 (service.session_for_device): a token tells no one which session ids exist.
 """
@@ -11,8 +12,9 @@ from typing import Annotated
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from app.accounts.auth import ClinicianOnly, SignedIn
 from app.accounts.models import Clinician
-from app.api.deps import CurrentClinician, DbSession, current_clinician, sign_in_token
+from app.api.deps import DbSession, current_clinician, sign_in_token
 from app.api.ids import id_in_path
 from app.errors import DomainError
 from app.sessions import service
@@ -23,6 +25,12 @@ device_bearer = HTTPBearer(
 )
 DeviceToken = Annotated[HTTPAuthorizationCredentials | None, Depends(device_bearer)]
 SessionId = id_in_path("session")
+
+# Reference data (entry types, protocols, learners): any account, no patient's data in it.
+ReferenceReader = SignedIn
+# Creating, listing and controlling sessions: clinicians and admins; a session that is not
+# the clinician's answers 404 (service.get_session), exactly as one that does not exist.
+SessionClinician = ClinicianOnly
 
 
 def _token(credentials: HTTPAuthorizationCredentials | None) -> str | None:
@@ -62,7 +70,7 @@ def robot_or_clinician_session(
         return service.session_for_device(db, session_id=session_id, token=token, device="robot")
     except DomainError as refused:
         clinician = _signed_in(db, request, token)
-        if clinician is None:
+        if clinician is None or clinician.is_researcher:
             raise refused from None
     return service.get_session(db, clinician=clinician, session_id=session_id)
 
@@ -71,7 +79,7 @@ RobotOrClinicianSession = Annotated[TherapySession, Depends(robot_or_clinician_s
 
 
 def clinician_session(
-    session_id: SessionId, clinician: CurrentClinician, db: DbSession
+    session_id: SessionId, clinician: ClinicianOnly, db: DbSession
 ) -> TherapySession:
     """A session of the signed-in clinician's patients (any, for an admin), to read."""
     return service.get_session(db, clinician=clinician, session_id=session_id)

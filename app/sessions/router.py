@@ -17,11 +17,18 @@ from app.accounts.models import Clinician
 from app.accounts.service import still_signed_in
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
-from app.api.deps import CurrentClinician, DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
+from app.api.deps import DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
 from app.db import utcnow
 from app.sessions import listing, prior, scale_health, service, views
-from app.sessions.auth import ClinicianSession, RobotOrClinicianSession, ScaleSession, SessionId
+from app.sessions.auth import (
+    ClinicianSession,
+    ReferenceReader,
+    RobotOrClinicianSession,
+    ScaleSession,
+    SessionClinician,
+    SessionId,
+)
 from app.sessions.entry_types import TYPES
 from app.sessions.hub import Sent, sent
 from app.sessions.models import TherapySession
@@ -64,12 +71,12 @@ WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
     description="Who sends each, whether it ends the session, whether the timeline marks it; "
     "a stream names its events by these types.",
 )
-def list_event_types(_: CurrentClinician) -> dict:
+def list_event_types(_: ReferenceReader) -> dict:
     return {"items": [t.to_json() for t in TYPES]}
 
 
 @router.get("/protocols", summary="The protocols a session can run")
-def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
+def list_protocols(_: ReferenceReader) -> list[dict[str, Any]]:
     # Each parameter as a client shows it: kind, unit, bounds, labels, axis, bins, entry.
     return [
         {**p.to_json(), "spaces": {k: s.display() for k, s in p.spaces.items()}}
@@ -78,7 +85,7 @@ def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
 
 
 @router.get("/learners", summary="The learners a session can use")
-def list_learners(_: CurrentClinician) -> list[dict[str, Any]]:
+def list_learners(_: ReferenceReader) -> list[dict[str, Any]]:
     return [
         {"name": name, "summary": cls.summary_line, "options": dict(cls.option_defaults)}
         for name, cls in LEARNERS.items()
@@ -94,7 +101,7 @@ def list_learners(_: CurrentClinician) -> list[dict[str, Any]]:
     description="The patient's latest intake picks the protocol's parameter set. The "
     "answer holds the scale's and the robot's device tokens: they are shown only here.",
 )
-def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSession) -> dict:
+def create_session(body: SessionCreate, clinician: SessionClinician, db: DbSession) -> dict:
     now = utcnow()
     created = service.create_session(db, clinician=clinician, data=body, now=now)
     return {
@@ -114,7 +121,7 @@ def create_session(body: SessionCreate, clinician: CurrentClinician, db: DbSessi
     "for the next page.",
 )
 def list_sessions(
-    clinician: CurrentClinician,
+    clinician: SessionClinician,
     db: DbSession,
     patient_id: Annotated[
         int | None, Query(ge=1, le=MAX_ID, description="only this patient's sessions")
@@ -154,7 +161,7 @@ def list_sessions(
 
 @router.get("/priors", summary="What a new session of a patient could start from")
 def list_priors(
-    clinician: CurrentClinician,
+    clinician: SessionClinician,
     db: DbSession,
     patient_id: Annotated[
         int, Query(ge=1, le=MAX_ID, description="the patient of the new session")
@@ -196,7 +203,7 @@ class Control:
         return self.done(session, now)
 
 
-def _control(clinician: CurrentClinician, db: DbSession, wake: WakeStreams) -> Control:
+def _control(clinician: SessionClinician, db: DbSession, wake: WakeStreams) -> Control:
     return Control(clinician, db, wake)
 
 
@@ -395,7 +402,7 @@ def get_events(
 async def stream(
     session_id: SessionId,
     request: Request,
-    clinician: CurrentClinician,
+    clinician: SessionClinician,
     token: SignInToken,
     db: DbSession,
     after: Annotated[
