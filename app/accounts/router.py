@@ -9,6 +9,7 @@ from fastapi.responses import JSONResponse
 from fastapi.security import OAuth2PasswordRequestForm
 
 from app.accounts import service, throttle
+from app.accounts.auth import AccountCreator, AccountLister, Anyone, SignedIn, admin_only
 from app.accounts.models import Clinician
 from app.accounts.schemas import (
     ClinicianCreate,
@@ -23,7 +24,6 @@ from app.accounts.schemas import (
 )
 from app.api.deps import (
     TOKEN_COOKIE,
-    CurrentClinician,
     DbSession,
     SettingsDep,
     SignInToken,
@@ -40,16 +40,6 @@ ClinicianId = id_in_path("clinician")
 
 UNAUTHORIZED = {401: {"description": "not signed in, or the token is wrong or expired"}}
 ADMIN_ONLY = {**UNAUTHORIZED, 403: {"description": "the signed-in clinician is not an admin"}}
-
-
-def admin_only(to: str):
-    """A dependency that lets only an admin through, naming what only an admin can do."""
-
-    def check(clinician: CurrentClinician) -> Clinician:
-        service.require_admin(clinician, to=to)
-        return clinician
-
-    return check
 
 
 def _tried(username: str) -> str:
@@ -93,6 +83,7 @@ def _refused(request: Request, *, username: str, outcome: str, count: bool, **de
         401: {"description": "wrong username, password or code; or the code is needed"},
         429: {"description": "too many failed sign-ins: locked until the time given"},
     },
+    dependencies=[Anyone],
 )
 def sign_in(
     form: Annotated[OAuth2PasswordRequestForm, Depends()],
@@ -164,7 +155,7 @@ def sign_in(
     responses=UNAUTHORIZED,
 )
 def sign_out(
-    clinician: CurrentClinician,
+    clinician: SignedIn,
     token: SignInToken,
     request: Request,
     response: Response,
@@ -184,7 +175,7 @@ def sign_out(
     description="The signed-in clinician's id, username, role and whether they use TOTP.",
     responses=UNAUTHORIZED,
 )
-def me(clinician: CurrentClinician) -> MeRead:
+def me(clinician: SignedIn) -> MeRead:
     return MeRead.model_validate(clinician)
 
 
@@ -201,7 +192,7 @@ def me(clinician: CurrentClinician) -> MeRead:
 )
 def change_password(
     body: PasswordChange,
-    clinician: CurrentClinician,
+    clinician: SignedIn,
     token: SignInToken,
     request: Request,
     db: DbSession,
@@ -254,7 +245,7 @@ def change_password(
     ),
     responses={**UNAUTHORIZED, 409: {"description": "an authenticator is on already"}},
 )
-def start_totp(clinician: CurrentClinician) -> TotpEnrolment:
+def start_totp(clinician: SignedIn) -> TotpEnrolment:
     secret, uri = service.start_totp(clinician)
     return TotpEnrolment(secret=secret, otpauth_uri=uri)
 
@@ -270,7 +261,7 @@ def start_totp(clinician: CurrentClinician) -> TotpEnrolment:
     },
 )
 def confirm_totp(
-    body: TotpCode, clinician: CurrentClinician, request: Request, db: DbSession
+    body: TotpCode, clinician: SignedIn, request: Request, db: DbSession
 ) -> MeRead:
     service.confirm_totp(clinician, body.code, now=utcnow())
     record(
@@ -296,7 +287,7 @@ def confirm_totp(
 )
 def disable_totp(
     body: TotpDisable,
-    clinician: CurrentClinician,
+    clinician: SignedIn,
     request: Request,
     db: DbSession,
     settings: SettingsDep,
@@ -324,14 +315,15 @@ def disable_totp(
     summary="Create a clinician's account",
     description=(
         "Admins only. Creates an account that can sign in with the given username and "
-        "password; the password is stored as an argon2 hash and never returned. A username "
-        "that is taken is a 409."
+        "password, with a role: `clinician` (the default), `admin` or `researcher` (reads "
+        "only the pseudonymous study data); any other role is a 422. The password is "
+        "stored as an argon2 hash and never returned. A username that is taken is a 409."
     ),
     responses={**ADMIN_ONLY, 409: {"description": "the username is taken"}},
 )
 def create_clinician(
     body: ClinicianCreate,
-    admin: Annotated[Clinician, Depends(admin_only("create clinicians"))],
+    admin: AccountCreator,
     request: Request,
     db: DbSession,
     settings: SettingsDep,
@@ -359,9 +351,8 @@ def create_clinician(
     summary="List the clinicians' accounts",
     description="Admins only. Every account, oldest first, without passwords.",
     responses=ADMIN_ONLY,
-    dependencies=[Depends(admin_only("list clinicians"))],
 )
-def list_clinicians(db: DbSession) -> list[ClinicianRead]:
+def list_clinicians(_admin: AccountLister, db: DbSession) -> list[ClinicianRead]:
     return [ClinicianRead.model_validate(c) for c in service.list_clinicians(db)]
 
 

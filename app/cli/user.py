@@ -1,15 +1,21 @@
-"""``attune user create`` and ``attune user password``: accounts, on the server's computer."""
+"""``attune user create`` and ``attune user password``: the accounts, made on the server."""
 
 from __future__ import annotations
 
 import argparse
 
+from app.accounts.models import ROLES
 from app.accounts.service import by_username, create_clinician, reset_password
 from app.arguments import command_group
 from app.audit.service import record
 from app.cli.database import migrated_db
 from app.cli.password import password
 from app.operations.startup import load_settings
+
+ROLE_HELP = (
+    "clinician (the default): their own patients; admin: every patient and the accounts; "
+    "researcher: the pseudonymous study data only, read-only"
+)
 
 
 def cmd_user_create(args: argparse.Namespace) -> int:
@@ -20,7 +26,7 @@ def cmd_user_create(args: argparse.Namespace) -> int:
             db,
             username=args.username,
             password=secret,
-            role="admin" if args.admin else "clinician",
+            role=args.role or "clinician",
             hash_cost=settings.password_hash_cost,
         )
         record(
@@ -46,13 +52,17 @@ def cmd_user_password(args: argparse.Namespace) -> int:
 
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
-    """``attune user create USERNAME [--admin]``, ``attune user password USERNAME``."""
-    users = command_group(commands, "user", "clinicians' accounts")
+    """``attune user create USERNAME [--role ROLE | --admin]``, ``attune user password NAME``."""
+    users = command_group(commands, "user", "accounts: admins, clinicians, researchers")
     create = users.add_parser(
         "create", help="make an account (password from a prompt or ATTUNE_PASSWORD)"
     )
     create.add_argument("username")
-    create.add_argument("--admin", action="store_true", help="may see every clinician's data")
+    role = create.add_mutually_exclusive_group()
+    role.add_argument("--role", choices=ROLES, help=ROLE_HELP)
+    role.add_argument(
+        "--admin", dest="role", action="store_const", const="admin", help="the same as --role admin"
+    )
     create.set_defaults(run=cmd_user_create)
     reset = users.add_parser(
         "password",
