@@ -247,7 +247,7 @@ class Clinic:
     def sign_in(self, who: str) -> dict[str, str]:
         """A new sign-in token of ``who``'s own (a route may revoke the one it is given)."""
         with self.app.state.sessionmaker() as db, db.begin():
-            token, _ = accounts.sign_in(db, username=who, password=PASSWORD, now=utcnow(), hours=1)
+            token, *_ = accounts.sign_in(db, username=who, password=PASSWORD, now=utcnow(), hours=1)
         return {"Authorization": f"Bearer {token}"}
 
     def ask(self, method: str, path: str, expect: int, **kwargs: Any) -> Any:
