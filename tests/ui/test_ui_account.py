@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 import pyotp
-from harness import PASSWORD, USERNAME, sign_in, unlabelled
+from harness import PASSWORD, USERNAME, assert_accessible, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 
 from app.accounts.service import create_clinician
@@ -30,6 +30,7 @@ def test_enrolling_an_authenticator_then_signing_in_with_its_code(page: Page, co
     page.get_by_role("button", name="Turn on").click()
     expect(page.get_by_role("button", name="Turn off")).to_be_visible()
     assert unlabelled(page) == []
+    assert_accessible(page)
 
     page.get_by_role("button", name="Sign out").click()
     page.get_by_label("Username").fill(USERNAME)
@@ -76,3 +77,4 @@ def test_an_admin_reads_the_audit_log_and_a_clinician_has_no_link_to_it(page: Pa
     expect(rows).to_have_count(3)
     expect(rows.first).to_contain_text("root")
     expect(rows.nth(1)).to_contain_text("sign_out")
+    assert_accessible(page)
