@@ -106,7 +106,8 @@ def test_attune_user_password_sets_a_new_one(client, make_user, settings, monkey
 # --- TOTP ------------------------------------------------------------------------------------
 
 
-def enrol(client, headers) -> pyotp.TOTP:
+def enrol(client, headers) -> tuple[pyotp.TOTP, str]:
+    """Enrol an authenticator: the app's generator, and the code the confirmation spent."""
     started = client.post("/api/auth/totp", headers=headers)
     assert started.status_code == 200, started.text
     body = started.json()
@@ -114,21 +115,23 @@ def enrol(client, headers) -> pyotp.TOTP:
     totp = pyotp.TOTP(body["secret"])
     wrong = client.post("/api/auth/totp/confirm", headers=headers, json={"code": "000000"})
     assert wrong.status_code == 422
-    confirmed = client.post("/api/auth/totp/confirm", headers=headers, json={"code": totp.now()})
+    used = totp.now()
+    confirmed = client.post("/api/auth/totp/confirm", headers=headers, json={"code": used})
     assert confirmed.status_code == 200, confirmed.text
     assert confirmed.json()["totp"] is True
-    return totp
+    return totp, used
 
 
 def test_with_totp_sign_in_asks_for_the_code_and_takes_it_once(client, make_user):
     alice = make_user("alice")
-    totp = enrol(client, alice)
+    totp, used = enrol(client, alice)
     asked = sign_in(client, "alice", PASSWORD)
     assert asked.status_code == 401
     assert asked.json()["second_factor"] == "totp"
     assert "authenticator" in asked.json()["detail"]
-    # The step the confirmation used is spent; the code before it was older still.
-    assert sign_in(client, "alice", PASSWORD, totp=totp.now()).status_code == 401
+    # The confirmation's code is spent: it does not sign in (nor would an older one).
+    spent = sign_in(client, "alice", PASSWORD, totp=used)
+    assert spent.json() == {"detail": "wrong or already used authenticator code"}
     assert sign_in(client, "alice", PASSWORD, totp="123456").status_code == 401
     # A wrong password with a code says only "wrong username or password".
     wrong = sign_in(client, "alice", "not-it", totp=totp.now())
@@ -137,7 +140,7 @@ def test_with_totp_sign_in_asks_for_the_code_and_takes_it_once(client, make_user
 
 def test_a_fresh_code_signs_in_and_cannot_be_replayed(client, make_user, monkeypatch):
     alice = make_user("alice")
-    totp = enrol(client, alice)
+    totp, _ = enrol(client, alice)
     # The server's clock moves on a step (a code's lifetime), as it would in 30 s.
     next_step = utcnow() + timedelta(seconds=30)
     monkeypatch.setattr("app.accounts.router.utcnow", lambda: next_step)
@@ -158,7 +161,7 @@ def test_wrong_codes_count_as_failed_sign_ins(client, make_user):
 
 def test_totp_is_turned_off_with_the_password_and_a_code(client, make_user, monkeypatch):
     alice = make_user("alice")
-    totp = enrol(client, alice)
+    totp, _ = enrol(client, alice)
     next_step = utcnow() + timedelta(seconds=30)
     monkeypatch.setattr("app.accounts.router.utcnow", lambda: next_step)
     refused = client.post(
