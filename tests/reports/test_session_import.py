@@ -119,6 +119,9 @@ def test_an_exported_session_is_recreated_on_another_server_and_replays_the_same
         assert (record.kind, record.format, record.via) == ("session import", "json", "cli")
         assert record.session_ids == [imported["id"]]
         assert record.details["source_session_id"] == source_id
+    # The audit log has it too, by the command line, naming the new session.
+    code, out, _ = run(capsys, "audit", "list", "--actor", "cli")
+    assert code == 0 and f"cli  session.import  session:{imported['id']}  ok" in out
     # The same session twice is refused, and nothing is added.
     before = counts(app)
     code, out, err = run(capsys, "session", "import", str(path), "--clinician", "alice")
