@@ -2,7 +2,7 @@
 
 import { api, whenSignedOut } from "./api.js";
 import { fill, h, setTimeZone } from "./dom.js";
-import { navigate } from "./nav.js";
+import { homeOf, mayOpen, navigate } from "./nav.js";
 import { forget } from "./store.js";
 import * as signIn from "./pages/sign-in.js";
 import * as overview from "./pages/overview.js";
@@ -56,7 +56,10 @@ function parse() {
 }
 
 function setNav(section) {
+  // Only the pages this account may open are offered; the brand goes to its home page.
+  topbar.querySelector(".brand").setAttribute("href", homeOf(me.role));
   for (const link of topbar.querySelectorAll("nav a")) {
+    link.hidden = !mayOpen(me.role, link.dataset.section);
     if (link.dataset.section === section) link.setAttribute("aria-current", "page");
     else link.removeAttribute("aria-current");
   }
@@ -97,11 +100,15 @@ async function route() {
     fill(
       view,
       h("h1", {}, "Page not found"),
-      h("p", {}, "There is no page at this address. ", h("a", { href: "#/" }, "Go to the sessions overview"), "."),
+      h("p", {}, "There is no page at this address. ", h("a", { href: homeOf(me.role) }, me.role === "researcher" ? "Go to the study" : "Go to the sessions overview"), "."),
     );
     return;
   }
   const [match, page, section, name] = found;
+  if (!mayOpen(me.role, section)) {
+    navigate(homeOf(me.role)); // e.g. a researcher at "#/": their home is the study page
+    return;
+  }
   setNav(section);
   setTitle(name);
   const titled = document.title;

@@ -80,11 +80,13 @@ def sqlite_settings(database: Path, data_dir: Path) -> Settings:
     )
 
 
-def add_clinician(settings: Settings, username: str = USERNAME, password: str = PASSWORD) -> None:
+def add_clinician(
+    settings: Settings, username: str = USERNAME, password: str = PASSWORD, role: str = "clinician"
+) -> None:
     engine = make_engine(settings.resolved_database_url)
     try:
         with make_sessionmaker(engine)() as db, db.begin():
-            create_clinician(db, username=username, password=password, role="clinician")
+            create_clinician(db, username=username, password=password, role=role)
     finally:
         engine.dispose()
 
@@ -294,12 +296,14 @@ def report_devices(
 # --- the browser ----------------------------------------------------------------------------------
 
 
-def sign_in(page: Page, username: str = USERNAME, password: str = PASSWORD) -> None:
+def sign_in(
+    page: Page, username: str = USERNAME, password: str = PASSWORD, lands_on: str = "Sessions"
+) -> None:
     page.goto("/")
     page.get_by_label("Username").fill(username)
     page.get_by_label("Password").fill(password)
     page.get_by_role("button", name="Sign in").click()
-    expect(page.get_by_role("heading", name="Sessions", exact=True)).to_be_visible()
+    expect(page.get_by_role("heading", name=lands_on, exact=True)).to_be_visible()
 
 
 def open_advanced(page: Page) -> None:

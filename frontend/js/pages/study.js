@@ -2,7 +2,6 @@
 // with each one's stated preference marked: Tapus 2008 Fig. 6-9 from our own data.
 
 import { api } from "../api.js";
-import { listed } from "../session-list.js";
 import { loadPlotly, purge, shares, studyChart } from "../charts.js";
 import { field, fill, h, uid } from "../dom.js";
 import { binIndex, valueText } from "../parameters.js";
@@ -14,13 +13,17 @@ const LEVEL_HEAD = "text-transform: none; letter-spacing: 0; hyphens: manual; ov
 
 export async function render(view, _params, query) {
   loadPlotly().catch(() => {}); // start fetching the chart library while the data loads
-  // Finished sessions only, newest first: the study shows each patient's latest.
-  const [protocols, patients, finished] = await Promise.all([
-    loadProtocols(),
-    api("GET", "/patients"),
-    listed("status=finished", Number.MAX_SAFE_INTEGER),
-  ]);
-  const sessions = finished.items;
+  // GET /api/studies/participants: everyone with a finished session, newest first. A clinician
+  // sees their patients' codes; a researcher only pseudonyms (docs/security.md), which also
+  // choose the participants of the export.
+  const [protocols, participants] = await Promise.all([loadProtocols(), api("GET", "/studies/participants")]);
+  const patients = participants.map((p) => ({
+    id: p.pseudonym,
+    code: p.code ?? p.pseudonym,
+    patientId: p.patient_id,
+    personality: p.personality,
+    sessions: p.sessions,
+  }));
   const protocol = h("select", { name: "protocol" }, protocols.map((p) => h("option", { value: p.name }, protocolShort(p.name))));
   protocol.value = query.get("protocol") || protocols[0].name;
   const parameter = h("select", { name: "parameter" });
@@ -37,8 +40,7 @@ export async function render(view, _params, query) {
   );
   const timelines = new Map(); // session id -> timeline, fetched once
 
-  const latestFinished = (patientId) =>
-    sessions.find((s) => s.patient_id === patientId && s.protocol === protocol.value && s.status === "finished");
+  const latestFinished = (id) => patients.find((p) => p.id === id)?.sessions.find((s) => s.protocol === protocol.value);
 
   function syncParameters() {
     const p = protocols.find((x) => x.name === protocol.value);
@@ -64,7 +66,7 @@ export async function render(view, _params, query) {
             { class: "check-grid" },
             withSessions.map((p) => {
               const id = uid("pt");
-              const checked = anyChecked ? remembered.has(String(p.id)) || chosen.has(String(p.id)) : true;
+              const checked = anyChecked ? remembered.has(p.id) || chosen.has(p.id) || chosen.has(String(p.patientId)) : true;
               return h(
                 "span",
                 { class: "check" },
@@ -88,7 +90,7 @@ export async function render(view, _params, query) {
   function syncDownload() {
     const ids = [...group.querySelectorAll("input:checked")].map((i) => i.value);
     downloadRow.style.display = ids.length ? "" : "none"; // nothing chosen: nothing to download
-    download.href = `/api/studies/export?patient_ids=${ids.join(",")}`;
+    download.href = `/api/studies/export?participants=${ids.map(encodeURIComponent).join(",")}`;
   }
 
   function setAll(on) {
@@ -100,7 +102,7 @@ export async function render(view, _params, query) {
   async function show() {
     const mine = ++asked;
     syncDownload();
-    const picked = [...group.querySelectorAll("input:checked")].map((i) => patients.find((p) => String(p.id) === i.value));
+    const picked = [...group.querySelectorAll("input:checked")].map((i) => patients.find((p) => p.id === i.value));
     const chosen = picked
       .map((p) => ({ patient: p, session: latestFinished(p.id) }))
       .filter((x) => x.session)
@@ -115,7 +117,7 @@ export async function render(view, _params, query) {
       await Promise.all(
         chosen
           .filter((c) => !timelines.has(c.session.id))
-          .map(async (c) => timelines.set(c.session.id, await api("GET", `/sessions/${c.session.id}/timeline`))),
+          .map(async (c) => timelines.set(c.session.id, await api("GET", `/studies/sessions/${c.session.id}`))),
       );
     } catch (error) {
       if (mine === asked) fill(results, h("p", { class: "form-error", role: "alert" }, error.message));
@@ -143,6 +145,7 @@ export async function render(view, _params, query) {
         return {
           code: m.patient.code,
           session: m.session.id,
+          opens: m.patient.patientId !== null, // a researcher opens no session
           pct: shares(tl.seconds_at_level[param.name], param),
           preferred: survey && survey.preferred ? survey.preferred[param.name] : null,
         };
@@ -189,7 +192,12 @@ export async function render(view, _params, query) {
                   h(
                     "tr",
                     {},
-                    h("th", { scope: "row" }, r.code, " ", h("a", { href: `#/sessions/${r.session}`, class: "small-link" }, `session ${r.session}`)),
+                    h(
+                      "th",
+                      { scope: "row" },
+                      r.code,
+                      r.opens ? [" ", h("a", { href: `#/sessions/${r.session}`, class: "small-link" }, `session ${r.session}`)] : null,
+                    ),
                     r.pct.map((v) => h("td", { class: "num" }, `${Math.round(v)}%`)),
                     h("td", {}, valueText(param, r.preferred)),
                   ),
