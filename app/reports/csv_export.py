@@ -629,8 +629,8 @@ def event_columns(parameters: list[Parameter]) -> list[Column]:
             "data_json",
             "json",
             "",
-            "the entry's other fields as JSON, see docs/server.md; a note's text and a clinician's"
-            " own reasons are withheld",
+            "the entry's other fields as JSON, see docs/server.md; a note's text, a clinician's"
+            " own reasons and who decided a held event are withheld",
             lambda c, e, k: {
                 key: v for key, v in shareable(e["type"], e["data"]).items() if key not in FLAT
             },

@@ -18,11 +18,14 @@ STANDARD_REASONS = frozenset(
 
 
 def shareable(type: str, data: dict[str, Any]) -> dict[str, Any]:
-    """A log entry's data with every clinician-typed text replaced by a placeholder."""
+    """A log entry's data with every clinician-typed text, and the username of the clinician
+    who decided a held event, replaced by a placeholder."""
     if type == "note":
         return {**data, "text": WITHHELD}
     if type in ("stopped", "aborted") and data.get("reason") not in STANDARD_REASONS:
         return {**data, "reason": WITHHELD}
+    if type == "held_resolved" and "by" in data:
+        return {**data, "by": WITHHELD}
     return data
 
 
@@ -32,14 +35,8 @@ def shareable_reason(reason: str | None) -> str | None:
     return WITHHELD
 
 
-def for_research(type: str, data: dict[str, Any]) -> dict[str, Any]:
-    """A log entry's data as a researcher gets it: shareable, and without the name of the
-    clinician who resolved it."""
-    data = shareable(type, data)
-    return {**data, "by": WITHHELD} if "by" in data else data
-
-
 def research_document(document: dict[str, Any], pseudonym: str) -> dict[str, Any]:
-    """A session's document as a researcher gets it: the patient under ``pseudonym``."""
-    events = [{**e, "data": for_research(e["type"], e["data"] or {})} for e in document["events"]]
+    """A session's document as a researcher gets it: the patient under ``pseudonym``, and
+    the log as every shareable export gives it."""
+    events = [{**e, "data": shareable(e["type"], e["data"] or {})} for e in document["events"]]
     return {**document, "patient": {**document["patient"], "code": pseudonym}, "events": events}

@@ -12,7 +12,7 @@ from app.accounts.models import Clinician
 from app.errors import NotFound
 from app.intake.service import latest_personalities
 from app.patients.models import Patient
-from app.reports.privacy import for_research, shareable
+from app.reports.privacy import shareable
 from app.reports.pseudonyms import Pseudonyms
 from app.reports.service import sees_every_patient
 from app.sessions.models import TherapySession
@@ -92,11 +92,8 @@ def studied_session(db: Session, *, reader: Clinician, session_id: int) -> Thera
     return session
 
 
-def study_timeline(
-    db: Session, *, reader: Clinician, session: TherapySession, now: datetime
-) -> dict[str, Any]:
-    """The session's timeline without free text (nor, for a researcher, clinicians' names)."""
+def study_timeline(db: Session, *, session: TherapySession, now: datetime) -> dict[str, Any]:
+    """The session's timeline as shareable exports give the log: no free text, no names."""
     timeline = session_timeline(db, session, now=now)
-    clean = for_research if reader.is_researcher else shareable
-    marks = [{**m, "data": clean(m["type"], m["data"])} for m in timeline["marks"]]
+    marks = [{**m, "data": shareable(m["type"], m["data"])} for m in timeline["marks"]]
     return {**timeline, "marks": marks}

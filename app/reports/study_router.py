@@ -52,10 +52,10 @@ def list_participants(
 @router.get(
     "/studies/sessions/{session_id}",
     summary="A finished session's timeline as study data (no free text)",
-    description="What GET /api/sessions/{id}/timeline gives, with notes and a clinician's "
-    "own reasons withheld (for a researcher, the names of clinicians too). A session that is "
+    description="What GET /api/sessions/{id}/timeline gives, with notes, a clinician's own "
+    "reasons and the names of clinicians withheld. A session that is "
     "not finished, or not one the reader may study, is a 404 like a missing one.",
     responses={404: {"description": "no such finished session to study"}},
 )
-def studied_timeline(session: StudiedSession, reader: StudyReader, db: DbSession) -> dict:
-    return study.study_timeline(db, reader=reader, session=session, now=utcnow())
+def studied_timeline(session: StudiedSession, db: DbSession) -> dict:
+    return study.study_timeline(db, session=session, now=utcnow())

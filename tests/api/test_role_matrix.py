@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import itertools
 import os
+import re
 import shutil
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -232,6 +234,17 @@ def test_every_route_has_a_row_and_a_rule(clinic):
     ]
     assert without == [], "routes whose rule is not a dependency from their domain's auth.py"
     assert set(CALLS) <= set(ROLE_MATRIX)
+
+
+def test_the_documented_table_is_this_one():
+    """docs/security.md ("who may do what") shows every row, with the same answers."""
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "security.md").read_text()
+    shown = {}
+    for line in doc.splitlines():
+        if match := re.match(r"^\| `([A-Z]+ /api/[^`]+)` \|(.*)\|$", line):
+            cells = [c.strip() for c in match[2].split("|")][: len(WHO)]
+            shown[match[1]] = tuple(OK if c == "yes" else int(c) for c in cells)
+    assert shown == ROLE_MATRIX
 
 
 @dataclass

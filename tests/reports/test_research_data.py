@@ -37,6 +37,11 @@ def study(client, alice, bob, make_patient, new_session):
     stopped = new_session(c, headers=bob)
     stopped.post("start", at=at(0))
     stopped.window(0, 30, 2)
+    scale = {"Authorization": f"Bearer {stopped.created['scale_token']}"}
+    held = {"id": "h1", "occurred_at": at(31), "count": 1, "reason": "late"}
+    reported = client.post(stopped.url("/held-events"), headers=scale, json={"events": [held]})
+    assert reported.status_code == 200, reported.text
+    stopped.post("held-events/h1/accept")  # by bob: his username is in the log
     stopped.post("stop", at=at(40), reason="Mrs Example felt dizzy")
     return {"patients": (a, c), "sessions": (full, running, stopped)}
 
@@ -72,7 +77,8 @@ def test_a_researchers_export_holds_pseudonyms_and_sessions_that_are_over(
     files = unzip(response.content)
     text = "".join(files.values())
     assert "A-1" not in text and "C-3" not in text
-    assert NOTE not in text and "dizzy" not in text and "alice" not in text
+    assert NOTE not in text and "dizzy" not in text and "bob" not in text
+    assert "held_resolved" in text  # the decision is there, not who made it
     full, _running, stopped = study["sessions"]
     listed = rows(files["sessions.csv"])
     assert sorted(int(r["session_id"]) for r in listed) == sorted([full.id, stopped.id])
