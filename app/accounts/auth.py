@@ -1,10 +1,8 @@
-"""The roles' rules every domain's auth.py builds on, and who may use the accounts routes.
+"""The role checks every domain's auth.py builds on, and who may use the accounts routes."""
 
-A role is refused with a 403 before any id is looked at, so the answer never depends on
-whether a patient or session exists; which patient or session is whose is each domain's
-ownership dependency (a 404 for another clinician's, exactly as for a missing one).
-The table of who may do what is in docs/security.md; tests/api/test_role_matrix.py holds it.
-"""
+# A role is refused with a 403 before any id is read, so the answer never depends on whether
+# a patient or session exists; whose one is is each domain's ownership dependency (a 404 for
+# another clinician's, as for a missing one). The table: docs/security.md, "who may do what".
 
 from __future__ import annotations
 

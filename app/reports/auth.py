@@ -1,6 +1,4 @@
-"""Who may use the reports routes: a session's report and the export record are clinical;
-study data is every role's, a researcher's under pseudonyms and without the sessions'
-identities."""
+"""Who may use the reports routes: reports are clinical; study data is every role's."""
 
 from __future__ import annotations
 
@@ -29,8 +27,7 @@ ExportRecordReader = ClinicianOnly
 
 
 def study_reader(account: CurrentClinician) -> Clinician:
-    """Whoever may read study data: a clinician their own patients', an admin or a researcher
-    everyone's (a researcher under pseudonyms)."""
+    """A clinician (their own patients'), an admin or a researcher (everyone's, pseudonymous)."""
     if account.role not in STUDY_ROLES:
         raise Forbidden(f"a {account.role} cannot read study data")
     return account

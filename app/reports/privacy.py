@@ -2,8 +2,8 @@
 
 Patients have no names in Attune, but clinicians type free text: notes, and the reason a
 session was stopped or aborted. That text can name or describe a person, so shareable
-exports carry a placeholder instead; the PDF, HTML and JSON, which go to the patient's
-file, keep it.
+exports carry a placeholder instead, as for the username of whoever decided a held event;
+the PDF, HTML and JSON, which go to the patient's file, keep them.
 """
 
 from __future__ import annotations
@@ -18,8 +18,7 @@ STANDARD_REASONS = frozenset(
 
 
 def shareable(type: str, data: dict[str, Any]) -> dict[str, Any]:
-    """A log entry's data with every clinician-typed text, and the username of the clinician
-    who decided a held event, replaced by a placeholder."""
+    """A log entry's data with clinicians' own words and names replaced by a placeholder."""
     if type == "note":
         return {**data, "text": WITHHELD}
     if type in ("stopped", "aborted") and data.get("reason") not in STANDARD_REASONS:
@@ -36,7 +35,7 @@ def shareable_reason(reason: str | None) -> str | None:
 
 
 def research_document(document: dict[str, Any], pseudonym: str) -> dict[str, Any]:
-    """A session's document as a researcher gets it: the patient under ``pseudonym``, and
-    the log as every shareable export gives it."""
+    """A session's document as a researcher gets it: the patient under ``pseudonym``."""
+    # The log as every shareable export gives it; the CSV tables withhold the same again.
     events = [{**e, "data": shareable(e["type"], e["data"] or {})} for e in document["events"]]
     return {**document, "patient": {**document["patient"], "code": pseudonym}, "events": events}

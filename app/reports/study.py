@@ -36,10 +36,8 @@ def _studied(reader: Clinician):
 
 
 def participants(db: Session, *, reader: Clinician, pseudonyms: Pseudonyms) -> list[dict[str, Any]]:
-    """Each patient with a finished session the reader may study, with those sessions.
-
-    A researcher gets the pseudonym only; a clinician or an admin the code and id too.
-    """
+    """Each patient with a finished session the reader may study, with those sessions."""
+    # A researcher gets the pseudonym only; a clinician or an admin the code and id too.
     by_patient: dict[int, list[dict[str, Any]]] = {}
     for row in db.execute(_studied(reader)):
         by_patient.setdefault(row.patient_id, []).append(
