@@ -37,6 +37,8 @@ BACKENDS = ["sqlite", *(["postgresql"] if os.environ.get("ATTUNE_TEST_DATABASE_U
 # or the robot's or motion capture's where the route is theirs), sent as a bearer token.
 WHO = ("admin", "owner", "other", "researcher", "anonymous", "device")
 
+# A new route: its row here, its valid request in CALLS below (the session state it needs,
+# its body, its device), and the same row in docs/security.md's table (a test compares them).
 # fmt: off
 ROLE_MATRIX: dict[str, tuple[str | int, ...]] = {
     #                                                       admin owner other research anon device
