@@ -2,8 +2,8 @@
 
 Patients have no names in Attune, but clinicians type free text: notes, and the reason a
 session was stopped or aborted. That text can name or describe a person, so shareable
-exports carry a placeholder instead; the PDF, HTML and JSON, which go to the patient's
-file, keep it.
+exports carry a placeholder instead, as for the username of whoever decided a held event;
+the PDF, HTML and JSON, which go to the patient's file, keep them.
 """
 
 from __future__ import annotations
@@ -18,11 +18,13 @@ STANDARD_REASONS = frozenset(
 
 
 def shareable(type: str, data: dict[str, Any]) -> dict[str, Any]:
-    """A log entry's data with every clinician-typed text replaced by a placeholder."""
+    """A log entry's data with clinicians' own words and names replaced by a placeholder."""
     if type == "note":
         return {**data, "text": WITHHELD}
     if type in ("stopped", "aborted") and data.get("reason") not in STANDARD_REASONS:
         return {**data, "reason": WITHHELD}
+    if type == "held_resolved" and "by" in data:
+        return {**data, "by": WITHHELD}
     return data
 
 
@@ -32,14 +34,8 @@ def shareable_reason(reason: str | None) -> str | None:
     return WITHHELD
 
 
-def for_research(type: str, data: dict[str, Any]) -> dict[str, Any]:
-    """A log entry's data as a researcher gets it: shareable, and without the name of the
-    clinician who resolved it."""
-    data = shareable(type, data)
-    return {**data, "by": WITHHELD} if "by" in data else data
-
-
 def research_document(document: dict[str, Any], pseudonym: str) -> dict[str, Any]:
     """A session's document as a researcher gets it: the patient under ``pseudonym``."""
-    events = [{**e, "data": for_research(e["type"], e["data"] or {})} for e in document["events"]]
+    # The log as every shareable export gives it; the CSV tables withhold the same again.
+    events = [{**e, "data": shareable(e["type"], e["data"] or {})} for e in document["events"]]
     return {**document, "patient": {**document["patient"], "code": pseudonym}, "events": events}

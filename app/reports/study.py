@@ -12,7 +12,7 @@ from app.accounts.models import Clinician
 from app.errors import NotFound
 from app.intake.service import latest_personalities
 from app.patients.models import Patient
-from app.reports.privacy import for_research, shareable
+from app.reports.privacy import shareable
 from app.reports.pseudonyms import Pseudonyms
 from app.reports.service import sees_every_patient
 from app.sessions.models import TherapySession
@@ -36,10 +36,8 @@ def _studied(reader: Clinician):
 
 
 def participants(db: Session, *, reader: Clinician, pseudonyms: Pseudonyms) -> list[dict[str, Any]]:
-    """Each patient with a finished session the reader may study, with those sessions.
-
-    A researcher gets the pseudonym only; a clinician or an admin the code and id too.
-    """
+    """Each patient with a finished session the reader may study, with those sessions."""
+    # A researcher gets the pseudonym only; a clinician or an admin the code and id too.
     by_patient: dict[int, list[dict[str, Any]]] = {}
     for row in db.execute(_studied(reader)):
         by_patient.setdefault(row.patient_id, []).append(
@@ -92,11 +90,8 @@ def studied_session(db: Session, *, reader: Clinician, session_id: int) -> Thera
     return session
 
 
-def study_timeline(
-    db: Session, *, reader: Clinician, session: TherapySession, now: datetime
-) -> dict[str, Any]:
-    """The session's timeline without free text (nor, for a researcher, clinicians' names)."""
+def study_timeline(db: Session, *, session: TherapySession, now: datetime) -> dict[str, Any]:
+    """The session's timeline as shareable exports give the log: no free text, no names."""
     timeline = session_timeline(db, session, now=now)
-    clean = for_research if reader.is_researcher else shareable
-    marks = [{**m, "data": clean(m["type"], m["data"])} for m in timeline["marks"]]
+    marks = [{**m, "data": shareable(m["type"], m["data"])} for m in timeline["marks"]]
     return {**timeline, "marks": marks}
