@@ -31,6 +31,11 @@ MAX_COORDINATE_MM = 50_000.0
 # A silence longer than this between samples is a gap: flagged; the step across it counts
 # only its straight-line displacement.
 GAP_SECONDS = 0.5
+# Frames reach the server a little after their capture (a bridge posts a batch every half
+# second, a network hiccups): a behaviour stays open this long after its end for them. The
+# server's clock closes it then; a frame at or after its end closes it at once. A constant,
+# so a session's log replays alike (docs/mitsunaga.md, "Timing").
+LATE_SECONDS = 2.0
 # A behaviour with fewer 5 Hz points than this share of its length is not scored: the
 # learner would judge it on too little.
 MIN_COVERAGE = 0.5

@@ -17,6 +17,8 @@ DEFAULT_LIMIT = 64 * KIB
 ROUTE_LIMITS: tuple[tuple[re.Pattern[str], int], ...] = (
     (re.compile(r"^/api/sessions/[^/]+/exercise-events$"), 512 * KIB),
     (re.compile(r"^/api/auth/token$"), 4 * KIB),
+    # Motion capture's batch holds up to a minute of 60 Hz frames (about 200 bytes each).
+    (re.compile(r"^/api/sessions/[^/]+/pose-samples$"), 1024 * KIB),
 )
 
 

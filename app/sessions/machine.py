@@ -21,7 +21,7 @@ from typing import Any
 from app.adaptation.engine import Engine
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
-from app.adaptation.pose import BehaviourScore, Sample
+from app.adaptation.pose import LATE_SECONDS, BehaviourScore, Sample
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.adaptation.space import Behaviour
@@ -191,11 +191,20 @@ class SessionMachine:
             },
         )
 
-    def _advance(self, at: float) -> None:
+    def _closes_at(self, end: float, *, late: bool) -> float:
+        """The session time at which a window ending at ``end`` is closed.
+
+        ``late``: a behaviour scored by motion capture waits LATE_SECONDS for the frames
+        still on their way (app/adaptation/pose.py); only the server's clock and the frames'
+        own entries wait, every other input closes it at its end.
+        """
+        return end + (LATE_SECONDS if late and self.scored_by_pose else 0.0)
+
+    def _advance(self, at: float, *, late: bool = False) -> None:
         """Close every window that ended by ``at``; finish at the session's length."""
         while self.status == "running":
             start, end = self.window_bounds(self.window_index)
-            if self.active_seconds(at) < end - 1e-9:
+            if self.active_seconds(at) < self._closes_at(end, late=late) - 1e-9:
                 return
             self._close_window(start, end, self._wall(end))
 
@@ -304,26 +313,29 @@ class SessionMachine:
     @_atomic
     def pose(self, at: datetime, data: dict[str, Any]) -> list[Entry]:
         """Motion capture's 5 Hz points (app/adaptation/pose.py): each counts for the behaviour
-        running at its time; ``data["points"]`` are [t, hx, hy, hh, rx, ry, rh], in order."""
+        running at its time; ``data["points"]`` are [t, hx, hy, hh, rx, ry, rh], in order.
+
+        A point at or after a behaviour's end closes it (the stream has moved on); a point
+        before the open behaviour began (``pose_open_since``) is refused as late.
+        """
         self._require("running", doing="take motion-capture samples")
         if not self.scored_by_pose:
             raise SessionStateError(f"protocol {self.protocol} is not scored by motion capture")
         t = _seconds(at)
         self._check_time(t)
         for point in data["points"]:
-            if self.status != "running":
-                break
-            if point[0] < (self.clock or point[0]) - 1e-6:
+            if point[0] < self.pose_open_since() - 1e-6:
+                raise SessionStateError("late: the behaviour of a motion-capture point is closed")
+            if self.last_pose is not None and point[0] <= self.last_pose[0]:
                 raise SessionStateError("motion-capture points must come in time order")
-            if self._past_end(point[0]):
-                break  # the session ended before it: the end closes the last behaviour
             self._advance(point[0])
+            if self.status != "running":
+                break  # the session ended before it: the end closed the last behaviour
             before = None if self.last_pose is None else Sample.from_point(self.last_pose)
             score = BehaviourScore.from_json(self.window_pose)
             score.add(Sample.from_point(point), before)
             self.window_pose, self.last_pose = score.to_json(), list(point)
-            self.clock = max(self.clock or point[0], point[0])
-        self._advance(t)
+        self._advance(t, late=True)
         self.clock = max(self.clock or t, t)
         self._emit("pose_sampled", t, data, input=True)
         return self._take()
@@ -334,10 +346,10 @@ class SessionMachine:
         self._require("running", "paused", doing="move the clock")
         t = _seconds(at)
         self._check_time(t)
-        if (
-            self.status == "paused"
-            or self.active_seconds(t) < self.window_bounds(self.window_index)[1] - 1e-9
-        ):
+        # The server's own clock leaves motion capture's late frames time to arrive.
+        late = source == "server"
+        closes = self._closes_at(self.window_bounds(self.window_index)[1], late=late)
+        if self.status == "paused" or self.active_seconds(t) < closes - 1e-9:
             if source == "client":
                 self.clock = t
                 self._emit("clock", t, {"source": source}, input=True)
@@ -345,7 +357,7 @@ class SessionMachine:
         self.clock = t
         self._emit("clock", t, {"source": source}, input=True)
         entries = self._take()
-        self._advance(t)
+        self._advance(t, late=late)
         return entries + self._take()
 
     @_atomic
@@ -524,6 +536,13 @@ class SessionMachine:
     def clock_time(self) -> datetime | None:
         """The session's clock: the time of the last input it took."""
         return None if self.clock is None else _at(self.clock)
+
+    def pose_open_since(self) -> float:
+        """The earliest capture time a frame can still count at: the open behaviour's start
+        (after a pause within it, its start moved on by the pause: frames from before a pause
+        that arrive after it are late)."""
+        assert self.started is not None
+        return max(self.started, self._wall(self.window_bounds(self.window_index)[0]))
 
     def window_end_at(self) -> datetime | None:
         """When the running window will close, if the session keeps running."""

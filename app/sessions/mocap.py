@@ -12,7 +12,7 @@ from pydantic import BaseModel, Field
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.adaptation.pose import Pose, Sample, check, downsample
+from app.adaptation.pose import LATE_SECONDS, Pose, Sample, check, downsample
 from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
 from app.db import utcnow
 from app.errors import Conflict
@@ -60,8 +60,11 @@ def _too_late_or_early(
     """Why a sample cannot count for this session, judged by the session's own times."""
     if machine.started is not None and s.t < machine.started:
         return "it was captured before the session started"
-    if machine.clock is not None and s.t < machine.clock - 1e-6:
-        return "late: the session's clock has passed it (its behaviour is closed)"
+    if machine.status == "running" and s.t < machine.pose_open_since() - 1e-6:
+        return (
+            f"late: its behaviour closed (frames are taken until {LATE_SECONDS:g} s after "
+            "their behaviour's end)"
+        )
     if session.clock == "live" and s.t - now.timestamp() > settings.live_clock_tolerance_seconds:
         return "ahead of the server's clock: check the capture computer's clock"
     return None
@@ -113,7 +116,9 @@ def post_pose_samples(
     }
     if not points:
         return result  # nothing new for the session (e.g. a batch inside one 200 ms step)
-    at = datetime.fromtimestamp(points[-1].t, UTC)
+    # The entry's time: its last point's, or the session's clock if a tick went past it
+    # while the behaviour waited for these frames (the log's times never go back).
+    at = datetime.fromtimestamp(max(points[-1].t, machine.clock or points[-1].t), UTC)
     data = {"batch_id": batch.batch_id, "points": [p.to_point() for p in points], "result": result}
     try:
         entries = machine.pose(at, data)

@@ -10,6 +10,7 @@ from collections.abc import Iterable
 from datetime import UTC, datetime
 from typing import Any
 
+from app.adaptation.pose import LATE_SECONDS
 from app.sessions.entry_types import ENDINGS
 
 
@@ -18,6 +19,8 @@ def window_ends_at(state: dict[str, Any]) -> datetime | None:
     if state["status"] != "running" or state["started"] is None:
         return None
     end = min((state["window_index"] + 1) * state["window_seconds"], state["session_seconds"])
+    if state.get("scored_by_pose"):
+        end += LATE_SECONDS  # a behaviour waits for motion capture's late frames (pose.py)
     return datetime.fromtimestamp(state["started"] + state["paused_total"] + end, UTC)
 
 

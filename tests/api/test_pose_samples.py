@@ -107,7 +107,7 @@ def test_bad_samples_are_refused_with_reasons_and_the_rest_counts(proxemics):
         {**good[10], "human": {"x": 5000.0, "y": 0.0, "heading": 0.0}},  # a glitch
         good[9],  # a frame sent twice
         *good[11:30],
-        frames(0.5, 0.6)[0],  # long past: its time has gone
+        frames(0.5, 0.6)[0],  # before frames already taken
         *good[30:],
     ]
     result = post(s, "mixed", bad)
@@ -115,7 +115,7 @@ def test_bad_samples_are_refused_with_reasons_and_the_rest_counts(proxemics):
     assert set(reasons) == {10, 11, 31}
     assert reasons[10].startswith("impossible jump")
     assert reasons[11].startswith("duplicated time")
-    assert reasons[31].startswith("late")
+    assert reasons[31].startswith("out of order")
     assert result["accepted"] == 59 and result["points"] == 5  # all but the glitch
     at3 = (START + timedelta(seconds=3)).isoformat()
     nan = s.client.post(
@@ -166,3 +166,65 @@ def test_the_robot_is_told_which_behaviour_to_perform_window_by_window(proxemics
         seen.append(interaction["key"])
         s.clock(10.0 * (k + 1))
     assert all(a != b for a, b in itertools.pairwise(seen))  # never twice in a row
+
+
+def test_frames_of_a_closed_behaviour_are_refused_as_late(proxemics):
+    s = proxemics
+    stream(s, 0.0, 11.0)  # a frame past 10 s closes the first behaviour at once
+    assert len(s.timeline()["windows"]) == 1
+    late = post(s, "late", frames(9.9, 10.0)[:1])
+    assert late["rejected"][0]["reason"].startswith("late: its behaviour closed")
+
+
+def live_proxemics(client, alice, make_patient):
+    created = client.post(
+        "/api/sessions",
+        headers=alice,
+        json={"patient_id": make_patient(), "protocol": "mitsunaga-proxemics",
+              "learner": "pgrl", "clock": "live", "settings": {"seed": 3}},
+    )  # fmt: skip
+    assert created.status_code == 201, created.text
+    session = created.json()
+    started = client.post(f"/api/sessions/{session['id']}/start", headers=alice)
+    assert started.status_code == 200, started.text
+    return session, datetime.fromisoformat(started.json()["clock_time"])
+
+
+def test_the_servers_clock_waits_for_late_frames_before_closing_a_behaviour(
+    app, client, alice, make_patient
+):
+    from app.adaptation.pose import LATE_SECONDS
+    from app.sessions.service import tick_live_sessions
+
+    session, began = live_proxemics(client, alice, make_patient)
+    url = f"/api/sessions/{session['id']}"
+    headers = bearer(session["mocap_token"])
+
+    def live_frames(start: float, end: float) -> list[dict]:
+        return [
+            {"t": (began + timedelta(seconds=k / 60)).isoformat(), "human": STARE, "robot": ROBOT}
+            for k in range(round(start * 60), round(end * 60))
+        ]
+
+    def send(batch_id: str, samples: list[dict]) -> dict:
+        response = client.post(
+            f"{url}/pose-samples", headers=headers, json={"batch_id": batch_id, "samples": samples}
+        )
+        assert response.status_code == 200, response.text
+        return response.json()
+
+    factory = app.state.sessionmaker
+    assert send("early", live_frames(0.0, 8.0))["accepted"] == 480
+    # The behaviour has ended, its last frames are still on their way: it stays open.
+    assert tick_live_sessions(factory, now=began + timedelta(seconds=10 + LATE_SECONDS / 2)) == []
+    on_time = send("on-time", live_frames(8.0, 10.0))
+    assert on_time["accepted"] == 120 and on_time["rejected"] == []
+    # Past the grace, the server's clock closes it with every frame counted.
+    closing = began + timedelta(seconds=10 + LATE_SECONDS + 0.1)
+    assert tick_live_sessions(factory, now=closing) == [session["id"]]
+    windows = client.get(f"{url}/timeline", headers=alice).json()["windows"]
+    # 5 Hz steps are counted from the epoch: a start inside a step gives 51 of them.
+    assert [(w["pose_points"] in (50, 51), w["reward"]) for w in windows] == [(True, 500.0)]
+    too_late = send("too-late", live_frames(9.8, 10.0))
+    assert too_late["accepted"] == 0 and too_late["rejected"][0]["reason"].startswith("late")
+    assert client.get(f"{url}/verify", headers=alice).json()["consistent"] is True
