@@ -6,7 +6,8 @@ from pathlib import Path
 
 DEVICES = Path(__file__).resolve().parents[2] / "app" / "devices"
 # numpy is the engine's one dependency: its random Generator passes through the closed loop.
-ALLOWED = ("httpx", "serial", "numpy", "app.devices", "app.adaptation", "app.arguments")
+# pylsl: the optional Lab Streaming Layer input of the motion-capture bridge, imported lazily.
+ALLOWED = ("httpx", "serial", "numpy", "pylsl", "app.devices", "app.adaptation", "app.arguments")
 
 
 def imported(path: Path) -> set[str]:
