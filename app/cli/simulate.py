@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import Any
 
 import numpy as np
 
+from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import LEARNERS
-from app.adaptation.protocols import get_protocol
+from app.adaptation.protocols import PROTOCOLS, get_protocol
 from app.adaptation.rng import generator
 from app.arguments import (
     CommandError,
@@ -32,6 +34,9 @@ from app.demo import add_commands as add_demo_commands
 from app.devices.scale.cli import pencils_per_step
 from app.simulation.cohorts import Cohort
 from app.simulation.patient import SimulatedPatient
+from app.simulation.proxemics_participant import Participant, Performer
+from app.simulation.proxemics_participant import builtin_cohort as proxemics_cohort
+from app.simulation.proxemics_participant import load_cohort as load_proxemics_cohort
 from app.simulation.report import format_session
 
 
@@ -66,6 +71,88 @@ def _configure_device_logging(verbose: bool) -> None:
     logging.getLogger("attune.scale").setLevel(logging.INFO if verbose else logging.WARNING)
 
 
+def _proxemics_participant(args: argparse.Namespace) -> Participant:
+    """The simulated participant of a motion-capture session: from --cohort-file or the
+    built-in 12, chosen by --patient-seed."""
+    if args.cohort:
+        raise CommandError(
+            f"--cohort {args.cohort} is a cohort of exercising patients; a motion-capture "
+            "session takes --cohort-file with participants (app/simulation/proxemics_cohorts/)"
+        )
+    try:
+        _, participants = (
+            load_proxemics_cohort(args.cohort_file) if args.cohort_file else proxemics_cohort()
+        )
+    except AdaptationError as exc:
+        raise CommandError(str(exc)) from None
+    return participants[args.patient_seed % len(participants)]
+
+
+def _simulate_proxemics(args: argparse.Namespace, client: Any, session: dict[str, Any]) -> int:
+    """A simulated participant seen by motion capture plays the session through the bridge."""
+    from app.devices.closed_loop import ClosedLoopError
+    from app.devices.closed_loop.proxemics import ProxemicsLoop, format_behaviour
+
+    token = args.mocap_token
+    if not token:
+        raise CommandError(
+            f"session {args.session} runs {session['protocol']}: give its mocap token with "
+            "--mocap-token or $ATTUNE_MOCAP_TOKEN"
+        )
+    participant = _proxemics_participant(args)
+    performer = Performer(participant, generator(np.random.SeedSequence([args.patient_seed, 2])))
+    minutes = session["session_seconds"] / 60
+    pace = "as fast as it goes" if not args.speed else f"{args.speed:g}x"
+    print(
+        f"Session {args.session} ({session['protocol']}, learner {session['learner']}, "
+        f"simulated clock) on {args.server} at {pace}: {minutes:g} min; simulated participant "
+        f"{participant.code}, seen by motion capture at 60 Hz through the mocap bridge",
+        flush=True,
+    )
+    loop = ProxemicsLoop(
+        client=client,
+        session_id=args.session,
+        mocap_token=token,
+        robot_token=args.robot_token,
+        perform=lambda b, key, start, seconds: performer.frames(
+            b, key, start=start, seconds=seconds
+        ),
+        speed=args.speed,
+        on_behaviour=lambda record: print(format_behaviour(record), flush=True),
+    )
+    try:
+        result = loop.run()
+    except ClosedLoopError as exc:
+        print(f"attune: error: {exc}", file=sys.stderr)
+        return 1
+    timeline = client.get(f"/api/sessions/{args.session}/timeline").json()
+    print(format_learned(timeline, participant))
+    replay = {True: "; the log replays consistently", False: "; the log does NOT replay"}
+    print(
+        f"Session {args.session} {result.status}: {result.frames} frames sent, "
+        f"{result.accepted} taken by the server, {result.refused} refused"
+        f"{replay.get(result.consistent, '')}. {result.wall_seconds:.1f} s."
+    )
+    return 0 if result.ok and result.consistent is not False else 1
+
+
+def format_learned(timeline: dict[str, Any], participant: Participant) -> str:
+    """The server's learned values (mean of the last quarter) against the participant's own."""
+    learned = timeline.get("learned") or {}
+    lines = ["Learned (mean of the last quarter) against the participant's preference:"]
+    for p in timeline["parameters"]:
+        if p["name"] not in learned:
+            continue
+        value = learned[p["name"]]
+        low, high = participant.acceptable[p["name"]]
+        inside = "" if low <= value <= high else "  outside"
+        lines.append(
+            f"  {p['title']:<20} {value:>7.2f}  preferred {participant.preferred[p['name']]:>5.2f}"
+            f"  acceptable [{low:.2f}, {high:.2f}]{inside}"
+        )
+    return "\n".join(lines)
+
+
 def cmd_simulate_session(args: argparse.Namespace) -> int:
     from app.devices.closed_loop import (
         ClosedLoop,
@@ -75,11 +162,13 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
         sign_in,
     )
 
-    if not args.token:
-        raise CommandError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
+    if not args.token and not args.mocap_token:
+        raise CommandError(
+            "give the session's scale token with --token or $ATTUNE_SCALE_TOKEN (a "
+            "motion-capture session's mocap token with --mocap-token)"
+        )
     if not args.username:
         raise CommandError("give the clinician's username with --username or $ATTUNE_USERNAME")
-    cohort = cohort_from(args)
     secret = password("password: ", whose="the clinician's password")
     _configure_device_logging(args.verbose)
     try:
@@ -92,6 +181,15 @@ def cmd_simulate_session(args: argparse.Namespace) -> int:
             detail = response.json().get("detail") if response.content else response.reason_phrase
             raise CommandError(f"session {args.session}: {detail}")
         session = response.json()
+        if args.protocol and session["protocol"] != args.protocol:
+            raise CommandError(
+                f"session {args.session} runs {session['protocol']}, not {args.protocol}"
+            )
+        if get_protocol(session["protocol"]).reward == "pose":
+            return _simulate_proxemics(args, client, session)
+        if not args.token:
+            raise CommandError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
+        cohort = cohort_from(args)
         if session["clock"] != "simulated":
             raise CommandError(
                 f"session {args.session} follows the live clock; attune simulate session needs "
@@ -157,14 +255,19 @@ def _add_session(simulations: argparse._SubParsersAction) -> None:
     """The closed loop against a server session."""
     closed = simulations.add_parser(
         "session",
-        help="a simulated patient on a simulated scale, read by the bridge, in a server session",
+        help="a simulated patient seen by the session's device (the scale, or motion capture), "
+        "in a server session",
         description="The closed loop: a simulated patient reads the robot's behaviour from "
         "robot-command and drops pencils onto a simulated Scout Pro on a pty, which the scale "
-        "bridge reads and posts to the session, whose engine adapts the robot. The session "
+        "bridge reads and posts to the session, whose engine adapts the robot. For a "
+        "motion-capture session (mitsunaga-proxemics, with --mocap-token) a simulated "
+        "participant moves and looks instead, and its 60 Hz frames go through the mocap "
+        "bridge; --cohort-file then names a participants' file and --patient-seed picks one "
+        "(default: the built-in 12, app/simulation/proxemics_cohorts/). The session "
         "must follow the simulated clock; it is started if it has not started. The clinician "
         "signs in with --username (or $ATTUNE_USERNAME) and $ATTUNE_PASSWORD (or a prompt). "
-        "Exit codes: 0 the bin and the server's count agree, 1 they do not or the run "
-        "failed, 2 bad arguments.",
+        "Exit codes: 0 the bin and the server's count agree (motion capture: the server took "
+        "every frame), 1 they do not or the run failed, 2 bad arguments.",
     )
     closed.add_argument("--server", required=True, type=server_url, help="clinic server URL")
     closed.add_argument("--session", required=True, type=positive_int, help="session id")
@@ -186,6 +289,18 @@ def _add_session(simulations: argparse._SubParsersAction) -> None:
         default=os.environ.get("ATTUNE_SCALE_TOKEN"),
         metavar="SCALE_TOKEN",
         help="the session's scale token (default: $ATTUNE_SCALE_TOKEN)",
+    )
+    closed.add_argument(
+        "--mocap-token",
+        default=os.environ.get("ATTUNE_MOCAP_TOKEN"),
+        metavar="MOCAP_TOKEN",
+        help="a motion-capture session's (mitsunaga-proxemics) mocap token: a simulated "
+        "participant's 60 Hz frames go through the mocap bridge (default: $ATTUNE_MOCAP_TOKEN)",
+    )
+    closed.add_argument(
+        "--protocol",
+        choices=sorted(PROTOCOLS),
+        help="the protocol the session must run (checked; default: whatever it runs)",
     )
     closed.add_argument(
         "--robot-token",

@@ -5,6 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
+from app.adaptation.mitsunaga import learned_values
 from app.adaptation.space import Space
 from app.sessions.entry_types import MARKS
 
@@ -72,6 +73,12 @@ def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
         for e in events
         if e.type == "window_closed"
     ]
+    # Table II's learned value of a continuous parameter: its mean over the last quarter.
+    continuous = [p.name for p in space.parameters if p.trace == "line"]
+    learned = None
+    if continuous and segments and elapsed > 0:
+        means = learned_values([(s["start"], s["behaviour"]) for s in segments], elapsed)
+        learned = {name: means[name] for name in continuous}
     marks = []
     clock = _SessionClock()
     for e in events:
@@ -86,5 +93,6 @@ def timeline(space: Space, events: list[Any], elapsed: float) -> dict[str, Any]:
         "segments": segments,
         "windows": windows,
         "seconds_at_level": seconds,
+        "learned": learned,
         "marks": marks,
     }

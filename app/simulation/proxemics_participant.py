@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.mitsunaga import SPACE, Interaction, active_parameters
-from app.adaptation.pose import Pose, Sample
+from app.adaptation.mitsunaga import BY_KEY, SPACE, Interaction, active_parameters
+from app.adaptation.pose import SAMPLE_HZ, Pose, Sample
 from app.adaptation.space import Space
 
 NAMES = SPACE.names
@@ -286,3 +286,38 @@ def load_cohort(path: str | Path) -> tuple[str, list[Participant]]:
 def builtin_cohort() -> tuple[str, list[Participant]]:
     """The 12 subjects of app/simulation/proxemics_cohorts/mitsunaga2008.json."""
     return load_cohort(COHORTS / "mitsunaga2008.json")
+
+
+class Performer:
+    """One participant through a whole session, behaviour after behaviour: where they stand
+    and where the robot stood carry on from one behaviour to the next."""
+
+    def __init__(self, participant: Participant, rng: np.random.Generator) -> None:
+        self.participant = participant
+        self.rng = rng
+        self.position: tuple[float, float] = (0.0, 0.0)
+        self.robot: float | None = None
+
+    def frames(
+        self,
+        behaviour: dict[str, float],
+        interaction: str,
+        *,
+        start: float,
+        seconds: float,
+        hz: float = SAMPLE_HZ,
+    ) -> list[Sample]:
+        """The person's and the robot's poses at ``hz`` while the robot runs ``interaction``
+        (a key of Fig. 3(b)) with ``behaviour``'s parameters, from epoch second ``start``."""
+        reaction = react(
+            self.participant,
+            behaviour,
+            BY_KEY[interaction],
+            start=start,
+            seconds=seconds,
+            position=self.position,
+            robot_from=self.robot,
+            rng=self.rng,
+        )
+        self.position, self.robot = reaction.end_position, reaction.robot_x
+        return reaction.frames(hz)

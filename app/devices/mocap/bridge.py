@@ -132,11 +132,12 @@ class MocapBridge:
         """Ask run() to return; what is not yet sent stays in the spool."""
         self._stop.set()
 
-    def delivered(self) -> bool:
-        """Everything read so far is spooled and the server has answered for it."""
+    def delivered(self, frames: int | None = None) -> bool:
+        """Everything read so far (at least ``frames`` frames) is spooled and the server has
+        answered for it."""
         with self._lock:
-            buffered = bool(self._buffer)
-        return not buffered and len(self.spool) == 0
+            read = frames is None or self._counts.frames_read >= frames
+            return read and not self._buffer and len(self.spool) == 0
 
     def run(self, stop: threading.Event | None = None) -> int:
         """Read, batch and post until stopped or the source ends; returns the exit code."""
@@ -212,6 +213,7 @@ class MocapBridge:
         """Spool every full batch in the buffer, and the partial one when it is old enough."""
         s = self.settings
         while True:
+            # Under the lock until spooled: delivered() never sees a batch in neither place.
             with self._lock:
                 if not self._buffer:
                     return
@@ -232,7 +234,7 @@ class MocapBridge:
                     return
                 batch, self._buffer = self._buffer[:size], self._buffer[size:]
                 self._buffer_since = self.clock() if self._buffer else None
-            self.spool.add(occurred_at=batch[0][0], samples=[f.sample(at) for at, f in batch])
+                self.spool.add(occurred_at=batch[0][0], samples=[f.sample(at) for at, f in batch])
             self._wake.set()
 
     # The server --------------------------------------------------------------------------
