@@ -28,7 +28,7 @@ from app.accounts.service import create_clinician
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
-from app.arguments import non_negative_float, non_negative_int, port_or_zero
+from app.arguments import non_negative_float, non_negative_int, port_or_zero, positive_float
 from app.db import make_engine, make_sessionmaker
 from app.devices.closed_loop import ClosedLoop, ClosedLoopError, LoopResult, LoopSettings
 from app.migrate import upgrade
@@ -217,12 +217,16 @@ def run_demo(
     learner: str,
     keep_serving: bool,
     wait_for_viewer: bool = False,
+    protocol: str = "tapus-exp1",
+    session_minutes: float | None = None,
     say: Callable[[str], None] = lambda text: print(text, flush=True),
 ) -> int:
     """Prepare, serve, play one simulated session through the API, and report it.
 
     ``wait_for_viewer``: the session starts when someone opens it on the dashboard.
+    ``protocol`` mitsunaga-proxemics: a simulated participant seen by motion capture.
     """
+    pose = get_protocol(protocol).reward == "pose"
     prepare_database(settings)
     viewers: Viewers | None = None
 
@@ -240,10 +244,11 @@ def run_demo(
                 "/api/sessions",
                 json={
                     "patient_id": record["id"],
-                    "protocol": "tapus-exp1",
+                    "protocol": protocol,
                     "learner": learner,
                     "clock": "simulated",
-                    "settings": {"seed": seed},
+                    "settings": {"seed": seed}
+                    | ({} if session_minutes is None else {"session_minutes": session_minutes}),
                 },
             )
             created.raise_for_status()
@@ -266,39 +271,112 @@ def run_demo(
                     return 0
                 say("  someone is watching: the simulated patient starts")
             start = datetime.now(UTC).replace(microsecond=0)
-            try:
-                played = play_session(
-                    client, session, patient, rng=generator(seed), speed=speed, start=start, say=say
-                )
-            except ClosedLoopError as exc:
-                print(f"attune demo: error: {exc}", file=sys.stderr)
-                return 1
-            if played.status == "finished":
-                # As in Tapus 2008, the patient states their preferences after the session.
-                space = get_protocol(session["protocol"]).space(session["personality"])
-                preferred = patient.preference(space)
-                client.post(
-                    f"/api/sessions/{session['id']}/survey",
-                    json={"preferred": space.as_dict(preferred)},
-                ).raise_for_status()
-            say(summary(client, session["id"]))
-            if played.status == "finished":
-                say(
-                    "The patient's stated preference: "
-                    + ", ".join(d["label"] for d in space.describe(preferred))
-                )
-            say(
-                f"Pencils in the simulated bin: {played.pencils}; counted by the server: "
-                f"{played.counted}" + ("" if played.ok else _difference(played))
-            )
-            if not played.ok and not played.cut_short:
-                return 1
+            if pose:
+                code = play_proxemics(client, session, seed=seed, speed=speed, start=start, say=say)
+            else:
+                code = play_scale_demo(client, session, patient, seed, speed, start, say)
+            if code:
+                return code
         if keep_serving:
             say(f"Serving {url} until Ctrl-C")
             with contextlib.suppress(KeyboardInterrupt):
                 while True:
                     time.sleep(3600)
     return 0
+
+
+def play_scale_demo(
+    client: httpx.Client,
+    session: dict,
+    patient: SimulatedPatient,
+    seed: int,
+    speed: float,
+    start: datetime,
+    say: Callable[[str], None],
+) -> int:
+    """The Tapus demo: the patient's pencils through the scale bridge, then the survey."""
+    try:
+        played = play_session(
+            client, session, patient, rng=generator(seed), speed=speed, start=start, say=say
+        )
+    except ClosedLoopError as exc:
+        print(f"attune demo: error: {exc}", file=sys.stderr)
+        return 1
+    if played.status == "finished":
+        # As in Tapus 2008, the patient states their preferences after the session.
+        space = get_protocol(session["protocol"]).space(session["personality"])
+        preferred = patient.preference(space)
+        client.post(
+            f"/api/sessions/{session['id']}/survey",
+            json={"preferred": space.as_dict(preferred)},
+        ).raise_for_status()
+    say(summary(client, session["id"]))
+    if played.status == "finished":
+        say(
+            "The patient's stated preference: "
+            + ", ".join(d["label"] for d in space.describe(preferred))
+        )
+    say(
+        f"Pencils in the simulated bin: {played.pencils}; counted by the server: "
+        f"{played.counted}" + ("" if played.ok else _difference(played))
+    )
+    return 1 if not played.ok and not played.cut_short else 0
+
+
+def play_proxemics(
+    client: httpx.Client,
+    session: dict,
+    *,
+    seed: int,
+    speed: float,
+    start: datetime,
+    say: Callable[[str], None],
+) -> int:
+    """The Mitsunaga demo: a participant of the built-in 12 seen by motion capture, whose
+    60 Hz frames go through the mocap bridge; then their stated preferences (Fig. 4-5)."""
+    from app.devices.closed_loop.proxemics import ProxemicsLoop, format_learned
+    from app.simulation.proxemics_participant import Performer
+    from app.simulation.proxemics_participant import builtin_cohort as proxemics_cohort
+
+    _, participants = proxemics_cohort()
+    participant = participants[seed % len(participants)]
+    say(
+        f"  participant {participant.code} of the paper-like cohort: their 60 Hz poses go "
+        "through the motion-capture bridge"
+    )
+    loop = ProxemicsLoop(
+        client=client,
+        session_id=session["id"],
+        mocap_token=session["mocap_token"],
+        robot_token=session["robot_token"],
+        perform=Performer(participant, generator(np.random.SeedSequence([seed, 2]))).frames,
+        speed=speed,
+        start=start,
+    )
+    try:
+        played = loop.run()
+    except ClosedLoopError as exc:
+        print(f"attune demo: error: {exc}", file=sys.stderr)
+        return 1
+    if played.status == "finished":
+        # As in Mitsunaga 2008 Sec. III-C-4, the participant states preferences afterwards.
+        client.post(
+            f"/api/sessions/{session['id']}/survey",
+            json={"preferred": participant.preferred, "acceptable": participant.acceptable},
+        ).raise_for_status()
+    timeline = client.get(f"/api/sessions/{session['id']}/timeline").json()
+    scored = [w for w in timeline["windows"] if w["told"]]
+    mean = sum(w["reward"] for w in scored) / len(scored) if scored else 0.0
+    say(
+        f"Session {session['id']} {played.status}: {len(timeline['windows'])} behaviours "
+        f"in {timeline['elapsed'] / 60:.0f} min, {len(scored)} scored, mean reward {mean:.0f}"
+    )
+    say(format_learned(timeline, participant.preferred, participant.acceptable))
+    say(
+        f"Frames sent: {played.frames}; taken by the server: {played.accepted}"
+        + ("" if played.ok else f"; refused: {played.refused}")
+    )
+    return 0 if played.ok or played.status == "aborted" else 1
 
 
 def _difference(played: LoopResult) -> str:
@@ -339,10 +417,21 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     demo.add_argument("--seed", type=non_negative_int, default=7, help="random seed (default 7)")
     demo.add_argument(
+        "--minutes",
+        type=positive_float,
+        help="session length, minutes (default: the protocol's, 15 or 30)",
+    )
+    demo.add_argument(
+        "--protocol",
+        default="tapus-exp1",
+        choices=("tapus-exp1", "mitsunaga-proxemics"),
+        help="tapus-exp1 (default): a patient's pencils on the scale; mitsunaga-proxemics: a "
+        "participant's poses from motion capture",
+    )
+    demo.add_argument(
         "--learner",
-        default="thompson",
         choices=sorted(set(LEARNERS) - {"oracle"}),
-        help="learner (default thompson)",
+        help="learner (default thompson; pgrl for mitsunaga-proxemics)",
     )
     demo.add_argument(
         "--exit",
@@ -366,7 +455,9 @@ def demo_main(args: argparse.Namespace) -> int:
         port=args.port,
         speed=args.speed,
         seed=args.seed,
-        learner=args.learner,
+        learner=args.learner or ("pgrl" if args.protocol == "mitsunaga-proxemics" else "thompson"),
         keep_serving=not args.exit,
         wait_for_viewer=bool(args.speed) and not args.exit,
+        protocol=args.protocol,
+        session_minutes=args.minutes,
     )

@@ -91,7 +91,11 @@ def _proxemics_participant(args: argparse.Namespace) -> Participant:
 def _simulate_proxemics(args: argparse.Namespace, client: Any, session: dict[str, Any]) -> int:
     """A simulated participant seen by motion capture plays the session through the bridge."""
     from app.devices.closed_loop import ClosedLoopError
-    from app.devices.closed_loop.proxemics import ProxemicsLoop, format_behaviour
+    from app.devices.closed_loop.proxemics import (
+        ProxemicsLoop,
+        format_behaviour,
+        format_learned,
+    )
 
     token = args.mocap_token
     if not token:
@@ -114,9 +118,7 @@ def _simulate_proxemics(args: argparse.Namespace, client: Any, session: dict[str
         session_id=args.session,
         mocap_token=token,
         robot_token=args.robot_token,
-        perform=lambda b, key, start, seconds: performer.frames(
-            b, key, start=start, seconds=seconds
-        ),
+        perform=performer.frames,
         speed=args.speed,
         on_behaviour=lambda record: print(format_behaviour(record), flush=True),
     )
@@ -126,7 +128,7 @@ def _simulate_proxemics(args: argparse.Namespace, client: Any, session: dict[str
         print(f"attune: error: {exc}", file=sys.stderr)
         return 1
     timeline = client.get(f"/api/sessions/{args.session}/timeline").json()
-    print(format_learned(timeline, participant))
+    print(format_learned(timeline, participant.preferred, participant.acceptable))
     replay = {True: "; the log replays consistently", False: "; the log does NOT replay"}
     print(
         f"Session {args.session} {result.status}: {result.frames} frames sent, "
@@ -134,23 +136,6 @@ def _simulate_proxemics(args: argparse.Namespace, client: Any, session: dict[str
         f"{replay.get(result.consistent, '')}. {result.wall_seconds:.1f} s."
     )
     return 0 if result.ok and result.consistent is not False else 1
-
-
-def format_learned(timeline: dict[str, Any], participant: Participant) -> str:
-    """The server's learned values (mean of the last quarter) against the participant's own."""
-    learned = timeline.get("learned") or {}
-    lines = ["Learned (mean of the last quarter) against the participant's preference:"]
-    for p in timeline["parameters"]:
-        if p["name"] not in learned:
-            continue
-        value = learned[p["name"]]
-        low, high = participant.acceptable[p["name"]]
-        inside = "" if low <= value <= high else "  outside"
-        lines.append(
-            f"  {p['title']:<20} {value:>7.2f}  preferred {participant.preferred[p['name']]:>5.2f}"
-            f"  acceptable [{low:.2f}, {high:.2f}]{inside}"
-        )
-    return "\n".join(lines)
 
 
 def cmd_simulate_session(args: argparse.Namespace) -> int:

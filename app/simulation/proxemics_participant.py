@@ -302,7 +302,6 @@ class Performer:
         self,
         behaviour: dict[str, float],
         interaction: str,
-        *,
         start: float,
         seconds: float,
         hz: float = SAMPLE_HZ,

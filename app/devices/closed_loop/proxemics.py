@@ -15,6 +15,7 @@ session's clock to the behaviour's end (``POST /clock``), which closes and score
 from __future__ import annotations
 
 import logging
+import math
 import tempfile
 import threading
 import time
@@ -156,7 +157,10 @@ class ProxemicsLoop:
                 spool=MocapSpool(spool, session_id=self.session_id),
                 server_clock=ServerClock(),
                 # A second of capture a batch; sent as soon as it is handed over.
-                settings=BridgeSettings(batch_seconds=1.0, flush_seconds=0.0),
+                # The participant waits for the server between behaviours: never "silent".
+                settings=BridgeSettings(
+                    batch_seconds=1.0, flush_seconds=0.0, silent_seconds=math.inf
+                ),
             )
             thread = threading.Thread(target=bridge.run, name="mocap-bridge", daemon=True)
             thread.start()
@@ -285,3 +289,25 @@ def format_behaviour(record: BehaviourRecord) -> str:
         f"  behaviour {record.index + 1:>3}  {mmss(record.start):>5}-{mmss(record.end):<5} "
         f"{record.interaction:<20} [{values}]  {scored}"
     )
+
+
+def format_learned(
+    timeline: dict[str, Any],
+    preferred: dict[str, float],
+    acceptable: dict[str, tuple[float, float]],
+) -> str:
+    """The server's learned values (mean of the last quarter, Table II) against a
+    participant's preferred values and acceptable intervals."""
+    learned = timeline.get("learned") or {}
+    lines = ["Learned (mean of the last quarter) against the participant's preference:"]
+    for p in timeline["parameters"]:
+        if p["name"] not in learned:
+            continue
+        value = learned[p["name"]]
+        low, high = acceptable[p["name"]]
+        inside = "" if low <= value <= high else "  outside"
+        lines.append(
+            f"  {p['title']:<20} {value:>7.2f}  preferred {preferred[p['name']]:>5.2f}"
+            f"  acceptable [{low:.2f}, {high:.2f}]{inside}"
+        )
+    return "\n".join(lines)

@@ -62,7 +62,7 @@ class BridgeSettings:
     max_frames: int = 600  # at most this many frames a batch (10 s at 60 Hz, ~120 KB)
     retry_seconds: float = 1.0
     max_retry_seconds: float = 30.0
-    silent_seconds: float = 2.0
+    silent_seconds: float = 2.0  # math.inf: a source that pauses by design (a simulation)
     health_every_seconds: float = 5.0
     clock_sync_seconds: float = 300.0
 
