@@ -213,6 +213,37 @@ def finished_session(
     return client.get(f"/api/sessions/{session['id']}").json()
 
 
+def finished_proxemics_session(
+    client: httpx.Client, patient_id: int, participant: Any, *, seed: int = 1, minutes: float = 1
+) -> dict:
+    """A simulated participant plays a mitsunaga-proxemics session through the mocap bridge;
+    then states their preferences and acceptable intervals (Mitsunaga 2008 Sec. III-C-4)."""
+    from app.devices.closed_loop.proxemics import ProxemicsLoop
+    from app.simulation.proxemics_participant import Performer
+
+    session = create_session(
+        client,
+        patient_id,
+        protocol="mitsunaga-proxemics",
+        learner="pgrl",
+        settings={"session_minutes": minutes, "seed": seed},
+    )
+    performer = Performer(participant, generator(np.random.SeedSequence([seed, 2])))
+    ProxemicsLoop(
+        client=client,
+        session_id=session["id"],
+        mocap_token=session["mocap_token"],
+        perform=performer.frames,
+        speed=0,
+        start=datetime(2025, 3, 3, 9, 0, tzinfo=UTC),
+    ).run()
+    client.post(
+        f"/api/sessions/{session['id']}/survey",
+        json={"preferred": participant.preferred, "acceptable": participant.acceptable},
+    ).raise_for_status()
+    return client.get(f"/api/sessions/{session['id']}").json()
+
+
 def running_session(api, code: str = "P-RUN") -> tuple[dict, datetime]:
     patient = add_patient(api, code, "extrovert")
     session = create_session(api, patient["id"])

@@ -4,6 +4,7 @@
 import { api } from "../api.js";
 import { listed } from "../session-list.js";
 import { loadPlotly, purge, shares, studyChart } from "../charts.js";
+import { learnedChart, within } from "../charts/learned-chart.js";
 import { field, fill, h, uid } from "../dom.js";
 import { binIndex, valueText } from "../parameters.js";
 import { protocols as loadProtocols, protocolShort } from "../store.js";
@@ -11,6 +12,80 @@ import { protocols as loadProtocols, protocolShort } from "../store.js";
 // Level names as written ("Encouragement-based", not in capitals), wrapping at their spaces and
 // hyphens: the table then fits a 768 px tablet with its "Prefers" column in view.
 const LEVEL_HEAD = "text-transform: none; letter-spacing: 0; hyphens: manual; overflow-wrap: normal;";
+
+/**
+ * For a continuous parameter: each participant's learned value (the mean over their latest
+ * session's last quarter, Mitsunaga 2008 Table II) against the preference and acceptable
+ * interval they stated (Fig. 4-5), as a chart and a table; null for a parameter of levels.
+ */
+function learnedSection(chosen, timelines, name) {
+  const param = timelines.get(chosen[0].session.id).parameters.find((p) => p.name === name);
+  if (!param || param.trace !== "line") return null;
+  const rows = chosen.map((c) => {
+    const tl = timelines.get(c.session.id);
+    const survey = tl.survey || {};
+    return {
+      code: c.patient.code,
+      session: c.session.id,
+      learned: tl.learned ? tl.learned[name] : null,
+      preferred: survey.preferred ? survey.preferred[name] ?? null : null,
+      acceptable: survey.acceptable ? survey.acceptable[name] || null : null,
+    };
+  });
+  const judged = rows.filter((r) => within(r) !== null);
+  const inside = judged.filter((r) => within(r)).length;
+  const el = h("div", { class: "chart", id: "study-learned" });
+  const section = h(
+    "section",
+    { class: "card", "aria-labelledby": "study-learned-title", "data-section": "learned" },
+    h("h2", { id: "study-learned-title" }, `${param.title}: learned against preferred (${rows.length})`),
+    h(
+      "p",
+      { class: "hint" },
+      "Dots: what the robot learned, the mean over the last quarter of each participant's latest finished session (open: outside the acceptable interval). Crosses: the value they said they preferred; bands: the values they said were acceptable (Mitsunaga 2008 Fig. 4–5). ",
+      judged.length ? `Learned within the acceptable interval for ${inside} of ${judged.length}.` : "No acceptable interval recorded yet.",
+    ),
+    el,
+    h(
+      "div",
+      { class: "table-wrap" },
+      h(
+        "table",
+        {},
+        h("caption", { class: "visually-hidden" }, `${param.title}: learned against preferred per participant`),
+        h(
+          "thead",
+          {},
+          h(
+            "tr",
+            {},
+            h("th", { scope: "col" }, "Participant"),
+            h("th", { scope: "col", class: "num" }, "Learned"),
+            h("th", { scope: "col", class: "num" }, "Prefers"),
+            h("th", { scope: "col" }, "Acceptable"),
+            h("th", { scope: "col" }, "Within"),
+          ),
+        ),
+        h(
+          "tbody",
+          {},
+          rows.map((r) =>
+            h(
+              "tr",
+              {},
+              h("th", { scope: "row" }, r.code, " ", h("a", { href: `#/sessions/${r.session}`, class: "small-link" }, `session ${r.session}`)),
+              h("td", { class: "num" }, valueText(param, r.learned)),
+              h("td", { class: "num" }, valueText(param, r.preferred)),
+              h("td", {}, r.acceptable ? `${valueText(param, r.acceptable[0])} – ${valueText(param, r.acceptable[1])}` : "—"),
+              h("td", {}, within(r) === null ? "—" : within(r) ? "yes" : "no"),
+            ),
+          ),
+        ),
+      ),
+    ),
+  );
+  return { section, el, param, rows };
+}
 
 export async function render(view, _params, query) {
   loadPlotly().catch(() => {}); // start fetching the chart library while the data loads
@@ -200,9 +275,14 @@ export async function render(view, _params, query) {
         ),
       );
     }
+    const learned = learnedSection(chosen, timelines, parameter.value);
+    if (learned) blocks.push(learned.section);
     fill(results, blocks);
     for (const [el, param, rows] of charts) {
       studyChart(el, param, rows).catch((error) => fill(el, h("p", { class: "form-error", role: "alert" }, error.message)));
+    }
+    if (learned) {
+      learnedChart(learned.el, learned.param, learned.rows).catch((error) => fill(learned.el, h("p", { class: "form-error", role: "alert" }, error.message)));
     }
   }
 
