@@ -20,6 +20,7 @@ from app.reports.layout import (
     clock,
     day,
     number,
+    pose_words,
     status_words,
 )
 from app.sessions.prior import LEARNING
@@ -59,13 +60,16 @@ def _when(content: SessionContent, filing: Filing) -> list[tuple[str, str]]:
 def _done(content: SessionContent) -> list[tuple[str, str]]:
     paused = f" (plus {clock(content.paused_seconds)} paused)" if content.paused_seconds else ""
     rate = f" ({number(content.per_minute)} a minute)" if content.per_minute is not None else ""
+    spent = f"{clock(content.active_seconds)} of {clock(content.session_seconds)} planned{paused}"
     rows = [
         ("Therapy", content.protocol_title),
-        ("Time exercising", f"{clock(content.active_seconds)} of {clock(content.session_seconds)}"
-         f" planned{paused}"),
-        ("Exercises", f"{content.exercise_total}{rate}"),
+        *(
+            [("Session time", spent), ("Behaviours", pose_words(content))]
+            if content.scored_by_pose
+            else [("Time exercising", spent), ("Exercises", f"{content.exercise_total}{rate}")]
+        ),
         ("How it ended", status_words(content)),
-    ]  # fmt: skip
+    ]
     if content.ended_by in ("stopped", "aborted"):
         rows.append(("Reason given", content.end_reason or "none given"))
     hand = sum(1 for m in content.marks if m.type == "clinician_override")
@@ -91,6 +95,8 @@ def suited(content: SessionContent) -> list[str]:
     settled = content.settled_levels()
     if settled is None:
         return ["The session did not start, so the robot tried nothing with the patient."]
+    if content.learned is not None:
+        return said_of_learned(content)
     said = [f"By the end the robot worked with: {_behaviour(content, settled)}."]
     best = best_window(content)
     if best is not None and best[1] > 0:
@@ -115,6 +121,33 @@ def suited(content: SessionContent) -> list[str]:
     return said
 
 
+def said_of_learned(content: SessionContent) -> list[str]:
+    """What suited the patient of a continuous protocol: what the robot learned (the mean of
+    the last quarter, Mitsunaga 2008 Table II) against what they found acceptable."""
+    assert content.learned is not None
+    said = [f"Over the last quarter the robot worked with: {_behaviour(content, content.learned)}."]
+    stated = (content.survey or {}).get("preferred")
+    if not stated:
+        said.append("The patient was not asked afterwards which values they preferred.")
+        return said
+    said.append(f"Afterwards the patient said they preferred: {_behaviour(content, stated)}.")
+    rows = [r for r in content.survey_against_learned() if r.get("within") is not None]
+    inside = [r["title"].lower() for r in rows if r["within"]]
+    outside = [r["title"].lower() for r in rows if not r["within"]]
+    if not rows:
+        said.append("They gave no acceptable range, so the learned values are not judged.")
+    elif not outside:
+        said.append("Every learned value lies within what they said was acceptable.")
+    elif inside:
+        said.append(
+            f"What the robot learned is within what they found acceptable for {_and(inside)}, "
+            f"but not for {_and(outside)}."
+        )
+    else:
+        said.append("None of the learned values is within what they found acceptable.")
+    return said
+
+
 def next_time(content: SessionContent) -> list[str]:
     """What to try next session, from this one's facts: a suggestion the clinician weighs."""
     if not content.ran:
@@ -129,7 +162,28 @@ def next_time(content: SessionContent) -> list[str]:
         )
     rows = content.survey_against_learned()
     differ = [r for r in rows if r["agrees"] is False]
-    if not content.survey:
+    outside = [r for r in rows if r.get("within") is False]
+    if content.survey and any(r.get("within") is not None for r in rows):
+        # A continuous protocol with acceptable ranges: judged by range, not by equality.
+        said.append(
+            "Start from the behaviour the robot settled on"
+            + (
+                " and watch "
+                + _and(
+                    [
+                        f"{r['title'].lower()} (the robot learned "
+                        f"{content.label(r['parameter'], r['learned'])}, acceptable to the "
+                        f"patient {content.label(r['parameter'], r['acceptable'][0])} to "
+                        f"{content.label(r['parameter'], r['acceptable'][1])})"
+                        for r in outside
+                    ]
+                )
+                if outside
+                else ": what it learned is acceptable to the patient"
+            )
+            + "."
+        )
+    elif not content.survey:
         said.append(
             "Start from the behaviour the robot settled on, and ask the patient the "
             "end-of-session survey so their own preference is on record."

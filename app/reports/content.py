@@ -51,6 +51,9 @@ class Window:
     told: bool
     adapting: bool
     threshold: float | None
+    # Scored by motion capture (Mitsunaga 2008): the body signals behind the reward.
+    movement_mm: float | None = None
+    gaze_fraction: float | None = None
 
 
 @dataclass(frozen=True)
@@ -145,6 +148,7 @@ class SessionContent:
     marks: list[Mark]
     learner_summary: dict[str, Any]
     survey: dict[str, Any] | None
+    learned: dict[str, float] | None = None  # continuous parameters: mean of the last quarter
 
     # --- derived facts -------------------------------------------------------------------
 
@@ -152,6 +156,16 @@ class SessionContent:
     def ran(self) -> bool:
         """Whether the robot ever ran: the session started."""
         return self.started_at is not None
+
+    @property
+    def scored_by_pose(self) -> bool:
+        """Whether motion capture, not exercises, scored the behaviours (Mitsunaga 2008)."""
+        return self.machine.scored_by_pose
+
+    def pose_scores(self) -> tuple[int, float | None]:
+        """Behaviours the learner was told about, and their mean reward."""
+        told = [w.reward for w in self.windows if w.told]
+        return len(told), (sum(told) / len(told) if told else None)
 
     @property
     def exercises_in_windows(self) -> int:
@@ -212,6 +226,7 @@ class SessionContent:
         settled = self.settled_levels() or {}
         learned = self.preferred_by_learner() or {}
         stated = (self.survey or {}).get("preferred") or {}
+        acceptable = (self.survey or {}).get("acceptable") or {}
         rows = []
         for p in self.space.parameters:
             row: dict[str, Any] = {
@@ -221,6 +236,13 @@ class SessionContent:
                 "settled": settled.get(p.name),
                 "learner_preferred": learned.get(p.name),
             }
+            if self.learned is not None and p.name in self.learned:
+                # Mitsunaga 2008 Table II / Fig. 4-5: the mean over the last quarter against
+                # the stated preference and acceptable interval.
+                value, band = self.learned[p.name], acceptable.get(p.name)
+                row["learned"] = value
+                row["acceptable"] = band
+                row["within"] = None if band is None else band[0] <= value <= band[1]
             # Agreeing is landing in the stated value's bin: the same level, or within the
             # same step-wide range of a continuous parameter.
             row["agrees"] = (
@@ -300,6 +322,8 @@ def _windows(entries: list[Entry]) -> list[Window]:
                     told=d["told"],
                     adapting=d["adapting"],
                     threshold=d.get("threshold"),
+                    movement_mm=d.get("movement_mm"),
+                    gaze_fraction=d.get("gaze_fraction"),
                 )
             )
             # The next window opens as this one closes (in clock time: a pause inside it
@@ -386,4 +410,5 @@ def content_of(document: dict[str, Any]) -> SessionContent:
         ],
         learner_summary=document["learner_summary"],
         survey=survey,
+        learned=drawn["learned"],
     )

@@ -17,6 +17,7 @@ if TYPE_CHECKING:  # matplotlib is imported when a report is drawn, not when the
     from app.reports.charts import Chart
 
 EM_DASH = "\u2014"
+EN_DASH = "\u2013"
 
 
 @dataclass(frozen=True)
@@ -178,17 +179,23 @@ def numbers_blocks(content: SessionContent, filing: Filing) -> list[Block]:
             f"{clock(content.active_seconds)}"
             + (f" (plus {clock(content.paused_seconds)} paused)" if content.paused_seconds else ""),
         ),
-        ("Exercises in total", str(content.exercise_total)),
-        ("Exercises per minute", number(content.per_minute)),
-        (
-            "Adaptation windows",
-            f"{len(content.windows)}"
-            + (
-                f" (mean {per_window['mean']:.1f}, fewest {per_window['min']:g}, "
-                f"most {per_window['max']:g} exercises per window)"
-                if per_window
-                else ""
-            ),
+        *(
+            [("Behaviours", pose_words(content))]
+            if content.scored_by_pose
+            else [
+                ("Exercises in total", str(content.exercise_total)),
+                ("Exercises per minute", number(content.per_minute)),
+                (
+                    "Adaptation windows",
+                    f"{len(content.windows)}"
+                    + (
+                        f" (mean {per_window['mean']:.1f}, fewest {per_window['min']:g}, "
+                        f"most {per_window['max']:g} exercises per window)"
+                        if per_window
+                        else ""
+                    ),
+                ),
+            ]
         ),
         ("Robot settled on", settled_words(content)),
         (
@@ -213,6 +220,13 @@ def numbers_blocks(content: SessionContent, filing: Filing) -> list[Block]:
         )
     )
     return [Heading("In numbers"), Facts(rows)]
+
+
+def pose_words(content: SessionContent) -> str:
+    """How many behaviours motion capture scored, and their mean reward."""
+    told, mean = content.pose_scores()
+    scored = f"{told} of {len(content.windows)} scored from motion capture"
+    return scored + ("" if mean is None else f" (mean reward {mean:.0f})")
 
 
 def intake_blocks(content: SessionContent, filing: Filing) -> list[Block]:
@@ -279,6 +293,8 @@ def learned_blocks(content: SessionContent) -> list[Block]:
         cells.append(EM_DASH if row["agrees"] is None else ("yes" if row["agrees"] else "no"))
         rows.append(cells)
     blocks.append(Table(header, rows))
+    if content.learned is not None:
+        blocks += learned_against_preferred(content)
     blocks.append(
         Paragraph(
             "Agree: whether the robot settled on the level the patient said they preferred."
@@ -324,6 +340,37 @@ def learned_blocks(content: SessionContent) -> list[Block]:
     return blocks
 
 
+def learned_against_preferred(content: SessionContent) -> list[Block]:
+    """Mitsunaga 2008 Table II and Fig. 4-5: the learned value (mean of the last quarter)
+    against what the patient said they preferred and found acceptable."""
+    rows = []
+    for row in content.survey_against_learned():
+        if "learned" not in row:
+            continue
+        parameter = content.parameter(row["parameter"])
+        band = row["acceptable"]
+        rows.append(
+            [
+                row["title"],
+                parameter.format(row["learned"]),
+                EM_DASH if row["stated"] is None else parameter.format(row["stated"]),
+                EM_DASH
+                if band is None
+                else f"{parameter.format(band[0])} {EN_DASH} {parameter.format(band[1])}",
+                EM_DASH if row["within"] is None else ("yes" if row["within"] else "no"),
+            ]
+        )
+    return [
+        Table(["Parameter", "Learned", "Patient said", "Acceptable to them", "Within"], rows),
+        Paragraph(
+            "Learned: each parameter's mean over the last quarter of the session (Mitsunaga "
+            "2008 Table II). Within: whether it lies in the interval the patient said was "
+            "acceptable (Fig. 4-5).",
+            "small",
+        ),
+    ]
+
+
 def charts_blocks(content: SessionContent, drawn: list[Chart]) -> list[Block]:
     blocks: list[Block] = []
     for chart in drawn:
@@ -331,7 +378,42 @@ def charts_blocks(content: SessionContent, drawn: list[Chart]) -> list[Block]:
     return blocks
 
 
+def pose_windows_blocks(content: SessionContent) -> list[Block]:
+    """Each behaviour's body signals and reward (Mitsunaga 2008 Sec. II-B)."""
+    rows = [
+        [
+            str(w.index + 1),
+            f"{clock(w.start)}\u2013{clock(w.end)}",
+            _levels(content, w.behaviour),
+            window_kind(content, w),
+            EM_DASH if w.movement_mm is None else f"{w.movement_mm:.0f}",
+            EM_DASH if w.gaze_fraction is None else f"{w.gaze_fraction:.0%}",
+            f"{w.reward:.0f}",
+            "yes" if w.told else "no",
+        ]
+        for w in content.windows
+    ]
+    return [
+        Heading("Body signals per behaviour"),
+        Table(
+            ["#", "Session time", "Behaviour", "Kind", "Moved (mm)", "Gaze", "Reward", "Learnt"],
+            rows,
+            numeric=(0, 4, 5, 6),
+            widths=(0.8, 2.2, 5.2, 1.7, 1.8, 1.5, 1.5, 1.2),
+        ),
+        Paragraph(
+            "Moved: how far the patient's head moved in the behaviour; gaze: the share of it "
+            "they looked at the robot (within 10 degrees). Reward: -0.2 x moved + 500 x gaze "
+            "(Mitsunaga 2008). Learnt: whether the learner learnt from it (not from behaviours "
+            "a clinician decided or with too few motion-capture frames).",
+            "small",
+        ),
+    ]
+
+
 def windows_blocks(content: SessionContent) -> list[Block]:
+    if content.scored_by_pose and content.windows:
+        return pose_windows_blocks(content)
     blocks: list[Block] = [Heading("Exercises per window")]
     if not content.windows:
         blocks.append(Paragraph("No adaptation window closed in this session."))
