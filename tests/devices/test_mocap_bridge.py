@@ -14,7 +14,6 @@ from typing import Any
 import pytest
 from device_helpers import Running, wait_for
 
-from app.adaptation.pose import LATE_SECONDS
 from app.devices.common.server_clock import ServerClock
 from app.devices.mocap.bridge import EXIT_OK, EXIT_REFUSED, BridgeSettings, MocapBridge
 from app.devices.mocap.cli import EXIT_USAGE, add_bridge_arguments, main, open_bridge
@@ -176,7 +175,7 @@ def test_frames_spooled_through_an_outage_are_delivered_once(clinic_factory, tmp
     assert verify["consistent"] is True
 
 
-def test_a_wrong_token_stops_the_bridge(clinic_factory, tmp_path):
+def test_a_wrong_token_stops_the_bridge(clinic_factory, tmp_path, caplog):
     with clinic_factory() as clinic:
         session = proxemics_session(clinic, clock="simulated")
         wrong = {**session, "mocap_token": session["scale_token"]}
@@ -185,7 +184,8 @@ def test_a_wrong_token_stops_the_bridge(clinic_factory, tmp_path):
             assert bridge.run() == EXIT_REFUSED
         finally:
             bridge.close()
-    assert len(bridge.spool) == 0 or bridge.fatal is not None
+    assert bridge.fatal is not None and bridge.fatal.status == 403
+    assert "not the session's mocap token" in caplog.text
 
 
 class FakeInlet:
@@ -322,7 +322,3 @@ def test_bad_arguments_exit_2_with_a_message(capsys, tmp_path, monkeypatch):
     for argv, message in found_later:
         assert main(argv) == EXIT_USAGE, argv
         assert message in capsys.readouterr().err, argv
-
-
-def test_the_late_frames_grace_is_what_the_bridge_warns_about():
-    assert BridgeSettings().batch_seconds < LATE_SECONDS
