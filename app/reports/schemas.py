@@ -9,6 +9,7 @@ from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
 
 from app.patients.schemas import CODE
 from app.reports.formats import FORMATS
+from app.sessions.machine import STATUSES
 
 # The API's format enum, from the registry (a Literal keeps the 422 listing every format).
 ReportFormat = Literal[tuple(FORMATS)]  # type: ignore[valid-type]
@@ -78,7 +79,7 @@ class SessionIn(BaseModel):
     learner: str
     clock: Literal["live", "simulated"]
     personality: Literal["extrovert", "introvert"]
-    status: Literal["created", "running", "paused", "finished", "aborted"]
+    status: Literal[STATUSES]  # type: ignore[valid-type]
     settings: dict[str, Any]
     seed: int
     created_at: AwareDatetime

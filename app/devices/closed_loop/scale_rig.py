@@ -26,6 +26,7 @@ from app.devices.closed_loop.settings import ClosedLoopError, LoopSettings
 from app.devices.common.poster import Outcome
 from app.devices.common.serial_port import open_port
 from app.devices.common.serial_settings import SerialSettings
+from app.devices.common.session_status import ENDED
 from app.devices.scale.bridge import BridgeSettings, ScaleBridge
 from app.devices.scale.counter import CounterSettings, ExerciseCounter
 from app.devices.scale.poster import ExercisePoster
@@ -182,7 +183,7 @@ class ScaleRig:
             bridge = self.bridge
             if bridge is not None and bridge.fatal is not None:
                 fatal = bridge.fatal
-                if fatal.status == 401 and self.status() in ("finished", "aborted"):
+                if fatal.status == 401 and self.status() in ENDED:
                     raise SessionEnded  # its scale token expired with it
                 raise ClosedLoopError(
                     f"the server refused the scale bridge (HTTP {fatal.status}: {fatal.reason})"

@@ -29,12 +29,12 @@ from typing import Any
 import httpx
 
 from app.devices.common.http import detail, device_client, transport_error
+from app.devices.common.session_status import ENDED
 
 log = logging.getLogger("attune.robot")
 
 EXIT_OK = 0
 EXIT_REFUSED = 3
-ENDED = ("finished", "aborted")
 DETAIL_CHARACTERS = 500
 """The most of its ``detail`` the server takes."""
 STATUS_SECONDS = 2.0
