@@ -12,6 +12,11 @@ from app.operations.production import ProductionRefused, check_production
 from app.operations.startup import StartError, load_settings
 from app.settings import Settings
 
+# uvicorn kills a worker that does not answer its supervisor's ping in time (5 s by default)
+# and starts another: on a busy small server a worker still importing the app misses that,
+# and the new one too, round after round. A hung worker is still replaced, later.
+WORKER_PING_SECONDS = 60
+
 
 def add_listen_options(parser: argparse.ArgumentParser) -> None:
     """Where to listen, with how many workers, and the certificate for HTTPS."""
@@ -94,6 +99,7 @@ def serve(args: argparse.Namespace, options: dict[str, Any]) -> None:
         host=args.host,
         port=args.port,
         workers=args.workers,
+        timeout_worker_healthcheck=WORKER_PING_SECONDS,
         log_level="info",
         **options,
     )
