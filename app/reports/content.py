@@ -145,6 +145,8 @@ class SessionContent:
     marks: list[Mark]
     learner_summary: dict[str, Any]
     survey: dict[str, Any] | None
+    # Held by the scale bridge and counted by a clinician after the end: in the total only.
+    exercises_counted_late: int = 0
 
     # --- derived facts -------------------------------------------------------------------
 
@@ -160,7 +162,7 @@ class SessionContent:
     @property
     def exercises_in_open_window(self) -> int:
         """Exercises of a window that never closed (the session was aborted, or runs on)."""
-        return self.exercise_total - self.exercises_in_windows
+        return self.exercise_total - self.exercises_in_windows - self.exercises_counted_late
 
     @property
     def per_minute(self) -> float | None:
@@ -246,6 +248,7 @@ class SessionContent:
             "windows": len(self.windows),
             "exercises_in_windows": self.exercises_in_windows,
             "exercises_in_open_window": self.exercises_in_open_window,
+            "exercises_counted_late": self.exercises_counted_late,
             "exercises_per_window": self.per_window(),
             "settled_behaviour": settled,
             "learner_best": self.learner_summary.get("best"),
@@ -386,4 +389,7 @@ def content_of(document: dict[str, Any]) -> SessionContent:
         ],
         learner_summary=document["learner_summary"],
         survey=survey,
+        exercises_counted_late=sum(
+            int(e.data["count"]) for e in entries if e.type == "exercise_counted_late"
+        ),
     )

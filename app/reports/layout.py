@@ -203,6 +203,14 @@ def numbers_blocks(content: SessionContent, filing: Filing) -> list[Block]:
                 f"{content.exercises_in_open_window} exercises of a window that never closed",
             )
         )
+    if content.exercises_counted_late:
+        rows.append(
+            (
+                "Counted after the end",
+                f"{content.exercises_counted_late} exercises the scale held, counted by a "
+                "clinician once the session had ended (in the total, not in learning)",
+            )
+        )
     overrides = sum(1 for m in content.marks if m.type == "clinician_override")
     notes = sum(1 for m in content.marks if m.type == "note")
     rows.append(

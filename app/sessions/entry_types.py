@@ -52,11 +52,13 @@ class EntryType:
         }
 
 
-def _record(name: str, *, before_start: bool = False, **kind: Any) -> EntryType:
+def _record(
+    name: str, *, before_start: bool = False, after_abort: bool = False, **kind: Any
+) -> EntryType:
     """An entry with no effect on the robot, kept in the log (notes, the scale's health...)."""
 
     def handler(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
-        return machine.record(at, name, data, before_start=before_start)
+        return machine.record(at, name, data, before_start=before_start, after_abort=after_abort)
 
     return EntryType(name, handler=handler, **kind)
 
@@ -67,6 +69,12 @@ def _created_again(_machine: SessionMachine, _at: datetime, _data: dict[str, Any
 
 def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
     return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
+
+
+def _count_late(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    # What the clinician counted, as logged (the total is the machine's own, recomputed).
+    fields = ("id", "count", "weight_grams", "occurred_at", "by")
+    return machine.count_late(at, {k: data[k] for k in fields})
 
 
 def _control(name: str, label: str, action: str, handler: Handler | None = None, **kind: Any):
@@ -121,11 +129,23 @@ TYPES = (
     ),
     _record("robot_status", label="Robot's state", sent_by="robot", before_start=True),
     # Events the server would not count, kept for a clinician to accept or discard
-    # (app/sessions/held.py); recorded like notes, even before the start.
+    # (app/sessions/held.py); recorded like notes, even before the start and after the end.
     _record(
-        "exercise_held", label="Exercise held for a decision", sent_by="scale", before_start=True
+        "exercise_held",
+        label="Exercise held for a decision",
+        sent_by="scale",
+        before_start=True,
+        after_abort=True,
     ),
-    _record("held_resolved", label="Held exercise decided", sent_by="clinician", before_start=True),
+    _record(
+        "held_resolved",
+        label="Held exercise decided",
+        sent_by="clinician",
+        before_start=True,
+        after_abort=True,
+    ),
+    # A held exercise counted once the session had ended: in its total, not in learning.
+    EntryType("exercise_counted_late", "Exercise counted after the end", "clinician", _count_late),
     EntryType("pose_sampled", "Motion-capture samples", "mocap", lambda m, at, d: m.pose(at, d)),
     EntryType("behaviour_changed", "The robot's behaviour changed", "server"),
     EntryType("window_closed", "Window closed", "server"),
@@ -135,7 +155,7 @@ TYPES = (
 )
 ENTRY_TYPES = {t.name: t for t in TYPES}
 INPUTS = tuple(t.name for t in TYPES if t.input)
-HELD = ("exercise_held", "held_resolved")
+HELD = ("exercise_held", "held_resolved", "exercise_counted_late")
 ENDINGS = tuple(t.name for t in TYPES if t.ends_session)
 MARKS = tuple(t.name for t in TYPES if t.marks_timeline)
 CLINICIAN_MARKS = tuple(t.name for t in TYPES if t.marks_timeline and t.sent_by == "clinician")

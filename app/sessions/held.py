@@ -6,6 +6,10 @@ as ``exercise_held``. A clinician sees them on the dashboard and accepts one (it
 now, in the window running, under its own idempotency key, so the bridge's copy comes back a
 duplicate) or discards it; either way a ``held_resolved`` entry says who decided, and the
 bridge learns the outcome the next time it reports. Nothing here is ever deleted.
+
+After the end a held event can still be decided: discarded, or counted as a late correction
+(``exercise_counted_late``), which adds to the session's total but to no window and not to
+the learner, whose windows were scored without it (docs/server.md, "Held events").
 """
 
 from __future__ import annotations
@@ -46,6 +50,8 @@ def held_events(db: Session, *, session: TherapySession) -> list[dict[str, Any]]
             held[data["id"]].update(
                 status=data["resolution"], resolved_by=data["by"], resolved_at=entry.recorded_at
             )
+        elif entry.type == "exercise_counted_late" and data["id"] in held:
+            held[data["id"]]["counted_after_end"] = True
     return list(held.values())
 
 
@@ -108,7 +114,7 @@ def resolve_held(
         raise Conflict(f"event {event_id!r} was already {event['status']}")
     resolved = {"id": event_id, "resolution": resolution, "by": clinician.username}
     if resolution == "accepted":
-        _count(db, session, event, now)
+        _count(db, session, event, clinician, now)
     _record(db, session, "held_resolved", resolved, now)
     return next(e for e in held_events(db, session=session) if e["id"] == event_id)
 
@@ -124,7 +130,13 @@ def _digest(event: dict[str, Any]) -> str:
     return exercise_body_hash(_body(event))
 
 
-def _count(db: Session, session: TherapySession, event: dict[str, Any], now: datetime) -> None:
+def _count(
+    db: Session,
+    session: TherapySession,
+    event: dict[str, Any],
+    clinician: Clinician,
+    now: datetime,
+) -> None:
     """Count a held event in the window running now; its best-known time stays in the log."""
     body = _body(event)
     digest = exercise_body_hash(body)
@@ -140,8 +152,11 @@ def _count(db: Session, session: TherapySession, event: dict[str, Any], now: dat
             f"another event is already counted under id {body.id!r}: discard this one instead"
         )
     machine = machine_of(session)
-    if machine.status not in ("running", "paused"):
-        raise Conflict(f"cannot count it: the session is {machine.status}")
+    if machine.ended:
+        _count_late(db, session, event, body, clinician, now)
+        return
+    if machine.status == "created":
+        raise Conflict("cannot count it: the session is created (not started yet)")
     if machine.status == "paused":
         raise Conflict("the session is paused: resume it, then accept the event")
     # Like a late event from a spool: closed windows stay closed, it counts in the running one.
@@ -151,4 +166,26 @@ def _count(db: Session, session: TherapySession, event: dict[str, Any], now: dat
     entries, counted = machine.exercise(at, body.count, body.weight_grams, occurred.isoformat())
     if not counted:
         raise Conflict(f"not counted: the session is {machine.status}")
+    append_entries(db, session, machine, entries, now=now, key=body.id, body_hash=digest)
+
+
+def _count_late(
+    db: Session,
+    session: TherapySession,
+    event: dict[str, Any],
+    body: ExerciseEventIn,
+    clinician: Clinician,
+    now: datetime,
+) -> None:
+    """Count a held event in an ended session's total, under its own key, as a correction."""
+    machine = machine_of(session)
+    data = {
+        "id": body.id,
+        "count": body.count,
+        "weight_grams": body.weight_grams,
+        "occurred_at": event.get("estimated_at") or event["occurred_at"],
+        "by": clinician.username,
+    }
+    entries = ENTRY_TYPES["exercise_counted_late"].apply(machine, _when(session, now), data)
+    digest = exercise_body_hash(body)
     append_entries(db, session, machine, entries, now=now, key=body.id, body_hash=digest)

@@ -41,6 +41,9 @@ class HeldEventRead(BaseModel):
     status: Literal["held", "accepted", "discarded"] = Field(description="what became of it")
     resolved_by: str | None = Field(None, description="the clinician who decided")
     resolved_at: datetime | None = Field(None, description="when")
+    counted_after_end: bool = Field(
+        False, description="accepted once the session had ended: in its total, not in learning"
+    )
 
 
 @router.post(
@@ -85,6 +88,9 @@ def _resolve(control: Control, session_id: int, event_id: str, resolution: str) 
     "/sessions/{session_id}/held-events/{event_id}/accept",
     response_model=HeldEventRead,
     summary="Count a held event now, in the running window (its time stays in the log)",
+    description="In a session that has ended, it is counted as a late correction: it adds to "
+    "the session's total (logged as exercise_counted_late) but to no window, and the learner "
+    "never learns from it.",
 )
 def accept_held(session_id: SessionId, event_id: EventId, control: ControlDep) -> dict:
     return _resolve(control, session_id, event_id, "accepted")
@@ -93,7 +99,7 @@ def accept_held(session_id: SessionId, event_id: EventId, control: ControlDep) -
 @router.post(
     "/sessions/{session_id}/held-events/{event_id}/discard",
     response_model=HeldEventRead,
-    summary="Discard a held event: it is never counted",
+    summary="Discard a held event: it is never counted (also once the session has ended)",
 )
 def discard_held(session_id: SessionId, event_id: EventId, control: ControlDep) -> dict:
     return _resolve(control, session_id, event_id, "discarded")

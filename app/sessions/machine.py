@@ -461,11 +461,31 @@ class SessionMachine:
         return self._set_control(at, "learning_unfrozen", {}, lambda: None, "learner")
 
     @_atomic
+    def count_late(self, at: datetime, data: dict[str, Any]) -> list[Entry]:
+        """A held exercise a clinician counted after the end: a correction of the total only.
+
+        The windows were scored and the learner moved on without it, so neither changes.
+        """
+        self._require(*ENDED, doing="count an exercise after the end")
+        t = max(_seconds(at), self.clock or _seconds(at))
+        self.exercise_total += data["count"]
+        counted = {**data, "exercise_total": self.exercise_total}
+        self._emit("exercise_counted_late", t, counted, input=True)
+        return self._take()
+
+    @_atomic
     def record(
-        self, at: datetime, type: str, data: dict[str, Any], *, before_start: bool = False
+        self,
+        at: datetime,
+        type: str,
+        data: dict[str, Any],
+        *,
+        before_start: bool = False,
+        after_abort: bool = False,
     ) -> list[Entry]:
         """An entry with no effect on the robot: a note, a survey, the scale's health."""
-        if self.status == "aborted" or (self.status == "created" and not before_start):
+        aborted = self.status == "aborted" and not after_abort
+        if aborted or (self.status == "created" and not before_start):
             raise SessionStateError(f"cannot record a {type}: the session is {self.status}")
         t = _seconds(at)
         if self.clock is not None:

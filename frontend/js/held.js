@@ -5,26 +5,31 @@
 import { api, formError, showIn } from "./api.js";
 import { fill, h, zonedTime } from "./dom.js";
 
-const HELD_TYPES = new Set(["exercise_held", "held_resolved"]);
+const HELD_TYPES = new Set(["exercise_held", "held_resolved", "exercise_counted_late"]);
 
 /** Whether a log entry changes the held events. */
 export function changesHeld(entry) {
   return HELD_TYPES.has(entry.type);
 }
 
-/** A panel listing the held events with Count and Discard; ``update()`` re-reads them. */
-export function heldPanel(sessionId) {
+const HINT_RUNNING =
+  "The server did not count these; the scale bridge keeps them until you decide. Count one to add it to the running window, or discard it.";
+const HINT_ENDED =
+  "The server did not count these. The session has ended: counting one adds it to the session's total as a late correction (the robot does not learn from it), or discard it.";
+
+/**
+ * A panel listing the held events with Count and Discard; ``update()`` re-reads them.
+ * ``ended()`` says whether the session has ended (counting is then a late correction).
+ */
+export function heldPanel(sessionId, ended = () => false) {
   const list = h("ul", { class: "held-events" });
   const error = formError();
+  const hint = h("p", { class: "hint" }, HINT_RUNNING);
   const panel = h(
     "div",
     { class: "held", hidden: true, "aria-live": "polite" },
     h("h3", {}, "Pencils not counted"),
-    h(
-      "p",
-      { class: "hint" },
-      "The server did not count these; the scale bridge keeps them until you decide. Count one to add it to the running window, or discard it.",
-    ),
+    hint,
     list,
     error,
   );
@@ -58,6 +63,7 @@ export function heldPanel(sessionId) {
   async function update() {
     const events = await api("GET", `/sessions/${sessionId}/held-events`);
     const waiting = events.filter((e) => e.status === "held");
+    hint.textContent = ended() ? HINT_ENDED : HINT_RUNNING;
     fill(list, waiting.map(row));
     panel.hidden = waiting.length === 0;
   }

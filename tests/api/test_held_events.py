@@ -145,3 +145,56 @@ def test_an_event_counted_meanwhile_is_accepted_without_counting_it_twice(
     session.exercises(body)  # a resend got through before the clinician looked
     assert decide(session, "b-1", "accept")["status"] == "accepted"
     assert session.read()["exercise_total"] == 1
+
+
+def test_a_held_event_counted_after_the_end_corrects_the_total_not_the_learning(
+    make_patient, make_session
+):
+    session = live(make_patient, make_session)
+    session.exercises({"id": "s-1", "occurred_at": utcnow().isoformat(), "count": 2})
+    report(session, held_event("b-1", utcnow() + timedelta(minutes=10), "HTTP 422: ahead"))
+    report(session, held_event("b-2", utcnow() - timedelta(hours=1), "before the start"))
+    session.control("stop")
+    before = session.read()
+    windows = session.client.get(session.url("/timeline"), headers=session.clinician).json()
+    assert before["status"] == "finished" and before["exercise_total"] == 2
+
+    accepted = decide(session, "b-1", "accept")
+    assert accepted["status"] == "accepted" and accepted["counted_after_end"] is True
+    assert decide(session, "b-2", "discard")["status"] == "discarded"
+
+    after = session.read()
+    assert after["exercise_total"] == 3 and after["status"] == "finished"
+    # The learner and the windows never see it: the robot's behaviour and the windows stand.
+    assert after["behaviour_version"] == before["behaviour_version"]
+    timeline = session.client.get(session.url("/timeline"), headers=session.clinician).json()
+    assert timeline["windows"] == windows["windows"]
+    log = session.events()
+    late = [e for e in log if e["type"] == "exercise_counted_late"]
+    assert len(late) == 1 and late[0]["data"]["by"] == "alice" and late[0]["data"]["count"] == 1
+    assert log[-1]["type"] == "held_resolved"
+    assert not {"window_closed", "learner_iteration"} & {
+        e["type"] for e in log[log.index(late[0]) :]
+    }
+    assert (
+        held(session)["b-1"]["counted_after_end"] and not held(session)["b-2"]["counted_after_end"]
+    )
+    verified = session.client.get(session.url("/verify"), headers=session.clinician).json()
+    assert verified["consistent"], verified
+    summary = session.client.get(
+        session.url("/report"), headers=session.clinician, params={"format": "json"}
+    ).json()["summary"]
+    assert summary["exercise_total"] == 3 and summary["exercises_counted_late"] == 1
+    assert summary["exercises_in_open_window"] == 0
+
+
+def test_an_aborted_sessions_held_events_can_still_be_discarded_or_counted(
+    make_patient, make_session
+):
+    session = live(make_patient, make_session)
+    report(session, held_event("b-1", utcnow(), "x"), held_event("b-2", utcnow(), "y"))
+    session.control("abort")
+    assert decide(session, "b-1", "discard")["status"] == "discarded"
+    assert decide(session, "b-2", "accept")["counted_after_end"] is True
+    assert session.read()["exercise_total"] == 1
+    assert decide(session, "b-2", "discard", expect=409)["detail"].endswith("already accepted")

@@ -45,7 +45,7 @@ export async function render(root, { id }) {
     act,
   };
 
-  const held = heldPanel(id);
+  const held = heldPanel(id, () => hasEnded(view.session));
   const controls = controlsPart(ctx);
   const header = headerPart(ctx, controls.el);
   const survey = surveyPart(ctx, (updated) => {
