@@ -68,6 +68,15 @@ def _own_database(suffix: str) -> Iterator[str]:
 
 
 @pytest.fixture(scope="session")
+def own_postgres_database():
+    """own_postgres_database(suffix) -> a context manager giving a database of this test
+    process's own (empty, dropped after): for a server the other tests must not truncate."""
+    if POSTGRES_URL is None:
+        pytest.skip("set ATTUNE_TEST_DATABASE_URL to a PostgreSQL server (several workers need it)")
+    return _own_database
+
+
+@pytest.fixture(scope="session")
 def postgres_migrated() -> Iterator[str]:
     """This run's PostgreSQL database, migrated by Alembic."""
     with _own_database("") as url:

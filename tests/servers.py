@@ -164,3 +164,22 @@ def start_session(
     assert started.status_code == 200, started.text
     assert started.json()["status"] == "running"
     return session_id, {"Authorization": f"Bearer {created.json()['scale_token']}"}
+
+
+def live_session(client: httpx.Client, clinician: dict, code: str) -> tuple[int, str]:
+    """A started live session of a new patient: its id and its scale token."""
+    patient = client.post("/api/patients", headers=clinician, json={"code": code})
+    assert patient.status_code == 201, patient.text
+    intake = client.post(
+        f"/api/patients/{patient.json()['id']}/intake",
+        headers=clinician,
+        json={"instrument": "epi", "scores": {"E": 18, "N": 5, "L": 2}},
+    )
+    assert intake.status_code == 201, intake.text
+    body = {"patient_id": patient.json()["id"], "protocol": "tapus-exp1", "clock": "live"}
+    created = client.post("/api/sessions", headers=clinician, json=body)
+    assert created.status_code == 201, created.text
+    session_id = created.json()["id"]
+    started = client.post(f"/api/sessions/{session_id}/start", headers=clinician, json={})
+    assert started.status_code == 200, started.text
+    return session_id, created.json()["scale_token"]

@@ -55,6 +55,15 @@ class Served:
                             return worker
         return None
 
+    def connections(self) -> dict[int, int]:
+        """The open connections to the server: {client port: the worker holding it}."""
+        found = {}
+        for client_port in _client_ports(self.port):
+            worker = self.worker_of(client_port)
+            if worker is not None:
+                found[client_port] = worker
+        return found
+
     def worker_of_response(self, response: httpx.Response) -> int | None:
         """The worker that answered ``response`` (its connection is still open in the pool)."""
         stream = response.extensions.get("network_stream")
@@ -82,6 +91,17 @@ def _server_sockets(server_port: int, client_port: int) -> set[str]:
         ):
             found.add(f"socket:[{inode}]")
     return found
+
+
+def _client_ports(server_port: int) -> list[int]:
+    """The remote ports of server_port's established connections."""
+    ports = []
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        fields = line.split()
+        local, remote, state = fields[1], fields[2], fields[3]
+        if state == "01" and int(local.split(":")[1], 16) == server_port:
+            ports.append(int(remote.split(":")[1], 16))
+    return ports
 
 
 @contextlib.contextmanager

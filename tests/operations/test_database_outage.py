@@ -17,7 +17,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from private_postgres import PrivatePostgres, private_postgres
-from servers import add_clinician, sign_in
+from servers import add_clinician, live_session, sign_in
 from sqlalchemy import create_engine, text
 from workers import Follower, Served, attune_serve, wait_for
 
@@ -39,25 +39,6 @@ def database() -> Iterator[PrivatePostgres]:
         upgrade(server.url)
         add_clinician(server.url)
         yield server
-
-
-def live_session(client: httpx.Client, clinician: dict, code: str) -> tuple[int, str]:
-    """A started live session of a new patient: its id and its scale token."""
-    patient = client.post("/api/patients", headers=clinician, json={"code": code})
-    assert patient.status_code == 201, patient.text
-    intake = client.post(
-        f"/api/patients/{patient.json()['id']}/intake",
-        headers=clinician,
-        json={"instrument": "epi", "scores": {"E": 18, "N": 5, "L": 2}},
-    )
-    assert intake.status_code == 201, intake.text
-    body = {"patient_id": patient.json()["id"], "protocol": "tapus-exp1", "clock": "live"}
-    created = client.post("/api/sessions", headers=clinician, json=body)
-    assert created.status_code == 201, created.text
-    session_id = created.json()["id"]
-    started = client.post(f"/api/sessions/{session_id}/start", headers=clinician, json={})
-    assert started.status_code == 200, started.text
-    return session_id, created.json()["scale_token"]
 
 
 class Load(threading.Thread):

@@ -12,21 +12,19 @@ from itertools import cycle
 
 import httpx
 import pytest
-from conftest import POSTGRES_URL, _own_database
 from servers import add_clinician, sign_in, start_session
 from workers import Follower, Served, attune_serve, every_worker_answers, wait_for
 
 from app.migrate import upgrade
 
-pytestmark = pytest.mark.skipif(POSTGRES_URL is None, reason="several workers need PostgreSQL")
 T0 = datetime(2026, 1, 5, 10, 0, tzinfo=UTC)
 WAIT = 90.0  # generous: the machine may be loaded
 
 
 @pytest.fixture(scope="module")
-def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
+def served(own_postgres_database, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
     """Four workers on a database of this module's own (no other test truncates it meanwhile)."""
-    with _own_database("_workers") as url:
+    with own_postgres_database("_workers") as url:
         upgrade(url)
         add_clinician(url)
         with attune_serve(url, tmp_path_factory.mktemp("workers"), workers=4) as server:

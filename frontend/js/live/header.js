@@ -51,8 +51,8 @@ export function headerPart({ first, patient, protocol }, controls) {
     controls,
   );
   let drawn = "";
-  function update({ session, connection }) {
-    const [words, cls] = stateBadge(session, connection);
+  function update({ session, connection, lostWhy }) {
+    const [words, cls] = stateBadge(session, connection, lostWhy);
     badge.dataset.connection = connection;
     if (drawn === words) return; // role=status: say it once per change
     drawn = words;

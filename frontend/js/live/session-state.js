@@ -12,9 +12,14 @@ const STATES = {
   aborted: "Aborted",
 };
 
-/** The page's state badge: [words, class]; a lost connection outranks a session that goes on. */
-export function stateBadge(session, connection) {
-  if (connection === "lost" && !hasEnded(session)) return ["Connection lost", "status-lost"];
+/**
+ * The page's state badge: [words, class]; a lost connection outranks a session that goes on.
+ * ``lostWhy``: "database" when the server answers but its database does not (503).
+ */
+export function stateBadge(session, connection, lostWhy) {
+  if (connection === "lost" && !hasEnded(session)) {
+    return lostWhy === "database" ? ["Database unavailable", "status-lost"] : ["Connection lost", "status-lost"];
+  }
   return [STATES[session.status] || session.status, `status-${session.status}`];
 }
 

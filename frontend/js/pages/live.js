@@ -139,13 +139,22 @@ export async function render(root, { id }) {
   // A read sent before the connection was lost and answered after (a stopping server finishes
   // what it took) says nothing of the connection now: only one sent since brings the page back.
   let losses = 0;
-  function setConnection(how) {
-    if (how === view.connection) return;
+  // why: "network" (no answer) or "database" (the server answers 503: its database is away).
+  function setConnection(how, why = "network") {
+    if (how === view.connection && (how !== "lost" || why === view.lostWhy)) return;
+    const was = view.connection;
     view.connection = how;
     if (how === "lost") {
-      losses += 1;
-      view.lostAt = Date.now();
-      banner.textContent = `Connection lost: the figures below are from ${zonedTime(new Date(view.fetchedAt).toISOString())} and the controls are off. The page catches up by itself when the server answers again.`;
+      if (was !== "lost") {
+        losses += 1;
+        view.lostAt = Date.now();
+      }
+      view.lostWhy = why;
+      const asOf = zonedTime(new Date(view.fetchedAt).toISOString());
+      banner.textContent =
+        why === "database"
+          ? `Database unavailable, retrying: the server answers but cannot reach its database. The figures below are from ${asOf} and the controls are off; the scale keeps its pencils and nothing is lost. The page catches up by itself when the database is back.`
+          : `Connection lost: the figures below are from ${asOf} and the controls are off. The page catches up by itself when the server answers again.`;
       banner.hidden = false;
     }
     draw();
@@ -164,6 +173,7 @@ export async function render(root, { id }) {
     } catch (error) {
       if (error.status === 401) return;
       if (error.status === 0) return setConnection("lost");
+      if (error.status === 503) return setConnection("lost", "database");
       banner.textContent = `Could not update the page: ${error.message} It catches up by itself when the server answers again.`;
       banner.hidden = false;
     }
@@ -214,7 +224,11 @@ export async function render(root, { id }) {
         view.connection = view.connection === "connecting" ? "live" : view.connection;
         draw();
         schedule();
-      } else setConnection("lost");
+      } else {
+        // Keep what is known of why; a re-read tells a dead server from an absent database.
+        setConnection("lost", view.connection === "lost" ? view.lostWhy : "network");
+        schedule();
+      }
     },
   });
 
