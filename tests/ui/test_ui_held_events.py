@@ -34,3 +34,32 @@ def test_held_pencils_are_shown_and_counted_or_discarded(page: Page, server, api
     expect(page.get_by_text("Pencils not counted")).to_be_hidden()
     decided = {e["id"]: e["status"] for e in api.get(f"/api/sessions/{sid}/held-events").json()}
     assert decided == {"b-1": "accepted", "b-2": "discarded"}
+
+
+def test_held_pencils_can_still_be_decided_once_the_session_has_ended(page: Page, server, api):
+    patient = add_patient(api, "P-HELD-END", "extrovert")
+    session = create_session(api, patient["id"], clock="live", settings={"seed": 3})
+    sid = session["id"]
+    api.post(f"/api/sessions/{sid}/start").raise_for_status()
+    now = api.get("/api/time").json()["now"]
+    scale = {"Authorization": f"Bearer {session['scale_token']}"}
+    held = [
+        {"id": "b-1", "occurred_at": now, "count": 2, "reason": "HTTP 422: ahead of the clock"},
+        {"id": "b-2", "occurred_at": now, "count": 1, "reason": "before the session started"},
+    ]
+    api.post(f"/api/sessions/{sid}/held-events", json={"events": held}, headers=scale)
+    api.post(f"/api/sessions/{sid}/stop", json={}).raise_for_status()
+    sign_in(page)
+    page.goto(f"/#/sessions/{sid}")
+    expect(page.locator(".state-badge")).to_have_text("Finished")
+    rows = page.locator(".held-events li")
+    expect(rows).to_have_count(2)
+    expect(page.get_by_text("counting one adds it to the session's total")).to_be_visible()
+    rows.first.get_by_role("button", name="Count it").click()
+    expect(page.locator("#exercise-total")).to_have_text("2")
+    expect(rows).to_have_count(1)
+    rows.first.get_by_role("button", name="Discard").click()
+    expect(page.get_by_text("Pencils not counted")).to_be_hidden()
+    decided = {e["id"]: e for e in api.get(f"/api/sessions/{sid}/held-events").json()}
+    assert decided["b-1"]["status"] == "accepted" and decided["b-1"]["counted_after_end"]
+    assert decided["b-2"]["status"] == "discarded"
