@@ -130,8 +130,8 @@ def attune_serve(
         )
     served = Served(f"http://127.0.0.1:{port}", port, process, log, workers)
     try:
-        for client in every_worker_answers(served).values():
-            client.close()
+        with Connections(served) as connections:
+            connections.every_worker()
         yield served
     finally:
         with contextlib.suppress(ProcessLookupError):
@@ -143,46 +143,72 @@ def attune_serve(
             process.wait()
 
 
-def every_worker_answers(served: Served) -> dict[int, httpx.Client]:
-    """Open connections until each worker has answered one; a client per worker."""
-    deadline = time.monotonic() + HEALTH_TIMEOUT
-    clients: dict[int, httpx.Client] = {}
-    spare: list[httpx.Client] = []
-    try:
-        while time.monotonic() < deadline:
-            if served.process.poll() is not None:
-                pytest.fail(f"attune serve stopped:\n{served.log.read_text()}")
-            workers = served.workers()
-            if len(workers) == served.count and set(clients) >= set(workers):
-                return {w: clients[w] for w in workers}
-            client = one_connection(served.url)
-            try:
-                response = client.get("/api/health")
-            except httpx.TransportError:
-                client.close()
-                time.sleep(0.1)
-                continue
-            worker = served.worker_of_response(response)
-            if response.status_code == 200 and worker is not None and worker not in clients:
-                clients[worker] = client
-            else:
-                spare.append(client)
-        pytest.fail(
-            f"not every one of {served.count} workers answered within {HEALTH_TIMEOUT} s "
-            f"(answered: {sorted(clients)}, alive: {served.workers()}):\n{served.log.read_text()}"
-        )
-    finally:
-        for client in spare:
+class Connections:
+    """A connection held by each worker, opened again when the server has closed it (uvicorn
+    closes one idle for 5 s): ``to(worker)`` is a client whose next request that worker takes."""
+
+    def __init__(self, served: Served) -> None:
+        self.served = served
+        self._held: dict[int, tuple[httpx.Client, int]] = {}  # worker -> (client, its port)
+
+    def __enter__(self) -> Connections:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        for client, _ in self._held.values():
             client.close()
 
+    def every_worker(self) -> list[int]:
+        """Once each of the served workers has answered (they all run): their pids."""
+        self._until(lambda: self._missing() == set(), "every worker to answer")
+        return sorted(self.served.workers())
 
-def one_connection(url: str) -> httpx.Client:
-    """A client that keeps one connection (so one worker) for as long as the server does."""
-    return httpx.Client(
-        base_url=url,
-        timeout=60,
-        limits=httpx.Limits(max_connections=1, max_keepalive_connections=1),
-    )
+    def to(self, worker: int) -> httpx.Client:
+        self._until(lambda: worker not in self._missing(), f"worker {worker} to take a connection")
+        return self._held[worker][0]
+
+    def _missing(self) -> set[int]:
+        workers = self.served.workers()
+        for worker, (client, port) in list(self._held.items()):
+            if self.served.worker_of(port) != worker:  # closed meanwhile
+                client.close()
+                del self._held[worker]
+        missing = set(workers) - set(self._held)
+        if len(workers) < self.served.count:
+            missing.add(-1)  # one is still starting
+        return missing
+
+    def _until(self, done, what: str) -> None:
+        deadline = time.monotonic() + HEALTH_TIMEOUT
+        while not done():
+            if time.monotonic() > deadline:
+                pytest.fail(
+                    f"timed out waiting for {what} (held: {sorted(self._held)}, alive: "
+                    f"{self.served.workers()}):\n{self.served.log.read_text()[-5000:]}"
+                )
+            if self.served.process.poll() is not None:
+                pytest.fail(f"attune serve stopped:\n{self.served.log.read_text()}")
+            self._open_one()
+
+    def _open_one(self) -> None:
+        client = httpx.Client(
+            base_url=self.served.url,
+            timeout=60,
+            limits=httpx.Limits(max_connections=1, max_keepalive_connections=1),
+        )
+        try:
+            response = client.get("/api/health")
+            stream = response.extensions["network_stream"]
+            port = stream.get_extra_info("socket").getsockname()[1]
+        except httpx.TransportError:
+            client.close()
+            time.sleep(0.1)
+            return
+        worker = self.served.worker_of(port)
+        if response.status_code == 200 and worker is not None and worker not in self._held:
+            self._held[worker] = (client, port)
+        else:
+            client.close()
 
 
 class Follower(threading.Thread):

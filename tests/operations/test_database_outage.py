@@ -202,8 +202,11 @@ def outage(
     wait_for(lambda: all(load.retry_after for load in loads), WAIT, "503s under the load")
     drop(bridge, simulator, 2)
     wait_for(lambda: bridge.health()["spool"]["pending"] >= 1, WAIT, "the spool to hold them")
-    wait_for(lambda: "server" in problems(bridge), WAIT, "the bridge's health to show it")
-    assert "503" in problems(bridge)["server"], problems(bridge)
+    wait_for(
+        lambda: "503" in problems(bridge).get("server", ""),
+        WAIT,
+        "the bridge's health to show the server's 503",
+    )
 
     database.start()
     drop(bridge, simulator, 1)

@@ -13,7 +13,7 @@ from itertools import cycle
 import httpx
 import pytest
 from servers import add_clinician, sign_in, start_session
-from workers import Follower, Served, attune_serve, every_worker_answers, wait_for
+from workers import Connections, Follower, Served, attune_serve, wait_for
 
 from app.migrate import upgrade
 
@@ -72,39 +72,36 @@ def finish(client: httpx.Client, follower: Follower, session_id: int, clinician:
 
 
 def test_a_stream_on_one_of_four_workers_gets_every_entry_the_three_others_appended(served):
-    clients = every_worker_answers(served)
-    try:
-        any_client = next(iter(clients.values()))
-        clinician = sign_in(any_client)
-        session_id, scale = start_session(any_client, clinician, at=T0.isoformat(), code="P-4W")
+    with Connections(served) as connections:
+        workers = connections.every_worker()
+        client = connections.to(workers[0])
+        clinician = sign_in(client)
+        session_id, scale = start_session(client, clinician, at=T0.isoformat(), code="P-4W")
         follower, watched = follow(served, session_id, clinician)
-        others = [client for worker, client in clients.items() if worker != watched]
+        others = [worker for worker in workers if worker != watched]
         assert len(others) == 3
-        answered_by = set()
-        for n, client in zip(range(30), cycle(others), strict=False):
-            answered_by.add(served.worker_of_response(post_exercise(client, session_id, scale, n)))
-        # Round robin over one connection to each of the three others.
-        assert answered_by >= set(clients) - {watched}
-        log = finish(others[0], follower, session_id, clinician)
-    finally:
-        for client in clients.values():
-            client.close()
+        answered_by = []
+        # Round robin over the three others, each post on a connection its worker holds.
+        for n, worker in zip(range(30), cycle(others), strict=False):
+            answer = post_exercise(connections.to(worker), session_id, scale, n)
+            answered_by.append(served.worker_of_response(answer))
+        log = finish(connections.to(others[0]), follower, session_id, clinician)
+    assert set(answered_by) >= set(others)
     assert [int(e["id"]) for e in follower.received] == [e["seq"] for e in log]
     assert follower.entries() == log
     assert sum(e["type"] == "exercise_counted" for e in log) == 30
 
 
 def test_a_stream_whose_worker_is_killed_reconnects_to_another_and_misses_nothing(served):
-    clients = every_worker_answers(served)
-    try:
-        any_client = next(iter(clients.values()))
-        clinician = sign_in(any_client)
-        session_id, scale = start_session(any_client, clinician, at=T0.isoformat(), code="P-KW")
+    with Connections(served) as connections:
+        workers = connections.every_worker()
+        client = connections.to(workers[0])
+        clinician = sign_in(client)
+        session_id, scale = start_session(client, clinician, at=T0.isoformat(), code="P-KW")
         follower, watched = follow(served, session_id, clinician)
-        others = [client for worker, client in clients.items() if worker != watched]
-        posters = cycle(others)
+        others = cycle([worker for worker in workers if worker != watched])
         for n in range(15):
-            post_exercise(next(posters), session_id, scale, n)
+            post_exercise(connections.to(next(others)), session_id, scale, n)
         wait_for(
             lambda: sum(e["event"] == "exercise_counted" for e in follower.received) >= 5,
             WAIT,
@@ -112,17 +109,14 @@ def test_a_stream_whose_worker_is_killed_reconnects_to_another_and_misses_nothin
         )
         os.kill(watched, signal.SIGKILL)
         for n in range(15, 30):
-            post_exercise(next(posters), session_id, scale, n)
+            post_exercise(connections.to(next(others)), session_id, scale, n)
         wait_for(
             lambda: len(follower.client_ports) >= 2 and served.worker_of(follower.client_ports[-1]),
             WAIT,
             "the stream to reconnect",
         )
         again = served.worker_of(follower.client_ports[-1])
-        log = finish(others[0], follower, session_id, clinician)
-    finally:
-        for client in clients.values():
-            client.close()
+        log = finish(connections.to(next(others)), follower, session_id, clinician)
     assert again is not None and again != watched
     # Every entry once, in order, the ones appended while it reconnected included.
     assert [int(e["id"]) for e in follower.received] == [e["seq"] for e in log]
