@@ -87,9 +87,10 @@ def test_the_live_page_follows_the_session_through_a_killed_worker(
             for n in range(3):
                 pencil(served.url, session_id, token, n)
             expect(page.locator("#exercise-total")).to_have_text("3")
-            # The page's loads end; its two streams stay (an idle connection closes in 5 s).
-            wait_for(lambda: len(served.connections()) <= 2, 60, "only the streams to stay open")
+            # Every worker holding one of the browser's connections, its streams' among them
+            # (the page's polls keep its other connections open too: they cannot be told apart).
             streaming = set(served.connections().values())
+            assert streaming
             for worker in streaming:
                 os.kill(worker, signal.SIGKILL)
             for n in range(3, 6):
