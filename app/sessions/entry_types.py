@@ -90,11 +90,13 @@ class EntryType:
         }
 
 
-def _record(name: str, *, before_start: bool = False, **kind: Any) -> EntryType:
+def _record(
+    name: str, *, before_start: bool = False, after_abort: bool = False, **kind: Any
+) -> EntryType:
     """An entry with no effect on the robot, kept in the log (notes, the scale's health...)."""
 
     def handler(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
-        return machine.record(at, name, data, before_start=before_start)
+        return machine.record(at, name, data, before_start=before_start, after_abort=after_abort)
 
     return EntryType(name, handler=handler, **kind)
 
@@ -127,6 +129,17 @@ def _created_again(_machine: SessionMachine, _at: datetime, _data: dict[str, Any
 
 def _exercise(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
     return machine.exercise(at, data["count"], data["weight_grams"], data["occurred_at"])[0]
+
+
+def _counted_late_sent(data: dict[str, Any], _at: datetime) -> dict[str, Any]:
+    # The held event as the bridge sent it; who counted it and the new total are the server's.
+    return {k: data[k] for k in ("id", "count", "weight_grams", "occurred_at") if k in data}
+
+
+def _count_late(machine: SessionMachine, at: datetime, data: dict[str, Any]) -> list[Entry]:
+    # What the clinician counted, as logged (the total is the machine's own, recomputed).
+    fields = ("id", "count", "weight_grams", "occurred_at", "by")
+    return machine.count_late(at, {k: data[k] for k in fields})
 
 
 def _control(name: str, label: str, action: str, handler: Handler | None = None, **kind: Any):
@@ -243,7 +256,7 @@ TYPES = (
         before_start=True,
     ),
     # Events the server would not count, kept for a clinician to accept or discard
-    # (app/sessions/held.py); recorded like notes, even before the start. The bridge's batch
+    # (app/sessions/held.py); recorded like notes, even before the start and after the end. The bridge's batch
     # (HeldBatchIn) holds one HeldEventIn per event.
     _record(
         "exercise_held",
@@ -251,6 +264,7 @@ TYPES = (
         sent_by="scale",
         schema=Schema(HeldEventIn),
         before_start=True,
+        after_abort=True,
     ),
     _record(
         "held_resolved",
@@ -258,6 +272,15 @@ TYPES = (
         sent_by="clinician",
         schema=Schema(HeldDecision),
         before_start=True,
+        after_abort=True,
+    ),
+    # A held exercise counted once the session had ended: in its total, not in learning.
+    EntryType(
+        "exercise_counted_late",
+        "Exercise counted after the end",
+        "clinician",
+        _count_late,
+        schema=Schema(ExerciseEventIn, _counted_late_sent),
     ),
     # The log keeps the 5 Hz points the server derived from the batch; replay checks them.
     EntryType(
@@ -275,7 +298,7 @@ TYPES = (
 )
 ENTRY_TYPES = {t.name: t for t in TYPES}
 INPUTS = tuple(t.name for t in TYPES if t.input)
-HELD = ("exercise_held", "held_resolved")
+HELD = ("exercise_held", "held_resolved", "exercise_counted_late")
 ENDINGS = tuple(t.name for t in TYPES if t.ends_session)
 MARKS = tuple(t.name for t in TYPES if t.marks_timeline)
 CLINICIAN_MARKS = tuple(t.name for t in TYPES if t.marks_timeline and t.sent_by == "clinician")
