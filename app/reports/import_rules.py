@@ -2,8 +2,8 @@
 
 `attune session import` writes only what the API would have accepted: each logged input is
 validated with the schema its entry type names (the one its endpoint reads), the settings
-with SessionCreate's, survey and override levels with the session's parameter space. The file is bounded in size
-and depth, and non-standard JSON (NaN, Infinity) is refused.
+with SessionCreate's, survey and override levels with the session's parameter space. The
+file is bounded in size and depth, and non-standard JSON (NaN, Infinity) is refused.
 """
 
 from __future__ import annotations

@@ -24,7 +24,8 @@ from hypothesis.stateful import (
 
 ENDED = ("finished", "aborted")
 CONTROLS = ("start", "pause", "resume", "freeze", "unfreeze", "clear_override", "stop", "abort")
-# Bounded so the run stays in seconds: examples x steps API calls, each a few ms.
+# Bounded so the run stays in seconds: examples x steps API calls, each a few ms. Random
+# runs (not derandomized): a derandomized one kept to a few paths; a failure prints its steps.
 BOUNDS = settings(
     max_examples=12,
     stateful_step_count=20,
