@@ -8,7 +8,7 @@ import pytest
 
 from app.cli import main
 from app.sessions.entry_types import ENTRY_TYPES, INPUTS
-from app.sessions.schemas import HeldDecision
+from app.sessions.schemas import ExerciseEventIn, HeldDecision
 
 # Each input's endpoint, and where in its body the input's schema sits ("events": a batch).
 ENDPOINTS = {
@@ -31,7 +31,15 @@ ENDPOINTS = {
     "exercise_held": ("POST", "/api/sessions/{session_id}/held-events", "events"),
     "held_resolved": ("POST", "/api/sessions/{session_id}/held-events/{event_id}/accept", None),
     "pose_sampled": ("POST", "/api/sessions/{session_id}/pose-samples", None),
+    "exercise_counted_late": (
+        "POST",
+        "/api/sessions/{session_id}/held-events/{event_id}/accept",
+        None,
+    ),
 }
+# Entries made by a clinician's decision on a held event: the decision is in the path, who
+# decided is the sign-in, and the late count is the held event as the bridge sent it.
+DECIDED = {"held_resolved": HeldDecision, "exercise_counted_late": ExerciseEventIn}
 
 
 def _name(schema: dict) -> str | None:
@@ -61,8 +69,8 @@ def test_every_input_names_its_endpoint_schema(client):
     for name, (method, path, inner) in ENDPOINTS.items():
         schema = ENTRY_TYPES[name].schema
         read = body_model(openapi, method, path, inner)
-        if name == "held_resolved":  # the decision is in the path, who decided is the sign-in
-            assert (read, schema.model) == (None, HeldDecision)
+        if name in DECIDED:
+            assert (read, schema.model) == (None, DECIDED[name]), name
         elif schema is None:  # no body: its entry holds only what the machine derives
             assert read is None, name
         else:
