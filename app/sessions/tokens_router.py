@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, Path, Request
 from pydantic import BaseModel, Field
 
 from app.api.deps import DbSession, UnitOfWorkRoute
+from app.audit.service import record
+from app.audit.web import client_of
 from app.sessions import tokens
-from app.sessions.auth import ManagedSession
+from app.sessions.auth import ManagedSession, SessionClinician
 from app.sessions.tokens import Device
 
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
@@ -27,6 +29,18 @@ class DeviceTokenRevoked(BaseModel):
     detail: str = Field(description="what follows: the device is refused until a new token")
 
 
+def _audit(db, request: Request, actor: str, action: str, session_id: int, device: str) -> None:
+    """Who changed which device's access: in the request's transaction, with the change."""
+    record(
+        db,
+        actor=actor,
+        action=action,
+        target=f"session:{session_id}",
+        client=client_of(request),
+        detail={"device": device},
+    )
+
+
 @router.post(
     "/sessions/{session_id}/device-tokens/{device}",
     response_model=DeviceTokenIssued,
@@ -35,8 +49,15 @@ class DeviceTokenRevoked(BaseModel):
     "refused (403, as for any wrong token) until it is configured with the new one. Shown "
     "only in this answer. A finished or aborted session's tokens have expired (409).",
 )
-def reissue_device_token(session: ManagedSession, device: DeviceName, db: DbSession) -> dict:
+def reissue_device_token(
+    session: ManagedSession,
+    device: DeviceName,
+    clinician: SessionClinician,
+    request: Request,
+    db: DbSession,
+) -> dict:
     token = tokens.reissue(db, session=session, device=device)
+    _audit(db, request, clinician.username, "device_token.reissue", session.id, device)
     return {"device": device, "token": token, "detail": tokens.reissued_message(device)}
 
 
@@ -46,6 +67,13 @@ def reissue_device_token(session: ManagedSession, device: DeviceName, db: DbSess
     summary="Revoke one of the session's device tokens without a new one",
     description="The device is refused (403) from now on, until a new token is issued.",
 )
-def revoke_device_token(session: ManagedSession, device: DeviceName, db: DbSession) -> dict:
+def revoke_device_token(
+    session: ManagedSession,
+    device: DeviceName,
+    clinician: SessionClinician,
+    request: Request,
+    db: DbSession,
+) -> dict:
     tokens.revoke(db, session=session, device=device)
+    _audit(db, request, clinician.username, "device_token.revoke", session.id, device)
     return {"device": device, "detail": tokens.revoked_message(device)}

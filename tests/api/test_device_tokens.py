@@ -134,3 +134,19 @@ def test_a_cookie_signed_reissue_needs_the_csrf_proof(client, running, proof):
     assert response.status_code == 403, response.text
     ours = client.post(running.url("/device-tokens/scale"), headers={"X-Attune-CSRF": "1"})
     assert ours.status_code == 200, ours.text
+
+
+def test_a_new_or_revoked_token_is_in_the_audit_log(running, admin):
+    reissue(running, "robot")
+    revoke(running, "scale")
+    page = running.client.get("/api/audit", params={"limit": 50}, headers=admin).json()
+    changes = [
+        (e["action"], e["target"], e["detail"]["device"])
+        for e in page["items"]
+        if e["action"].startswith("device_token.")
+    ]
+    target = f"session:{running.created['id']}"
+    assert changes == [
+        ("device_token.revoke", target, "scale"),
+        ("device_token.reissue", target, "robot"),
+    ]
