@@ -165,20 +165,24 @@ class Engine:
         end: float,
         score: float | None = None,
         scored: bool = True,
+        context: dict[str, Any] | None = None,
     ) -> WindowOutcome:
         """Close the running window with the exercises counted between ``start`` and ``end``.
 
         A protocol that scores windows itself (Mitsunaga 2008's body signals) gives the
-        ``score``; ``scored=False`` says it had nothing to judge the window by.
+        ``score``; ``scored=False`` says it had nothing to judge the window by. ``context``
+        is what the protocol's schedule ran in the window, passed on to the learner.
         """
         behaviour, trial = self.behaviour, self._trial
         counted: Counted | None = None
         if score is None:
             rate, reward = self.reward.evaluate(exercises=exercises, start=start, end=end)
-            counted = Counted(exercises=exercises, start=float(start), end=float(end))
+            counted = Counted(exercises, float(start), float(end), context)
         else:
             # A protocol that scores its windows itself (Mitsunaga 2008) counts no exercises.
             rate, reward = 0.0, float(score)
+            if context is not None:
+                counted = Counted(0, float(start), float(end), context)
         # Nobody learns from a window a clinician decided: it says what the clinician chose.
         told = (
             scored and not self._imposed and (end - start) >= MIN_WINDOW_SHARE * self.window_seconds

@@ -95,6 +95,7 @@ class SessionMachine:
     scored_by_pose: bool = False
     window_pose: dict[str, Any] = field(default_factory=lambda: BehaviourScore().to_json())
     last_pose: list[float] | None = None  # the last 5 Hz point, [t, hx, hy, hh, rx, ry, rh]
+    seed: int | None = None  # the session's: a protocol's schedule of behaviours follows it
     entries: list[Entry] = field(default_factory=list, repr=False)
 
     # --- building --------------------------------------------------------------------
@@ -128,6 +129,7 @@ class SessionMachine:
             session_seconds=float(session_minutes) * 60.0,
             engine=engine,
             scored_by_pose=get_protocol(protocol).reward == "pose",
+            seed=seed,
         )
 
     # --- time ------------------------------------------------------------------------
@@ -203,11 +205,22 @@ class SessionMachine:
         before = self.engine.behaviour
         adapting = self.engine.gate.adapting
         score: dict[str, Any] = {}
+        schedule = get_protocol(self.protocol).schedule
+        context = (
+            None
+            if schedule is None or self.seed is None
+            else schedule(self.seed, self.window_index)
+        )
         if self.scored_by_pose:
             pose = BehaviourScore.from_json(self.window_pose)
             scored = pose.covers(end - start)
             outcome = self.engine.close_window(
-                exercises=0, start=start, end=end, score=pose.reward() or 0.0, scored=scored
+                exercises=0,
+                start=start,
+                end=end,
+                score=pose.reward() or 0.0,
+                scored=scored,
+                context=context,
             )
             score = {
                 "movement_mm": pose.movement_mm,
@@ -217,7 +230,7 @@ class SessionMachine:
             self.window_pose = BehaviourScore().to_json()
         else:
             outcome = self.engine.close_window(
-                exercises=self.window_exercises, start=start, end=end
+                exercises=self.window_exercises, start=start, end=end, context=context
             )
         self._emit(
             "window_closed",
@@ -494,6 +507,7 @@ class SessionMachine:
             "scored_by_pose": self.scored_by_pose,
             "window_pose": self.window_pose,
             "last_pose": self.last_pose,
+            "seed": self.seed,
             "engine": self.engine.to_json(),
         }
 

@@ -15,7 +15,8 @@ from starlette.concurrency import run_in_threadpool
 
 from app.accounts.models import Clinician
 from app.accounts.service import still_signed_in
-from app.adaptation.learners import LEARNERS
+from app.adaptation.learners import LEARNERS, learners_for
+from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import CurrentClinician, DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
@@ -72,7 +73,12 @@ def list_event_types(_: CurrentClinician) -> dict:
 def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
     # Each parameter as a client shows it: kind, unit, bounds, labels, axis, bins, entry.
     return [
-        {**p.to_json(), "spaces": {k: s.display() for k, s in p.spaces.items()}}
+        {
+            **p.to_json(),
+            "spaces": {k: s.display() for k, s in p.spaces.items()},
+            # The learners that can search its parameters: the new-session page offers these.
+            "learners": [n for n in learners_for(p.space(PERSONALITIES[0])) if n != "oracle"],
+        }
         for p in PROTOCOLS.values()
     ]
 
@@ -80,7 +86,12 @@ def list_protocols(_: CurrentClinician) -> list[dict[str, Any]]:
 @router.get("/learners", summary="The learners a session can use")
 def list_learners(_: CurrentClinician) -> list[dict[str, Any]]:
     return [
-        {"name": name, "summary": cls.summary_line, "options": dict(cls.option_defaults)}
+        {
+            "name": name,
+            "summary": cls.summary_line,
+            "options": dict(cls.option_defaults),
+            "supports": list(cls.supports),
+        }
         for name, cls in LEARNERS.items()
         if name != "oracle"
     ]

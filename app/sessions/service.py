@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
-from app.adaptation.learners import learner_class
+from app.adaptation.learners import learner_class, unsupported_reason
 from app.adaptation.protocols import get_protocol
 from app.db import reader, utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
@@ -79,6 +79,11 @@ def create_session(
     learner_class(data.learner)
     if data.learner == "oracle":
         raise Invalid("learner 'oracle' needs a simulated patient's preference; pick another")
+    unsupported = unsupported_reason(
+        data.learner, protocol.space(intake.personality), protocol.name
+    )
+    if unsupported:
+        raise Invalid(unsupported)
     # What the settings leave out, the protocol decides (Mitsunaga's: 10 s behaviours, no gate).
     settings = data.settings.model_copy(
         update={

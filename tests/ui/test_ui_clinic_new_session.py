@@ -3,6 +3,8 @@ researcher's options wait behind "Advanced"."""
 
 from __future__ import annotations
 
+import re
+
 from harness import add_patient, assert_accessible, sign_in
 from playwright.sync_api import Page, expect
 
@@ -51,3 +53,19 @@ def test_new_session_asks_for_the_patient_and_says_why_one_without_an_intake_can
     page.goto(f"/#/sessions/new?patient={fresh['id']}")
     page.get_by_role("link", name="Record P-FRESH's intake").click()
     expect(page.get_by_role("heading", name="Patient P-FRESH")).to_be_visible()
+
+
+def test_new_session_offers_only_the_learners_that_can_search_the_protocols_parameters(
+    page: Page, api
+):
+    add_patient(api, "P-PROX", "extrovert")
+    sign_in(page)
+    page.goto("/#/sessions/new?patient=1")
+    page.get_by_text("Advanced settings").click()
+    learner = page.get_by_label("Learner")
+    expect(learner.locator("option", has_text="thompson")).to_have_count(1)
+    # Mitsunaga's six continuous parameters: Thompson's grid of levels does not apply.
+    page.get_by_role("radio", name=re.compile("Mitsunaga 2008")).check()
+    expect(learner.locator("option", has_text="thompson")).to_have_count(0)
+    expect(learner).to_have_value("pgrl")
+    expect(learner.locator("option", has_text="pgrl-baseline")).to_have_count(1)

@@ -25,10 +25,22 @@ class Counted:
     exercises: int
     start: float
     end: float
+    # What the protocol's schedule ran in the window (Mitsunaga 2008: the interaction
+    # behaviour's "key" and its "active_parameters"), for a learner that weighs by it.
+    context: Mapping[str, Any] | None = None
 
     @property
     def minutes(self) -> float:
         return (self.end - self.start) / 60.0
+
+
+PARAMETER_KINDS = ("ordinal", "continuous")
+
+
+def unsupported_kinds(cls: type[Learner], space: Space) -> list[str]:
+    """The kinds of parameter in ``space`` that ``cls`` cannot search, in space order."""
+    kinds = dict.fromkeys(p.kind for p in space.parameters)
+    return [k for k in kinds if k not in cls.supports]
 
 
 class Learner(ABC):
@@ -43,6 +55,9 @@ class Learner(ABC):
 
     name: ClassVar[str]
     summary_line: ClassVar[str]
+    # The parameter kinds the learner can search (space.py: OrdinalParameter.kind and
+    # ContinuousParameter.kind); a space must hold only these.
+    supports: ClassVar[tuple[str, ...]] = PARAMETER_KINDS
     option_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
 
     def __init__(
@@ -54,6 +69,12 @@ class Learner(ABC):
             raise AdaptationError(
                 f"learner {self.name!r} has no option {', '.join(map(repr, sorted(unknown)))}; "
                 f"its options are: {known}"
+            )
+        missing = unsupported_kinds(type(self), space)
+        if missing:
+            raise AdaptationError(
+                f"learner {self.name!r} searches {' and '.join(self.supports)} parameters, "
+                f"not {' and '.join(missing)} ones"
             )
         self.space = space
         self.rng = rng
@@ -158,6 +179,16 @@ def check_learner_class(cls: object) -> str:
     summary = getattr(cls, "summary_line", None)
     if not isinstance(summary, str) or not summary.strip():
         raise AdaptationError(f"learner {name!r} needs a summary_line (one line for --help)")
+    supports = getattr(cls, "supports", None)
+    if (
+        not isinstance(supports, tuple)
+        or not supports
+        or any(k not in PARAMETER_KINDS for k in supports)
+    ):
+        raise AdaptationError(
+            f"learner {name!r}: supports must be a tuple of {', '.join(PARAMETER_KINDS)}, "
+            f"not {supports!r}"
+        )
     defaults = cls.option_defaults
     if not isinstance(defaults, Mapping) or not all(isinstance(k, str) for k in defaults):
         raise AdaptationError(f"learner {name!r}: option_defaults must map names to values")

@@ -63,6 +63,7 @@ class Thompson(Learner):
 
     name = "thompson"
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
+    supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
     # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
     # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
@@ -75,10 +76,6 @@ class Thompson(Learner):
         self, space: Space, rng: np.random.Generator, *, start: Any = None, **options: Any
     ) -> None:
         super().__init__(space, rng, start=start, **options)
-        if not space.ordinal:
-            raise AdaptationError(
-                "learner 'thompson' needs ordinal parameters; use 'pgrl' for continuous ones"
-            )
         if not isinstance(self.options["gentle"], bool):
             raise AdaptationError(
                 f"thompson: gentle must be true or false, not {self.options['gentle']!r}"

@@ -49,6 +49,7 @@ export function advancedSettings(learners, from, priorEl) {
     useProtocol(protocol, changed) {
       if (changed || windowSeconds.value === "") windowSeconds.value = from ? from.settings.window_seconds : protocol.window_seconds;
       gate.useProtocol(protocol, changed);
+      learner.offer(protocol);
     },
     addTo(settings) {
       settings.window_seconds = Number(windowSeconds.value);

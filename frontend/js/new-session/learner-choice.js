@@ -28,6 +28,15 @@ export function learnerChoice(learners, from) {
     h("label", { for: gentle.id }, "Gentle: move each parameter at most one level per window"),
   );
 
+  /** Offer only the learners that can search `protocol`'s parameters (its `learners`). */
+  function offer(protocol) {
+    const usable = learners.filter((l) => !protocol.learners || protocol.learners.includes(l.name));
+    const kept = usable.some((l) => l.name === select.value) ? select.value : null;
+    select.replaceChildren(...usable.map((l) => h("option", { value: l.name }, l.name)));
+    select.value = kept || (usable.some((l) => l.name === "thompson") ? "thompson" : usable[0].name);
+    sync();
+  }
+
   function sync() {
     const l = learners.find((x) => x.name === select.value);
     about.textContent = l ? `${l.name}: ${l.summary}` : "";
@@ -40,6 +49,7 @@ export function learnerChoice(learners, from) {
   return {
     els: [h("div", { class: "row" }, h("div", { class: "field" }, field("Learner", select, { apiField: "learner" }), about)), pgrlFields, thompsonFields],
     name: () => select.value,
+    offer,
     /** Call `handler` after the learner's own options have followed a change. */
     onChange(handler) {
       select.addEventListener("change", handler);
