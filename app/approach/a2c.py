@@ -12,6 +12,7 @@ from app.approach import EPISODE_STEPS
 from app.approach.robot import Approach, observation_bounds, observe, robot_step
 
 ACTOR = ("w1", "b1", "w2", "b2")
+NETWORK_DTYPE = np.float32
 
 
 @dataclass(frozen=True)
@@ -43,19 +44,35 @@ class A2CSettings:
             raise ValueError("gamma must be in (0, 1], the learning rate and std positive")
 
 
-def xavier(rng: np.random.Generator, agents: int, fan_in: int, fan_out: int) -> np.ndarray:
+def xavier(
+    rng: np.random.Generator, agents: int, fan_in: int, fan_out: int, dtype=np.float64
+) -> np.ndarray:
     """Glorot & Bengio's uniform initialisation, the paper's [50]."""
     limit = math.sqrt(6.0 / (fan_in + fan_out))
-    return rng.uniform(-limit, limit, (agents, fan_in, fan_out))
+    return rng.uniform(-limit, limit, (agents, fan_in, fan_out)).astype(dtype)
 
 
-def mlp(rng: np.random.Generator, agents: int, inputs: int, hidden: int, outputs: int) -> dict:
+def mlp(
+    rng: np.random.Generator, agents: int, inputs: int, hidden: int, outputs: int, dtype=np.float64
+) -> dict:
     return {
-        "w1": xavier(rng, agents, inputs, hidden),
-        "b1": np.zeros((agents, 1, hidden)),
-        "w2": xavier(rng, agents, hidden, outputs),
-        "b2": np.zeros((agents, 1, outputs)),
+        "w1": xavier(rng, agents, inputs, hidden, dtype),
+        "b1": np.zeros((agents, 1, hidden), dtype),
+        "w2": xavier(rng, agents, hidden, outputs, dtype),
+        "b2": np.zeros((agents, 1, outputs), dtype),
     }
+
+
+def flattened(net: dict) -> tuple[dict, np.ndarray]:
+    """The same weights as views of one (agents, weights) array, in ACTOR order."""
+    agents = len(net["w1"])
+    flat = np.concatenate([net[k].reshape(agents, -1) for k in ACTOR], axis=1)
+    views, at = {}, 0
+    for k in ACTOR:
+        size = net[k][0].size
+        views[k] = flat[:, at : at + size].reshape(net[k].shape)
+        at += size
+    return views, flat
 
 
 def forward(net: dict, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -94,36 +111,42 @@ class A2C:
         self.problem, self.approach, self.settings, self.rng = problem, approach, settings, rng
         self.low, self.high = observation_bounds(problem, approach)
         inputs, n = len(self.low), settings.agents
-        self.actor = mlp(rng, n, inputs, settings.hidden, 2)
-        self.critic = mlp(rng, n, inputs, settings.hidden, 1)
+        # float32: NumPy's tanh is some sixty times faster on it than on float64 here, and
+        # the forward passes are most of a step (`attune bench approach`, docs/approach.md).
+        self.actor, actor = flattened(mlp(rng, n, inputs, settings.hidden, 2, NETWORK_DTYPE))
+        self.critic, critic = flattened(mlp(rng, n, inputs, settings.hidden, 1, NETWORK_DTYPE))
+        # Each network's weights are views of one (agents, weights) array, so an optimiser
+        # step is a few whole-array operations rather than a few per weight matrix.
+        self._flat = {id(self.actor): actor, id(self.critic): critic}
         self._square = {
-            id(net): {k: np.zeros_like(v) for k, v in net.items()}
-            for net in (self.actor, self.critic)
+            id(self.actor): np.zeros_like(actor),
+            id(self.critic): np.zeros_like(critic),
         }
         self.std = np.asarray(settings.std, dtype=float)
 
     def features(self, obs: np.ndarray) -> np.ndarray:
         """Each state variable scaled to [-1, 1] by its bounds, for the tanh layer."""
-        return 2.0 * (obs - self.low) / (self.high - self.low) - 1.0
+        return (2.0 * (obs - self.low) / (self.high - self.low) - 1.0).astype(NETWORK_DTYPE)
 
     def mean_action(self, obs: np.ndarray, agents: slice | list[int] | None = None) -> np.ndarray:
         """The policy's mean for observations of shape (agents, batch, inputs)."""
         net = self.actor if agents is None else {k: v[agents] for k, v in self.actor.items()}
         return forward(net, self.features(obs))[0]
 
-    def _rmsprop(self, net: dict, grads: dict) -> None:
+    def _rmsprop(self, net: dict, grads: dict, idx: np.ndarray) -> None:
+        """RMSprop on the agents ``idx``, each gradient clipped to its own norm."""
         s = self.settings
-        norm = np.sqrt(sum((g * g).sum(axis=(1, 2)) for g in grads.values()))
-        scale = np.minimum(1.0, s.max_grad_norm / (norm + 1e-6))[:, None, None]
-        square = self._square[id(net)]
-        for k, g in grads.items():
-            g = g * scale
-            square[k] *= s.rms_alpha
-            square[k] += (1.0 - s.rms_alpha) * g * g
-            net[k] -= s.learning_rate * g / (np.sqrt(square[k]) + s.rms_eps)
+        g = np.concatenate([grads[k].reshape(len(idx), -1) for k in ACTOR], axis=1)
+        norm = np.sqrt((g * g).sum(axis=1))
+        g *= np.minimum(1.0, s.max_grad_norm / (norm + 1e-6))[:, None]
+        square, flat = self._square[id(net)], self._flat[id(net)]
+        kept = square[idx] * s.rms_alpha + (1.0 - s.rms_alpha) * g * g
+        square[idx] = kept
+        flat[idx] -= s.learning_rate * g / (np.sqrt(kept) + s.rms_eps)
 
     def update(
         self,
+        idx: np.ndarray,
         obs: np.ndarray,
         actions: np.ndarray,
         rewards: np.ndarray,
@@ -131,62 +154,26 @@ class A2C:
         last_obs: np.ndarray,
         bootstrap: np.ndarray,
     ) -> None:
-        """One A2C step from a rollout of shape (agents, T, ...): n-step returns, eq. (13)."""
+        """One A2C step for agents ``idx`` from their rollouts (len(idx), T, ...): eq. (13)."""
         s = self.settings
+        critic = {k: v[idx] for k, v in self.critic.items()}
+        actor = {k: v[idx] for k, v in self.actor.items()}
         x = self.features(obs)
-        values, h_critic = forward(self.critic, x)
-        last_value = forward(self.critic, self.features(last_obs[:, None, :]))[0][:, 0, 0]
+        values, h_critic = forward(critic, x)
+        last_value = forward(critic, self.features(last_obs[:, None, :]))[0][:, 0, 0]
         returns = np.empty_like(rewards)
         running = np.where(bootstrap, last_value, 0.0)
         for t in range(rewards.shape[1] - 1, -1, -1):
             running = np.where(valid[:, t], rewards[:, t] + s.gamma * running, running)
             returns[:, t] = running
         weight = valid / np.maximum(valid.sum(axis=1, keepdims=True), 1)
-        advantage = (returns - values[..., 0]) * weight
+        advantage = ((returns - values[..., 0]) * weight).astype(NETWORK_DTYPE)
         # Critic: value_weight * mean (R - V)^2; actor: -mean(A log pi(u | x)).
         grad_v = (-2.0 * s.value_weight * advantage)[..., None]
-        self._rmsprop(self.critic, backward(self.critic, x, h_critic, grad_v))
-        mean, h_actor = forward(self.actor, x)
-        grad_mean = -advantage[..., None] * (actions - mean) / self.std**2
-        self._rmsprop(self.actor, backward(self.actor, x, h_actor, grad_mean))
-
-    def episode(self, learn: bool, count_steps: bool = False):
-        """One episode for every agent from the start; its discounted return and outcome.
-
-        Outcome: 1 success (C3), -1 failure (C1 or C2), 0 still going after ``steps``. With
-        ``count_steps``, the number of environment steps the agents took instead.
-        """
-        s, n = self.settings, self.settings.agents
-        states = self.approach.start_states(n)
-        done = np.zeros(n, dtype=bool)
-        outcome = np.zeros(n)
-        returns, discount = np.zeros(n), 1.0
-        buffer: list[tuple[np.ndarray, ...]] = []
-        taken = 0
-        for t in range(s.steps):
-            obs = observe(self.problem, self.approach, states)
-            mean = self.mean_action(obs[:, None, :])[:, 0]
-            actions = mean + self.std * self.rng.standard_normal((n, 2))
-            out = robot_step(self.problem, self.approach, states, actions)
-            live = ~done
-            reward = np.where(live, out.reward, 0.0)
-            returns += discount * reward
-            discount *= s.gamma
-            ended = out.terminated & live
-            outcome[ended] = np.where(out.out_of_field | out.intruded, -1.0, 1.0)[ended]
-            states = np.where(live[:, None], out.states, states)
-            done = done | ended
-            if learn:
-                buffer.append((obs, actions, reward, live))
-                if len(buffer) == s.update_every or done.all() or t == s.steps - 1:
-                    o, a, r, v = (np.stack(parts, axis=1) for parts in zip(*buffer, strict=True))
-                    last = observe(self.problem, self.approach, states)
-                    self.update(o, a, r, v, last, ~done)
-                    buffer = []
-            taken += int(live.sum())
-            if done.all():
-                break
-        return taken if count_steps else (returns, outcome)
+        self._rmsprop(self.critic, backward(critic, x, h_critic, grad_v), idx)
+        mean, h_actor = forward(actor, x)
+        grad_mean = (-advantage[..., None] * (actions - mean) / self.std**2).astype(NETWORK_DTYPE)
+        self._rmsprop(self.actor, backward(actor, x, h_actor, grad_mean), idx)
 
 
 @dataclass(frozen=True)
@@ -195,7 +182,8 @@ class A2CResult:
 
     train_returns: np.ndarray  # (episodes, agents)
     valid_returns: np.ndarray
-    valid_outcomes: np.ndarray
+    valid_outcomes: np.ndarray  # 1 success (C3), -1 failure (C1 or C2), 0 still going
+    steps: int = 0  # environment steps the agents took, training and validation
 
 
 def train(
@@ -205,16 +193,79 @@ def train(
     rng: np.random.Generator,
     on_progress: Callable[[int, int], None] | None = None,
 ) -> tuple[A2C, A2CResult]:
-    """Sec. 5.2: each episode a training phase (weights updated) then a validation phase."""
-    agents = A2C(problem, approach, settings, rng)
-    shape = (settings.episodes, settings.agents)
+    """Sec. 5.2: each agent's episodes alternate a training phase and a validation phase.
+
+    Every agent runs its own sequence: one whose episode ends starts its next phase at
+    once instead of waiting for the slowest agent, so a tick steps every robot and the run
+    lasts as long as the agent with the most steps. An agent updates its weights after
+    every ``update_every`` of its training steps and at the end of a training episode, so
+    its validation runs the weights its training ended with, as in the paper.
+    """
+    s, n = settings, settings.agents
+    agents = A2C(problem, approach, s, rng)
+    shape = (s.episodes, n)
     train_returns, valid_returns, valid_outcomes = np.empty(shape), np.empty(shape), np.empty(shape)
-    for e in range(settings.episodes):
-        train_returns[e] = agents.episode(learn=True)[0]
-        valid_returns[e], valid_outcomes[e] = agents.episode(learn=False)
-        if on_progress:
-            on_progress(e + 1, settings.episodes)
-    return agents, A2CResult(train_returns, valid_returns, valid_outcomes)
+    inputs = len(agents.low)
+    buffer_obs = np.zeros((n, s.update_every, inputs))
+    buffer_actions = np.zeros((n, s.update_every, 2))
+    buffer_rewards = np.zeros((n, s.update_every))
+    filled = np.zeros(n, dtype=int)
+    training = np.ones(n, dtype=bool)  # else validating
+    episode = np.zeros(n, dtype=int)
+    steps_in = np.zeros(n, dtype=int)
+    returns, discount = np.zeros(n), np.ones(n)
+    finished = np.zeros(n, dtype=bool)
+    states = approach.start_states(n)
+    all_rows, reported, taken = np.arange(n), 0, 0
+    while not finished.all():
+        obs = observe(problem, approach, states)
+        mean = agents.mean_action(obs[:, None, :])[:, 0]
+        actions = mean + agents.std * rng.standard_normal((n, 2))
+        out = robot_step(problem, approach, states, actions)
+        live = ~finished
+        taken += int(live.sum())
+        returns += discount * out.reward
+        discount *= s.gamma
+        steps_in += 1
+        ended = live & (out.terminated | (steps_in >= s.steps))
+        learning = all_rows[training & live]
+        buffer_obs[learning, filled[learning]] = obs[learning]
+        buffer_actions[learning, filled[learning]] = actions[learning]
+        buffer_rewards[learning, filled[learning]] = out.reward[learning]
+        filled[learning] += 1
+        ready = all_rows[training & live & ((filled == s.update_every) | ended)]
+        if ready.size:
+            length = int(filled[ready].max())
+            valid = np.arange(length)[None, :] < filled[ready][:, None]
+            agents.update(
+                ready,
+                buffer_obs[ready, :length],
+                buffer_actions[ready, :length],
+                buffer_rewards[ready, :length],
+                valid,
+                observe(problem, approach, out.states[ready]),
+                ~out.terminated[ready],
+            )
+            filled[ready] = 0
+        states = out.states
+        if ended.any():
+            trained = all_rows[ended & training]
+            train_returns[episode[trained], trained] = returns[trained]
+            validated = all_rows[ended & ~training]
+            valid_returns[episode[validated], validated] = returns[validated]
+            failed = out.out_of_field | out.intruded
+            outcome = np.where(failed, -1.0, np.where(out.terminated, 1.0, 0.0))
+            valid_outcomes[episode[validated], validated] = outcome[validated]
+            episode[validated] += 1
+            finished[validated] = episode[validated] >= s.episodes
+            training[ended] = ~training[ended]
+            states = np.where(ended[:, None], approach.start_states(n), states)
+            returns[ended], discount[ended], steps_in[ended] = 0.0, 1.0, 0
+            done = int(episode.min())
+            if on_progress and done > reported:
+                reported = done
+                on_progress(done, s.episodes)
+    return agents, A2CResult(train_returns, valid_returns, valid_outcomes, taken)
 
 
 def rollouts(

@@ -166,7 +166,8 @@ def add_commands(subparsers) -> None:
     train.add_argument(
         "--inside-k",
         choices=INSIDE_K,
-        help="K inside the disagreement area, eq. (19) (default r_d as printed)",
+        help="K inside the disagreement area, eq. (19): 1/r_d (default, the behaviour the paper "
+        "reports) or r_d (as printed)",
     )
     train.add_argument("--seed", type=non_negative_int, required=True, help="random seed")
     train.add_argument("--out", required=True, metavar="DIR", help="folder for the results")

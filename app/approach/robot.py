@@ -35,9 +35,11 @@ class Approach:
     target_radius: float = 20.0
     disagreement_radius: float = 20.0
     stop_radius: float = 10.0
-    # Eq. (19) prints K = r_d inside the disagreement area; "1/r_d" keeps rho_d on the scale
-    # of the other rewards (docs/approach.md discusses it).
-    inside_k: str = "r_d"
+    # Eq. (19) prints K = r_d inside the disagreement area: a stop there would be worth up
+    # to +20 000 against -100 for the worst outcome, and the agent would dive to the stop
+    # region. K = 1/r_d (at most +50, one no-stop step's cost) gives the conservative stop
+    # at the area's frontier the paper reports (Fig. 12-13); docs/approach.md has the numbers.
+    inside_k: str = "1/r_d"
 
     def __post_init__(self) -> None:
         f = self.steering.field

@@ -1,14 +1,19 @@
 """Approach experiments run from the clinic: one at a time, in a background thread, on disk.
 
 Each run is a folder under ``<data dir>/approach/<id>/`` with ``run.json`` (what was asked,
-status, progress) and, once finished, the results JSON and figures the CLI writes.
+status, progress, the process that runs it) and, once finished, the results JSON and figures
+the CLI writes. Every worker of the server reads the same files, so any of them reports a
+run; one "running" is shown as interrupted only once the process that owns it is gone.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import socket
 import threading
+import time
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -19,6 +24,45 @@ from app.approach.robot import Approach
 from app.errors import Conflict, NotFound
 
 RUN_FILE = "run.json"
+# Held by the process whose run is running: one run at a time across workers, and the
+# operating system lets it go when that process dies.
+LOCK_FILE = "running.lock"
+# A run owned on another host (a shared data dir) counts as gone when not written for this
+# long; on this host the owner's process is looked up instead.
+STALE_SECONDS = 600.0
+
+
+def _process_start(pid: int) -> str | None:
+    """When process ``pid`` started (clock ticks since boot), or None if there is none."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    # Field 22 of proc(5), counted after the command name, which may hold spaces.
+    return stat[stat.rindex(")") + 2 :].split()[19]
+
+
+def this_process() -> dict[str, Any]:
+    """Who owns a run: host, pid and the pid's start time (a reused pid has another)."""
+    pid = os.getpid()
+    return {"host": socket.gethostname(), "pid": pid, "started": _process_start(pid)}
+
+
+def owner_alive(owner: dict[str, Any] | None, updated_at: float | None) -> bool:
+    """Whether the process that owns a running run is still there."""
+    if not owner:
+        return False
+    if owner.get("host") != socket.gethostname():
+        return updated_at is not None and time.time() - updated_at < STALE_SECONDS
+    if owner.get("started") is None:  # no /proc here: whether the pid exists at all
+        try:
+            os.kill(int(owner["pid"]), 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+    return _process_start(int(owner["pid"])) == owner["started"]
 
 
 def _now() -> str:
@@ -32,15 +76,16 @@ class RunStore:
         self.root = root
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
-        self._running_id: int | None = None
+        self._held: int | None = None  # the lock file's descriptor while a run of ours runs
 
     def _path(self, run_id: int) -> Path:
         return self.root / str(run_id) / RUN_FILE
 
     def _write(self, run: dict[str, Any]) -> None:
         path = self._path(run["id"])
-        partial = path.with_suffix(".partial")
-        partial.write_text(json.dumps(run, indent=1))
+        # Unique per writer: two workers never share a half-written file.
+        partial = path.with_name(f"{RUN_FILE}.{os.getpid()}.{threading.get_ident()}.partial")
+        partial.write_text(json.dumps({**run, "updated_at": time.time()}, indent=1))
         os.replace(partial, path)
 
     def _read(self, path: Path) -> dict[str, Any] | None:
@@ -48,8 +93,10 @@ class RunStore:
             run = json.loads(path.read_text())
         except (OSError, ValueError):
             return None
-        if run.get("status") == "running" and run.get("id") != self._running_id:
-            run["status"] = "interrupted"  # the server stopped while it ran
+        if run.get("status") == "running" and not owner_alive(
+            run.get("owner"), run.get("updated_at")
+        ):
+            run["status"] = "interrupted"  # the process that ran it stopped
         return run
 
     def list(self) -> list[dict[str, Any]]:
@@ -74,34 +121,51 @@ class RunStore:
     def start(self, spec: dict[str, Any], *, clinician_id: int, patient: dict | None = None):
         """Record the run and start it; Conflict while another one runs."""
         with self._lock:
-            if self._thread is not None and self._thread.is_alive():
-                raise Conflict(
-                    f"approach run {self._running_id} is still running; wait for it to finish"
-                )
             self.root.mkdir(parents=True, exist_ok=True)
-            ids = [int(p.name) for p in self.root.iterdir() if p.name.isdigit()]
-            run_id = max(ids, default=0) + 1
-            (self.root / str(run_id)).mkdir()
-            run = {
-                "id": run_id,
-                "status": "running",
-                "progress": 0.0,
-                "spec": spec,
-                "patient": patient,
-                "clinician_id": clinician_id,
-                "created_at": _now(),
-                "finished_at": None,
-                "error": None,
-                "figures": {},
-                "summary": None,
-            }
-            self._write(run)
-            self._running_id = run_id
-            self._thread = threading.Thread(
-                target=self._execute, args=(run,), name=f"approach-run-{run_id}", daemon=True
-            )
-            self._thread.start()
-            return dict(run)  # the thread goes on changing its own
+            held = os.open(self.root / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(held)
+                running = [r["id"] for r in self.list() if r["status"] == "running"]
+                which = f"approach run {running[0]}" if running else "another approach run"
+                raise Conflict(f"{which} is still running; wait for it to finish") from None
+            self._held = held
+            try:
+                return self._begin(spec, clinician_id=clinician_id, patient=patient)
+            except BaseException:
+                self._release()
+                raise
+
+    def _release(self) -> None:
+        if self._held is not None:
+            os.close(self._held)  # lets the next run start, in any worker
+            self._held = None
+
+    def _begin(self, spec: dict[str, Any], *, clinician_id: int, patient: dict | None):
+        ids = [int(p.name) for p in self.root.iterdir() if p.name.isdigit()]
+        run_id = max(ids, default=0) + 1
+        (self.root / str(run_id)).mkdir()
+        run = {
+            "id": run_id,
+            "status": "running",
+            "progress": 0.0,
+            "spec": spec,
+            "patient": patient,
+            "clinician_id": clinician_id,
+            "created_at": _now(),
+            "finished_at": None,
+            "error": None,
+            "figures": {},
+            "summary": None,
+            "owner": this_process(),
+        }
+        self._write(run)
+        self._thread = threading.Thread(
+            target=self._execute, args=(run,), name=f"approach-run-{run_id}", daemon=True
+        )
+        self._thread.start()
+        return dict(run)  # the thread goes on changing its own
 
     def wait(self, timeout: float | None = None) -> None:
         """For tests and shutdown: let the running run finish."""
@@ -145,7 +209,7 @@ class RunStore:
         finally:
             run["finished_at"] = _now()
             self._write(run)
-            self._running_id = None
+            self._release()
 
 
 def _grid_drawing(summary):

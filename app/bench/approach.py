@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 import app.approach  # noqa: F401  (registers the environments)
-from app.approach.a2c import A2C, A2CSettings
+from app.approach.a2c import A2CSettings, train
 from app.approach.robot import Approach, robot_step
 from app.arguments import non_negative_int, positive_int
 
@@ -47,17 +47,13 @@ def batch_dynamics_rate(agents: int, steps: int, seed: int) -> float:
 
 
 def ours_rate(agents: int, steps: int, seed: int) -> float:
-    """Our A2C learning (updates every 10 steps): environment steps per second."""
-    learner = A2C(
-        "uncomfortable",
-        Approach(),
-        A2CSettings(agents=agents, episodes=1),
-        np.random.default_rng(seed),
-    )
+    """Our A2C learning (updates every 10 steps), training and validation: steps per second."""
+    rng = np.random.default_rng(seed)
+    settings = A2CSettings(agents=agents, episodes=1)
     done = 0
     started = time.perf_counter()
     while done < steps:
-        done += learner.episode(learn=True, count_steps=True)
+        done += train("uncomfortable", Approach(), settings, rng)[1].steps
     return done / (time.perf_counter() - started)
 
 

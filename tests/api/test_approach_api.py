@@ -92,3 +92,62 @@ def test_a_patients_approach_takes_the_distance_their_sessions_settled_on(
     # Another clinician's patient's plan is not theirs to see.
     assert client.get("/api/approach/runs", headers=bob).json() == []
     assert client.get(f"/api/approach/runs/{done['id']}", headers=bob).status_code == 404
+
+
+def test_two_workers_sharing_the_data_dir_see_the_same_runs(client, alice, settings):
+    """A run started by one worker shows as running in another, which refuses a second."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    with TestClient(create_app(settings)) as other:
+        first = client.post("/api/approach/runs", headers=alice, json={**GRID, "steps": 3000})
+        run_id = first.json()["id"]
+        seen = other.get(f"/api/approach/runs/{run_id}", headers=alice).json()
+        assert seen["status"] in ("running", "finished")  # never "interrupted"
+        if seen["status"] == "running":
+            refused = other.post("/api/approach/runs", headers=alice, json=GRID)
+            assert refused.status_code == 409
+            assert f"approach run {run_id} is still running" in refused.json()["detail"]
+        done = finished(other, alice, run_id)
+        assert done["status"] == "finished" and done["progress"] == 1.0
+        # Once it finished, the other worker may start the next one.
+        second = other.post("/api/approach/runs", headers=alice, json=GRID)
+        assert second.status_code == 202
+        assert finished(client, alice, second.json()["id"])["status"] == "finished"
+
+
+def test_a_run_shows_interrupted_only_once_its_process_is_gone(client, alice, settings):
+    import json
+    import subprocess
+    import sys
+
+    from app.approach.runs import this_process
+
+    gone = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    owners = {
+        1: this_process(),  # this very process: still running
+        2: {**this_process(), "pid": int(gone.stdout)},  # a process that ended
+        3: {**this_process(), "started": "1"},  # our pid, but reused: another start time
+    }
+    for run_id, owner in owners.items():
+        folder = settings.data_dir / "approach" / str(run_id)
+        folder.mkdir(parents=True)
+        run = {
+            "id": run_id,
+            "status": "running",
+            "progress": 0.5,
+            "spec": GRID,
+            "patient": None,
+            "clinician_id": 1,
+            "figures": {},
+            "owner": owner,
+        }
+        (folder / "run.json").write_text(json.dumps(run))
+    runs = {r["id"]: r["status"] for r in client.get("/api/approach/runs", headers=alice).json()}
+    assert runs == {1: "running", 2: "interrupted", 3: "interrupted"}

@@ -65,12 +65,12 @@ def test_train_writes_its_results_and_figures(tmp_path, capsys):
         "--out",
         str(tmp_path),
         "--inside-k",
-        "1/r_d",
+        "r_d",
     )
     assert code == 0
     summary = json.loads((tmp_path / "train-disagreement.json").read_text())
     assert len(summary["returns"]["validation"]["mean"]) == 2
-    assert summary["approach"]["inside_k"] == "1/r_d" and summary["rollouts"]["signal"] == "STOP"
+    assert summary["approach"]["inside_k"] == "r_d" and summary["rollouts"]["signal"] == "STOP"
     assert 0 <= summary["rollouts"]["compliance"] <= 1
     assert set(summary["figures"]) == {"returns", "trajectories", "signal", "compliance"}
     assert all((tmp_path / name).exists() for name in summary["figures"].values())

@@ -218,12 +218,12 @@ def test_stopping_is_worth_minus_rho_d_eq_18_19():
     d = math.hypot(109, 109)
     assert reward == pytest.approx(-100 * (d - 20) / ISSUER_NORM) and terminated
     assert np.array_equal(obs, before) and info["signalled"]
-    # Inside the area eq. (19) prints K = r_d ...
+    # Inside the area K = 1/r_d by default: a stop is worth at most one no-stop step ...
     env, _ = robot("attune/RobotApproachDisagreement-v0", position=(125.0, 110.0))
-    assert env.step([0.0, 1.0])[1] == pytest.approx(-100 * 20 * (15 - 20))
-    # ... and the option keeps it on the other rewards' scale.
-    env, _ = robot("attune/RobotApproachDisagreement-v0", position=(125.0, 110.0), inside_k="1/r_d")
     assert env.step([0.0, 1.0])[1] == pytest.approx(-100 / 20 * (15 - 20))
+    # ... and eq. (19) as printed, K = r_d, is the option.
+    env, _ = robot("attune/RobotApproachDisagreement-v0", position=(125.0, 110.0), inside_k="r_d")
+    assert env.step([0.0, 1.0])[1] == pytest.approx(-100 * 20 * (15 - 20))
 
 
 def test_the_stop_region_and_the_field_edge_end_the_disagreement_episode_badly():
