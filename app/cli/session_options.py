@@ -12,7 +12,7 @@ from app.simulation.cohorts import BUILTIN, Cohort, builtin_cohort, load_cohort_
 from app.simulation.session import SessionSettings
 
 LEARNER_HELP = "learners:\n" + "\n".join(
-    f"  {name:<9} {cls.summary_line}" for name, cls in LEARNERS.items()
+    f"  {name:<14} {cls.summary_line}" for name, cls in LEARNERS.items()
 )
 
 
