@@ -141,7 +141,7 @@ def add_commands(subparsers) -> None:
         description="Trains A2C agents in attune/RobotApproach-v0 (uncomfortable) or "
         "attune/RobotApproachDisagreement-v0 (disagreement), a validation phase after each "
         "training episode, and writes train-ENV.json and the Fig. 8-10 or 11-13 equivalents. "
-        "The paper's size: --agents 20 --episodes 10000 (hours).",
+        "The paper's size: --agents 20 --episodes 10000 (under an hour, quiet machine).",
     )
     train.add_argument("--env", required=True, choices=PROBLEMS, help="which problem")
     train.add_argument(
@@ -166,7 +166,8 @@ def add_commands(subparsers) -> None:
     train.add_argument(
         "--inside-k",
         choices=INSIDE_K,
-        help="K inside the disagreement area, eq. (19) (default r_d as printed)",
+        help="K inside the disagreement area, eq. (19): 1/r_d (default, the behaviour the paper "
+        "reports) or r_d (as printed)",
     )
     train.add_argument("--seed", type=non_negative_int, required=True, help="random seed")
     train.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
