@@ -256,8 +256,8 @@ TYPES = (
         before_start=True,
     ),
     # Events the server would not count, kept for a clinician to accept or discard
-    # (app/sessions/held.py); recorded like notes, even before the start and after the end. The bridge's batch
-    # (HeldBatchIn) holds one HeldEventIn per event.
+    # (app/sessions/held.py); recorded like notes, even before the start and after the end.
+    # The bridge's batch (HeldBatchIn) holds one HeldEventIn per event.
     _record(
         "exercise_held",
         label="Exercise held for a decision",
