@@ -260,9 +260,7 @@ def start_totp(clinician: SignedIn) -> TotpEnrolment:
         422: {"description": "the code does not match"},
     },
 )
-def confirm_totp(
-    body: TotpCode, clinician: SignedIn, request: Request, db: DbSession
-) -> MeRead:
+def confirm_totp(body: TotpCode, clinician: SignedIn, request: Request, db: DbSession) -> MeRead:
     service.confirm_totp(clinician, body.code, now=utcnow())
     record(
         db,
