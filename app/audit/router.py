@@ -4,18 +4,19 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Query
+from fastapi import APIRouter, Query
 
-from app.accounts.router import ADMIN_ONLY, admin_only
+from app.accounts.router import ADMIN_ONLY
 from app.api.deps import DbSession, UnitOfWorkRoute
 from app.api.ids import MAX_ID
 from app.audit import service
+from app.audit.auth import AuditReader
 from app.audit.schemas import AuditEntryRead, AuditPage, AuditVerdict
 
 router = APIRouter(
     tags=["audit"],
     route_class=UnitOfWorkRoute,
-    dependencies=[Depends(admin_only("read the audit log"))],
+    dependencies=[AuditReader],
     responses=ADMIN_ONLY,
 )
 

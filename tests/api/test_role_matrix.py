@@ -48,6 +48,17 @@ ROLE_MATRIX: dict[str, tuple[str | int, ...]] = {
     "GET /api/auth/me":                                     (OK,  OK,   OK,   OK,   401, 401),
     "POST /api/clinicians":                                 (OK,  403,  403,  403,  401, 401),
     "GET /api/clinicians":                                  (OK,  403,  403,  403,  401, 401),
+    "POST /api/clinicians/{clinician_id}/password":         (OK,  403,  403,  403,  401, 401),
+    "DELETE /api/clinicians/{clinician_id}/totp":           (OK,  403,  403,  403,  401, 401),
+    "POST /api/auth/password":                              (OK,  OK,   OK,   OK,   401, 401),
+    "POST /api/auth/totp":                                  (OK,  OK,   OK,   OK,   401, 401),
+    # confirming or turning off an authenticator needs a code of the user's own phone: a
+    # malformed one shows the rule let them through (422) where anyone else gets a 401
+    "POST /api/auth/totp/confirm":                          (422, 422,  422,  422,  401, 401),
+    "POST /api/auth/totp/disable":                          (422, 422,  422,  422,  401, 401),
+    # audit (app/audit/auth.py, an admin's)
+    "GET /api/audit":                                       (OK,  403,  403,  403,  401, 401),
+    "GET /api/audit/verify":                                (OK,  403,  403,  403,  401, 401),
     # patients (app/patients/auth.py)
     "POST /api/patients":                                   (OK,  OK,   OK,   403,  401, 401),
     "GET /api/patients":                                    (OK,  OK,   OK,   403,  401, 401),
@@ -85,6 +96,8 @@ ROLE_MATRIX: dict[str, tuple[str | int, ...]] = {
     "GET /api/sessions/{session_id}/held-events":           (OK,  OK,   404,  403,  401, 401),
     "POST /api/sessions/{session_id}/held-events/{event_id}/accept":  (OK, OK, 404, 403, 401, 401),
     "POST /api/sessions/{session_id}/held-events/{event_id}/discard": (OK, OK, 404, 403, 401, 401),
+    "POST /api/sessions/{session_id}/device-tokens/{device}":   (OK, OK, 404, 403, 401, 401),
+    "DELETE /api/sessions/{session_id}/device-tokens/{device}": (OK, OK, 404, 403, 401, 401),
     # sessions: the devices' routes (a sign-in is not the device's token: 403, as a wrong one)
     "POST /api/sessions/{session_id}/exercise-events":      (403, 403,  403,  403,  401, OK),
     "POST /api/sessions/{session_id}/scale-health":         (403, 403,  403,  403,  401, OK),
@@ -175,6 +188,13 @@ CALLS: dict[str, Call] = {
     f"GET {SESSION}/verify": Call("running"),
     f"POST {SESSION}/archive": Call("created"),
     f"POST {SESSION}/unarchive": Call("archived"),
+    "POST /api/clinicians/{clinician_id}/password": Call(json=body(SECRET)),
+    "POST /api/auth/password": Call(
+        json=body({"current_password": PASSWORD, "new_password": PASSWORD})),
+    "POST /api/auth/totp/confirm": Call(json=body({"code": "0" * 17})),
+    "POST /api/auth/totp/disable": Call(json=body({"password": PASSWORD})),
+    f"POST {SESSION}/device-tokens/{{device}}": Call("running"),
+    f"DELETE {SESSION}/device-tokens/{{device}}": Call("running"),
     f"GET {SESSION}/held-events": Call("held"),
     f"POST {SESSION}/held-events/{{event_id}}/accept": Call("held"),
     f"POST {SESSION}/held-events/{{event_id}}/discard": Call("held"),
@@ -256,6 +276,7 @@ class Clinic:
     app: Any
     client: TestClient
     patient_id: int = 0
+    other_id: int = 0
     base: dict[str, Any] = field(default_factory=dict)
     plan: dict[str, Any] = field(default_factory=dict)
 
@@ -266,7 +287,8 @@ class Clinic:
         return {"Authorization": f"Bearer {token}"}
 
     def ask(self, method: str, path: str, expect: int, **kwargs: Any) -> Any:
-        response = self.client.request(method, path, headers=self.owner, **kwargs)
+        # A fresh sign-in each time: a password change or reset ends the owner's others.
+        response = self.client.request(method, path, headers=self.sign_in("owner"), **kwargs)
         assert response.status_code == expect, (method, path, response.text)
         return response.json() if response.content else None
 
@@ -278,7 +300,7 @@ class Clinic:
     def prepare(self, state: str | None) -> dict[str, Any]:
         """The ids a route's path takes, for a fresh session in ``state``."""
         if state is None:
-            return {**self.base, "patient_id": self.patient_id}
+            return {**self.base, "patient_id": self.patient_id, "clinician_id": self.other_id}
         if state == "plan" and self.plan:
             return self.plan  # only read: one plan serves every route that reads one
         created = self.session("mitsunaga-proxemics" if state == "mocap" else "tapus-exp1")
@@ -301,6 +323,7 @@ class Clinic:
             response = self.client.post(f"{url}/held-events", headers=scale, json=events)
             assert response.status_code == 200, response.text
         ids = {"session_id": created["id"], "patient_id": self.patient_id, "event_id": "h1"}
+        ids |= {"clinician_id": self.other_id, "device": "robot"}
         ids |= {f"{d}_token": created[f"{d}_token"] for d in ("scale", "robot", "mocap")}
         if state == "plan":
             plans = f"/api/approach/patients/{self.patient_id}/runs"
@@ -311,10 +334,6 @@ class Clinic:
             self.plan = ids
         return ids
 
-    @property
-    def owner(self) -> dict[str, str]:
-        return self._owner
-
     def setup(self) -> None:
         with self.app.state.sessionmaker() as db, db.begin():
             for username, role in (
@@ -323,8 +342,11 @@ class Clinic:
                 ("other", "clinician"),
                 ("reader", "researcher"),
             ):
-                accounts.create_clinician(db, username=username, password=PASSWORD, role=role)
-        self._owner = self.sign_in("owner")
+                made = accounts.create_clinician(
+                    db, username=username, password=PASSWORD, role=role
+                )
+                if username == "other":
+                    self.other_id = made.id
         self.patient_id = self.ask("POST", "/api/patients", 201, json={"code": "P-0001"})["id"]
         self.ask("POST", f"/api/patients/{self.patient_id}/intake", 201, json=EPI)
         self.base = self.prepare("running")
