@@ -20,7 +20,7 @@ from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
 from fastapi import Depends, Request
-from fastapi.routing import APIRoute
+from fastapi.routing import APIRoute, iter_route_contexts
 from sqlalchemy.orm import Session
 
 from app.db import DatabaseBusy
@@ -124,12 +124,22 @@ def _uses_db(dependant: Any) -> bool:
     return any(d.call is get_db or _uses_db(d) for d in dependant.dependencies)
 
 
+def api_routes(routes: list[Any]) -> list[tuple[str, APIRoute]]:
+    """Every endpoint of an app with its full path, however its routers were included
+    (from FastAPI 0.16x, ``app.routes`` holds the included routers, not their routes)."""
+    found = []
+    for context in iter_route_contexts(routes):
+        route = getattr(context, "original_route", context)
+        if isinstance(route, APIRoute):
+            found.append((context.path, route))
+    return found
+
+
 def check_routes(routes: list[Any]) -> None:
     """Refuse to start if a route takes the request's database session but would never commit it."""
-    for route in routes:
-        plain = isinstance(route, APIRoute) and not isinstance(route, UnitOfWorkRoute)
-        if plain and _uses_db(route.dependant):
+    for path, route in api_routes(routes):
+        if not isinstance(route, UnitOfWorkRoute) and _uses_db(route.dependant):
             raise RuntimeError(
-                f"route {route.path} uses the request's database session: its router needs "
+                f"route {path} uses the request's database session: its router needs "
                 "route_class=UnitOfWorkRoute, or its transaction is never committed"
             )

@@ -24,6 +24,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import text
 
 from app.accounts import service as accounts
+from app.api.unit_of_work import api_routes as all_routes
 from app.db import make_engine, utcnow
 from app.main import create_app
 from app.models import Base
@@ -219,19 +220,12 @@ CALLS: dict[str, Call] = {
 
 def api_routes(app) -> dict[str, APIRoute]:
     """Every API route as "METHOD /path", however the routers were included."""
-    try:  # FastAPI from 0.16x includes routers lazily: app.routes holds the routers
-        from fastapi.routing import iter_route_contexts
-
-        contexts = list(iter_route_contexts(app.routes))
-    except ImportError:
-        contexts = list(app.routes)
-    routes = {}
-    for route in contexts:
-        original = getattr(route, "original_route", route)
-        if isinstance(original, APIRoute) and route.path.startswith("/api/"):
-            for method in route.methods:
-                routes[f"{method} {route.path}"] = route
-    return routes
+    return {
+        f"{method} {path}": route
+        for path, route in all_routes(app.routes)
+        if path.startswith("/api/")
+        for method in route.methods
+    }
 
 
 def rule_modules(dependant) -> set[str]:
