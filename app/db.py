@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -98,15 +99,49 @@ def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float 
         cursor.execute(f"PRAGMA busy_timeout={busy_ms}")
         cursor.close()
 
+    # This process's writers queue on a lock of their own before SQLite's: SQLite's busy
+    # handler polls with sleeps of up to 100 ms, so a freed write lock idled while writers
+    # slept, and under load the file's throughput fell to a fraction of what it can take.
+    writers = threading.Lock()
+
     @event.listens_for(engine, "begin")
     def _on_begin(connection: Any) -> None:
         # Readers (see reader()) need no write lock: WAL lets them run beside a writer.
         if connection.get_execution_options().get(READ_ONLY):
             connection.exec_driver_sql("BEGIN")
-        else:
+            return
+        if not writers.acquire(timeout=lock_timeout_seconds):
+            raise DatabaseBusy(
+                f"the database is busy: no write turn within {lock_timeout_seconds:g} s"
+            )
+        try:
             connection.exec_driver_sql("BEGIN IMMEDIATE")
+        except BaseException:
+            writers.release()
+            raise
+        connection.info[_WRITING] = True
+
+    @event.listens_for(engine, "commit")
+    @event.listens_for(engine, "rollback")
+    def _on_end(connection: Any) -> None:
+        if connection.info.pop(_WRITING, False):
+            writers.release()
+
+    # A connection given back (or lost) mid-transaction, with no rollback through it.
+    @event.listens_for(engine, "reset")
+    def _on_reset(_dbapi_connection: Any, record: Any, _reset_state: Any) -> None:
+        if record.info.pop(_WRITING, False):
+            writers.release()
+
+    @event.listens_for(engine, "invalidate")
+    def _on_invalidate(_dbapi_connection: Any, record: Any, _exception: Any) -> None:
+        if record.info.pop(_WRITING, False):
+            writers.release()
 
     return engine
+
+
+_WRITING = "attune_writing"
 
 
 READ_ONLY = "attune_read_only"

@@ -14,7 +14,7 @@ from app.accounts.router import router as accounts_router
 from app.api.errors import install_error_handlers
 from app.api.server_time import router as server_time_router
 from app.api.static_files import mount_frontend
-from app.api.unit_of_work import DatabaseSlots, check_routes
+from app.api.unit_of_work import STREAM_SLOTS, DatabaseSlots, check_routes
 from app.approach.router import router as approach_router
 from app.db import make_engine, make_sessionmaker, reader
 from app.intake.router import router as intake_router
@@ -26,7 +26,7 @@ from app.sessions.archive_router import router as archive_router
 from app.sessions.held_router import router as held_router
 from app.sessions.hub import Hub
 from app.sessions.mocap import router as mocap_router
-from app.sessions.notify import listen, listens
+from app.sessions.notify import HUB, listen, listens
 from app.sessions.robot_status_router import router as robot_status_router
 from app.sessions.router import router as sessions_router
 from app.sessions.service import tick_live_sessions
@@ -48,7 +48,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
     engine = make_engine(
         settings.resolved_database_url,
-        connections=settings.database_slots + 2,  # the health check and the ticker never wait
+        # The health check and the ticker never wait; the streams read in slots of their own.
+        connections=settings.database_slots + 2 + STREAM_SLOTS,
         lock_timeout_seconds=settings.database_lock_timeout_seconds,
     )
     try:
@@ -91,8 +92,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.reader = reader(engine)
     # With LISTEN/NOTIFY the streams' poll is only a safety net; SQLite's workers rely on it.
     app.state.hub = Hub(poll_seconds=10.0 if listens(settings.resolved_database_url) else 1.0)
+    app.state.sessionmaker.configure(info={HUB: app.state.hub})  # commits feed the streams
     slots = DatabaseSlots(settings.database_slots, settings.database_wait_seconds)
     app.state.database_slots = slots
+    app.state.stream_slots = DatabaseSlots(STREAM_SLOTS, settings.database_wait_seconds)
     install_error_handlers(app)
     install_defences(app)
     for router in (

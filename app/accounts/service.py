@@ -9,7 +9,6 @@ import re
 import secrets
 import threading
 from datetime import datetime, timedelta
-from typing import Any
 
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerifyMismatchError
@@ -18,7 +17,6 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.accounts.models import ROLES, AccessToken, Clinician
-from app.db import utcnow
 from app.errors import Conflict, Forbidden, Invalid, Unauthorized
 
 USERNAME = re.compile(r"^[a-z0-9][a-z0-9._-]{1,63}$")
@@ -131,11 +129,9 @@ def sign_out(db: Session, *, token: str) -> None:
     db.execute(delete(AccessToken).where(AccessToken.token_hash == token_hash(token)))
 
 
-def still_signed_in(app: Any, token: str) -> bool:
-    """Whether ``token`` still signs someone in: what an open stream re-checks as it runs."""
-    with app.state.sessionmaker(bind=app.state.reader) as db:
-        try:
-            clinician_for_token(db, token=token, now=utcnow())
-        except Unauthorized:
-            return False
-    return True
+def signed_in_hashes(db: Session, *, hashes: list[str], now: datetime) -> set[str]:
+    """Which token hashes still sign someone in (clinician_for_token's rule), in one query."""
+    query = select(AccessToken.token_hash, AccessToken.expires_at).where(
+        AccessToken.token_hash.in_(hashes)
+    )
+    return {hash for hash, expires_at in db.execute(query) if expires_at > now}

@@ -19,7 +19,7 @@ from app.settings import Settings
 TOKEN_COOKIE = "attune_token"
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:  # async: no thread for a lookup
     return request.app.state.settings
 
 

@@ -25,6 +25,10 @@ from sqlalchemy.orm import Session
 
 from app.db import DatabaseBusy
 
+# Open streams read (their log, sign-in re-checks) in slots of their own: behind a queue of
+# writers waiting for SQLite's lock, their reads, which WAL lets run beside a writer, waited too.
+STREAM_SLOTS = 2
+
 
 class DatabaseSlots:
     """At most ``size`` requests at once do database work; the rest wait, then give up."""
@@ -85,6 +89,19 @@ DbSession = Annotated[Session, Depends(get_db, scope="function")]
 _DB = "attune_unit_of_work"
 
 
+class InEndpointThread:
+    """A dependency's value worked out in the endpoint's own thread, inside its unit of work.
+
+    A sync dependency runs in a thread of its own: one that locks a row (on SQLite, takes the
+    write lock) would hold the lock while the request waits for the endpoint's thread. An
+    async dependency returning this instead does no database work; the route computes the
+    value just before the endpoint runs, so the lock is held only while the work is done.
+    """
+
+    def __init__(self, compute: Callable[[], Any]) -> None:
+        self.compute = compute
+
+
 def finishing_unit_of_work(endpoint: Callable[..., Any]) -> Callable[..., Any]:
     """``endpoint`` that commits the request's transaction (rolls back on error) itself."""
 
@@ -92,6 +109,9 @@ def finishing_unit_of_work(endpoint: Callable[..., Any]) -> Callable[..., Any]:
     def run(*args: Any, **kwargs: Any) -> Any:
         db: Session = kwargs.pop(_DB)
         try:
+            for name, value in kwargs.items():
+                if isinstance(value, InEndpointThread):
+                    kwargs[name] = value.compute()
             result = endpoint(*args, **kwargs)
             db.commit()
         except BaseException:

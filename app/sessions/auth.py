@@ -14,6 +14,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from app.accounts.models import Clinician
 from app.api.deps import CurrentClinician, DbSession, current_clinician, sign_in_token
 from app.api.ids import id_in_path
+from app.api.unit_of_work import InEndpointThread
 from app.errors import DomainError
 from app.sessions import service
 from app.sessions.models import TherapySession
@@ -32,9 +33,15 @@ def _token(credentials: HTTPAuthorizationCredentials | None) -> str | None:
 def _device_session(device: str):
     """The session, locked for this request, that the ``device`` token belongs to."""
 
-    def dependency(session_id: SessionId, credentials: DeviceToken, db: DbSession):
-        return service.session_for_device(
-            db, session_id=session_id, token=_token(credentials), device=device, lock=True
+    # Looked up (and locked) in the endpoint's thread: devices post many small writes.
+    async def dependency(
+        session_id: SessionId, credentials: DeviceToken, db: DbSession
+    ) -> InEndpointThread:
+        token = _token(credentials)
+        return InEndpointThread(
+            lambda: service.session_for_device(
+                db, session_id=session_id, token=token, device=device, lock=True
+            )
         )
 
     return dependency

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
 
 from app.accounts.models import Clinician
-from app.accounts.service import still_signed_in
+from app.accounts.service import signed_in_hashes, token_hash
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import CurrentClinician, DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
@@ -23,8 +24,9 @@ from app.db import utcnow
 from app.sessions import listing, prior, scale_health, service, views
 from app.sessions.auth import ClinicianSession, RobotOrClinicianSession, ScaleSession, SessionId
 from app.sessions.entry_types import TYPES
-from app.sessions.hub import Sent, sent
+from app.sessions.hub import Sent, SignIns, sent
 from app.sessions.models import TherapySession
+from app.sessions.notify import handed
 from app.sessions.schemas import (
     At,
     ClockIn,
@@ -48,10 +50,21 @@ from app.sessions.schemas import (
 router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
 
 
-def wake_streams(request: Request, background: BackgroundTasks) -> Callable[[int], None]:
+async def wake_streams(
+    request: Request, background: BackgroundTasks, db: DbSession
+) -> Callable[[int], None]:
     """Wakes a session's streams once the response is sent."""
-    # Background tasks run after the response, so after the commit: streams read it.
-    return lambda session_id: background.add_task(request.app.state.hub.notify, session_id)
+    hub = request.app.state.hub
+
+    def wake(session_id: int) -> None:
+        # Background tasks run after the response, so after the commit: streams read it,
+        # unless the commit handed them its entries already (notify.py).
+        async def notify() -> None:
+            hub.notify(session_id, handed(db, session_id))
+
+        background.add_task(notify)
+
+    return wake
 
 
 WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
@@ -385,6 +398,15 @@ def get_events(
     return service.events_of(db, session_id=session.id, after=after, limit=limit)
 
 
+async def _signed_in_hashes(state: Any, hashes: list[str]) -> set[str]:
+    def now(hashes: list[str]) -> set[str]:
+        with state.sessionmaker(bind=state.reader) as db:
+            return signed_in_hashes(db, hashes=hashes, now=utcnow())
+
+    async with state.stream_slots.slot(wait=True):
+        return await run_in_threadpool(now, hashes)
+
+
 @router.get(
     "/sessions/{session_id}/stream",
     summary="The session's log as Server-Sent Events",
@@ -416,7 +438,7 @@ async def stream(
             ]
 
     async def read(session_id: int, since: int) -> list[dict]:
-        async with state.database_slots.slot(wait=True):
+        async with state.stream_slots.slot(wait=True):
             return await run_in_threadpool(read_now, session_id, since)
 
     def latest_now(ids: list[int]) -> dict[int, int]:
@@ -424,7 +446,7 @@ async def stream(
             return service.last_seqs(reader, session_ids=ids)
 
     async def latest(ids: list[int]) -> dict[int, int]:
-        async with state.database_slots.slot(wait=True):
+        async with state.stream_slots.slot(wait=True):
             return await run_in_threadpool(latest_now, ids)
 
     def message(entry: Sent) -> dict:
@@ -440,8 +462,9 @@ async def stream(
         if not delivering and time.monotonic() - checked < 1.0:
             return True
         checked = time.monotonic()
-        async with state.database_slots.slot(wait=True):
-            return await run_in_threadpool(still_signed_in, request.app, token)
+        if hub.sign_ins is None:
+            hub.sign_ins = SignIns(functools.partial(_signed_in_hashes, state))
+        return await hub.sign_ins.still(token_hash(token))
 
     async def events():
         nonlocal last

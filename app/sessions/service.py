@@ -284,7 +284,7 @@ def append_log(
     db.flush()
     machines.keep(session, machine)
     if events:
-        announce(db, session_id=session.id, seq=session.last_seq)
+        announce(db, session_id=session.id, seq=session.last_seq, events=events)
     return events
 
 
