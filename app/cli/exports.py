@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import getpass
 from pathlib import Path
 from typing import Any
@@ -58,7 +59,9 @@ def cmd_export_study(args: argparse.Namespace) -> int:
             try:
                 out.mkdir(parents=True, exist_ok=True)
                 path = out / export.filename
-                path.write_bytes(export.body)
+                with path.open("wb") as file:
+                    for chunk in export.chunks(lambda: contextlib.nullcontext(db)):
+                        file.write(chunk)
             except OSError as exc:
                 raise CommandError(f"cannot write to {out}: {exc.strerror}") from None
     except BaseException:

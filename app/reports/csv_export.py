@@ -10,8 +10,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import tempfile
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -708,5 +709,78 @@ def session_zip(content: SessionContent, *, exported_at: datetime) -> bytes:
     return zip_tables(tables([content]), exported_at=exported_at)
 
 
-def study_zip(contents: list[SessionContent], *, exported_at: datetime) -> bytes:
-    return zip_tables(tables(contents), exported_at=exported_at)
+class _Pieces(io.RawIOBase):
+    """Where a zip being streamed is written: the bytes so far, taken away as they are sent."""
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = []
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, data: Any) -> int:
+        self._parts.append(bytes(data))
+        return len(data)
+
+    def take(self) -> bytes:
+        data = b"".join(self._parts)
+        self._parts.clear()
+        return data
+
+
+def _entry(name: str, stamp: tuple[int, ...]) -> zipfile.ZipInfo:
+    info = zipfile.ZipInfo(name, date_time=stamp)  # type: ignore[arg-type]
+    info.compress_type = zipfile.ZIP_DEFLATED
+    return info
+
+
+def study_zip(
+    contents: Iterable[SessionContent], parameters: list[Parameter], *, exported_at: datetime
+) -> Iterator[bytes]:
+    """A study's zip in pieces, one session in memory at a time; ``parameters`` are every
+    session's (known_parameters), as the columns must be known before the first row."""
+    sessions, windows, events = (
+        session_columns(parameters),
+        window_columns(parameters),
+        event_columns(parameters),
+    )
+    stamp = exported_at.timetuple()[:6]
+    out = _Pieces()
+    # Windows and events wait in files on disk while sessions.csv streams out.
+    with (
+        tempfile.TemporaryFile("w+", encoding="utf-8", newline="") as window_file,
+        tempfile.TemporaryFile("w+", encoding="utf-8", newline="") as event_file,
+        zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive,
+    ):
+        window_rows, event_rows = csv.writer(window_file), csv.writer(event_file)
+        window_rows.writerow([c.name for c in windows])
+        event_rows.writerow([c.name for c in events])
+        with archive.open(_entry("sessions.csv", stamp), "w") as entry:
+            text = io.TextIOWrapper(entry, encoding="utf-8", newline="")
+            session_rows = csv.writer(text)
+            session_rows.writerow([c.name for c in sessions])
+            for content in contents:
+                session_rows.writerow([_cell(c.value(content)) for c in sessions])
+                for window in content.windows:
+                    window_rows.writerow([_cell(c.value(content, window)) for c in windows])
+                clock = SessionClock.of(content.entries, content.session_seconds)
+                for event in content.document["events"]:
+                    event_rows.writerow([_cell(c.value(content, event, clock)) for c in events])
+                text.flush()
+                yield out.take()
+            text.flush()
+            text.detach()
+        for name, file in (("windows.csv", window_file), ("events.csv", event_file)):
+            file.seek(0)
+            # Sizes are known only at the end: ZIP64, so a study's events may pass 2 GiB.
+            with archive.open(_entry(name, stamp), "w", force_zip64=True) as entry:
+                while chunk := file.read(1 << 16):
+                    entry.write(chunk.encode("utf-8"))
+                    yield out.take()
+        archive.writestr(
+            _entry("data_dictionary.csv", stamp),
+            data_dictionary(
+                {"sessions.csv": sessions, "windows.csv": windows, "events.csv": events}
+            ).encode("utf-8"),
+        )
+    yield out.take()

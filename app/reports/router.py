@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Iterator
 from typing import Annotated
 from zoneinfo import ZoneInfo
 
 from fastapi import APIRouter, Query, Request, Response
+from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
@@ -43,13 +45,16 @@ def _writer(request: Request) -> Iterator[Session]:
 HTML_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
 
-def _send(export: service.Export) -> Response:
-    disposition = "inline" if export.inline else "attachment"
-    headers = {
-        "Content-Disposition": f'{disposition}; filename="{export.filename}"',
+def _headers(filename: str, *, inline: bool) -> dict[str, str]:
+    return {
+        "Content-Disposition": f'{"inline" if inline else "attachment"}; filename="{filename}"',
         "Cache-Control": "no-store",  # a patient's data: not kept in shared caches
         "X-Content-Type-Options": "nosniff",
     }
+
+
+def _send(export: service.Export) -> Response:
+    headers = _headers(export.filename, inline=export.inline)
     if export.media_type.startswith("text/html"):
         headers["Content-Security-Policy"] = HTML_POLICY
     return Response(content=export.body, media_type=export.media_type, headers=headers)
@@ -163,7 +168,13 @@ def study_export(
         db, clinician=clinician, patient_ids=_ids(patient_ids), now=utcnow()
     )
     _record(request, clinician, "study export", "csv", export)
-    return _send(export)
+    # Streamed: thousands of sessions pass through one at a time, read on their own.
+    state = request.app.state
+    return StreamingResponse(
+        export.chunks(functools.partial(state.sessionmaker, bind=state.reader)),
+        media_type=export.media_type,
+        headers=_headers(export.filename, inline=False),
+    )
 
 
 @router.get(

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -12,7 +14,8 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.protocols import PROTOCOLS, get_protocol
+from app.adaptation.space import Parameter
 from app.errors import NotFound
 from app.intake.models import Intake
 from app.patients.models import Patient
@@ -193,33 +196,66 @@ def study_patients(
     return patients
 
 
+@dataclass(frozen=True)
+class StudyExport:
+    """A study's zip to stream: what it holds is known (and recorded) before it is written."""
+
+    filename: str
+    media_type: str
+    session_ids: tuple[int, ...]
+    patient_ids: tuple[int, ...]
+    parameters: tuple[Parameter, ...]
+    exported_at: datetime
+
+    def chunks(self, reading: Callable[[], AbstractContextManager[Session]]) -> Iterator[bytes]:
+        """The zip's bytes, reading one session at a time through ``reading()``'s session."""
+        with reading() as db:
+
+            def contents() -> Iterator[SessionContent]:
+                for session_id in self.session_ids:
+                    session = db.get(TherapySession, session_id)
+                    assert session is not None
+                    yield session_content(db, session=session, now=self.exported_at)
+                    db.expunge_all()  # what was loaded for that session is not kept
+
+            yield from csv_export.study_zip(
+                contents(), list(self.parameters), exported_at=self.exported_at
+            )
+
+
 def study_export(
     db: Session,
     *,
     clinician: Clinician | None,
     patient_ids: list[int] | None,
     now: datetime,
-) -> Export:
+) -> StudyExport:
     """Every session of the chosen patients as tidy CSVs and their data dictionary, zipped.
 
     Without free text: notes and a clinician's own reasons are withheld (app/reports/privacy).
     """
     patients = study_patients(db, clinician=clinician, patient_ids=patient_ids)
     query = (
-        select(TherapySession)
+        select(TherapySession.id, TherapySession.protocol, TherapySession.personality)
         .where(TherapySession.patient_id.in_([p.id for p in patients]))
         .order_by(TherapySession.patient_id, TherapySession.id)
     )
     if clinician is not None and not clinician.is_admin:
         query = query.where(TherapySession.clinician_id == clinician.id)
-    sessions = list(db.scalars(query))
-    contents = [session_content(db, session=s, now=now) for s in sessions]
-    return Export(
-        body=csv_export.study_zip(contents, exported_at=now),
-        media_type=FORMATS["csv"].media_type,
+    rows = list(db.execute(query))
+    # The columns follow every session's parameters: known from the rows, before any log.
+    parameters = csv_export.known_parameters(
+        p
+        for _, protocol, personality in rows
+        for p in get_protocol(protocol).space(personality).parameters
+    )
+    return StudyExport(
         filename=f"attune-study-{now:%Y-%m-%d-%H%M%S}.zip",
-        session_ids=tuple(s.id for s in sessions),
+        media_type=FORMATS["csv"].media_type,
+        session_ids=tuple(session_id for session_id, _, _ in rows),
         patient_ids=tuple(p.id for p in patients),
+        parameters=tuple(parameters),
+        exported_at=now,
     )
 
 
@@ -231,7 +267,7 @@ def record_export(
     *,
     kind: str,
     format: str,
-    export: Export | None = None,
+    export: Export | StudyExport | None = None,
     clinician: Clinician | None,
     via: str,
     now: datetime,

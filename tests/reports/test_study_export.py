@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import getpass
 import io
@@ -12,7 +13,10 @@ from report_helpers import NOTE, as_json, at, play_full, unzip
 from sqlalchemy import select
 
 from app.cli import main
+from app.db import utcnow
+from app.reports import csv_export, service
 from app.reports.models import ExportRecord
+from app.sessions.models import TherapySession
 
 
 def rows(text: str) -> list[dict[str, str]]:
@@ -153,3 +157,23 @@ def test_attune_export_study_writes_the_zip_and_records_it(
     assert "--patient-ids" in capsys.readouterr().err
     with app.state.sessionmaker() as db:
         assert len(db.scalars(studies).all()) == 3
+
+
+def test_the_study_zip_streams_a_session_at_a_time_with_the_tables_of_all(study, app):
+    a, b, c = study["ids"]
+    with app.state.sessionmaker() as db:
+        export = service.study_export(db, clinician=None, patient_ids=[a, b, c], now=utcnow())
+        contents = [
+            service.session_content(db, session=db.get(TherapySession, i), now=export.exported_at)
+            for i in export.session_ids
+        ]
+        whole = csv_export.tables(contents)  # the tables built in memory, all sessions at once
+    assert len(export.session_ids) == 4
+    with app.state.sessionmaker() as db:
+        pieces = export.chunks(lambda: contextlib.nullcontext(db))
+        first = next(pieces)
+        # Written after the first session was read, before the next: one in memory at a time.
+        held = [o for o in db.identity_map.values() if isinstance(o, TherapySession)]
+        assert [s.id for s in held] == [export.session_ids[0]]
+        rest = list(pieces)
+    assert unzip(first + b"".join(rest)) == whole
