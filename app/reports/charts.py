@@ -55,7 +55,8 @@ def _png(figure: Figure) -> bytes:
 
 
 def _figure(width_cm: float, height_cm: float) -> Figure:
-    return Figure(figsize=(width_cm / 2.54, height_cm / 2.54), layout="constrained")
+    # At the PNG's resolution from the start, so that a layout made while fitting holds.
+    return Figure(figsize=(width_cm / 2.54, height_cm / 2.54), dpi=DPI, layout="constrained")
 
 
 def wrap_label(label: str, width: int = 12) -> str:
@@ -78,9 +79,12 @@ def _fit_ticks(figure: Figure, panels: list[tuple[Any, list[str]]]) -> None:
     for size in TICK_SIZES:
         for ax, _ in crowded:
             ax.tick_params(axis="x", labelsize=size)
-        figure.canvas.draw()
+        # Where the labels fall needs the layout, not the pixels: nothing is rasterised.
+        figure.draw_without_rendering()
         crowded = [(ax, labels) for ax, labels in crowded if _overlapping(ax)]
         if not crowded:
+            # Laid out for these labels already: saving need not lay it out again.
+            figure.set_layout_engine("none")
             return
     for ax, labels in crowded:
         # Slanted, on one line each, a label needs no more width than its height: it can be

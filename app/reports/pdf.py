@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 from xml.sax.saxutils import escape
 
+from reportlab import rl_config
 from reportlab.lib import colors
 from reportlab.lib.enums import TA_RIGHT
 from reportlab.lib.pagesizes import A4
@@ -26,6 +27,10 @@ from app.reports import attune_version, layout
 from app.reports.content import SessionContent
 from app.reports.filing import Filing
 from app.reports.report import report_blocks
+
+# The charts go in as binary streams: encoding them as ASCII85, reportlab's default, ran in
+# pure Python (no _rl_accel here) and took a tenth of a report's time.
+rl_config.useA85 = 0
 
 MARGIN = 1.8 * cm
 # The frame's inner width: SimpleDocTemplate pads its frame by 6 pt on each side.
