@@ -1,0 +1,67 @@
+"""SQLite writers of one process take turns on a lock of their own (app/db.py): however a
+write ends, the next one gets its turn, and one that cannot get it in time is refused."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+from sqlalchemy import text
+
+from app.db import DatabaseBusy, make_engine, make_sessionmaker
+
+INSERT = text("INSERT INTO t (x) VALUES (1)")
+
+
+@pytest.fixture
+def factory(tmp_path):
+    engine = make_engine(f"sqlite:///{tmp_path / 'turns.db'}", lock_timeout_seconds=0.3)
+    factory = make_sessionmaker(engine)
+    with factory() as db, db.begin():
+        db.execute(text("CREATE TABLE t (x INTEGER)"))
+    yield factory
+    engine.dispose()
+
+
+def write_elsewhere(factory) -> None:
+    """A write from another thread, as another request's would be."""
+
+    def write() -> None:
+        with factory() as db, db.begin():
+            db.execute(INSERT)
+
+    with ThreadPoolExecutor(1) as pool:
+        pool.submit(write).result()
+
+
+def rows(factory) -> int:
+    with factory() as db:
+        return db.scalar(text("SELECT count(*) FROM t"))
+
+
+def test_every_way_a_write_ends_hands_the_turn_on(factory):
+    with factory() as db, db.begin():
+        db.execute(INSERT)  # committed
+    write_elsewhere(factory)
+    with factory() as db:
+        db.execute(INSERT)
+        db.rollback()  # rolled back
+    write_elsewhere(factory)
+    with pytest.raises(RuntimeError), factory() as db, db.begin():
+        db.execute(INSERT)
+        raise RuntimeError("the request failed")
+    write_elsewhere(factory)
+    db = factory()
+    db.execute(INSERT)
+    db.close()  # closed without a commit or a rollback
+    write_elsewhere(factory)
+    assert rows(factory) == 1 + 4  # the committed one and the four from elsewhere
+
+
+def test_a_writer_that_cannot_get_its_turn_in_time_is_refused_as_busy(factory):
+    with factory() as db, db.begin():
+        db.execute(INSERT)
+        with pytest.raises(DatabaseBusy, match="no write turn"):
+            write_elsewhere(factory)
+    write_elsewhere(factory)  # and once the turn is free, the next one writes
+    assert rows(factory) == 2
