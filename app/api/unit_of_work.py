@@ -90,13 +90,12 @@ _DB = "attune_unit_of_work"
 
 
 class InEndpointThread:
-    """A dependency's value worked out in the endpoint's own thread, inside its unit of work.
+    """A dependency's value worked out in the endpoint's own thread, inside its unit of work."""
 
-    A sync dependency runs in a thread of its own: one that locks a row (on SQLite, takes the
-    write lock) would hold the lock while the request waits for the endpoint's thread. An
-    async dependency returning this instead does no database work; the route computes the
-    value just before the endpoint runs, so the lock is held only while the work is done.
-    """
+    # A sync dependency runs in a thread of its own: one that locks a row (on SQLite, takes
+    # the write lock) would hold it while the request waits for the endpoint's thread. An
+    # async dependency returning this does no database work; the route computes the value
+    # just before the endpoint runs, so the lock is held only while the work is done.
 
     def __init__(self, compute: Callable[[], Any]) -> None:
         self.compute = compute

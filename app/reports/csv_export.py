@@ -737,8 +737,7 @@ def _entry(name: str, stamp: tuple[int, ...]) -> zipfile.ZipInfo:
 def study_zip(
     contents: Iterable[SessionContent], parameters: list[Parameter], *, exported_at: datetime
 ) -> Iterator[bytes]:
-    """A study's zip in pieces, one session in memory at a time; ``parameters`` are every
-    session's (known_parameters), as the columns must be known before the first row."""
+    """A study's zip in pieces, one session in memory at a time; ``parameters``: all of theirs."""
     sessions, windows, events = (
         session_columns(parameters),
         window_columns(parameters),

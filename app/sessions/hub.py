@@ -76,8 +76,7 @@ class Feed:
             woken.set()
 
     def publish(self, entries: list[Sent]) -> bool:
-        """Take entries this worker just committed; False when they do not follow on from
-        what the feed holds (another commit came first), and the log must be read."""
+        """Take entries this worker committed; False if they do not follow on (read the log)."""
         if not entries or entries[-1].seq <= self.seq:
             return True
         if self._reading or entries[0].seq != self.seq + 1:
@@ -102,11 +101,10 @@ class Feed:
 
 
 class SignIns:
-    """Streams' sign-in re-checks, asked together: one query answers every stream waiting.
+    """Streams' sign-in re-checks, asked together: one query answers every stream waiting."""
 
-    A stream asks before it delivers; its answer comes from a query begun after it asked, so
-    a sign-out committed before the question is always seen.
-    """
+    # A stream asks before it delivers; its answer comes from a query begun after it asked,
+    # so a sign-out committed before the question is always seen.
 
     def __init__(self, check: Checker) -> None:
         self.check = check
@@ -187,8 +185,7 @@ class Hub:
             self._refresh(feed)
 
     def publish(self, session_id: int, entries: list[Sent]) -> None:
-        """Entries this worker committed, handed to the session's streams without a read of
-        the log; callable from any thread."""
+        """Hand entries this worker committed to the session's streams; from any thread."""
         with self._lock:
             feed, loop = self._feeds.get(session_id), self._loop
         if feed is not None and loop is not None:
