@@ -184,6 +184,11 @@ class Hub:
         if seq is None or seq > feed.seq:
             self._refresh(feed)
 
+    def watched(self, session_id: int) -> bool:
+        """Whether a stream of the session is open in this process."""
+        with self._lock:
+            return session_id in self._feeds
+
     def publish(self, session_id: int, entries: list[Sent]) -> None:
         """Hand entries this worker committed to the session's streams; from any thread."""
         with self._lock:

@@ -48,6 +48,8 @@ def _hand_over(db: Session) -> None:
         return
     hub: Hub = db.info[HUB]
     for session_id, events in appended.items():
+        if not hub.watched(session_id):
+            continue  # no stream open here; one that opens reads the log first
         entries = [
             sent(EventRead.model_validate(e, from_attributes=True).model_dump(mode="json"))
             for e in events
