@@ -6,7 +6,6 @@ import hashlib
 import re
 import secrets
 from datetime import datetime, timedelta
-from typing import Any
 
 from sqlalchemy import delete, select
 from sqlalchemy.exc import IntegrityError
@@ -15,7 +14,6 @@ from sqlalchemy.orm import Session
 from app.accounts import totp
 from app.accounts.models import ROLES, AccessToken, Clinician
 from app.accounts.passwords import HashCost, hash_password, password_matches
-from app.db import utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 
 USERNAME = re.compile(r"^[a-z0-9][a-z0-9._-]{1,63}$")
@@ -258,11 +256,9 @@ def remove_totp(clinician: Clinician) -> None:
     clinician.totp_secret = clinician.totp_pending = clinician.totp_last_step = None
 
 
-def still_signed_in(app: Any, token: str) -> bool:
-    """Whether ``token`` still signs someone in: what an open stream re-checks as it runs."""
-    with app.state.sessionmaker(bind=app.state.reader) as db:
-        try:
-            clinician_for_token(db, token=token, now=utcnow())
-        except Unauthorized:
-            return False
-    return True
+def signed_in_hashes(db: Session, *, hashes: list[str], now: datetime) -> set[str]:
+    """Which token hashes still sign someone in (clinician_for_token's rule), in one query."""
+    query = select(AccessToken.token_hash, AccessToken.expires_at).where(
+        AccessToken.token_hash.in_(hashes)
+    )
+    return {hash for hash, expires_at in db.execute(query) if expires_at > now}

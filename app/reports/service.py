@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -12,7 +14,8 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
-from app.adaptation.protocols import PROTOCOLS
+from app.adaptation.protocols import PROTOCOLS, get_protocol
+from app.adaptation.space import Parameter
 from app.errors import NotFound
 from app.intake.models import Intake
 from app.patients.models import Patient
@@ -210,6 +213,36 @@ def study_patients(
     return patients
 
 
+@dataclass(frozen=True)
+class StudyExport:
+    """A study's zip to stream: what it holds is known (and recorded) before it is written."""
+
+    filename: str
+    media_type: str
+    session_ids: tuple[int, ...]
+    patient_ids: tuple[int, ...]
+    parameters: tuple[Parameter, ...]
+    exported_at: datetime
+    pseudonyms: Pseudonyms | None = None  # a researcher's: each patient under a pseudonym
+
+    def chunks(self, reading: Callable[[], AbstractContextManager[Session]]) -> Iterator[bytes]:
+        """The zip's bytes, reading one session at a time through ``reading()``'s session."""
+        with reading() as db:
+
+            def contents() -> Iterator[SessionContent]:
+                for session_id in self.session_ids:
+                    session = db.get(TherapySession, session_id)
+                    assert session is not None
+                    yield session_content(
+                        db, session=session, now=self.exported_at, pseudonyms=self.pseudonyms
+                    )
+                    db.expunge_all()  # what was loaded for that session is not kept
+
+            yield from csv_export.study_zip(
+                contents(), list(self.parameters), exported_at=self.exported_at
+            )
+
+
 def study_export(
     db: Session,
     *,
@@ -217,7 +250,7 @@ def study_export(
     patient_ids: list[int] | None,
     now: datetime,
     pseudonyms: Pseudonyms | None = None,
-) -> Export:
+) -> StudyExport:
     """Every session of the chosen patients as tidy CSVs and their data dictionary, zipped.
 
     Without free text: notes and a clinician's own reasons are withheld (app/reports/privacy).
@@ -228,7 +261,7 @@ def study_export(
         raise ValueError("a researcher's study export needs the installation's pseudonyms")
     patients = study_patients(db, clinician=clinician, patient_ids=patient_ids)
     query = (
-        select(TherapySession)
+        select(TherapySession.id, TherapySession.protocol, TherapySession.personality)
         .where(TherapySession.patient_id.in_([p.id for p in patients]))
         .order_by(TherapySession.patient_id, TherapySession.id)
     )
@@ -236,17 +269,21 @@ def study_export(
         query = query.where(TherapySession.clinician_id == clinician.id)
     if research:
         query = query.where(TherapySession.status.in_(ENDED))  # not care in progress
-    sessions = list(db.scalars(query))
-    contents = [
-        session_content(db, session=s, now=now, pseudonyms=pseudonyms if research else None)
-        for s in sessions
-    ]
-    return Export(
-        body=csv_export.study_zip(contents, exported_at=now),
-        media_type=FORMATS["csv"].media_type,
+    rows = list(db.execute(query))
+    # The columns follow every session's parameters: known from the rows, before any log.
+    parameters = csv_export.known_parameters(
+        p
+        for _, protocol, personality in rows
+        for p in get_protocol(protocol).space(personality).parameters
+    )
+    return StudyExport(
         filename=f"attune-study-{now:%Y-%m-%d-%H%M%S}.zip",
-        session_ids=tuple(s.id for s in sessions),
+        media_type=FORMATS["csv"].media_type,
+        session_ids=tuple(session_id for session_id, _, _ in rows),
         patient_ids=tuple(p.id for p in patients),
+        parameters=tuple(parameters),
+        exported_at=now,
+        pseudonyms=pseudonyms if research else None,
     )
 
 
@@ -258,7 +295,7 @@ def record_export(
     *,
     kind: str,
     format: str,
-    export: Export | None = None,
+    export: Export | StudyExport | None = None,
     clinician: Clinician | None,
     via: str,
     now: datetime,
