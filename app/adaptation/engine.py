@@ -101,11 +101,12 @@ class Engine:
         window_seconds: float,
         gate: Gate | None = None,
         hold: str = "last",
+        learner_version: int | None = None,
         **learner_options: Any,
     ) -> Engine:
         return cls(
             space,
-            make_learner(learner, space, rng, **learner_options),
+            make_learner(learner, space, rng, learner_version, **learner_options),
             window_seconds=window_seconds,
             gate=gate,
             hold=hold,

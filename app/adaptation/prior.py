@@ -18,21 +18,19 @@ tired today: ``rate`` only tells the learner when the patient does much worse).
   estimate of how preferred levels and sensitivities are spread among patients like this
   one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients.
 
-A PGRL prior is the behaviour to start from (its ``start`` option): the patient's last
-policy, or per parameter the level most patients ended at.
+Each learner says what its priors are (``Learner.patient_options``, ``population_options``);
+this module is the Thompson learners' (both versions share the grid and the format).
 """
 
 from __future__ import annotations
 
-from collections import Counter
 from typing import Any
 
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners import Learner
-from app.adaptation.learners.thompson import SENSITIVITIES, Thompson
-from app.adaptation.space import Behaviour, OrdinalParameter, Space
+from app.adaptation.learners.thompson import SENSITIVITIES
+from app.adaptation.space import OrdinalParameter, Space
 
 FLOOR = 0.05
 POPULATION_PSEUDO = 5.0
@@ -125,45 +123,3 @@ def population_prior(space: Space, finals: list[dict[str, Any]]) -> dict[str, An
         mean = sum(t[p.name] for t in tables) / n
         mixed[p.name] = (1 - shrink) * mean + shrink * _uniform(p)
     return _as_prior(mixed)
-
-
-def population_start(space: Space, finals: list[Behaviour]) -> Behaviour:
-    """Per parameter, the level most of the other patients ended at (PGRL's start)."""
-    if not finals:
-        raise AdaptationError("a population start needs at least one finished session")
-    chosen = []
-    for i, p in enumerate(space.parameters):
-        counts = Counter(b[i] for b in finals)
-        initial = p.initial
-        chosen.append(max(counts, key=lambda v: (counts[v], v == initial)))
-    return space.check(chosen)
-
-
-def learnt(learner: Learner) -> dict[str, Any]:
-    """What a finished session leaves for the next: where it settled, and the posterior."""
-    thompson = isinstance(learner, Thompson)
-    return {
-        "learner": learner.name,
-        "best": list(learner.best()),
-        "marginals": learner.marginals() if thompson else None,
-        "rate": learner.base_mean if thompson else None,
-    }
-
-
-def patient_options(learner: str, space: Space, last: dict[str, Any]) -> dict[str, Any]:
-    """Learner options for a patient's next session, from their last session's ``learnt``."""
-    if learner == "thompson" and last.get("marginals") is not None:
-        return {"prior": carried_prior(space, last["marginals"], last.get("rate"))}
-    if learner == "pgrl":
-        return {"start": space.check(last["best"])}
-    return {}
-
-
-def population_options(learner: str, space: Space, others: list[dict[str, Any]]) -> dict[str, Any]:
-    """Learner options for a first session, from other patients' finished ``learnt``."""
-    if learner == "thompson":
-        finals = [o["marginals"] for o in others if o.get("marginals") is not None]
-        return {"prior": population_prior(space, finals)} if finals else {}
-    if learner == "pgrl" and others:
-        return {"start": population_start(space, [space.check(o["best"]) for o in others])}
-    return {}

@@ -13,7 +13,6 @@ import numpy as np
 from app.adaptation.engine import HOLDS
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners import LEARNERS, learner_class
-from app.adaptation.prior import patient_options, population_options
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.arguments import non_negative_int, positive_int
@@ -116,7 +115,7 @@ def run_course(
             protocol, learner, visit.patient, visit.seeds, settings, {**(options or {}), **carried}
         )
         course.append(session)
-        carried = patient_options(learner, space, session.learnt)
+        carried = learner_class(learner).patient_options(space, session.learnt)
     return course
 
 
@@ -136,7 +135,7 @@ def population_first_options(
         learnt.setdefault(patient.personality, []).append(session.learnt)
     prot = get_protocol(protocol)
     return {
-        personality: population_options(learner, prot.space(personality), others)
+        personality: learner_class(learner).population_options(prot.space(personality), others)
         for personality, others in learnt.items()
     }
 

@@ -22,7 +22,7 @@ from app.reports.layout import (
     number,
     status_words,
 )
-from app.sessions.prior import LEARNING
+from app.sessions.prior import carries_prior
 
 
 def _behaviour(content: SessionContent, behaviour: dict[str, Any]) -> str:
@@ -149,7 +149,7 @@ def next_time(content: SessionContent) -> list[str]:
         )
     else:
         said.append("Start from the same behaviour: the robot and the patient agree on it.")
-    if content.status == "finished" and content.learner in LEARNING:
+    if content.status == "finished" and carries_prior(content.learner):
         # Only a finished session of a learning learner can be a prior (app/sessions/prior).
         said.append(
             "When you create the next session, the robot can start from this patient's "

@@ -111,6 +111,7 @@ class SessionMachine:
         session_minutes: float,
         gate: Gate,
         learner_options: dict[str, Any],
+        learner_version: int | None = None,
     ) -> SessionMachine:
         space = get_protocol(protocol).space(personality)
         engine = Engine.create(
@@ -119,6 +120,7 @@ class SessionMachine:
             generator(seed),
             window_seconds=window_seconds,
             gate=gate,
+            learner_version=learner_version,
             **learner_options,
         )
         return cls(
@@ -548,4 +550,6 @@ def machine_for(created: dict[str, Any]) -> SessionMachine:
             fraction=settings["gate_fraction"],
         ),
         learner_options=created["learner_options"],
+        # A log from before learner versions replays with every learner's version 1.
+        learner_version=created.get("learner_version", 1),
     )

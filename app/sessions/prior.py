@@ -20,8 +20,7 @@ from sqlalchemy.orm import Session
 
 from app.accounts.models import Clinician
 from app.adaptation.engine import Engine
-from app.adaptation.learners import learner_class
-from app.adaptation.prior import learnt, patient_options, population_options
+from app.adaptation.learners import LEARNERS, learner_class
 from app.adaptation.protocols import get_protocol
 from app.adaptation.space import Space
 from app.errors import Conflict, Invalid
@@ -35,8 +34,13 @@ POPULATION_MINIMUM = 5
 # style's share within about 0.1 (binomial sd of 0.3 over 20), and the shrinkage towards
 # the uniform (5 pseudo-patients) keeps 80 % of it.
 POPULATION_DEFAULT = 20
-LEARNING = ("thompson", "pgrl")
 NO_PRIOR = {"source": "none", "sessions": [], "patients": 0}
+
+
+def carries_prior(learner: str) -> bool:
+    """Whether a finished session of this learner can start the next one (a known learner)."""
+    cls = LEARNERS.get(learner)
+    return cls is not None and cls.carries_prior
 
 
 def _finished(db: Session, *, protocol: str, personality: str, learner: str):
@@ -53,7 +57,7 @@ def _finished(db: Session, *, protocol: str, personality: str, learner: str):
 
 
 def _learnt(session: TherapySession) -> dict[str, Any]:
-    return learnt(Engine.from_json(session.state["engine"]).learner)
+    return Engine.from_json(session.state["engine"]).learner.learnt()
 
 
 def _population(db: Session, query, patient_id: int) -> list[TherapySession]:
@@ -75,7 +79,8 @@ def choose_prior(
     requested: str | None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The learner options a prior gives, and the record of where it came from."""
-    if learner not in LEARNING:
+    cls = learner_class(learner)
+    if not cls.carries_prior:
         if requested in ("patient", "population"):
             raise Invalid(f"settings.prior {requested!r}: learner {learner!r} learns nothing")
         return {}, NO_PRIOR
@@ -92,7 +97,7 @@ def choose_prior(
         before = last.settings.get("prior") or NO_PRIOR
         chain = [*before["sessions"], last.id] if before["source"] == "patient" else [last.id]
         record = {"source": "patient", "sessions": chain, "patients": 1}
-        return patient_options(learner, space, _learnt(last)), record
+        return cls.patient_options(space, _learnt(last)), record
     others = _population(db, query, patient_id)
     needed = POPULATION_MINIMUM if requested == "population" else POPULATION_DEFAULT
     if len(others) < needed:
@@ -103,7 +108,7 @@ def choose_prior(
             f"{protocol} of at least {POPULATION_MINIMUM} other {personality} patients; "
             f"the clinic has {len(others)}"
         )
-    options = population_options(learner, space, [_learnt(s) for s in others])
+    options = cls.population_options(space, [_learnt(s) for s in others])
     return options, {"source": "population", "sessions": [], "patients": len(others)}
 
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, create_model, model_validator
 
 from app.adaptation.gate import GATE_MODES
+from app.adaptation.learners import LEARNERS, session_option_learners
 from app.sessions.entry_types import Sender
 from app.sessions.machine import STATUSES
 
@@ -15,7 +16,7 @@ from app.sessions.machine import STATUSES
 Strict = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
-class SessionSettingsIn(BaseModel):
+class _SessionSettings(BaseModel):
     """How the session runs; anything left out takes the default shown."""
 
     model_config = Strict
@@ -41,38 +42,60 @@ class SessionSettingsIn(BaseModel):
     gate_fraction: float = Field(
         0.9, gt=0, le=1, description="share of the patient's best rate the auto gate holds at"
     )
-    perturbations: int | None = Field(
-        None, ge=1, le=20, description="pgrl only: trials per iteration (default 3)"
-    )
-    eta: float | None = Field(
-        None, gt=0, le=10, description="pgrl only: step length in epsilons (default 1)"
-    )
-    gentle: bool | None = Field(
-        None, description="thompson only: move each parameter at most one level per window"
-    )
-    seed: int | None = Field(
-        None, ge=0, lt=2**31, description="random seed of the learner (default: random)"
-    )
-    start: dict[str, int | float] | None = Field(
-        None,
-        description="behaviour to start from, e.g. where the last session ended "
-        "({parameter: level}); default the protocol's initial behaviour",
-    )
-    prior: Literal["patient", "population", "none"] | None = Field(
-        None,
-        description="what the learner starts from: 'patient' (the patient's last finished "
-        "session with this protocol, personality and learner), 'population' (other patients' "
-        "as an aggregate) or 'none'; default 'patient' where there is one, else 'population' "
-        "from 20 patients on, else 'none' (docs/adaptation.md)",
-    )
 
     @model_validator(mode="after")
-    def _threshold_goes_with_fixed(self) -> SessionSettingsIn:
+    def _threshold_goes_with_fixed(self) -> _SessionSettings:
         if self.gate == "fixed" and self.threshold is None:
             raise ValueError("gate 'fixed' needs a threshold (exercises per minute)")
         if self.gate != "fixed" and self.threshold is not None:
             raise ValueError("threshold applies only with gate 'fixed'")
         return self
+
+
+OPTION_TYPES = {"integer": int, "number": float, "boolean": bool}
+
+
+def _learner_fields() -> dict[str, Any]:
+    """A settings field per option the learners let a session set (``session_options``)."""
+    fields: dict[str, Any] = {}
+    for option, names in session_option_learners().items():
+        spec = LEARNERS[names[0]].session_options[option]
+        bounds = {k: spec[k] for k in ("ge", "gt", "le", "lt") if k in spec}
+        fields[option] = (
+            OPTION_TYPES[spec["type"]] | None,
+            Field(None, description=f"{' or '.join(names)} only: {spec['description']}", **bounds),
+        )
+    return fields
+
+
+SessionSettingsIn = create_model(
+    "SessionSettingsIn",
+    __base__=_SessionSettings,
+    __doc__=_SessionSettings.__doc__,
+    **_learner_fields(),
+    seed=(
+        int | None,
+        Field(None, ge=0, lt=2**31, description="random seed of the learner (default: random)"),
+    ),
+    start=(
+        dict[str, int | float] | None,
+        Field(
+            None,
+            description="behaviour to start from, e.g. where the last session ended "
+            "({parameter: level}); default the protocol's initial behaviour",
+        ),
+    ),
+    prior=(
+        Literal["patient", "population", "none"] | None,
+        Field(
+            None,
+            description="what the learner starts from: 'patient' (the patient's last finished "
+            "session with this protocol, personality and learner), 'population' (other "
+            "patients' as an aggregate) or 'none'; default 'patient' where there is one, else "
+            "'population' from 20 patients on, else 'none' (docs/adaptation.md)",
+        ),
+    ),
+)
 
 
 class SessionCreate(BaseModel):

@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
-from app.adaptation.learners import learner_class
+from app.adaptation.learners import learner_class, session_option_learners
 from app.adaptation.protocols import get_protocol
 from app.db import reader, utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
@@ -39,9 +39,6 @@ from app.sessions.prior import choose_prior
 from app.sessions.schemas import ExerciseEventIn, SessionCreate, SurveyIn
 from app.sessions.survey_intervals import survey_intervals
 from app.settings import Settings
-
-# Options a session's settings pass to each learner, and which learners take them.
-LEARNER_OPTIONS = {"perturbations": "pgrl", "eta": "pgrl", "gentle": "thompson"}
 
 
 @dataclass(frozen=True)
@@ -76,7 +73,7 @@ def create_session(
             "starting a session, it picks the robot's parameter set"
         )
     protocol = get_protocol(data.protocol)
-    learner_class(data.learner)
+    learner = learner_class(data.learner)
     if data.learner == "oracle":
         raise Invalid("learner 'oracle' needs a simulated patient's preference; pick another")
     # What the settings leave out, the protocol decides (Mitsunaga's: 10 s behaviours, no gate).
@@ -88,12 +85,14 @@ def create_session(
         }
     )
     options: dict[str, Any] = dict(protocol.learner_defaults.get(data.learner, {}))
-    for option, learner in LEARNER_OPTIONS.items():
+    # The options each learner lets a session set (its session_options).
+    for option, takers in session_option_learners().items():
         value = getattr(settings, option)
         if value is None:
             continue
-        if learner != data.learner:
-            raise Invalid(f"settings.{option} applies to learner {learner!r} only")
+        if data.learner not in takers:
+            named = " or ".join(map(repr, takers))
+            raise Invalid(f"settings.{option} applies to learner {named} only")
         options[option] = value
     space = protocol.space(intake.personality)
     if settings.start is not None:
@@ -113,6 +112,8 @@ def create_session(
         "protocol": protocol.name,
         "personality": intake.personality,
         "learner": data.learner,
+        # Replays use this version of the learner, whatever the current one is by then.
+        "learner_version": learner.version,
         "learner_options": options,
         "seed": seed,
         "clock": data.clock,

@@ -11,7 +11,6 @@ import numpy as np
 from app.adaptation.engine import Engine, WindowOutcome
 from app.adaptation.errors import AdaptationError
 from app.adaptation.gate import Gate
-from app.adaptation.prior import learnt
 from app.adaptation.protocol import Protocol
 from app.adaptation.space import Behaviour, OrdinalParameter, Space
 from app.simulation.patient import SimulatedPatient
@@ -153,5 +152,5 @@ def run_session(
         preferred=preferred,
         windows=tuple(windows),
         final=engine.learner.best(),
-        learnt=learnt(engine.learner),
+        learnt=engine.learner.learnt(),
     )

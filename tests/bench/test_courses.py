@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.prior import population_options
+from app.adaptation.learners.thompson import Thompson
 from app.adaptation.tapus import TAPUS_EXP1
 from app.bench.adaptation import PatientSeeds, Visit, run_benchmark, run_course
 from app.simulation.cohorts import builtin_cohort
@@ -55,7 +55,7 @@ def test_a_population_prior_starts_where_the_populations_patients_did_best():
         run_course("tapus-exp1", "thompson", [Visit(patient(style=3), seed)], SETTINGS, None)[0]
         for seed in seeds(6, base=60)
     ]
-    options = population_options("thompson", space, [o.learnt for o in others])
+    options = Thompson.population_options(space, [o.learnt for o in others])
     first = run_course(
         "tapus-exp1", "thompson", [Visit(patient(3), seeds(1)[0])], SETTINGS, None, options
     )

@@ -6,19 +6,37 @@ from typing import Any
 
 import numpy as np
 
+from app.adaptation.errors import AdaptationError
 from app.adaptation.learners.base import Learner, check_learner_class
 from app.adaptation.learners.baselines import Fixed, Oracle, Random
 from app.adaptation.learners.pgrl import PGRL
 from app.adaptation.learners.thompson import Thompson
+from app.adaptation.learners.thompson_v1 import ThompsonV1
 from app.adaptation.registry import Registry
 from app.adaptation.space import Space
 
 LEARNERS: Registry[type[Learner]] = Registry("learner", check_learner_class)
+# Earlier versions of registered learners, by (name, version): hidden from every list, they
+# replay the sessions recorded with them.
+OLD_LEARNERS: dict[tuple[str, int], type[Learner]] = {}
 
 
 def register_learner(cls: type[Learner]) -> type[Learner]:
     """Make ``cls`` available by its name; refuses a taken name or an incomplete class."""
     return LEARNERS.register(cls)
+
+
+def register_old_learner(cls: type[Learner]) -> type[Learner]:
+    """Keep an earlier version of a registered learner for the sessions recorded with it."""
+    name = check_learner_class(cls)
+    current = LEARNERS.named(name)
+    if cls.version >= current.version or (name, cls.version) in OLD_LEARNERS:
+        raise AdaptationError(
+            f"learner {name!r} version {cls.version} is not an earlier, unregistered version "
+            f"(the current one is {current.version})"
+        )
+    OLD_LEARNERS[(name, cls.version)] = cls
+    return cls
 
 
 # In this order in `attune bench adaptation --learner all` and the API's list.
@@ -27,27 +45,50 @@ register_learner(Thompson)
 register_learner(Fixed)
 register_learner(Random)
 register_learner(Oracle)
+register_old_learner(ThompsonV1)
 
 
-def learner_class(name: str) -> type[Learner]:
-    return LEARNERS.named(name)
+def learner_class(name: str, version: int | None = None) -> type[Learner]:
+    """The named learner: its current version, or the one given (a recorded session's)."""
+    cls = LEARNERS.named(name)
+    if version is None or version == cls.version:
+        return cls
+    try:
+        return OLD_LEARNERS[(name, version)]
+    except KeyError:
+        raise AdaptationError(f"learner {name!r} has no version {version!r}") from None
 
 
-def make_learner(name: str, space: Space, rng: np.random.Generator, **options: Any) -> Learner:
-    """A new learner of the named kind over ``space``."""
-    return learner_class(name)(space, rng, **options)
+def make_learner(
+    name: str, space: Space, rng: np.random.Generator, version: int | None = None, **options: Any
+) -> Learner:
+    """A new learner of the named kind (and version, by default the current) over ``space``."""
+    return learner_class(name, version)(space, rng, **options)
 
 
 def learner_from_json(space: Space, data: dict[str, Any]) -> Learner:
-    return learner_class(str(data.get("learner"))).from_json(space, data)
+    # A state without a version is from before versions: every learner's version 1.
+    return learner_class(str(data.get("learner")), data.get("version", 1)).from_json(space, data)
+
+
+def session_option_learners() -> dict[str, list[str]]:
+    """Every option a session's settings may set, and the learners that take it."""
+    owners: dict[str, list[str]] = {}
+    for name, cls in LEARNERS.items():
+        for option in cls.session_options:
+            owners.setdefault(option, []).append(name)
+    return owners
 
 
 __all__ = [
     "LEARNERS",
+    "OLD_LEARNERS",
     "Learner",
     "check_learner_class",
     "learner_class",
     "learner_from_json",
     "make_learner",
     "register_learner",
+    "register_old_learner",
+    "session_option_learners",
 ]

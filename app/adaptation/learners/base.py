@@ -44,6 +44,16 @@ class Learner(ABC):
     name: ClassVar[str]
     summary_line: ClassVar[str]
     option_defaults: ClassVar[Mapping[str, Any]] = MappingProxyType({})
+    # Raised when a change would make a recorded session replay differently; the old class
+    # stays registered as hidden (``register_old_learner``) for the logs it made.
+    version: ClassVar[int] = 1
+    # The options a session's settings may set, as {option: {"type": "integer" | "number" |
+    # "boolean", "description": ..., bounds "ge", "gt", "le", "lt"}}: the API's settings
+    # fields are built from them (app/sessions/schemas.py).
+    session_options: ClassVar[Mapping[str, Mapping[str, Any]]] = MappingProxyType({})
+    # Whether a finished session leaves something for the next (``patient_options``,
+    # ``population_options``); a learner that does not starts every session fresh.
+    carries_prior: ClassVar[bool] = False
 
     def __init__(
         self, space: Space, rng: np.random.Generator, *, start: Any = None, **options: Any
@@ -114,6 +124,22 @@ class Learner(ABC):
             "best": self.space.as_dict(self.best()),
         }
 
+    # --- across sessions -------------------------------------------------------------
+
+    def learnt(self) -> dict[str, Any]:
+        """What a finished session leaves for the next (plain JSON): where it settled."""
+        return {"learner": self.name, "best": list(self.best())}
+
+    @classmethod
+    def patient_options(cls, space: Space, last: dict[str, Any]) -> dict[str, Any]:
+        """Options for a patient's next session, from their last session's ``learnt()``."""
+        return {}
+
+    @classmethod
+    def population_options(cls, space: Space, others: list[dict[str, Any]]) -> dict[str, Any]:
+        """Options for a first session, from other patients' finished ``learnt()``."""
+        return {}
+
     # --- state ------------------------------------------------------------------------
 
     def _state(self) -> dict[str, Any]:
@@ -123,8 +149,10 @@ class Learner(ABC):
         """Set the fields that ``_state`` wrote."""
 
     def to_json(self) -> dict[str, Any]:
+        versioned = {} if self.version == 1 else {"version": self.version}
         return {
             "learner": self.name,
+            **versioned,  # version 1 wrote none: its snapshots stay as they were
             "start": list(self.start),
             "options": dict(self.options),
             "rng": rng_to_json(self.rng),
@@ -137,6 +165,10 @@ class Learner(ABC):
     def from_json(cls, space: Space, data: dict[str, Any]) -> Learner:
         if data.get("learner") != cls.name:
             raise AdaptationError(f"state is for learner {data.get('learner')!r}, not {cls.name!r}")
+        if data.get("version", 1) != cls.version:
+            raise AdaptationError(
+                f"state is for {cls.name} version {data.get('version', 1)}, not {cls.version}"
+            )
         learner = cls(space, rng_from_json(data["rng"]), start=data["start"], **data["options"])
         learner._pending = None if data["pending"] is None else space.check(data["pending"])
         learner.windows_told = int(data["windows_told"])
@@ -163,6 +195,10 @@ def check_learner_class(cls: object) -> str:
         raise AdaptationError(f"learner {name!r}: option_defaults must map names to values")
     if "start" in defaults:
         raise AdaptationError(f"learner {name!r}: 'start' is every learner's option already")
+    version = getattr(cls, "version", None)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise AdaptationError(f"learner {name!r}: version must be a whole number >= 1")
+    check_session_options(name, cls.session_options, defaults)
     try:
         json.dumps(dict(defaults), allow_nan=False)
     except (TypeError, ValueError) as exc:
@@ -170,3 +206,23 @@ def check_learner_class(cls: object) -> str:
             f"learner {name!r}: option defaults are not plain JSON: {exc}"
         ) from None
     return name
+
+
+SESSION_OPTION_TYPES = ("integer", "number", "boolean")
+SESSION_OPTION_KEYS = {"type", "description", "ge", "gt", "le", "lt"}
+
+
+def check_session_options(name: str, session_options: object, defaults: Mapping[str, Any]) -> None:
+    """Refuse session options that are not options of the learner or not well described."""
+    if not isinstance(session_options, Mapping):
+        raise AdaptationError(f"learner {name!r}: session_options must map options to specs")
+    for option, spec in session_options.items():
+        where = f"learner {name!r}: session option {option!r}"
+        if option not in defaults:
+            raise AdaptationError(f"{where} is not one of its options")
+        if not isinstance(spec, Mapping) or set(spec) - SESSION_OPTION_KEYS:
+            raise AdaptationError(f"{where} takes only {', '.join(sorted(SESSION_OPTION_KEYS))}")
+        if spec.get("type") not in SESSION_OPTION_TYPES:
+            raise AdaptationError(f"{where}: type must be one of {', '.join(SESSION_OPTION_TYPES)}")
+        if not isinstance(spec.get("description"), str) or not spec["description"].strip():
+            raise AdaptationError(f"{where} needs a description (it goes into the API's schema)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from types import MappingProxyType
 from typing import Any
 
@@ -61,10 +62,28 @@ class PGRL(Learner):
 
     name = "pgrl"
     summary_line = "policy-gradient RL of Kohl & Stone as in Tapus 2008 Fig. 4"
-    # k = 3 trials per iteration with 30 s windows gives ten iterations in a 15-minute
-    # session, the number Mitsunaga 2008 found enough for convergence; eta = 1 makes each
-    # step one epsilon long, i.e. one level for the paper's ordinal parameters (Table I).
+    # Tapus report neither k nor eta: k = 3 trials per iteration with 30 s windows gives ten
+    # iterations in a 15-minute session; eta = 1 makes each step one epsilon long, i.e. one
+    # level for the paper's ordinal parameters (Table I). docs/adaptation.md says why.
     option_defaults = MappingProxyType({"perturbations": 3, "eta": 1.0})
+    session_options = MappingProxyType(
+        {
+            "perturbations": {
+                "type": "integer",
+                "ge": 1,
+                "le": 20,
+                "description": "trials per iteration (default 3)",
+            },
+            "eta": {
+                "type": "number",
+                "gt": 0,
+                "le": 10,
+                "description": "step length in epsilons (default 1)",
+            },
+        }
+    )
+    # The next session starts from the policy: the patient's last, or the population's.
+    carries_prior = True
 
     def __init__(self, space: Space, rng: np.random.Generator, **options: Any) -> None:
         super().__init__(space, rng, **options)
@@ -169,3 +188,25 @@ class PGRL(Learner):
         self.iteration = int(state["iteration"])
         self.trials = [self.space.check(t) for t in state["trials"]]
         self.rewards = [float(r) for r in state["rewards"]]
+
+    @classmethod
+    def patient_options(cls, space: Space, last: dict[str, Any]) -> dict[str, Any]:
+        """The patient's last policy is where the next session starts."""
+        return {"start": space.check(last["best"])}
+
+    @classmethod
+    def population_options(cls, space: Space, others: list[dict[str, Any]]) -> dict[str, Any]:
+        """A first session starts, per parameter, at the level most patients ended at."""
+        if not others:
+            return {}
+        return {"start": population_start(space, [space.check(o["best"]) for o in others])}
+
+
+def population_start(space: Space, finals: list[Behaviour]) -> Behaviour:
+    """Per parameter, the level most of the other patients ended at (the initial on a tie)."""
+    chosen = []
+    for i, p in enumerate(space.parameters):
+        counts = Counter(b[i] for b in finals)
+        initial = p.initial
+        chosen.append(max(counts, key=lambda v: (counts[v], v == initial)))
+    return space.check(chosen)

@@ -62,6 +62,8 @@ class Thompson(Learner):
     """
 
     name = "thompson"
+    # 2: (what changed, docs/adaptation.md); version 1 (thompson_v1.py) replays older logs.
+    version = 2
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
     # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
@@ -70,6 +72,16 @@ class Thompson(Learner):
     option_defaults = MappingProxyType(
         {"gentle": False, "temper": 2.0, "change_cost": 0.1, "prior": None}
     )
+    session_options = MappingProxyType(
+        {
+            "gentle": {
+                "type": "boolean",
+                "description": "move each parameter at most one level per window",
+            }
+        }
+    )
+    # The next session starts from the posterior: the patient's own, or the population's.
+    carries_prior = True
 
     def __init__(
         self, space: Space, rng: np.random.Generator, *, start: Any = None, **options: Any
@@ -312,6 +324,29 @@ class Thompson(Learner):
             )
             chosen.append(self._toward(i, top))
         return tuple(chosen)
+
+    # --- across sessions -------------------------------------------------------------
+
+    def learnt(self) -> dict[str, Any]:
+        """What a finished session leaves for the next: where it settled, and the posterior."""
+        return {**super().learnt(), "marginals": self.marginals(), "rate": self.base_mean}
+
+    @classmethod
+    def patient_options(cls, space: Space, last: dict[str, Any]) -> dict[str, Any]:
+        """The last session's posterior, aged, as the prior (app/adaptation/prior.py)."""
+        from app.adaptation.prior import carried_prior  # the prior's format lives there
+
+        if last.get("marginals") is None:
+            return {}
+        return {"prior": carried_prior(space, last["marginals"], last.get("rate"))}
+
+    @classmethod
+    def population_options(cls, space: Space, others: list[dict[str, Any]]) -> dict[str, Any]:
+        """Other patients' posteriors, averaged and shrunk, as the prior."""
+        from app.adaptation.prior import population_prior
+
+        finals = [o["marginals"] for o in others if o.get("marginals") is not None]
+        return {"prior": population_prior(space, finals)} if finals else {}
 
     def summary(self) -> dict[str, Any]:
         return {

@@ -1,0 +1,348 @@
+"""Thompson as it was before learners had versions (commit 7467110), for the logs it made."""
+
+# Frozen: sessions recorded with it replay through it (a created entry without a learner
+# version), so any change here would make their replay differ and verify flag them.
+
+from __future__ import annotations
+
+import math
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from app.adaptation.errors import AdaptationError
+from app.adaptation.learners.base import Counted, Learner
+from app.adaptation.space import Behaviour, OrdinalParameter, Space
+
+# Weak Gamma(shape, rate) prior on the patient's fresh exercises per minute at their
+# preferred behaviour: mean 100, so any real rate dominates it after one window. The base
+# rate is a session's own (a patient may be slower or faster today): it is integrated out
+# session by session and never carried over.
+BASE_SHAPE = 1.0
+BASE_RATE = 0.01
+# How much of the rate a patient may lose per level away from their preference: from "does
+# not care" to "strongly minds". The simulated cohorts lie in 0.03-0.4 (docs/simulation.md);
+# a cohort's value between two grid points is learnt as a mixture of its neighbours.
+SENSITIVITIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6)
+# Fatigue f per minute: the rate at session minute t is exp(-f t) of the fresh one
+# (Tapus 2008, Sec. III: patients slow down whatever the robot does). 0.05 halves the rate
+# in 14 minutes, 0.07 in 10; the prior is uniform over the grid, fresh every session.
+FATIGUE = (0.0, 0.015, 0.035, 0.07)
+# A patient below this share of the fresh rate their last session showed, after this many
+# windows, is taken to have changed (see Thompson.surprised): the day-to-day spread of the
+# rate is about 15 %, a preferred style one level away costs 40 %.
+SURPRISE = 0.75
+SURPRISE_WINDOWS = 4
+
+
+def exposure(counted: Counted) -> np.ndarray:
+    """Per fatigue hypothesis, the fresh-rate minutes a window holds: integral of exp(-f t)."""
+    a, b = counted.start / 60.0, counted.end / 60.0
+    f = np.array(FATIGUE)
+    safe = np.where(f > 0, f, 1.0)
+    decayed = (np.exp(-safe * a) - np.exp(-safe * b)) / safe
+    return np.where(f > 0, decayed, b - a)
+
+
+class ThompsonV1(Learner):
+    """Model: count ~ Poisson(base * exp(-f t) * prod_i (1 - s_i) ** d_i(level_i, p_i)).
+
+    Each parameter i has an unknown preferred level p_i and sensitivity s_i; d_i counts the
+    steps between the level run and p_i (0 or 1 for unordered levels such as voices); f is
+    the session's fatigue. The structure is additive in log-rate, so a window informs every
+    parameter at once. The base rate has a Gamma prior and is integrated out (Gamma-Poisson
+    conjugacy), leaving an exact posterior over the finite grid of (p_i, s_i) and f
+    hypotheses. The evidence is kept as running sums per distinct behaviour run, so the
+    posterior costs the same after 30 windows as after 480.
+
+    Each window the learner draws one hypothesis from the posterior and runs its preferred
+    behaviour (Thompson sampling) if the change pays: under the draw, the gain in rate must
+    exceed ``change_cost``, the share of a window's exercises a change costs in
+    distraction (Tapus 2008, Sec. III). A patient who barely minds the behaviour is thus
+    left alone. With ``gentle`` each parameter moves at most one level per window.
+    ``prior`` (see ``app/adaptation/prior.py``) starts from what earlier sessions learnt.
+    """
+
+    name = "thompson"
+    version = 1
+    summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
+    # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
+    # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
+    # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
+    # rate for 8 s) costs 8 % of a 30 s window.
+    option_defaults = MappingProxyType(
+        {"gentle": False, "temper": 2.0, "change_cost": 0.1, "prior": None}
+    )
+
+    def __init__(
+        self, space: Space, rng: np.random.Generator, *, start: Any = None, **options: Any
+    ) -> None:
+        super().__init__(space, rng, start=start, **options)
+        if not space.ordinal:
+            raise AdaptationError(
+                "learner 'thompson' needs ordinal parameters; use 'pgrl' for continuous ones"
+            )
+        if not isinstance(self.options["gentle"], bool):
+            raise AdaptationError(
+                f"thompson: gentle must be true or false, not {self.options['gentle']!r}"
+            )
+        for option in ("temper", "change_cost"):
+            value = self.options[option]
+            if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+                raise AdaptationError(f"thompson: {option} must be a number >= 0, not {value!r}")
+        self.parameters: list[OrdinalParameter] = list(space.parameters)  # type: ignore[arg-type]
+        # Per parameter: hypotheses (peak, sensitivity), log factor table [hypothesis, level].
+        self.peaks: list[np.ndarray] = []
+        self.sensitivity: list[np.ndarray] = []
+        self.log_factor: list[np.ndarray] = []
+        for p in self.parameters:
+            peak, s = np.meshgrid(np.arange(1, p.size + 1), SENSITIVITIES, indexing="ij")
+            peak, s = peak.ravel(), s.ravel()
+            levels = np.arange(1, p.size + 1)
+            steps = np.abs(levels[None, :] - peak[:, None]).astype(float)
+            if not p.ordered:
+                steps = (steps > 0).astype(float)
+            self.peaks.append(peak)
+            self.sensitivity.append(s)
+            self.log_factor.append(steps * np.log1p(-s)[:, None])
+        self.factor = [np.exp(t) for t in self.log_factor]
+        self.shape = tuple(len(h) for h in self.peaks)
+        self.log_prior = self._log_prior(self.options["prior"])
+        # Running sums of the evidence: per distinct behaviour, its count and its exposure
+        # per fatigue hypothesis; over all windows, sum of count * log(exposure).
+        self.behaviours: list[Behaviour] = []
+        self.counts: list[float] = []
+        self.exposures: list[list[float]] = []
+        self.count_log_exposure = np.zeros(len(FATIGUE))
+        self.windows = 0
+        self.current: Behaviour = self.start
+        self._update_posterior()
+        if start is None and self.options["prior"] is not None:
+            # Begin where earlier sessions say the patient does best.
+            self.start = self.current = self.best()
+
+    # --- the model --------------------------------------------------------------------
+
+    def _log_prior(self, prior: Any) -> np.ndarray:
+        """The log prior over the grid: a product of per-parameter priors over (p_i, s_i)."""
+        log_prior = np.zeros(self.shape)
+        if prior is None:
+            return log_prior
+        from app.adaptation.prior import check_prior  # the prior's format lives there
+
+        tables = check_prior(self.space, prior)
+        n = len(self.parameters)
+        for i, p in enumerate(self.parameters):
+            table = np.asarray(tables[p.name], dtype=float).ravel()
+            shape = [1] * n
+            shape[i] = -1
+            logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
+            log_prior = log_prior + logs.reshape(shape)
+        return log_prior
+
+    def _update_posterior(self) -> None:
+        """Exact posterior over the hypothesis grid, the base rate integrated out."""
+        log_post = self.log_prior.copy()
+        if not self.behaviours:
+            posterior = np.exp(log_post - log_post.max())
+            self.posterior = posterior / posterior.sum()
+            self.base_mean = BASE_SHAPE / BASE_RATE
+            self.fatigue_posterior = np.full(len(FATIGUE), 1.0 / len(FATIGUE))
+            return
+        n = len(self.parameters)
+        levels = np.array(self.behaviours, dtype=int) - 1  # [behaviour, parameter]
+        counts = np.array(self.counts)
+        columns = [self.factor[i][:, levels[:, i]] for i in range(n)]  # [hypothesis, behaviour]
+        # Expected fresh-rate minutes per (hypothesis, fatigue): sum over behaviours of
+        # prod_i factor_i * exposure, contracted one parameter at a time from the last, so
+        # the cost grows with the distinct behaviours run, never with the windows.
+        acc = np.array(self.exposures)  # [behaviour, fatigue]
+        for i in range(n - 1, 0, -1):
+            acc = (columns[i].T[:, :, None] * acc[:, None, :]).reshape(len(counts), -1)
+        exposed = np.einsum("hb,bx->hx", columns[0], acc).reshape(-1, len(FATIGUE))
+        for i, table in enumerate(self.log_factor):
+            shape = [1] * n
+            shape[i] = -1
+            log_post = log_post + np.einsum("hb,b->h", table[:, levels[:, i]], counts).reshape(
+                shape
+            )
+        # In place, and with einsum rather than BLAS products, whose threads only contend on
+        # a busy server: the grid is the learner's whole cost.
+        joint = np.log(BASE_RATE + exposed)
+        joint *= -(BASE_SHAPE + counts.sum())
+        joint += log_post.reshape(-1, 1)
+        joint += self.count_log_exposure
+        joint -= joint.max()
+        np.exp(joint, out=joint)
+        # The posterior mean fresh rate (per minute) of the Gamma-Poisson model.
+        base = np.einsum("hf,hf->", joint, (BASE_SHAPE + counts.sum()) / (BASE_RATE + exposed))
+        by_hypothesis = np.einsum("hf->h", joint)
+        total = by_hypothesis.sum()
+        self.posterior = (by_hypothesis / total).reshape(self.shape)
+        self.fatigue_posterior = np.einsum("hf->f", joint) / total
+        self.base_mean = float(base / total)
+
+    def _marginal(self, i: int) -> np.ndarray:
+        """Parameter i's posterior over its (peak, sensitivity) hypotheses."""
+        axes = tuple(j for j in range(len(self.parameters)) if j != i)
+        return self.posterior.sum(axis=axes)
+
+    def _marginal_peaks(self) -> list[np.ndarray]:
+        """Per parameter, the posterior probability that each level is the preferred one."""
+        return [
+            np.bincount(self.peaks[i] - 1, weights=self._marginal(i), minlength=p.size)
+            for i, p in enumerate(self.parameters)
+        ]
+
+    def marginals(self) -> dict[str, list[list[float]]]:
+        """Per parameter, the posterior over [preferred level][sensitivity]: a prior's input."""
+        return {
+            p.name: self._marginal(i).reshape(p.size, len(SENSITIVITIES)).tolist()
+            for i, p in enumerate(self.parameters)
+        }
+
+    def fatigue(self) -> float:
+        """The posterior mean fatigue, per minute."""
+        return float(np.dot(self.fatigue_posterior, FATIGUE))
+
+    # --- choosing ---------------------------------------------------------------------
+
+    def _toward(self, i: int, target: int) -> int:
+        here = int(self.current[i])
+        if not self.options["gentle"]:
+            return target
+        return here + int(np.sign(target - here))
+
+    @property
+    def surprised(self) -> bool:
+        """Whether today's rate is far below what the patient's last session leads to expect.
+
+        The base rate is free each session, so running the old preferred behaviour cannot
+        by itself reveal that a preference has changed: a patient doing much worse than last
+        time (below SURPRISE of their carried fresh rate, after SURPRISE_WINDOWS windows) is
+        the sign, and the learner then explores as in a first session.
+        """
+        expected = None if self.options["prior"] is None else self.options["prior"].get("rate")
+        return (
+            expected is not None
+            and self.windows >= SURPRISE_WINDOWS
+            and self.base_mean < SURPRISE * expected
+        )
+
+    def _sampling_distribution(self) -> np.ndarray:
+        """The posterior, sharpened as windows accumulate (plain posterior with temper 0)."""
+        log_flat = np.log(np.maximum(self.posterior.ravel(), np.finfo(float).tiny))
+        windows = self.windows
+        if self.surprised:
+            # Today's evidence only, explored as from the start of a session.
+            log_flat = log_flat - self.log_prior.ravel()
+            windows -= SURPRISE_WINDOWS
+        # A session is short: the later the window, the less a new exploration can still
+        # pay back, so the draw leans towards the most probable hypothesis.
+        temper = self.options["temper"]
+        power = 1.0 + windows / temper if temper else 1.0
+        log_p = log_flat * power
+        sharpened = np.exp(log_p - log_p.max())
+        return sharpened / sharpened.sum()
+
+    def _choose(self) -> Behaviour:
+        if not self.windows:
+            # Nothing known this session: begin at the start (the protocol's, acceptable for
+            # everyone, Tapus 2008 Table I; or the prior's best), not at a random corner.
+            return self.current
+        flat = self._sampling_distribution()
+        drawn = np.unravel_index(int(self.rng.choice(flat.size, p=flat)), self.shape)
+        target = []
+        log_gain = 0.0
+        for i, h in enumerate(drawn):
+            level = int(self.current[i])
+            if self.sensitivity[i][h] > 0.0:
+                level = self._toward(i, int(self.peaks[i][h]))
+            target.append(level)
+            log_gain += (
+                self.log_factor[i][h, level - 1] - self.log_factor[i][h, int(self.current[i]) - 1]
+            )
+        # A change distracts the patient: make it only if, under the draw, it pays.
+        if math.expm1(log_gain) > self.options["change_cost"]:
+            self.current = tuple(target)
+        return self.current
+
+    # --- learning ---------------------------------------------------------------------
+
+    def observe(self, behaviour: Behaviour, reward: float, counted: Counted | None = None) -> None:
+        """A held window is evidence like any other for this model."""
+        behaviour = self.space.check(behaviour)
+        if counted is None:
+            count, exposed = max(float(reward), 0.0), np.ones(len(FATIGUE))
+        else:
+            count, exposed = float(counted.exercises), exposure(counted)
+        if behaviour in self.behaviours:
+            index = self.behaviours.index(behaviour)
+            self.counts[index] += count
+            self.exposures[index] = (np.array(self.exposures[index]) + exposed).tolist()
+        else:
+            self.behaviours.append(behaviour)
+            self.counts.append(count)
+            self.exposures.append(exposed.tolist())
+        self.count_log_exposure = self.count_log_exposure + count * np.log(exposed)
+        self.windows += 1
+        self._update_posterior()
+
+    def _learn(
+        self, behaviour: Behaviour, reward: float, counted: Counted | None
+    ) -> dict[str, Any]:
+        self.observe(behaviour, reward, counted)
+        return {
+            "window": self.windows_told,
+            "behaviour": list(behaviour),
+            "reward": reward,
+            "preference": self._preference(),
+        }
+
+    def _preference(self) -> dict[str, list[float]]:
+        return {
+            p.name: m.tolist() for p, m in zip(self.parameters, self._marginal_peaks(), strict=True)
+        }
+
+    def best(self) -> Behaviour:
+        """Per parameter, the most probable preferred level (the current one on a tie)."""
+        chosen = []
+        for i, marginal in enumerate(self._marginal_peaks()):
+            here = int(self.current[i])
+            top = max(
+                range(1, len(marginal) + 1),
+                key=lambda lv: (round(float(marginal[lv - 1]), 12), lv == here),
+            )
+            chosen.append(self._toward(i, top))
+        return tuple(chosen)
+
+    def learnt(self) -> dict[str, Any]:
+        """What a finished session leaves for the next: where it settled, and the posterior."""
+        return {**super().learnt(), "marginals": self.marginals(), "rate": self.base_mean}
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            **super().summary(),
+            "preference": self._preference(),
+            "fatigue_per_min": round(self.fatigue(), 4),
+        }
+
+    def _state(self) -> dict[str, Any]:
+        return {
+            "behaviours": [list(b) for b in self.behaviours],
+            "counts": list(self.counts),
+            "exposures": [list(e) for e in self.exposures],
+            "count_log_exposure": self.count_log_exposure.tolist(),
+            "windows": self.windows,
+            "current": list(self.current),
+        }
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        self.behaviours = [self.space.check(b) for b in state["behaviours"]]
+        self.counts = [float(c) for c in state["counts"]]
+        self.exposures = [[float(x) for x in e] for e in state["exposures"]]
+        self.count_log_exposure = np.array(state["count_log_exposure"], dtype=float)
+        self.windows = int(state["windows"])
+        self.current = self.space.check(state["current"])
+        self._update_posterior()
