@@ -125,10 +125,22 @@ class Engine:
             if self._forced is not None:
                 self._trial, self._current = False, self._forced
             else:
-                self._trial = self.gate.adapting or self._last is None or self.learner.surprised
+                self._trial = self.adapting or self._last is None or self.learner.surprised
                 held = self.learner.best() if self.hold == "policy" else self._last
                 self._current = self.learner.ask() if self._trial else held
         return self._current
+
+    @property
+    def adapting(self) -> bool:
+        """Whether the learner chooses the next window: the gate lets it, or it needs no gate."""
+        return self.gate.adapting or not self.learner.heeds_gate
+
+    def gate_message(self) -> str:
+        """The gate's verdict, and that it does not bind a learner which weighs its changes."""
+        message = self.gate.explain()
+        if self.gate.adapting or self.learner.heeds_gate:
+            return message
+        return f"adapting: {self.learner.name} changes only when it pays (the gate says {message})"
 
     @property
     def last(self) -> Behaviour | None:
@@ -202,9 +214,9 @@ class Engine:
             adjusted_rate=rate,
             reward=reward,
             told=told,
-            adapting=self.gate.adapting,
+            adapting=self.adapting,
             threshold=self.gate.current_threshold(),
-            gate_message=self.gate.explain(),
+            gate_message=self.gate_message(),
             iteration=iteration,
         )
         self.windows += 1
@@ -215,9 +227,9 @@ class Engine:
         return {
             "behaviour": self.space.as_dict(self.behaviour),
             "trial": self.trial,
-            "adapting": self.gate.adapting,
+            "adapting": self.adapting,
             "threshold": self.gate.current_threshold(),
-            "gate_message": self.gate.explain(),
+            "gate_message": self.gate_message(),
             "windows": self.windows,
             "learner": self.learner.summary(),
         }

@@ -203,7 +203,7 @@ class SessionMachine:
 
     def _close_window(self, start: float, end: float, at: float) -> None:
         before = self.engine.behaviour
-        adapting = self.engine.gate.adapting
+        adapting = self.engine.adapting
         score: dict[str, Any] = {}
         if self.scored_by_pose:
             pose = BehaviourScore.from_json(self.window_pose)

@@ -46,7 +46,7 @@ def robot_command(session: TherapySession) -> dict[str, Any]:
         else interaction["lines"],
         "interaction": interaction,
         "trial": machine.current_trial(),
-        "adapting": machine.engine.gate.adapting,
+        "adapting": machine.engine.adapting,
     }
 
 
@@ -86,8 +86,8 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "behaviour": engine.space.describe(machine.current_behaviour()),
         "behaviour_version": machine.behaviour_version,
         "trial": machine.current_trial(),
-        "adapting": engine.gate.adapting,
-        "gate_message": engine.gate.explain(),
+        "adapting": engine.adapting,
+        "gate_message": engine.gate_message(),
         "control": machine.control,
         "window": window,
         "learner_summary": engine.learner.summary(),

@@ -112,6 +112,11 @@ class Learner(ABC):
         """Take the reward of a window the learner did not choose (the robot was holding)."""
 
     @property
+    def heeds_gate(self) -> bool:
+        """Whether the gate's hold stops the learner (else it weighs every change itself)."""
+        return True
+
+    @property
     def surprised(self) -> bool:
         """Whether the learner wants to explore whatever the gate says (a changed patient)."""
         return False

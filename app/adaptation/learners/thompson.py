@@ -26,11 +26,20 @@ SENSITIVITIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6)
 # (Tapus 2008, Sec. III: patients slow down whatever the robot does). 0.05 halves the rate
 # in 14 minutes, 0.07 in 10; the prior is uniform over the grid, fresh every session.
 FATIGUE = (0.0, 0.015, 0.035, 0.07)
-# A patient below this share of the fresh rate their last session showed, after this many
-# windows, is taken to have changed (see Thompson.surprised): the day-to-day spread of the
-# rate is about 15 %, a preferred style one level away costs 40 %.
-SURPRISE = 0.75
+# A patient counting below this share of the fresh rate their last session showed, after
+# this many windows, is taken to have changed (see Thompson.surprised). The rate varies by
+# about 15 % between days and four windows hold about 60 exercises (13 % Poisson noise), so
+# 0.6 is two spreads below; a style one level off costs 40 %. At 0.75, unchanged patients
+# were taken for changed often enough to cost 0.02 of the oracle in session 2 (30 patients,
+# seeds 7 and 11); at 0.6 a changed patient is still followed (docs/adaptation.md, Drift).
+SURPRISE = 0.6
 SURPRISE_WINDOWS = 4
+# The last session's fresh rate is today's base-rate prior: Gamma with this shape (a rate
+# known within 25 %: the day-to-day spread and the last session's own uncertainty).
+CARRIED_RATE_SHAPE = 16.0
+# The prior probability that the carried preferences no longer hold at all: the carried
+# prior is mixed, hypothesis by hypothesis, with this share of the uniform one.
+CHANGED = 0.1
 
 
 def exposure(counted: Counted) -> np.ndarray:
@@ -57,12 +66,16 @@ class Thompson(Learner):
     behaviour (Thompson sampling) if the change pays: under the draw, the gain in rate must
     exceed ``change_cost``, the share of a window's exercises a change costs in
     distraction (Tapus 2008, Sec. III). A patient who barely minds the behaviour is thus
-    left alone. With ``gentle`` each parameter moves at most one level per window.
+    left alone, which is why the gate does not bind it (``heed_gate``, default false: under
+    the auto gate it lost 0.03-0.06 of the oracle on every built-in cohort). With ``gentle``
+    each parameter moves at most one level per window.
     ``prior`` (see ``app/adaptation/prior.py``) starts from what earlier sessions learnt.
     """
 
     name = "thompson"
-    # 2: (what changed, docs/adaptation.md); version 1 (thompson_v1.py) replays older logs.
+    # 2: the gate does not bind it (heed_gate), the carried rate is a prior on today's, the
+    # carried prior is mixed with the uniform one, and surprise is judged on counted rates.
+    # Version 1 (thompson_v1.py) replays the logs made before (docs/adaptation.md).
     version = 2
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
@@ -70,7 +83,13 @@ class Thompson(Learner):
     # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
     # rate for 8 s) costs 8 % of a 30 s window.
     option_defaults = MappingProxyType(
-        {"gentle": False, "temper": 2.0, "change_cost": 0.1, "prior": None}
+        {
+            "gentle": False,
+            "temper": 2.0,
+            "change_cost": 0.1,
+            "heed_gate": False,
+            "prior": None,
+        }
     )
     session_options = MappingProxyType(
         {
@@ -91,10 +110,11 @@ class Thompson(Learner):
             raise AdaptationError(
                 "learner 'thompson' needs ordinal parameters; use 'pgrl' for continuous ones"
             )
-        if not isinstance(self.options["gentle"], bool):
-            raise AdaptationError(
-                f"thompson: gentle must be true or false, not {self.options['gentle']!r}"
-            )
+        for option in ("gentle", "heed_gate"):
+            if not isinstance(self.options[option], bool):
+                raise AdaptationError(
+                    f"thompson: {option} must be true or false, not {self.options[option]!r}"
+                )
         for option in ("temper", "change_cost"):
             value = self.options[option]
             if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
@@ -117,6 +137,11 @@ class Thompson(Learner):
         self.factor = [np.exp(t) for t in self.log_factor]
         self.shape = tuple(len(h) for h in self.peaks)
         self.log_prior = self._log_prior(self.options["prior"])
+        carried = None if self.options["prior"] is None else self.options["prior"].get("rate")
+        if carried is None:
+            self.base_shape, self.base_rate = BASE_SHAPE, BASE_RATE
+        else:
+            self.base_shape, self.base_rate = CARRIED_RATE_SHAPE, CARRIED_RATE_SHAPE / carried
         # Running sums of the evidence: per distinct behaviour, its count and its exposure
         # per fatigue hypothesis; over all windows, sum of count * log(exposure).
         self.behaviours: list[Behaviour] = []
@@ -147,7 +172,9 @@ class Thompson(Learner):
             shape[i] = -1
             logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
             log_prior = log_prior + logs.reshape(shape)
-        return log_prior
+        # Evidence k sessions old thus never rules out a patient who has changed altogether.
+        uniform = np.log(CHANGED) - np.log(log_prior.size)
+        return np.logaddexp(np.log1p(-CHANGED) + log_prior, uniform)
 
     def _update_posterior(self) -> None:
         """Exact posterior over the hypothesis grid, the base rate integrated out."""
@@ -155,7 +182,7 @@ class Thompson(Learner):
         if not self.behaviours:
             posterior = np.exp(log_post - log_post.max())
             self.posterior = posterior / posterior.sum()
-            self.base_mean = BASE_SHAPE / BASE_RATE
+            self.base_mean = self.base_shape / self.base_rate
             self.fatigue_posterior = np.full(len(FATIGUE), 1.0 / len(FATIGUE))
             return
         n = len(self.parameters)
@@ -177,14 +204,16 @@ class Thompson(Learner):
             )
         # In place, and with einsum rather than BLAS products, whose threads only contend on
         # a busy server: the grid is the learner's whole cost.
-        joint = np.log(BASE_RATE + exposed)
-        joint *= -(BASE_SHAPE + counts.sum())
+        joint = np.log(self.base_rate + exposed)
+        joint *= -(self.base_shape + counts.sum())
         joint += log_post.reshape(-1, 1)
         joint += self.count_log_exposure
         joint -= joint.max()
         np.exp(joint, out=joint)
         # The posterior mean fresh rate (per minute) of the Gamma-Poisson model.
-        base = np.einsum("hf,hf->", joint, (BASE_SHAPE + counts.sum()) / (BASE_RATE + exposed))
+        base = np.einsum(
+            "hf,hf->", joint, (self.base_shape + counts.sum()) / (self.base_rate + exposed)
+        )
         by_hypothesis = np.einsum("hf->h", joint)
         total = by_hypothesis.sum()
         self.posterior = (by_hypothesis / total).reshape(self.shape)
@@ -223,20 +252,29 @@ class Thompson(Learner):
         return here + int(np.sign(target - here))
 
     @property
-    def surprised(self) -> bool:
-        """Whether today's rate is far below what the patient's last session leads to expect.
+    def heeds_gate(self) -> bool:
+        """By default not: a change is made only when it pays for its distraction anyway."""
+        return bool(self.options["heed_gate"])
 
-        The base rate is free each session, so running the old preferred behaviour cannot
-        by itself reveal that a preference has changed: a patient doing much worse than last
-        time (below SURPRISE of their carried fresh rate, after SURPRISE_WINDOWS windows) is
-        the sign, and the learner then explores as in a first session.
+    @property
+    def surprised(self) -> bool:
+        """Whether today's counted rate is far below what the patient's last session showed.
+
+        A patient counting much less than last time (below SURPRISE of their carried fresh
+        rate, after SURPRISE_WINDOWS windows) has most likely changed, and the learner then
+        explores on today's evidence, as in a first session, whatever the gate says.
         """
         expected = None if self.options["prior"] is None else self.options["prior"].get("rate")
         return (
             expected is not None
             and self.windows >= SURPRISE_WINDOWS
-            and self.base_mean < SURPRISE * expected
+            and self._counted_rate() < SURPRISE * expected
         )
+
+    def _counted_rate(self) -> float:
+        """Today's exercises per minute counted, whatever ran (fatigue taken as none)."""
+        minutes = sum(e[0] for e in self.exposures)
+        return sum(self.counts) / minutes if minutes else 0.0
 
     def _sampling_distribution(self) -> np.ndarray:
         """The posterior, sharpened as windows accumulate (plain posterior with temper 0)."""
