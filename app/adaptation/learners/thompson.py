@@ -37,8 +37,8 @@ SURPRISE_WINDOWS = 4
 # The last session's fresh rate is today's base-rate prior: Gamma with this shape (a rate
 # known within 25 %: the day-to-day spread and the last session's own uncertainty).
 CARRIED_RATE_SHAPE = 16.0
-# The prior probability that the carried preferences no longer hold at all: the carried
-# prior is mixed, hypothesis by hypothesis, with this share of the uniform one.
+# The prior probability that the carried preferences no longer hold at all: a patient's
+# carried prior is mixed, hypothesis by hypothesis, with this share of the uniform one.
 CHANGED = 0.1
 
 
@@ -172,6 +172,8 @@ class Thompson(Learner):
             shape[i] = -1
             logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
             log_prior = log_prior + logs.reshape(shape)
+        if prior.get("rate") is None:
+            return log_prior  # a population's: already shrunk towards the uniform (prior.py)
         # Evidence k sessions old thus never rules out a patient who has changed altogether.
         uniform = np.log(CHANGED) - np.log(log_prior.size)
         return np.logaddexp(np.log1p(-CHANGED) + log_prior, uniform)
