@@ -114,3 +114,25 @@ def test_same_seed_same_choices_and_json_round_trip():
 )
 def test_thompson_keeps_the_learner_contract(space, options):
     check_learner(Thompson, space, options=options)
+
+
+def test_the_gate_does_not_bind_thompson_unless_asked_and_says_so():
+    from app.adaptation.engine import Engine
+    from app.adaptation.gate import Gate
+
+    space = TAPUS_EXP1.space("extrovert")
+    for heed, trial in ((False, True), (True, False)):
+        engine = Engine.create(
+            space,
+            "thompson",
+            generator(3),
+            window_seconds=30,
+            gate=Gate(mode="fixed", threshold=1.0),
+            heed_gate=heed,
+        )
+        outcome = engine.close_window(exercises=20, start=0, end=30)  # far above: the gate holds
+        assert engine.trial is trial and outcome.adapting is trial
+        if heed:
+            assert outcome.gate_message.startswith("holding the current behaviour")
+        else:
+            assert outcome.gate_message.startswith("adapting: thompson changes only when it pays")

@@ -154,3 +154,23 @@ def test_holding_the_policy_runs_pgrls_policy_not_its_last_trial():
     assert not engine.trial
     # The policy has not moved (an iteration is 3 trials): the robot holds it, not the trial.
     assert engine.behaviour == engine.learner.best() == space.initial() == (1, 1, 1)
+
+
+def test_a_one_level_change_of_style_is_followed_and_an_unchanged_patient_is_not_doubted():
+    before = patient(style=2)
+    day = seeds(3, base=70)
+    same = run_course(
+        "tapus-exp1", "thompson", [Visit(before, day[0]), Visit(before, day[1])], SETTINGS, None
+    )
+    assert same[1].final[0] == 2
+    # The unchanged patient's second session stays on the style it learnt nearly throughout.
+    assert [w.behaviour[0] for w in same[1].windows].count(2) >= 25
+    moved = run_course(
+        "tapus-exp1",
+        "thompson",
+        [Visit(before, day[0]), Visit(patient(style=3), day[1])],
+        SETTINGS,
+        None,
+    )
+    assert moved[1].windows[0].behaviour[0] == 2  # it starts from what it learnt ...
+    assert moved[1].final[0] == 3  # ... and follows the one-level change
