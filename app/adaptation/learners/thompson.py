@@ -26,13 +26,14 @@ SENSITIVITIES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6)
 # (Tapus 2008, Sec. III: patients slow down whatever the robot does). 0.05 halves the rate
 # in 14 minutes, 0.07 in 10; the prior is uniform over the grid, fresh every session.
 FATIGUE = (0.0, 0.015, 0.035, 0.07)
-# A patient counting below this share of the fresh rate their last session showed, after
-# this many windows, is taken to have changed (see Thompson.surprised). The rate varies by
-# about 15 % between days and four windows hold about 60 exercises (13 % Poisson noise), so
-# 0.6 is two spreads below; a style one level off costs 40 %. At 0.75, unchanged patients
-# were taken for changed often enough to cost 0.02 of the oracle in session 2 (30 patients,
-# seeds 7 and 11); at 0.6 a changed patient is still followed (docs/adaptation.md, Drift).
-SURPRISE = 0.6
+# A patient counting below this share of the fresh rate their last session showed (today's
+# counts per fresh minute, fatigue as the posterior has it), after this many windows, is
+# taken to have changed (see Thompson.surprised). The rate varies by about 15 % between days
+# and four windows hold about 60 exercises (13 % Poisson noise); a style one level off costs
+# 40 %. At 0.6 and 0.75 unchanged patients were taken for changed often enough to cost
+# 0.015-0.03 of the oracle in session 2 on strong-fatigue (100 patients, seed 7); at 0.5 a
+# changed patient is still followed (docs/adaptation.md, drift).
+SURPRISE = 0.5
 SURPRISE_WINDOWS = 4
 # The last session's fresh rate is today's base-rate prior: Gamma with this shape (a rate
 # known within 25 %: the day-to-day spread and the last session's own uncertainty).
@@ -274,8 +275,8 @@ class Thompson(Learner):
         )
 
     def _counted_rate(self) -> float:
-        """Today's exercises per minute counted, whatever ran (fatigue taken as none)."""
-        minutes = sum(e[0] for e in self.exposures)
+        """Today's exercises per fresh minute counted, whatever ran (the posterior fatigue)."""
+        minutes = float(np.dot(np.sum(self.exposures, axis=0), self.fatigue_posterior))
         return sum(self.counts) / minutes if minutes else 0.0
 
     def _sampling_distribution(self) -> np.ndarray:
