@@ -30,9 +30,9 @@ FATIGUE = (0.0, 0.015, 0.035, 0.07)
 # counts per fresh minute, fatigue as the posterior has it), after this many windows, is
 # taken to have changed (see Thompson.surprised). The rate varies by about 15 % between days
 # and four windows hold about 60 exercises (13 % Poisson noise); a style one level off costs
-# 40 %. At 0.6 and 0.75 unchanged patients were taken for changed often enough to cost
-# 0.015-0.03 of the oracle in session 2 on strong-fatigue (100 patients, seed 7); at 0.5 a
-# changed patient is still followed (docs/adaptation.md, drift).
+# 40 %. At 0.6 unchanged patients were taken for changed often enough to cost 0.015 of the
+# oracle in session 2 on strong-fatigue (100 patients, seed 7; 0.023 counting per plain
+# minute); at 0.5 a changed patient is still followed (docs/adaptation.md, drift).
 SURPRISE = 0.5
 SURPRISE_WINDOWS = 4
 # The last session's fresh rate is today's base-rate prior: Gamma with this shape (a rate
