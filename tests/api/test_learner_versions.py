@@ -1,9 +1,5 @@
 """A session records the version of its learner, so a later learner replays it unchanged."""
 
-from __future__ import annotations
-
-from conftest import at, event
-
 
 def test_a_new_session_records_its_learner_version_and_verifies(client, make_patient, make_session):
     patient = make_patient()
@@ -11,9 +7,9 @@ def test_a_new_session_records_its_learner_version_and_verifies(client, make_pat
     pgrl = make_session(make_patient("P-0002"), learner="pgrl", clock="simulated")
     assert thompson.events()[0]["data"]["learner_version"] == 2
     assert pgrl.events()[0]["data"]["learner_version"] == 1
-    thompson.control("start", at=at(0))
+    thompson.control("start", at=thompson.at(0))
     for second in (5, 12, 20, 33, 41, 50, 65):
-        thompson.exercises(event(f"e{second}", second))
+        thompson.exercises(thompson.event(f"e{second}", second))
     thompson.clock(90)
     verdict = client.get(thompson.url("/verify"), headers=thompson.clinician).json()
     assert verdict["consistent"] is True, verdict
