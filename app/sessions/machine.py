@@ -541,7 +541,8 @@ class SessionMachine:
             "scored_by_pose": self.scored_by_pose,
             "window_pose": self.window_pose,
             "last_pose": self.last_pose,
-            "seed": self.seed,
+            # A snapshot from before the seed was kept has none: it stays as it was stored.
+            **({} if self.seed is None else {"seed": self.seed}),
             "engine": self.engine.to_json(),
         }
 

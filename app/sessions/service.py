@@ -518,7 +518,10 @@ def replay_mismatches(
             mismatches.append(f"entry {seq}: logged {logged.type}, replay gives {replayed.type}")
     if len(log) != len(entries):
         mismatches.append(f"the log has {len(log)} entries, the replay {len(entries)}")
-    if as_json(machine.to_json()) != as_json(state):
+    replayed_state = machine.to_json()
+    if "seed" not in state:  # stored before the machine kept it (the created entry has it)
+        replayed_state.pop("seed", None)
+    if as_json(replayed_state) != as_json(state):
         mismatches.append(f"{kept} differs from the replayed one")
     return machine, mismatches
 
