@@ -6,9 +6,14 @@ export function navigate(hash) {
   else location.hash = hash;
 }
 
-const CLINICAL = ["sessions", "patients", "new", "study", "approach"];
-// A researcher reads the pseudonymous study data only.
-const SECTIONS = { admin: CLINICAL, clinician: CLINICAL, researcher: ["study"] };
+const CLINICAL = ["sessions", "patients", "new", "study", "approach", "account"];
+// A researcher reads the pseudonymous study data only (and keeps their own account); an
+// admin also reads the audit log.
+const SECTIONS = {
+  admin: [...CLINICAL, "audit"],
+  clinician: CLINICAL,
+  researcher: ["study", "account"],
+};
 const HOMES = { researcher: "#/study" };
 
 /** Whether ``role`` may open the navigation's ``section`` (a page of it). */

@@ -4,8 +4,15 @@ when what comes does not follow on; the streams' sign-in re-checks are asked tog
 from __future__ import annotations
 
 import asyncio
+from concurrent.futures import ThreadPoolExecutor
 
 from app.sessions.hub import Hub, Sent, SignIns
+
+
+def in_own_loop(coroutine):
+    """Run on a thread of its own: a browser test's loop may be running on this one."""
+    with ThreadPoolExecutor(1) as thread:
+        return thread.submit(asyncio.run, coroutine).result()
 
 
 def entry(seq: int) -> Sent:
@@ -43,7 +50,7 @@ def test_a_feed_takes_handed_entries_that_follow_on_and_reads_the_log_otherwise(
         hub.leave(feed)
         assert not hub.watched(1)
 
-    asyncio.run(run())
+    in_own_loop(run())
 
 
 def test_sign_in_checks_waiting_together_are_one_query():
@@ -58,5 +65,5 @@ def test_sign_in_checks_waiting_together_are_one_query():
         sign_ins = SignIns(check)
         return await asyncio.gather(*(sign_ins.still(h) for h in ["a", "b", "a"]))
 
-    assert asyncio.run(run()) == [True, False, True]
+    assert in_own_loop(run()) == [True, False, True]
     assert asked == [["a", "b"]]
