@@ -1,4 +1,5 @@
-"""Probe a running Attune (docs/security.md): RSS under 100 MB POSTs; sign-in timing."""
+"""Probe a running Attune (docs/security.md): RSS under 100 MB POSTs; sign-in timing; a
+sign-in flood's cost to other requests."""
 
 import socket
 import statistics
@@ -68,3 +69,41 @@ print(
 )
 codes = [timed("alice")[1] for _ in range(3)]
 print("further wrong passwords for alice:", codes)
+
+
+def latencies(seconds: float) -> list[float]:
+    """Times of a cheap request (the server's clock) sent one after another for ``seconds``."""
+    found, end = [], time.perf_counter() + seconds
+    with httpx.Client(base_url=base) as client:
+        while time.perf_counter() < end:
+            t = time.perf_counter()
+            client.get("/api/time")
+            found.append(time.perf_counter() - t)
+    return found
+
+
+def flood(stop: threading.Event, answers: list[int]) -> None:
+    with httpx.Client(base_url=base) as client:
+        n = 0
+        while not stop.is_set():
+            n += 1
+            user = f"flood{threading.get_ident() % 1000}x{n}"
+            form = {"username": user, "password": "wrong-password"}
+            answers.append(client.post("/api/auth/token", data=form).status_code)
+
+
+quiet = latencies(3)
+stop, answers = threading.Event(), []
+flooders = [threading.Thread(target=flood, args=(stop, answers)) for _ in range(4)]
+for t in flooders:
+    t.start()
+flooded = latencies(5)
+stop.set()
+for t in flooders:
+    t.join()
+print(
+    f"GET /api/time median: quiet {statistics.median(quiet) * 1000:.1f} ms, during a 4-thread "
+    f"sign-in flood {statistics.median(flooded) * 1000:.1f} ms "
+    f"(p95 {sorted(flooded)[int(len(flooded) * 0.95)] * 1000:.1f} ms); flood answers: "
+    + ", ".join(f"{answers.count(c)} x {c}" for c in sorted(set(answers)))
+)

@@ -315,12 +315,13 @@ def format_table(results: list[dict[str, Any]]) -> str:
     """A plain-text comparison, one row per learner."""
     names = list(results[0]["time_in_preferred"])
     head = results[0]
+    w = max(10, *(len(r["learner"]) for r in results))  # the learner column fits every name
     lines = [
         f"protocol {head['protocol']}, cohort {head['cohort']}, {head['patients']} patients, "
         f"seed {head['seed']}, {head['minutes']:g} min sessions, "
         f"{head['window_seconds']:g} s windows, gate {head['gate']}",
         "",
-        f"{'learner':<10} {'efficiency':>10} "
+        f"{'learner':<{w}} {'efficiency':>10} "
         + " ".join(f"{'final ' + n:>14}" for n in names)
         + " "
         + " ".join(f"{'time ' + n:>14}" for n in names)
@@ -328,7 +329,7 @@ def format_table(results: list[dict[str, Any]]) -> str:
     ]
     for r in results:
         lines.append(
-            f"{r['learner']:<10} {r['efficiency']:>10.3f} "
+            f"{r['learner']:<{w}} {r['efficiency']:>10.3f} "
             + " ".join(f"{r['final_match_rate'][n]:>14.2f}" for n in names)
             + " "
             + " ".join(f"{r['time_in_preferred'][n]:>14.2f}" for n in names)
@@ -354,10 +355,10 @@ def format_table(results: list[dict[str, Any]]) -> str:
             )
         )
         lines.append("")
-        lines.append(f"{'learner':<10} efficiency by session (the row above is session 1)")
+        lines.append(f"{'learner':<{w}} efficiency by session (the row above is session 1)")
         for r in results:
             lines.append(
-                f"{r['learner']:<10} " + " ".join(f"{e:>6.3f}" for e in r["efficiency_by_session"])
+                f"{r['learner']:<{w}} " + " ".join(f"{e:>6.3f}" for e in r["efficiency_by_session"])
             )
     return "\n".join(lines)
 
