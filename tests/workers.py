@@ -15,7 +15,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +24,18 @@ import pytest
 from servers import HEALTH_TIMEOUT, free_ports
 
 ATTUNE = str(Path(sys.executable).with_name("attune"))
+
+
+def sse_messages(lines: Iterable[str]) -> Iterator[dict[str, str]]:
+    """A Server-Sent Events stream's messages that have an id, each as its id/event/data."""
+    current: dict[str, str] = {}
+    for line in lines:
+        if line.startswith(("id:", "event:", "data:")):
+            key, _, value = line.partition(":")
+            current[key] = value.strip()
+        elif not line and "id" in current:
+            yield current
+            current = {}
 
 
 @dataclass
@@ -250,16 +262,10 @@ class Follower(threading.Thread):
                 time.sleep(0.2)
 
     def _read(self, response: httpx.Response) -> None:
-        current: dict = {}
-        for line in response.iter_lines():
-            if line.startswith(("id:", "event:", "data:")):
-                key, _, value = line.partition(":")
-                current[key] = value.strip()
-            elif not line and "id" in current:
-                self.received.append(current)
-                current = {}
-                if self.done() or self.stopping.is_set():
-                    return
+        for message in sse_messages(response.iter_lines()):
+            self.received.append(message)
+            if self.done() or self.stopping.is_set():
+                return
 
     def entries(self) -> list[dict]:
         return [json.loads(e["data"]) for e in self.received]

@@ -47,6 +47,20 @@ def _tried(username: str) -> str:
     return username if service.USERNAME.fullmatch(username) else "(not a username)"
 
 
+def _audit_account(
+    db: DbSession, request: Request, actor: Clinician, action: str, clinician: Clinician, **kw: Any
+) -> None:
+    """Audit a change that ``actor`` made to ``clinician``'s account."""
+    record(
+        db,
+        actor=actor.username,
+        action=action,
+        target=f"clinician:{clinician.id}",
+        client=client_of(request),
+        **kw,
+    )
+
+
 def _refused(request: Request, *, username: str, outcome: str, count: bool, **detail: Any) -> None:
     """Keep a refused sign-in in the audit log (and the throttle) though the request fails.
 
@@ -262,13 +276,7 @@ def start_totp(clinician: SignedIn) -> TotpEnrolment:
 )
 def confirm_totp(body: TotpCode, clinician: SignedIn, request: Request, db: DbSession) -> MeRead:
     service.confirm_totp(clinician, body.code, now=utcnow())
-    record(
-        db,
-        actor=clinician.username,
-        action="totp.enrol",
-        target=f"clinician:{clinician.id}",
-        client=client_of(request),
-    )
+    _audit_account(db, request, clinician, "totp.enrol", clinician)
     return MeRead.model_validate(clinician)
 
 
@@ -297,13 +305,7 @@ def disable_totp(
         now=utcnow(),
         hash_cost=settings.password_hash_cost,
     )
-    record(
-        db,
-        actor=clinician.username,
-        action="totp.disable",
-        target=f"clinician:{clinician.id}",
-        client=client_of(request),
-    )
+    _audit_account(db, request, clinician, "totp.disable", clinician)
     return MeRead.model_validate(clinician)
 
 
@@ -333,12 +335,12 @@ def create_clinician(
         role=body.role,
         hash_cost=settings.password_hash_cost,
     )
-    record(
+    _audit_account(
         db,
-        actor=admin.username,
-        action="clinician.create",
-        target=f"clinician:{clinician.id}",
-        client=client_of(request),
+        request,
+        admin,
+        "clinician.create",
+        clinician,
         detail={"username": clinician.username, "role": clinician.role},
     )
     return ClinicianRead.model_validate(clinician)
@@ -374,13 +376,7 @@ def reset_password(
     service.reset_password(
         db, clinician=clinician, new=body.password, hash_cost=settings.password_hash_cost
     )
-    record(
-        db,
-        actor=admin.username,
-        action="password.reset",
-        target=f"clinician:{clinician.id}",
-        client=client_of(request),
-    )
+    _audit_account(db, request, admin, "password.reset", clinician)
 
 
 @router.delete(
@@ -398,11 +394,5 @@ def remove_totp(
 ) -> ClinicianRead:
     clinician = service.get_clinician(db, clinician_id)
     service.remove_totp(clinician)
-    record(
-        db,
-        actor=admin.username,
-        action="totp.remove",
-        target=f"clinician:{clinician.id}",
-        client=client_of(request),
-    )
+    _audit_account(db, request, admin, "totp.remove", clinician)
     return ClinicianRead.model_validate(clinician)

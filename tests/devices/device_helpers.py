@@ -4,14 +4,28 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import httpx
 
+from app.settings import Settings
+
 HOST = "127.0.0.1"
 PASSWORD = "correct-horse-battery"
+
+
+def demo_settings(tmp_path: Path) -> Settings:
+    """Settings for a demo run of its own in ``tmp_path``: no .env, a new SQLite database."""
+    return Settings(
+        _env_file=None,
+        data_dir=tmp_path,
+        database_url=f"sqlite:///{tmp_path / 'demo.db'}",
+        cookie_secure=False,
+    )
 
 
 class FakeClock:
@@ -72,6 +86,23 @@ class Clinic:
         session = created.json()
         self.client.post(f"/api/sessions/{session['id']}/start").raise_for_status()
         return session
+
+    def new_proxemics_session(self, *, clock: str, **settings: Any) -> dict[str, Any]:
+        """A mitsunaga-proxemics session for a new patient, not started."""
+        patient = self.client.post("/api/patients", json={"code": f"M-{uuid.uuid4().hex[:6]}"})
+        patient.raise_for_status()
+        pid = patient.json()["id"]
+        self.client.post(
+            f"/api/patients/{pid}/intake",
+            json={"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}},
+        ).raise_for_status()
+        created = self.client.post(
+            "/api/sessions",
+            json={"patient_id": pid, "protocol": "mitsunaga-proxemics", "learner": "pgrl",
+                  "clock": clock, "settings": settings},
+        )  # fmt: skip
+        created.raise_for_status()
+        return created.json()
 
     def total(self, session_id: int) -> int:
         response = self.client.get(f"/api/sessions/{session_id}")

@@ -7,19 +7,13 @@ import threading
 
 import httpx
 import pytest
-from device_helpers import wait_for
+from device_helpers import demo_settings, wait_for
 
 from app.demo import PASSWORD, USERNAME, run_demo
-from app.settings import Settings
 
 
 def test_the_demo_session_starts_when_someone_opens_it_on_the_dashboard(tmp_path):
-    settings = Settings(
-        _env_file=None,
-        data_dir=tmp_path,
-        database_url=f"sqlite:///{tmp_path / 'demo.db'}",
-        cookie_secure=False,
-    )
+    settings = demo_settings(tmp_path)
     said: list[str] = []
     codes: list[int] = []
     demo = threading.Thread(

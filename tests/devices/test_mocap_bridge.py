@@ -32,20 +32,7 @@ def staring(start: float, end: float, hz: int = 60) -> list[Frame]:
 
 def proxemics_session(clinic, *, clock: str) -> dict[str, Any]:
     """A mitsunaga-proxemics session, started now by the server's clock."""
-    patient = clinic.client.post("/api/patients", json={"code": f"M-{uuid.uuid4().hex[:6]}"})
-    patient.raise_for_status()
-    pid = patient.json()["id"]
-    clinic.client.post(
-        f"/api/patients/{pid}/intake",
-        json={"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}},
-    ).raise_for_status()
-    created = clinic.client.post(
-        "/api/sessions",
-        json={"patient_id": pid, "protocol": "mitsunaga-proxemics", "learner": "pgrl",
-              "clock": clock, "settings": {"seed": 4}},
-    )  # fmt: skip
-    created.raise_for_status()
-    session = created.json()
+    session = clinic.new_proxemics_session(clock=clock, seed=4)
     body = {}
     if clock == "simulated":
         body = {"at": clinic.client.get("/api/time").json()["now"]}

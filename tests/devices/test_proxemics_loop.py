@@ -3,33 +3,18 @@
 from __future__ import annotations
 
 import re
-import uuid
 from typing import Any
 
-from device_helpers import PASSWORD
+from device_helpers import PASSWORD, demo_settings
 
 from app.cli import main
 from app.demo import run_demo
-from app.settings import Settings
 from app.simulation.proxemics_participant import builtin_cohort
 
 
 def proxemics_session(clinic, **settings: Any) -> dict[str, Any]:
     """A simulated-clock mitsunaga-proxemics session, not started."""
-    patient = clinic.client.post("/api/patients", json={"code": f"M-{uuid.uuid4().hex[:6]}"})
-    patient.raise_for_status()
-    pid = patient.json()["id"]
-    clinic.client.post(
-        f"/api/patients/{pid}/intake",
-        json={"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}},
-    ).raise_for_status()
-    created = clinic.client.post(
-        "/api/sessions",
-        json={"patient_id": pid, "protocol": "mitsunaga-proxemics", "learner": "pgrl",
-              "clock": "simulated", "settings": {"seed": 5, **settings}},
-    )  # fmt: skip
-    created.raise_for_status()
-    return created.json()
+    return clinic.new_proxemics_session(clock="simulated", seed=5, **settings)
 
 
 def test_attune_simulate_session_plays_a_participant_through_the_mocap_bridge(
@@ -83,12 +68,7 @@ def test_attune_simulate_session_refuses_a_motion_capture_session_without_its_to
 
 
 def test_attune_demo_runs_the_mitsunaga_protocol_with_its_participant(tmp_path):
-    settings = Settings(
-        _env_file=None,
-        data_dir=tmp_path,
-        database_url=f"sqlite:///{tmp_path / 'demo.db'}",
-        cookie_secure=False,
-    )
+    settings = demo_settings(tmp_path)
     said: list[str] = []
     code = run_demo(
         settings=settings,

@@ -10,6 +10,7 @@ from datetime import UTC, datetime, timedelta
 import httpx
 import pytest
 from servers import add_clinician, serve_in_processes, sign_in, start_session
+from workers import sse_messages
 
 T0 = datetime(2026, 1, 5, 10, 0, tzinfo=UTC)
 EVENTS = 40
@@ -22,16 +23,10 @@ def stream_until(url: str, headers: dict, last_seq: list[int], received: list[di
         client.stream("GET", url, headers=headers) as response,
     ):
         assert response.status_code == 200
-        current: dict = {}
-        for line in response.iter_lines():
-            if line.startswith(("id:", "event:", "data:")):
-                key, _, value = line.partition(":")
-                current[key] = value.strip()
-            elif not line and "id" in current:
-                received.append(current)
-                current = {}
-                if last_seq and int(received[-1]["id"]) >= last_seq[0]:
-                    return
+        for message in sse_messages(response.iter_lines()):
+            received.append(message)
+            if last_seq and int(message["id"]) >= last_seq[0]:
+                return
 
 
 def test_a_stream_on_one_worker_gets_every_entry_appended_on_the_other(database_url, tmp_path):

@@ -59,6 +59,20 @@ function codeInput() {
   });
 }
 
+// The answer is the account, drawn anew (so the button stays off); a refusal frees it again.
+function redrawOnSubmit(form, button, redraw, path, body, fields) {
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    button.disabled = true;
+    try {
+      redraw(await api("POST", path, body()));
+    } catch (error) {
+      showError(form, error, fields);
+      button.disabled = false;
+    }
+  });
+}
+
 function totpSection(me, redraw) {
   const section = h("section", { class: "card", "aria-labelledby": "totp-title" }, h("h2", { id: "totp-title" }, "Authenticator app"));
   if (me.totp) {
@@ -73,16 +87,7 @@ function totpSection(me, redraw) {
       field("Code", code),
       h("div", { class: "actions" }, button, formError()),
     );
-    form.addEventListener("submit", async (event) => {
-      event.preventDefault();
-      button.disabled = true;
-      try {
-        redraw(await api("POST", "/auth/totp/disable", { password: password.value, code: code.value }));
-      } catch (error) {
-        showError(form, error, {});
-        button.disabled = false;
-      }
-    });
+    redrawOnSubmit(form, button, redraw, "/auth/totp/disable", () => ({ password: password.value, code: code.value }), {});
     section.append(form);
     return section;
   }
@@ -109,16 +114,7 @@ function totpSection(me, redraw) {
       field("Code", code),
       h("div", { class: "actions" }, button, formError()),
     );
-    form.addEventListener("submit", async (event) => {
-      event.preventDefault();
-      button.disabled = true;
-      try {
-        redraw(await api("POST", "/auth/totp/confirm", { code: code.value }));
-      } catch (error) {
-        showError(form, error, { 422: code });
-        button.disabled = false;
-      }
-    });
+    redrawOnSubmit(form, button, redraw, "/auth/totp/confirm", () => ({ code: code.value }), { 422: code });
     fill(box, form);
     code.focus();
   });
