@@ -48,7 +48,12 @@ def _tried(username: str) -> str:
 
 
 def _audit_account(
-    db: DbSession, request: Request, actor: Clinician, action: str, clinician: Clinician, **kw: Any
+    db: DbSession,
+    request: Request,
+    actor: Clinician,
+    action: str,
+    clinician: Clinician,
+    detail: dict[str, Any] | None = None,
 ) -> None:
     """Audit a change that ``actor`` made to ``clinician``'s account."""
     record(
@@ -57,7 +62,7 @@ def _audit_account(
         action=action,
         target=f"clinician:{clinician.id}",
         client=client_of(request),
-        **kw,
+        detail=detail,
     )
 
 
