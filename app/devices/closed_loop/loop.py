@@ -42,7 +42,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from datetime import UTC, datetime, timedelta
+from datetime import UTC, datetime
 from typing import Any, Protocol
 
 import httpx
@@ -52,7 +52,7 @@ from app.adaptation.protocols import get_protocol
 from app.adaptation.space import Behaviour, Space
 from app.devices.closed_loop.clock import SessionClock
 from app.devices.closed_loop.scale_rig import ScaleRig, SessionEnded
-from app.devices.closed_loop.session_client import SessionClient, parse_time
+from app.devices.closed_loop.session_client import SessionClient, session_origin
 from app.devices.closed_loop.settings import ClosedLoopError, LoopSettings
 from app.devices.common.http import detail
 from app.devices.scale.bridge import ScaleBridge
@@ -178,23 +178,6 @@ class ClosedLoop:
 
     # The session -------------------------------------------------------------------------
 
-    def _begin(self, session: dict[str, Any]) -> tuple[datetime, float]:
-        """Start the session if it has not started; (origin, session seconds now)."""
-        if session["status"] == "created":
-            start = self.start or datetime.now(UTC).replace(microsecond=0)
-            response = self.session.post("/start", {"at": start.isoformat()})
-            if response.status_code != 200:
-                raise ClosedLoopError(f"cannot start the session: {detail(response)}")
-            return start, 0.0
-        return self._origin(session), float(session["active_seconds"])
-
-    @staticmethod
-    def _origin(session: dict[str, Any]) -> datetime:
-        """The clock time session time 0 maps to now: the clock time less the active seconds
-        (a pause shifts it by the clock time that passed while paused)."""
-        active = float(session["active_seconds"])
-        return parse_time(session["clock_time"]) - timedelta(seconds=active)
-
     def _look(self) -> dict[str, Any] | None:
         """The robot command once the session runs; None once it has ended.
 
@@ -209,7 +192,7 @@ class ClosedLoop:
                 time.sleep(0.1)
                 command = self.session.command()
             if command is not None and command["status"] == "running":
-                self.clock.origin = self._origin(self.session.session())
+                self.clock.origin = session_origin(self.session.session())
                 self.clock.release()
                 log.info("the session runs again")
         if command is None or command["ended"]:
@@ -243,7 +226,7 @@ class ClosedLoop:
             assert self.scale.bridge is not None
             result.serial_port = self.scale.serial_port
             result.bridge_id = self.scale.bridge.spool.bridge_id
-            origin, t = self._begin(session)
+            origin, t = self.session.begin(session, self.start)
             clock.origin = origin
             if self.on_ready is not None:
                 self.on_ready(self)

@@ -29,7 +29,7 @@ import httpx
 
 from app.adaptation.pose import Sample
 from app.adaptation.protocols import get_protocol
-from app.devices.closed_loop.session_client import SessionClient, parse_time
+from app.devices.closed_loop.session_client import SessionClient
 from app.devices.closed_loop.settings import ClosedLoopError
 from app.devices.common.http import detail
 from app.devices.common.server_clock import ServerClock
@@ -129,17 +129,6 @@ class ProxemicsLoop:
         if session["status"] == "paused":
             raise ClosedLoopError(f"session {self.session_id} is paused: resume it first")
 
-    def _origin(self, session: dict[str, Any]) -> tuple[datetime, float]:
-        """Start the session if it has not started; (clock time of session second 0, now)."""
-        if session["status"] == "created":
-            start = self.start or datetime.now(UTC).replace(microsecond=0)
-            response = self.session.post("/start", {"at": start.isoformat()})
-            if response.status_code != 200:
-                raise ClosedLoopError(f"cannot start the session: {detail(response)}")
-            return start, 0.0
-        active = float(session["active_seconds"])
-        return parse_time(session["clock_time"]) - timedelta(seconds=active), active
-
     def run(self) -> ProxemicsResult:
         """Play the session to its end (or until a clinician ends it)."""
         began = time.monotonic()
@@ -165,7 +154,7 @@ class ProxemicsLoop:
             thread = threading.Thread(target=bridge.run, name="mocap-bridge", daemon=True)
             thread.start()
             try:
-                origin, t = self._origin(session)
+                origin, t = self.session.begin(session, self.start)
                 self._play(bridge, source, origin, t, window, length, result)
             finally:
                 source.end()
@@ -210,7 +199,7 @@ class ProxemicsLoop:
                 time.sleep(0.1)  # a clinician paused it: the participant waits
                 command = self.session.command()
                 if command is not None and command["status"] == "running":
-                    origin, t = self._origin(self.session.session())
+                    origin, t = self.session.begin(self.session.session(), self.start)
             if command is None or command["ended"]:
                 return
             index = int(t / window + 1e-9)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
-from datetime import datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 import httpx
@@ -19,6 +19,13 @@ STATUS_SECONDS = 2.0
 
 def parse_time(text: str) -> datetime:
     return datetime.fromisoformat(text.replace("Z", "+00:00"))
+
+
+def session_origin(session: dict[str, Any]) -> datetime:
+    """The clock time of session second 0: the clock time less the active seconds."""
+    # A pause shifts it by the clock time that passed while paused.
+    active = float(session["active_seconds"])
+    return parse_time(session["clock_time"]) - timedelta(seconds=active)
 
 
 def sign_in(server: str, username: str, password: str, *, timeout: float = 10.0) -> httpx.Client:
@@ -74,6 +81,16 @@ class SessionClient:
                 f"{detail(response)}"
             )
         return response.json()
+
+    def begin(self, session: dict[str, Any], start: datetime | None) -> tuple[datetime, float]:
+        """Start the session at ``start`` (or now) if not started; (origin, session seconds now)."""
+        if session["status"] == "created":
+            start = start or datetime.now(UTC).replace(microsecond=0)
+            response = self.post("/start", {"at": start.isoformat()})
+            if response.status_code != 200:
+                raise ClosedLoopError(f"cannot start the session: {detail(response)}")
+            return start, 0.0
+        return session_origin(session), float(session["active_seconds"])
 
     def status(self) -> str:
         """The session's status now (created, running, paused, finished, aborted), as cheaply

@@ -6,14 +6,14 @@ one of four outcomes the device acts on: Answered (200: one result per event), U
 connection, a timeout, 408/425/429, 5xx: try again later), Refused (409/422 and other client
 errors about the events: those events can never be stored) and Fatal (401/403 token wrong or
 expired, 404 session or server path wrong: retrying cannot help). A device whose endpoint
-takes another body (motion capture's pose batches) sends it with ``send`` and reads the answer
-with ``classify``.
+takes another body (motion capture's pose batches) sends it with ``answer`` and its own reader.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import httpx
 
@@ -22,6 +22,8 @@ from app.devices.common.http import detail, device_client, transport_error
 RETRY_STATUSES = {408, 425, 429}
 FATAL_STATUSES = {401, 403, 404}
 REFUSED_STATUSES = {400, 409, 413, 422}
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -75,8 +77,16 @@ def classify(response: httpx.Response) -> Unreachable | Refused | Fatal | None:
     return Fatal(status, f"unexpected answer HTTP {status}{hint}: {reason}")
 
 
+def _read_results(body: Any) -> Answered:
+    """The event results of a 200 answer; KeyError or TypeError if it is not one."""
+    results = [(r["id"], r["status"], r.get("reason")) for r in body["results"]]
+    return Answered(results, body.get("exercise_total"))
+
+
 class EventPoster:
     """A device's connection to one session on the server, with the device's token."""
+
+    events_path: str  # each device's endpoint under the session, e.g. "exercise-events"
 
     def __init__(
         self,
@@ -84,14 +94,13 @@ class EventPoster:
         session_id: int,
         token: str,
         *,
-        events_path: str,
         timeout: float = 5.0,
         transport: httpx.BaseTransport | None = None,
     ) -> None:
         self.server = server.rstrip("/")
         self.session_id = session_id
         self.client = device_client(self.server, token, timeout=timeout, transport=transport)
-        self.events_url = f"{self.session_url}/{events_path}"
+        self.events_url = f"{self.session_url}/{self.events_path}"
 
     @property
     def session_url(self) -> str:
@@ -99,18 +108,22 @@ class EventPoster:
 
     def post(self, events: list[dict[str, Any]]) -> Outcome:
         """Send events in one request and classify the answer."""
-        response = self.send(self.events_url, {"events": events})
+        return self.answer({"events": events}, _read_results, "an event result")
+
+    def answer(
+        self, body: dict[str, Any], read: Callable[[Any], T], what: str
+    ) -> T | Unreachable | Refused | Fatal:
+        """POST ``body`` to the events path; ``read`` turns a 200's JSON into the outcome."""
+        response = self.send(self.events_url, body)
         if not isinstance(response, httpx.Response):
             return response
         failed = classify(response)
         if failed is not None:
             return failed
         try:
-            body = response.json()
-            results = [(r["id"], r["status"], r.get("reason")) for r in body["results"]]
+            return read(response.json())
         except (ValueError, KeyError, TypeError):
-            return Unreachable(f"the server's answer is not an event result: {detail(response)}")
-        return Answered(results, body.get("exercise_total"))
+            return Unreachable(f"the server's answer is not {what}: {detail(response)}")
 
     def send(self, path: str, body: dict[str, Any]) -> httpx.Response | Unreachable:
         """POST ``body`` to ``path``; Unreachable when no answer came."""

@@ -10,11 +10,11 @@ import threading
 
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
-from app.devices.common.process import run_alone, stop_on_sigterm
+from app.devices.common.process import EXIT_USAGE as EXIT_USAGE  # re-exported: callers read it here
+from app.devices.common.process import run_alone, run_device_bridge
 from app.devices.common.server_clock import ServerClock
 from app.devices.common.spool import SpoolError
 from app.devices.mocap.bridge import (
-    EXIT_OK,
     BridgeSettings,
     MocapBridge,
     health_file_writer,
@@ -23,8 +23,6 @@ from app.devices.mocap.frames import FrameError, read_frames
 from app.devices.mocap.poster import PosePoster
 from app.devices.mocap.sources import FrameSource, LslSource, ReplaySource, SourceError
 from app.devices.mocap.spool import MocapSpool
-
-EXIT_USAGE = 2
 
 
 def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
@@ -107,19 +105,12 @@ def open_bridge(args: argparse.Namespace) -> MocapBridge:
 def bridge_main(args: argparse.Namespace, *, stop: threading.Event | None = None) -> int:
     """Run ``attune mocap bridge``; returns the exit code (0, 1 source, 2 usage, 3 refused)."""
     configure_logging("attune.mocap", logging.DEBUG if args.verbose else logging.INFO)
-    try:
-        bridge = open_bridge(args)
-    except (FrameError, SourceError, SpoolError, ValueError, OSError) as exc:
-        print(f"attune mocap bridge: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    stop = stop_on_sigterm(stop)
-    try:
-        return bridge.run(stop)
-    except KeyboardInterrupt:
-        bridge.stop()
-        return EXIT_OK
-    finally:
-        bridge.close()
+    return run_device_bridge(
+        "attune mocap bridge",
+        lambda: open_bridge(args),
+        (FrameError, SourceError, SpoolError, ValueError, OSError),
+        stop,
+    )
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:

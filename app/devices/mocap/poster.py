@@ -10,10 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import httpx
-
-from app.devices.common.http import detail
-from app.devices.common.poster import EventPoster, Fatal, Refused, Unreachable, classify
+from app.devices.common.poster import EventPoster, Fatal, Refused, Unreachable
 
 
 @dataclass(frozen=True)
@@ -33,38 +30,16 @@ BatchOutcome = BatchAnswered | Unreachable | Refused | Fatal
 class PosePoster(EventPoster):
     """A motion-capture device's connection to one session, with the session's mocap token."""
 
-    def __init__(
-        self,
-        server: str,
-        session_id: int,
-        token: str,
-        *,
-        timeout: float = 5.0,
-        transport: httpx.BaseTransport | None = None,
-    ) -> None:
-        super().__init__(
-            server,
-            session_id,
-            token,
-            events_path="pose-samples",
-            timeout=timeout,
-            transport=transport,
-        )
+    events_path = "pose-samples"
 
     def post_batch(self, batch: dict[str, Any]) -> BatchOutcome:
         """Send one spooled batch; what the answer means."""
-        response = self.send(
-            self.events_url, {"batch_id": batch["id"], "samples": batch["samples"]}
-        )
-        if not isinstance(response, httpx.Response):
-            return response
-        failed = classify(response)
-        if failed is not None:
-            return failed
-        try:
-            result = response.json()
-            if result["status"] not in ("accepted", "duplicate", "rejected"):
-                raise ValueError(result["status"])
-        except (ValueError, KeyError, TypeError):
-            return Unreachable(f"the server's answer is not a pose result: {detail(response)}")
-        return BatchAnswered(result)
+        body = {"batch_id": batch["id"], "samples": batch["samples"]}
+        return self.answer(body, _read_batch, "a pose result")
+
+
+def _read_batch(result: Any) -> BatchAnswered:
+    """A batch's result from a 200 answer; ValueError, KeyError or TypeError if it is not one."""
+    if result["status"] not in ("accepted", "duplicate", "rejected"):
+        raise ValueError(result["status"])
+    return BatchAnswered(result)

@@ -18,7 +18,7 @@ from dataclasses import replace
 
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
-from app.devices.common.process import run_alone, stop_on_sigterm
+from app.devices.common.process import EXIT_USAGE, run_alone, run_device_bridge
 from app.devices.common.serial_port import open_port, open_pty_pair
 from app.devices.common.serial_settings import (
     SerialSettings,
@@ -27,7 +27,7 @@ from app.devices.common.serial_settings import (
 )
 from app.devices.common.server_clock import ServerClock
 from app.devices.common.spool import SpoolError
-from app.devices.scale.bridge import EXIT_OK, BridgeSettings, ScaleBridge
+from app.devices.scale.bridge import BridgeSettings, ScaleBridge
 from app.devices.scale.console import console
 from app.devices.scale.counter import MAX_PENCILS_PER_EVENT, CounterSettings, ExerciseCounter
 from app.devices.scale.links import Link, PtyLink, SerialLink, TcpListenLink
@@ -36,7 +36,6 @@ from app.devices.scale.scout_pro import MAX_INTERVAL, UNITS, AutoPrintMode
 from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings
 from app.devices.scale.spool import ScaleSpool
 
-EXIT_USAGE = 2
 DEFAULT_PENCIL_GRAMS = 6.2
 
 
@@ -183,19 +182,9 @@ def open_bridge(args: argparse.Namespace) -> ScaleBridge:
 def bridge_main(args: argparse.Namespace, *, stop: threading.Event | None = None) -> int:
     """Run ``attune scale bridge``; returns the exit code (0, 1 serial, 2 usage, 3 refused)."""
     configure_logging("attune.scale", logging.DEBUG if args.verbose else logging.INFO)
-    try:
-        bridge = open_bridge(args)
-    except (SpoolError, ValueError, OSError) as exc:
-        print(f"attune scale bridge: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    stop = stop_on_sigterm(stop)
-    try:
-        return bridge.run(stop)
-    except KeyboardInterrupt:
-        bridge.stop()
-        return EXIT_OK
-    finally:
-        bridge.close()
+    return run_device_bridge(
+        "attune scale bridge", lambda: open_bridge(args), (SpoolError, ValueError, OSError), stop
+    )
 
 
 # attune scale simulate -------------------------------------------------------------------

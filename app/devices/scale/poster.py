@@ -31,24 +31,8 @@ def health_report(health: dict[str, Any]) -> dict[str, Any]:
 class ExercisePoster(EventPoster):
     """The bridge's connection to one session on the server, with the scale token."""
 
-    def __init__(
-        self,
-        server: str,
-        session_id: int,
-        token: str,
-        *,
-        timeout: float = 5.0,
-        transport: httpx.BaseTransport | None = None,
-    ) -> None:
-        super().__init__(
-            server,
-            session_id,
-            token,
-            events_path="exercise-events",
-            timeout=timeout,
-            transport=transport,
-        )
-        self.health_error: str | None = None
+    events_path = "exercise-events"
+    health_error: str | None = None  # why the last health report was not taken
 
     def post_health(self, health: dict[str, Any]) -> bool:
         """Send the bridge's health (ScaleBridge.health()) to the dashboard; False if not taken."""
