@@ -40,8 +40,10 @@ from pathlib import Path
 from typing import Any
 
 from app.adaptation.pose import LATE_SECONDS
+from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Fatal, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
+from app.devices.common.server_reach import ServerReach
 from app.devices.mocap.poster import BatchAnswered, PosePoster
 from app.devices.mocap.sources import FrameSource, SourceError, Stamped
 from app.devices.mocap.spool import MocapSpool
@@ -68,7 +70,7 @@ class BridgeSettings:
 
 
 @dataclass
-class _Counts:
+class _Counts(ServerReach):
     """What the bridge has done, for health()."""
 
     frames_read: int = 0
@@ -79,9 +81,6 @@ class _Counts:
     samples_rejected: int = 0
     reasons: Counter[str] = field(default_factory=Counter)
     last_rejection: str | None = None
-    reachable: bool | None = None
-    unreachable_since: float | None = None
-    last_error: str | None = None
     source_error: str | None = None
 
 
@@ -351,19 +350,14 @@ class MocapBridge:
 
     def _reachable(self) -> None:
         with self._lock:
-            was = self._counts.reachable
-            self._counts.reachable, self._counts.unreachable_since = True, None
-            self._counts.last_error = None
-        if was is False:
+            again = self._counts.answered()
+        if again:
             log.info("the server is reachable again")
 
     def _unreachable(self, reason: str) -> None:
         with self._lock:
-            if self._counts.unreachable_since is None:
-                self._counts.unreachable_since = self.clock()
-            was = self._counts.reachable
-            self._counts.reachable, self._counts.last_error = False, reason
-        if was is not False:
+            newly = self._counts.failed(reason, self.clock)
+        if newly:
             log.warning(
                 "cannot reach the server (%s); %d batch(es) kept in the spool, retrying",
                 reason,
@@ -445,13 +439,7 @@ class MocapBridge:
         """Log each problem when it starts and when it ends; report the health then too."""
         with self._lock:
             problems = self._problems_now(now)
-        for kind, problem in problems.items():
-            if kind not in self._problems:
-                log.warning("health: %s", problem)
-        for kind, problem in self._problems.items():
-            if kind not in problems:
-                log.info("health: resolved: %s", problem)
-        changed = problems.keys() != self._problems.keys()
+        changed = log_problem_changes(log, self._problems, problems)
         self._problems = problems
         if changed or now - self._health_sent >= self.settings.health_every_seconds:
             self._health_sent = now

@@ -47,8 +47,10 @@ from typing import Any
 
 import serial
 
+from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
+from app.devices.common.server_reach import ServerReach
 from app.devices.scale.counter import Decision, ExerciseCounter
 from app.devices.scale.poster import ExercisePoster
 from app.devices.scale.scout_pro import (
@@ -106,12 +108,9 @@ class _Scale:
 
 
 @dataclass
-class _Server:
+class _Server(ServerReach):
     """What the bridge knows of the server, for health()."""
 
-    reachable: bool | None = None
-    unreachable_since: float | None = None
-    last_error: str | None = None
     exercise_total: int | None = None
     events_sent: int = 0
     events_held: int = 0
@@ -519,21 +518,16 @@ class ScaleBridge:
 
     def _reachable(self, total: int | None) -> None:
         with self._lock:
-            was = self._server.reachable
-            self._server.reachable, self._server.unreachable_since = True, None
-            self._server.last_error = None
+            again = self._server.answered()
             if total is not None:
                 self._server.exercise_total = total
-        if was is False:
+        if again:
             log.info("the server is reachable again")
 
     def _unreachable(self, reason: str) -> None:
         with self._lock:
-            if self._server.unreachable_since is None:
-                self._server.unreachable_since = self.clock()
-            was = self._server.reachable
-            self._server.reachable, self._server.last_error = False, reason
-        if was is not False:
+            newly = self._server.failed(reason, self.clock)
+        if newly:
             log.warning(
                 "cannot reach the server (%s); %d event(s) kept in the spool, retrying",
                 reason,
@@ -633,13 +627,7 @@ class ScaleBridge:
         """Log each problem when it starts and when it ends; have the health sent then too."""
         with self._lock:
             problems = self._problems_now(now)
-        for kind, problem in problems.items():
-            if kind not in self._problems:
-                log.warning("health: %s", problem)
-        for kind, problem in self._problems.items():
-            if kind not in problems:
-                log.info("health: resolved: %s", problem)
-        changed = problems.keys() != self._problems.keys()
+        changed = log_problem_changes(log, self._problems, problems)
         self._problems = problems
         if changed or now - self._health_sent >= self.settings.health_every_seconds:
             self._health_sent = now
