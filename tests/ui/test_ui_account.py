@@ -77,4 +77,7 @@ def test_an_admin_reads_the_audit_log_and_a_clinician_has_no_link_to_it(page: Pa
     expect(rows).to_have_count(3)
     expect(rows.first).to_contain_text("root")
     expect(rows.nth(1)).to_contain_text("sign_out")
+    # Three entries are one page: no button offers older ones (a button's display once beat
+    # its hidden attribute).
+    expect(page.get_by_role("button", name="Older entries")).to_be_hidden()
     assert_accessible(page)
