@@ -106,6 +106,9 @@ def page(shared_page: Page, server: LiveServer, console: Console) -> Iterator[Pa
     """The page, signed out at laptop size; the test fails on any console or uncaught error."""
     page = shared_page
     page.context.clear_cookies()
+    # An earlier test's server may have had this port (so this origin): its storage goes too.
+    page.goto(f"{server.url}/favicon.svg")
+    page.evaluate("localStorage.clear()")
     page.set_viewport_size(LAPTOP)
 
     def on_console(message: ConsoleMessage) -> None:
