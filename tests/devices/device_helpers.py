@@ -67,42 +67,38 @@ class Clinic:
     url: str
     client: httpx.Client
 
-    def new_session(self, **body: Any) -> dict[str, Any]:
-        """A live session for a new patient, started; returns it with its device tokens."""
-        number = len(self.client.get("/api/patients").json()) + 1
-        patient = self.client.post("/api/patients", json={"code": f"P-{number:04d}"})
+    def _patient(self, code: str) -> int:
+        """A new patient with an intake (an extrovert's EPI), ready for a session."""
+        patient = self.client.post("/api/patients", json={"code": code})
         patient.raise_for_status()
         pid = patient.json()["id"]
         self.client.post(
             f"/api/patients/{pid}/intake",
             json={"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}},
         ).raise_for_status()
-        created = self.client.post(
-            "/api/sessions",
-            json={"patient_id": pid, "protocol": "tapus-exp1", "learner": "pgrl", "clock": "live"}
-            | body,
-        )
+        return pid
+
+    def _create(self, body: dict[str, Any]) -> dict[str, Any]:
+        created = self.client.post("/api/sessions", json=body)
         created.raise_for_status()
-        session = created.json()
+        return created.json()
+
+    def new_session(self, **body: Any) -> dict[str, Any]:
+        """A live session for a new patient, started; returns it with its device tokens."""
+        number = len(self.client.get("/api/patients").json()) + 1
+        pid = self._patient(f"P-{number:04d}")
+        tapus = {"patient_id": pid, "protocol": "tapus-exp1", "learner": "pgrl", "clock": "live"}
+        session = self._create(tapus | body)
         self.client.post(f"/api/sessions/{session['id']}/start").raise_for_status()
         return session
 
     def new_proxemics_session(self, *, clock: str, **settings: Any) -> dict[str, Any]:
         """A mitsunaga-proxemics session for a new patient, not started."""
-        patient = self.client.post("/api/patients", json={"code": f"M-{uuid.uuid4().hex[:6]}"})
-        patient.raise_for_status()
-        pid = patient.json()["id"]
-        self.client.post(
-            f"/api/patients/{pid}/intake",
-            json={"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}},
-        ).raise_for_status()
-        created = self.client.post(
-            "/api/sessions",
-            json={"patient_id": pid, "protocol": "mitsunaga-proxemics", "learner": "pgrl",
-                  "clock": clock, "settings": settings},
+        pid = self._patient(f"M-{uuid.uuid4().hex[:6]}")
+        return self._create(
+            {"patient_id": pid, "protocol": "mitsunaga-proxemics", "learner": "pgrl",
+             "clock": clock, "settings": settings}
         )  # fmt: skip
-        created.raise_for_status()
-        return created.json()
 
     def total(self, session_id: int) -> int:
         response = self.client.get(f"/api/sessions/{session_id}")
