@@ -43,7 +43,7 @@ def test_attune_simulate_session_plays_a_participant_through_the_mocap_bridge(
     assert set(timeline["learned"]) == {p["name"] for p in timeline["parameters"]}
     learned = timeline["learned"]["intimate_distance"]
     preferred = participant.preferred["intimate_distance"]
-    assert re.search(rf"Intimate distance +{learned:.2f} +preferred +{preferred:.2f}", out)
+    assert re.search(rf"Intimate distance \(m\) +{learned:.2f} +preferred +{preferred:.2f}", out)
 
 
 def test_attune_simulate_session_refuses_a_motion_capture_session_without_its_token(

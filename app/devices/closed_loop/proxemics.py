@@ -295,8 +295,9 @@ def format_learned(
         value = learned[p["name"]]
         low, high = acceptable[p["name"]]
         inside = "" if low <= value <= high else "  outside"
+        title = f"{p['title']} ({p['unit']})" if p.get("unit") else p["title"]
         lines.append(
-            f"  {p['title']:<20} {value:>7.2f}  preferred {preferred[p['name']]:>5.2f}"
+            f"  {title:<24} {value:>7.2f}  preferred {preferred[p['name']]:>5.2f}"
             f"  acceptable [{low:.2f}, {high:.2f}]{inside}"
         )
     return "\n".join(lines)
