@@ -129,12 +129,8 @@ def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float 
 
     # A connection given back (or lost) mid-transaction, with no rollback through it.
     @event.listens_for(engine, "reset")
-    def _on_reset(_dbapi_connection: Any, record: Any, _reset_state: Any) -> None:
-        if record.info.pop(_WRITING, False):
-            writers.release()
-
     @event.listens_for(engine, "invalidate")
-    def _on_invalidate(_dbapi_connection: Any, record: Any, _exception: Any) -> None:
+    def _on_abandoned(_dbapi_connection: Any, record: Any, _why: Any) -> None:
         if record.info.pop(_WRITING, False):
             writers.release()
 

@@ -66,11 +66,19 @@ def _audit_account(
     )
 
 
-def _refused(request: Request, *, username: str, outcome: str, count: bool, **detail: Any) -> None:
-    """Keep a refused sign-in in the audit log (and the throttle) though the request fails.
-
-    The request's own transaction is rolled back first: on SQLite it holds the write lock.
-    """
+def _refused(
+    request: Request,
+    *,
+    username: str,
+    outcome: str,
+    count: bool,
+    action: str = "sign_in",
+    target: str | None = None,
+    **detail: Any,
+) -> None:
+    """Keep a refused sign-in (or password check) in the audit log, and the throttle, though
+    the request fails: the caller rolls its own transaction back first (on SQLite it holds
+    the write lock this one needs)."""
     client = client_of(request) or "-"
     with request.app.state.sessionmaker() as db, db.begin():
         if count:
@@ -78,7 +86,8 @@ def _refused(request: Request, *, username: str, outcome: str, count: bool, **de
         record(
             db,
             actor=_tried(username),
-            action="sign_in",
+            action=action,
+            target=target,
             outcome=outcome,
             client=client,
             detail=detail,
@@ -233,17 +242,15 @@ def change_password(
         # transaction that, on SQLite, holds the write lock the one below needs).
         username, target = clinician.username, f"clinician:{clinician.id}"
         db.rollback()
-        with request.app.state.sessionmaker() as apart, apart.begin():
-            throttle.failed(apart, username=username, client=client, now=utcnow())
-            record(
-                apart,
-                actor=username,
-                action="password.change",
-                target=target,
-                outcome=FAILED,
-                client=client,
-                detail={"reason": "wrong current password"},
-            )
+        _refused(
+            request,
+            username=username,
+            outcome=FAILED,
+            count=True,
+            action="password.change",
+            target=target,
+            reason="wrong current password",
+        )
         raise
     record(
         db,
