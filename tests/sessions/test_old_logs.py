@@ -11,23 +11,33 @@ import pytest
 from app.sessions.machine import Entry, SessionMachine
 from app.sessions.service import replay_mismatches
 
-# Two thompson sessions of one simulated patient, the second from the first's patient prior,
-# recorded by the code at commit 7467110 (before learners had versions).
-OLD = json.loads((Path(__file__).parent / "fixtures" / "thompson_v1_logs.json").read_text())
+FIXTURES = Path(__file__).parent / "fixtures"
+# Two thompson sessions of one simulated patient, the second from the first's patient prior:
+# version 1 recorded by the code at commit 7467110 (before learners had versions), version 2
+# at 563ff3a from the same inputs (the exercises counted and the clock).
+OLD = {
+    version: json.loads((FIXTURES / f"thompson_v{version}_logs.json").read_text())
+    for version in (1, 2)
+}
+SESSIONS = [
+    pytest.param(session, id=f"v{version}-{which}")
+    for version, fixture in OLD.items()
+    for session, which in zip(fixture["sessions"], ("first", "from-its-prior"), strict=True)
+]
 
 
 def entries(log: list[dict]) -> list[Entry]:
     return [Entry(e["type"], datetime.fromisoformat(e["at"]), e["data"]) for e in log]
 
 
-@pytest.mark.parametrize("session", OLD["sessions"], ids=["first", "from-its-prior"])
+@pytest.mark.parametrize("session", SESSIONS)
 def test_an_old_thompson_log_replays_to_the_same_entries_and_state(session):
     machine, mismatches = replay_mismatches(entries(session["log"]), session["state"])
     assert mismatches == []
     assert machine.status == "finished"
 
 
-@pytest.mark.parametrize("session", OLD["sessions"], ids=["first", "from-its-prior"])
+@pytest.mark.parametrize("session", SESSIONS)
 def test_an_old_thompson_snapshot_restores_and_goes_on_as_stored(session):
     machine = SessionMachine.from_json(session["state"])
     assert json.loads(json.dumps(machine.to_json())) == session["state"]
