@@ -2,10 +2,11 @@
 
 A Thompson prior is, per parameter, a table over [preferred level][sensitivity] (the
 learner's grid, ``SENSITIVITIES``), in the form ``{"sensitivities": [...], "parameters":
-{name: [[...], ...]}, "rate": fresh exercises per minute (optional)}``. It is a
-product of per-parameter tables, like the learner's posterior marginals it comes from;
-the base rate and the fatigue are never carried (a patient may be slower, faster or more
-tired today: ``rate`` only tells the learner when the patient does much worse).
+{name: [[...], ...]}, "rate": fresh exercises per minute (optional), "rate_shape": its
+Gamma shape (a population's only)}``. It is a product of per-parameter tables, like the
+learner's posterior marginals it comes from; fatigue is never carried (a patient may be
+more tired today), and the rate only as a prior on today's, as wide as the day-to-day spread
+(a patient may be slower or faster today).
 
 - A patient's last session: its posterior marginals, aged by mixing in ``FLOOR`` of the
   uniform table (a 5 % chance per session that the preference has changed, so evidence k
@@ -16,7 +17,11 @@ tired today: ``rate`` only tells the learner when the patient does much worse).
   second and third sessions on ``tapus2008`` (30 patients, seed 3).
 - The population: the mean of other patients' final marginals (an empirical-Bayes
   estimate of how preferred levels and sensitivities are spread among patients like this
-  one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients.
+  one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients,
+  and their fresh rates as a Gamma prior on the newcomer's (``population_rate``): knowing
+  roughly how fast patients like this one are, the first windows tell a poor behaviour from
+  a slow patient (on ``tapus2008`` it raised the first session from 0.800 to 0.864 at seed 7,
+  30 patients; docs/adaptation.md).
 
 Each learner says what its priors are (``Learner.patient_options``, ``population_options``);
 this module is the Thompson learners' (both versions share the grid and the format).
@@ -29,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners.thompson import SENSITIVITIES
+from app.adaptation.learners.thompson import CARRIED_RATE_SHAPE, SENSITIVITIES
 from app.adaptation.space import OrdinalParameter, Space
 
 FLOOR = 0.05
@@ -41,17 +46,21 @@ def check_prior(space: Space, prior: Any) -> dict[str, np.ndarray]:
     if (
         not isinstance(prior, dict)
         or not {"sensitivities", "parameters"} <= set(prior)
-        or (set(prior) - {"sensitivities", "parameters", "rate"})
+        or (set(prior) - {"sensitivities", "parameters", "rate", "rate_shape"})
     ):
         raise AdaptationError(
             "a thompson prior is {'sensitivities': [...], 'parameters': {name: table}, "
-            "'rate': fresh exercises per minute (optional)}"
+            "'rate': fresh exercises per minute (optional), 'rate_shape': its Gamma shape "
+            "(optional, a population's)}"
         )
-    rate = prior.get("rate")
-    if rate is not None and (
-        isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate < 1e4
-    ):
-        raise AdaptationError(f"the prior's rate must be a positive number, not {rate!r}")
+    for key in ("rate", "rate_shape"):
+        value = prior.get(key)
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < 1e4
+        ):
+            raise AdaptationError(f"the prior's {key} must be a positive number, not {value!r}")
+    if "rate_shape" in prior and prior.get("rate") is None:
+        raise AdaptationError("the prior's rate_shape needs its rate")
     if [float(s) for s in prior["sensitivities"]] != list(SENSITIVITIES):
         raise AdaptationError(
             f"the prior's sensitivities {prior['sensitivities']} are not the learner's "
@@ -108,8 +117,23 @@ def carried_prior(
     return prior
 
 
-def population_prior(space: Space, finals: list[dict[str, Any]]) -> dict[str, Any]:
-    """A first-session prior from other patients' last posterior marginals."""
+def population_rate(rates: list[float]) -> dict[str, float]:
+    """Other patients' fresh rates as a Gamma prior on a new patient's: mean and shape.
+
+    The shape is the method-of-moments one, mean**2 / variance of the rates (the spread
+    between patients), never above ``CARRIED_RATE_SHAPE``: a stranger's rate is never
+    better known than the patient's own last one.
+    """
+    mean = float(np.mean(rates))
+    variance = float(np.var(rates, ddof=1))
+    shape = CARRIED_RATE_SHAPE if variance <= 0 else min(CARRIED_RATE_SHAPE, mean**2 / variance)
+    return {"rate": mean, "rate_shape": shape}
+
+
+def population_prior(
+    space: Space, finals: list[dict[str, Any]], rates: list[float] | None = None
+) -> dict[str, Any]:
+    """A first-session prior from other patients' last posterior marginals (and fresh rates)."""
     if not finals:
         raise AdaptationError("a population prior needs at least one finished session")
     n = len(finals)
@@ -122,4 +146,7 @@ def population_prior(space: Space, finals: list[dict[str, Any]]) -> dict[str, An
         assert isinstance(p, OrdinalParameter)
         mean = sum(t[p.name] for t in tables) / n
         mixed[p.name] = (1 - shrink) * mean + shrink * _uniform(p)
-    return _as_prior(mixed)
+    prior = _as_prior(mixed)
+    if rates is not None and len(rates) >= 2:
+        prior.update(population_rate(rates))
+    return prior

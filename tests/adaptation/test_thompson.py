@@ -136,3 +136,34 @@ def test_the_gate_does_not_bind_thompson_unless_asked_and_says_so():
             assert outcome.gate_message.startswith("holding the current behaviour")
         else:
             assert outcome.gate_message.startswith("adapting: thompson changes only when it pays")
+
+
+def test_a_population_prior_knows_how_fast_patients_like_this_one_are():
+    from app.adaptation.prior import population_prior
+
+    flat = make_learner("thompson", EXTROVERT, generator(0)).marginals()
+    rates = [20.0, 30.0, 40.0, 25.0, 35.0]
+    prior = population_prior(EXTROVERT, [flat] * 5, rates)
+    # The mean rate, and a Gamma shape from the spread between patients (mean**2 / variance).
+    assert prior["rate"] == 30.0 and prior["rate_shape"] == pytest.approx(900 / 62.5)
+    # Never surer of a stranger's rate than of the patient's own last session's.
+    assert population_prior(EXTROVERT, [flat] * 5, [30.0] * 5)["rate_shape"] == 16.0
+    learner = make_learner("thompson", EXTROVERT, generator(0), prior=prior)
+    assert learner.base_shape == pytest.approx(14.4) and learner.base_mean == pytest.approx(30.0)
+    # A slow patient is not taken for one whose preferences changed: the rate is not theirs.
+    for _ in range(6):
+        learner.observe((1, 1, 1), 1.0)
+    assert not learner.surprised
+
+
+def test_a_bad_population_rate_is_refused():
+    from app.adaptation.prior import population_prior
+
+    flat = make_learner("thompson", EXTROVERT, generator(0)).marginals()
+    good = population_prior(EXTROVERT, [flat] * 5, [20.0, 30.0])
+    for bad, message in (
+        ({**good, "rate_shape": 0}, "rate_shape must be a positive number"),
+        ({key: v for key, v in good.items() if key != "rate"}, "rate_shape needs its rate"),
+    ):
+        with pytest.raises(AdaptationError, match=message):
+            make_learner("thompson", EXTROVERT, generator(0), prior=bad)

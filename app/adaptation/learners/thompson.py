@@ -135,11 +135,13 @@ class Thompson(Learner):
         self.factor = [np.exp(t) for t in self.log_factor]
         self.shape = tuple(len(h) for h in self.peaks)
         self.log_prior = self._log_prior(self.options["prior"])
-        carried = None if self.options["prior"] is None else self.options["prior"].get("rate")
+        prior = self.options["prior"] or {}
+        carried = prior.get("rate")
         if carried is None:
             self.base_shape, self.base_rate = BASE_SHAPE, BASE_RATE
         else:
-            self.base_shape, self.base_rate = CARRIED_RATE_SHAPE, CARRIED_RATE_SHAPE / carried
+            shape = prior.get("rate_shape", CARRIED_RATE_SHAPE)
+            self.base_shape, self.base_rate = shape, shape / carried
         # Running sums of the evidence: per distinct behaviour, its count and its exposure
         # per fatigue hypothesis; over all windows, sum of count * log(exposure).
         self.behaviours: list[Behaviour] = []
@@ -170,7 +172,7 @@ class Thompson(Learner):
             shape[i] = -1
             logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
             log_prior = log_prior + logs.reshape(shape)
-        if prior.get("rate") is None:
+        if prior.get("rate") is None or "rate_shape" in prior:
             return log_prior  # a population's: already shrunk towards the uniform (prior.py)
         # Evidence k sessions old thus never rules out a patient who has changed altogether.
         uniform = np.log(CHANGED) - np.log(log_prior.size)
@@ -264,9 +266,11 @@ class Thompson(Learner):
         rate, after SURPRISE_WINDOWS windows) has most likely changed, and the learner then
         explores on today's evidence, as in a first session, whatever the gate says.
         """
-        expected = None if self.options["prior"] is None else self.options["prior"].get("rate")
+        prior = self.options["prior"] or {}
+        expected = prior.get("rate")
         return (
             expected is not None
+            and "rate_shape" not in prior  # a population's rate is not this patient's
             and self.windows >= SURPRISE_WINDOWS
             and self._counted_rate() < SURPRISE * expected
         )
@@ -383,8 +387,10 @@ class Thompson(Learner):
         """Other patients' posteriors, averaged and shrunk, as the prior."""
         from app.adaptation.prior import population_prior
 
-        finals = [o["marginals"] for o in others if o.get("marginals") is not None]
-        return {"prior": population_prior(space, finals)} if finals else {}
+        known = [o for o in others if o.get("marginals") is not None]
+        finals = [o["marginals"] for o in known]
+        rates = [o["rate"] for o in known if o.get("rate") is not None]
+        return {"prior": population_prior(space, finals, rates)} if finals else {}
 
     def summary(self) -> dict[str, Any]:
         return {
