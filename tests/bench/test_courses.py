@@ -56,6 +56,10 @@ def test_a_population_prior_starts_where_the_populations_patients_did_best():
         for seed in seeds(6, base=60)
     ]
     options = Thompson.population_options(space, [o.learnt for o in others])
+    # How fast such patients are, too: the mean of their rates, as wide as their spread.
+    rates = [o.learnt["rate"] for o in others]
+    assert options["prior"]["rate"] == pytest.approx(np.mean(rates))
+    assert 0 < options["prior"]["rate_shape"] <= 16
     first = run_course(
         "tapus-exp1", "thompson", [Visit(patient(3), seeds(1)[0])], SETTINGS, None, options
     )
