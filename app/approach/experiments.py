@@ -134,6 +134,15 @@ def train_experiment(
     settings = a2c.A2CSettings(agents=agents, episodes=episodes, steps=steps)
     rng = np.random.default_rng(seed)
     trained, result = a2c.train(problem, approach, settings, rng, on_progress)
+    return evaluate(trained, result, seed=seed)
+
+
+def evaluate(
+    trained: a2c.A2C, result: a2c.A2CResult, *, seed: int
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The summary of a trained run: its curves and the best agent's rollouts (Fig. 8-13)."""
+    problem, approach, settings = trained.problem, trained.approach, trained.settings
+    steps = settings.steps
     best = best_agent(result)
     starts = start_states(approach)
     path, prob, outcome, length = a2c.rollouts(trained, best, starts, steps)
@@ -161,6 +170,7 @@ def train_experiment(
             "validation": _curve(result.valid_returns),
         },
         "validation_success_share": _round((result.valid_outcomes == 1).mean(axis=1), 3),
+        "validation_failure_share": _round((result.valid_outcomes == -1).mean(axis=1), 3),
         "best_agent": best,
         "rollouts": {
             "starts": len(starts),

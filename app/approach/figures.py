@@ -130,7 +130,9 @@ def train_figures(
     env, paper = summary["env"], summary["paper_figures"]
     files = {}
     returns = summary["returns"]
-    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    fig, (ax, shares) = plt.subplots(
+        2, 1, figsize=(6.5, 5.5), sharex=True, height_ratios=(2, 1), constrained_layout=True
+    )
     episodes = np.arange(1, len(returns["train"]["mean"]) + 1)
     for phase, colour in (("train", "red"), ("validation", "blue")):
         mean = np.array(returns[phase]["mean"])
@@ -141,11 +143,18 @@ def train_figures(
             label=f"{phase} (mean of {summary['settings']['agents']})",
         )
     ax.set(
-        xlabel="episode",
-        ylabel="discounted return",
-        title=f"Average discounted reward, {env} ({paper['returns']})",
+        ylabel="discounted return", title=f"Average discounted reward, {env} ({paper['returns']})"
     )
     ax.legend()
+    # With gamma = 0.9 the return hardly tells a late success from circling (both near -10):
+    # the outcomes show what the agents learned.
+    for key, label, colour in (
+        ("validation_success_share", f"{SIGNAL[env]} sent (C3)", "tab:green"),
+        ("validation_failure_share", "failed (C1, C2)", "tab:gray"),
+    ):
+        shares.plot(episodes, _smooth(np.array(summary[key])), color=colour, label=label)
+    shares.set(xlabel="episode", ylabel="share of validations", ylim=(0, 1))
+    shares.legend(fontsize=8)
     files["returns"] = _save(fig, out / f"train-{env}-returns.png")
 
     path, prob, outcome, length, starts = (
@@ -158,7 +167,9 @@ def train_figures(
     for ax, h in zip(axes.flat, HEADINGS, strict=True):
         chosen = np.flatnonzero(success & np.isclose(headings, h))
         for k in chosen:
-            ax.plot(*path[: length[k] + 1, k].T, lw=0.8)
+            (line,) = ax.plot(*path[: length[k] + 1, k].T, lw=0.8)
+            # The end is where the signal was sent; a path stopped at its start is only this dot.
+            ax.plot(*path[length[k], k], "o", ms=3, color=line.get_color())
         _field(ax, summary)
         ax.set_title(f"start heading {h / np.pi:+.2f} pi: {len(chosen)} succeed", fontsize=9)
     fig.suptitle(
