@@ -141,7 +141,7 @@ def add_commands(subparsers) -> None:
         description="Trains A2C agents in attune/RobotApproach-v0 (uncomfortable) or "
         "attune/RobotApproachDisagreement-v0 (disagreement), a validation phase after each "
         "training episode, and writes train-ENV.json and the Fig. 8-10 or 11-13 equivalents. "
-        "The paper's size: --agents 20 --episodes 10000 (under an hour, quiet machine).",
+        "The paper's size: --agents 20 --episodes 10000 (some 3.5 CPU-hours).",
     )
     train.add_argument("--env", required=True, choices=PROBLEMS, help="which problem")
     train.add_argument(
