@@ -72,6 +72,10 @@ def test_train_writes_its_results_and_figures(tmp_path, capsys):
     assert len(summary["returns"]["validation"]["mean"]) == 2
     assert summary["approach"]["inside_k"] == "r_d" and summary["rollouts"]["signal"] == "STOP"
     assert 0 <= summary["rollouts"]["compliance"] <= 1
+    # How each validation ended, per episode: what the Fig. 11 panel under the return shows.
+    stopped, failed = summary["validation_success_share"], summary["validation_failure_share"]
+    assert len(stopped) == len(failed) == 2
+    assert all(0 <= s + f <= 1 for s, f in zip(stopped, failed, strict=True))
     assert set(summary["figures"]) == {"returns", "trajectories", "signal", "compliance"}
     assert all((tmp_path / name).exists() for name in summary["figures"].values())
 
