@@ -30,6 +30,7 @@ import httpx
 from app.arguments import positive_float, positive_int, server_url
 from app.devices.common.poster import Answered
 from app.devices.scale.poster import ExercisePoster
+from app.operations.serving import WORKER_PING_SECONDS
 
 PASSWORD = "bench-password-not-secret"
 USERNAME = "bench"
@@ -67,7 +68,15 @@ class Server:
         return None if self.process is None else _cpu_seconds(self.process.pid)
 
 
-_LISTEN = ("--host", "127.0.0.1", "--log-level", "warning")
+# The same worker ping as `attune serve`: under load, uvicorn's 5 s default replaced workers.
+_LISTEN = (
+    "--host",
+    "127.0.0.1",
+    "--log-level",
+    "warning",
+    "--timeout-worker-healthcheck",
+    str(WORKER_PING_SECONDS),
+)
 
 
 @contextlib.contextmanager

@@ -388,18 +388,16 @@ def move_clock(session_id: SessionId, body: ClockIn, control: ControlDep) -> dic
     "request is stored.",
 )
 def post_exercise_events(
-    body: ExerciseBatchIn,
-    session: ScaleSession,
-    db: DbSession,
-    settings: SettingsDep,
-    wake: WakeStreams,
+    body: ExerciseBatchIn, session: ScaleSession, db: DbSession, settings: SettingsDep
 ) -> dict:
+    # No WakeStreams: every entry this appends is handed to this worker's streams by the
+    # commit itself (notify.py), and other workers learn of it by NOTIFY or their poll; a
+    # wake-up after the response would find nothing new, at a dependency and a task a post.
     now = utcnow()
     results = service.post_exercises(
         db, session=session, events=body.events, now=now, settings=settings
     )
     session.scale_seen_at = now  # the scale is heard: its readiness (robot_status.py)
-    wake(session.id)
     return {"results": results, "exercise_total": session.exercise_total}
 
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.accounts.models import Clinician
@@ -177,17 +177,26 @@ def open_session(
     return CreatedSession(session, scale_token, robot_token, mocap_token)
 
 
-def _query(session_id: int, lock: bool, skip_locked: bool = False):
-    query = select(TherapySession).where(TherapySession.id == session_id)
-    # Rows are locked for the whole transaction on PostgreSQL; SQLite's writers are already
-    # serialised by BEGIN IMMEDIATE (app/db.py).
-    return query.with_for_update(skip_locked=skip_locked) if lock else query
+# The hot paths' statements are built once: building one costs more than running it.
+_BY_ID = select(TherapySession).where(TherapySession.id == bindparam("session_id"))
+# Rows are locked for the whole transaction on PostgreSQL; SQLite's writers are already
+# serialised by BEGIN IMMEDIATE (app/db.py).
+_BY_ID_LOCKED = _BY_ID.with_for_update()
+_BY_ID_UNLESS_LOCKED = _BY_ID.with_for_update(skip_locked=True)
+_RECEIVED = select(SessionEvent.idempotency_key, SessionEvent.body_hash).where(
+    SessionEvent.session_id == bindparam("session_id"),
+    SessionEvent.idempotency_key.in_(bindparam("keys", expanding=True)),
+)
+
+
+def _row(db: Session, session_id: int, lock: bool) -> TherapySession | None:
+    return db.scalar(_BY_ID_LOCKED if lock else _BY_ID, {"session_id": session_id})
 
 
 def get_session(
     db: Session, *, clinician: Clinician, session_id: int, lock: bool = False
 ) -> TherapySession:
-    session = db.scalar(_query(session_id, lock))
+    session = _row(db, session_id, lock)
     if session is None or not (clinician.is_admin or session.clinician_id == clinician.id):
         raise NotFound(f"session {session_id} not found")
     return session
@@ -199,7 +208,7 @@ def session_for_device(
     """The session a scale or robot token belongs to; wrong, other or expired tokens fail."""
     if not token:
         raise Unauthorized(f"send the session's {device} token as a bearer token")
-    session = db.scalar(_query(session_id, lock))
+    session = _row(db, session_id, lock)
     # A missing session, or one whose protocol has no such device, answers as a wrong token
     # does: a device token tells no one which session ids exist (issue 9).
     expected = (None if session is None else getattr(session, f"{device}_token_hash")) or ""
@@ -287,7 +296,9 @@ def append_log(
     for column, value in summary.from_state(session.state).items():
         setattr(session, column, value)
     session.updated_at = now
-    db.flush()
+    # No flush here: the request's commit (or the next query) writes the entries and the
+    # row in one flush, a batch's entries as one INSERT. A kept machine whose transaction
+    # rolls back is stale by the row's last_seq and updated_at (machines.py).
     machines.keep(session, machine)
     if events:
         announce(db, session_id=session.id, seq=session.last_seq, events=events)
@@ -391,12 +402,8 @@ def post_exercises(
     machine = machine_to_change(session)
     keys = [e.id for e in events]
     stored = {
-        e.idempotency_key: e
-        for e in db.scalars(
-            select(SessionEvent).where(
-                SessionEvent.session_id == session.id, SessionEvent.idempotency_key.in_(keys)
-            )
-        )
+        key: body_hash
+        for key, body_hash in db.execute(_RECEIVED, {"session_id": session.id, "keys": keys})
     }
     results: dict[int, dict[str, Any]] = {}
     seen: dict[str, str] = {}
@@ -405,7 +412,7 @@ def post_exercises(
     for i in order:
         event = events[i]
         digest = exercise_body_hash(event)
-        previous = stored[event.id].body_hash if event.id in stored else seen.get(event.id)
+        previous = stored.get(event.id, seen.get(event.id))
         if previous is not None:
             if previous != digest:
                 raise Conflict(
@@ -487,7 +494,7 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
     changed = []
     for session_id in ids:
         with factory() as db, db.begin():
-            session = db.scalar(_query(session_id, lock=True, skip_locked=True))
+            session = db.scalar(_BY_ID_UNLESS_LOCKED, {"session_id": session_id})
             if session is None or session.window_ends_at is None or session.window_ends_at > now:
                 continue  # skipped, or another worker closed it meanwhile
             machine = machine_to_change(session)
