@@ -6,8 +6,8 @@ hold its connection (and SQLite's write lock) while queueing for a thread: with 
 waiting for a connection, no owner could finish (issue 11's deadlock). So the route commits
 the request's transaction in the endpoint's thread as soon as the endpoint returns, and at
 most ``database_slots`` requests (fewer than the pool's connections and the thread pool's
-threads) do database work at once; the others wait in the event loop, holding nothing, and
-answer 503 with Retry-After when no slot frees up in time.
+threads) do database work at once; a few others wait in the event loop, holding nothing, and
+answer 503 with Retry-After when no slot frees up in time; past those, 503 at once.
 """
 
 from __future__ import annotations
@@ -30,12 +30,19 @@ from app.db import DatabaseBusy
 STREAM_SLOTS = 2
 
 
+# Past its limit a queue only grows: with more than this many requests per slot already
+# waiting, a new one answers 503 at once rather than after the wait (or a p99 of seconds).
+WAITING_PER_SLOT = 2
+
+
 class DatabaseSlots:
-    """At most ``size`` requests at once do database work; the rest wait, then give up."""
+    """At most ``size`` requests at once do database work; a few more wait, then give up."""
 
     def __init__(self, size: int, wait_seconds: float) -> None:
         self.size = size
         self.wait_seconds = wait_seconds
+        self.max_waiting = WAITING_PER_SLOT * size
+        self._waiting = 0
         self._semaphore: asyncio.Semaphore | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
 
@@ -43,7 +50,7 @@ class DatabaseSlots:
         # One semaphore per event loop: a test client may run the same app in several loops.
         loop = asyncio.get_running_loop()
         if self._semaphore is None or self._loop is not loop:
-            self._semaphore, self._loop = asyncio.Semaphore(self.size), loop
+            self._semaphore, self._loop, self._waiting = asyncio.Semaphore(self.size), loop, 0
         return self._semaphore
 
     @contextlib.asynccontextmanager
@@ -52,13 +59,20 @@ class DatabaseSlots:
         semaphore = self._for_this_loop()
         if wait:
             await semaphore.acquire()
+        elif semaphore.locked() and self._waiting >= self.max_waiting:
+            raise DatabaseBusy(
+                f"the server is busy: {self._waiting} requests are waiting for the database"
+            )
         else:
+            self._waiting += 1
             try:
                 await asyncio.wait_for(semaphore.acquire(), self.wait_seconds)
             except TimeoutError:
                 raise DatabaseBusy(
                     f"the server is busy: no database slot freed within {self.wait_seconds:g} s"
                 ) from None
+            finally:
+                self._waiting -= 1
         try:
             yield
         finally:
