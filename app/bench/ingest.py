@@ -340,6 +340,8 @@ def drive(
                 kind = type(outcome).__name__
                 phase.errors[kind] = phase.errors.get(kind, 0) + 1
                 unanswered.append((n, event))
+                if streams is not None:  # timed from the send that is answered
+                    streams.sent_at.pop((sessions[n].session_id, occurred), None)
 
     cpu_before = server.cpu()
     began = time.perf_counter()
@@ -356,6 +358,10 @@ def drive(
     # As a bridge does: what got no answer is sent again, the same event (the same id).
     for n, event in unanswered:
         for _attempt in range(20):
+            if streams is not None:
+                streams.sent_at[(sessions[n].session_id, event["occurred_at"])] = (
+                    time.perf_counter()
+                )
             outcome = posters[n].post([event])
             if isinstance(outcome, Answered):
                 phase.delivered_late += 1
