@@ -30,6 +30,7 @@ import httpx
 from app.arguments import positive_float, positive_int, server_url
 from app.devices.common.poster import Answered
 from app.devices.scale.poster import ExercisePoster
+from app.operations.serving import WORKER_PING_SECONDS
 
 PASSWORD = "bench-password-not-secret"
 USERNAME = "bench"
@@ -67,7 +68,15 @@ class Server:
         return None if self.process is None else _cpu_seconds(self.process.pid)
 
 
-_LISTEN = ("--host", "127.0.0.1", "--log-level", "warning")
+# The same worker ping as `attune serve`: under load, uvicorn's 5 s default replaced workers.
+_LISTEN = (
+    "--host",
+    "127.0.0.1",
+    "--log-level",
+    "warning",
+    "--timeout-worker-healthcheck",
+    str(WORKER_PING_SECONDS),
+)
 
 
 @contextlib.contextmanager
@@ -331,6 +340,8 @@ def drive(
                 kind = type(outcome).__name__
                 phase.errors[kind] = phase.errors.get(kind, 0) + 1
                 unanswered.append((n, event))
+                if streams is not None:  # timed from the send that is answered
+                    streams.sent_at.pop((sessions[n].session_id, occurred), None)
 
     cpu_before = server.cpu()
     began = time.perf_counter()
@@ -347,6 +358,10 @@ def drive(
     # As a bridge does: what got no answer is sent again, the same event (the same id).
     for n, event in unanswered:
         for _attempt in range(20):
+            if streams is not None:
+                streams.sent_at[(sessions[n].session_id, event["occurred_at"])] = (
+                    time.perf_counter()
+                )
             outcome = posters[n].post([event])
             if isinstance(outcome, Answered):
                 phase.delivered_late += 1
