@@ -80,10 +80,10 @@ class Checked:
 
 def _problem(s: Sample) -> str | None:
     for who, pose in (("human", s.human), ("robot", s.robot)):
-        for name in ("x", "y", "heading"):
-            value = getattr(pose, name)
-            if not math.isfinite(value):
-                return f"{who}.{name} is not a finite number"
+        if not math.isfinite(pose.x + pose.y + pose.heading):  # rare: find which one
+            for name in ("x", "y", "heading"):
+                if not math.isfinite(getattr(pose, name)):
+                    return f"{who}.{name} is not a finite number"
         if max(abs(pose.x), abs(pose.y)) > MAX_COORDINATE_MM:
             return f"{who} is more than {MAX_COORDINATE_MM / 1000:.0f} m from the capture origin"
     return None

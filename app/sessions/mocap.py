@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any, Literal
 
@@ -16,7 +17,7 @@ from app.adaptation.pose import LATE_SECONDS, Pose, Sample, check, downsample
 from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
 from app.db import utcnow
 from app.errors import Conflict
-from app.sessions import service
+from app.sessions import machines, service
 from app.sessions.auth import MocapSession
 from app.sessions.machine import SessionStateError
 from app.sessions.models import SessionEvent, TherapySession
@@ -49,25 +50,40 @@ def _sample(s: PoseSampleIn) -> Sample:
     return Sample(s.t.timestamp(), Pose(h.x, h.y, h.heading), Pose(r.x, r.y, r.heading))
 
 
-def _digest(batch: PoseBatchIn) -> str:
+def _digest(samples: list[Sample]) -> str:
+    """The batch's samples as the server reads them, hashed: a resent batch has the same."""
+    points = json.dumps([s.to_point() for s in samples])
+    return hashlib.sha256(points.encode()).hexdigest()
+
+
+def _digest_before(batch: PoseBatchIn) -> str:
+    """How batches stored before the faster digest were hashed (a resend must still match)."""
     body = batch.model_dump(mode="json", exclude={"batch_id"})
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
 def _too_late_or_early(
-    session: TherapySession, s: Sample, machine: Any, now: datetime, settings: Settings
-) -> str | None:
+    session: TherapySession, machine: Any, now: datetime, settings: Settings
+) -> Callable[[Sample], str | None]:
     """Why a sample cannot count for this session, judged by the session's own times."""
-    if machine.started is not None and s.t < machine.started:
-        return "it was captured before the session started"
-    if machine.status == "running" and s.t < machine.pose_open_since() - 1e-6:
-        return (
-            f"late: its behaviour closed (frames are taken until {LATE_SECONDS:g} s after "
-            "their behaviour's end)"
-        )
-    if session.clock == "live" and s.t - now.timestamp() > settings.live_clock_tolerance_seconds:
-        return "ahead of the server's clock: check the capture computer's clock"
-    return None
+    started = machine.started
+    open_since = machine.pose_open_since() - 1e-6 if machine.status == "running" else None
+    ahead = now.timestamp() + settings.live_clock_tolerance_seconds
+    live = session.clock == "live"
+
+    def reason(s: Sample) -> str | None:
+        if started is not None and s.t < started:
+            return "it was captured before the session started"
+        if open_since is not None and s.t < open_since:
+            return (
+                f"late: its behaviour closed (frames are taken until {LATE_SECONDS:g} s after "
+                "their behaviour's end)"
+            )
+        if live and s.t > ahead:
+            return "ahead of the server's clock: check the capture computer's clock"
+        return None
+
+    return reason
 
 
 def post_pose_samples(
@@ -75,25 +91,27 @@ def post_pose_samples(
 ) -> dict[str, Any]:
     """Check a batch, downsample it to 5 Hz and feed the points to the session, once."""
     key = f"pose:{batch.batch_id}"
-    digest = _digest(batch)
+    samples = [_sample(s) for s in batch.samples]
+    digest = _digest(samples)
     stored = db.scalar(
         select(SessionEvent).where(
             SessionEvent.session_id == session.id, SessionEvent.idempotency_key == key
         )
     )
     if stored is not None:
-        if stored.body_hash != digest:
+        if stored.body_hash not in (digest, _digest_before(batch)):
             raise Conflict(
                 f"batch {batch.batch_id!r} was already received with other samples; "
                 "a batch_id identifies one batch"
             )
         return {**stored.data["result"], "status": "duplicate"}
-    machine = service.machine_of(session)
+    # The session's kept machine (machines.py): a batch does not rebuild the learner.
+    machine = service.machine_to_change(session)
     previous = None if machine.last_pose is None else Sample.from_point(machine.last_pose)
-    samples = [_sample(s) for s in batch.samples]
     timely, rejected = [], []
+    reason_of = _too_late_or_early(session, machine, now, settings)
     for index, s in enumerate(samples):
-        reason = _too_late_or_early(session, s, machine, now, settings)
+        reason = reason_of(s)
         if reason is None:
             timely.append((index, s))
         else:
@@ -114,17 +132,25 @@ def post_pose_samples(
         "rejected": sorted(rejected, key=lambda r: r["index"]),
         "flagged": flagged,
     }
-    if not points:
-        return result  # nothing new for the session (e.g. a batch inside one 200 ms step)
-    # The entry's time: its last point's, or the session's clock if a tick went past it
-    # while the behaviour waited for these frames (the log's times never go back).
-    at = datetime.fromtimestamp(max(points[-1].t, machine.clock or points[-1].t), UTC)
-    data = {"batch_id": batch.batch_id, "points": [p.to_point() for p in points], "result": result}
-    try:
-        entries = machine.pose(at, data)
-    except SessionStateError as exc:
-        return {**result, "status": "rejected", "reason": str(exc), "accepted": 0, "points": 0}
-    service.append_entries(db, session, machine, entries, now=now, key=key, body_hash=digest)
+    entries = []
+    if points:  # else nothing new for the session (e.g. a batch inside one 200 ms step)
+        # The entry's time: its last point's, or the session's clock if a tick went past it
+        # while the behaviour waited for these frames (the log's times never go back).
+        at = datetime.fromtimestamp(max(points[-1].t, machine.clock or points[-1].t), UTC)
+        data = {
+            "batch_id": batch.batch_id,
+            "points": [p.to_point() for p in points],
+            "result": result,
+        }
+        try:
+            entries = machine.pose(at, data)
+        except SessionStateError as exc:
+            rejection = {"status": "rejected", "reason": str(exc), "accepted": 0, "points": 0}
+            result = {**result, **rejection}
+    if entries:
+        service.append_entries(db, session, machine, entries, now=now, key=key, body_hash=digest)
+    else:  # the machine is as the row stored it (an input that fails leaves it so)
+        machines.keep(session, machine)
     return result
 
 

@@ -1,6 +1,8 @@
 """A committed change reaches the streams: this worker's hand over the entries themselves;
-across workers on PostgreSQL, the change NOTIFYs its session id and sequence number, and every
-worker LISTENs and wakes its streams of that session, which read the log.
+across workers on PostgreSQL, the change NOTIFYs its session id and sequence number with the
+entries as the streams send them (when they fit in a notification), and every worker LISTENs
+and hands them to its streams of that session, or has those read the log when they do not
+follow on (or did not fit).
 
 The NOTIFY is sent inside the transaction that appends, so PostgreSQL delivers it only if
 that transaction commits; the entries are handed over only once it has. SQLite has no such
@@ -10,6 +12,7 @@ channel: other workers' streams poll instead.
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 
 import psycopg
@@ -17,12 +20,13 @@ from sqlalchemy import event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
-from app.sessions.hub import Hub, sent
+from app.sessions.hub import Hub, Sent, sent
 from app.sessions.models import SessionEvent
 from app.sessions.schemas import EventRead
 
 CHANNEL = "attune_session"
 log = logging.getLogger("attune")
+PAYLOAD = 7900  # bytes; PostgreSQL refuses a notification of 8000 or more
 HUB = "attune_hub"  # Session.info: this worker's hub (the app's sessionmaker sets it)
 _APPENDED = "attune_appended"  # Session.info: this transaction's new entries, by session
 _HANDED = "attune_handed"  # Session.info: the last seq handed to each session's streams
@@ -32,30 +36,53 @@ def announce(
     db: Session, *, session_id: int, seq: int, events: list[SessionEvent] | None = None
 ) -> None:
     """Tell every worker, once this transaction commits, that the session's log grew."""
-    if db.get_bind().dialect.name == "postgresql":
-        db.execute(
-            text("SELECT pg_notify(:channel, :payload)"),
-            {"channel": CHANNEL, "payload": f"{session_id}:{seq}"},
-        )
-    if events and HUB in db.info:
-        db.info.setdefault(_APPENDED, {}).setdefault(session_id, []).extend(events)
-
-
-@event.listens_for(Session, "after_commit")
-def _hand_over(db: Session) -> None:
-    appended = db.info.pop(_APPENDED, None)
-    if not appended:
-        return
-    hub: Hub = db.info[HUB]
-    for session_id, events in appended.items():
-        if not hub.watched(session_id):
-            continue  # no stream open here; one that opens reads the log first
+    postgresql = db.get_bind().dialect.name == "postgresql"
+    hub: Hub | None = db.info.get(HUB)
+    if not events or not (postgresql or (hub is not None and hub.watched(session_id))):
+        entries = []
+    else:  # serialised once, for this worker's streams and the others'
         entries = [
             sent(EventRead.model_validate(e, from_attributes=True).model_dump(mode="json"))
             for e in events
         ]
-        hub.publish(session_id, entries)
-        db.info.setdefault(_HANDED, {})[session_id] = entries[-1].seq
+    if postgresql:
+        db.execute(
+            text("SELECT pg_notify(:channel, :payload)"),
+            {"channel": CHANNEL, "payload": payload(session_id, seq, entries)},
+        )
+    if entries and hub is not None:
+        db.info.setdefault(_APPENDED, {}).setdefault(session_id, []).extend(entries)
+
+
+def payload(session_id: int, seq: int, entries: list[Sent]) -> str:
+    """``id:seq``, then the entries one a line (JSON has no raw newline) if they fit."""
+    head = f"{session_id}:{seq}"
+    full = "\n".join([head, *(e.data for e in entries)])
+    return full if len(full.encode()) < PAYLOAD else head
+
+
+def received(text: str) -> tuple[int, int | None, list[Sent]] | None:
+    """A notification's session id, seq and entries; None if it is not one of ours."""
+    head, *lines = text.split("\n")
+    session_id, _, seq = head.partition(":")
+    if not session_id.isdigit():
+        return None
+    entries = []
+    for line in lines:
+        entry = json.loads(line)
+        entries.append(Sent(entry["seq"], entry["type"], line))
+    return int(session_id), int(seq) if seq.isdigit() else None, entries
+
+
+@event.listens_for(Session, "after_commit")
+def _hand_over(db: Session) -> None:
+    appended: dict[int, list[Sent]] = db.info.pop(_APPENDED, None) or {}
+    hub: Hub | None = db.info.get(HUB)
+    for session_id, entries in appended.items():
+        if hub is not None and hub.watched(session_id):
+            # (no stream open here: one that opens reads the log first)
+            hub.publish(session_id, entries)
+            db.info.setdefault(_HANDED, {})[session_id] = entries[-1].seq
 
 
 @event.listens_for(Session, "after_rollback")
@@ -80,9 +107,14 @@ async def listen(url: str, hub: Hub) -> None:
             async with await psycopg.AsyncConnection.connect(dsn, autocommit=True) as connection:
                 await connection.execute(f"LISTEN {CHANNEL}")
                 async for notice in connection.notifies():
-                    session_id, _, seq = notice.payload.partition(":")
-                    if session_id.isdigit():
-                        hub.notify(int(session_id), int(seq) if seq.isdigit() else None)
+                    got = received(notice.payload)
+                    if got is None:
+                        continue
+                    session_id, seq, entries = got
+                    if entries:
+                        hub.publish(session_id, entries)
+                    else:
+                        hub.notify(session_id, seq)
         except (OSError, psycopg.Error):
             log.warning("LISTEN %s lost its connection; reconnecting in 1 s", CHANNEL)
             await asyncio.sleep(1.0)
