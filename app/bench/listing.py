@@ -1,14 +1,18 @@
 """`attune bench list`: GET /api/sessions at a clinic's history of N finished sessions.
 
 Fills a fresh SQLite database with N copies of one played session (rows and logs), then
-times the list's first page, a patient's page and a code search, through the app in-process.
+times the list's first page, a patient's page and a code search, through the app in-process;
+with --export, also the study export of all N (its bytes read as they stream, and how far the
+process's resident memory rose meanwhile).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -84,6 +88,34 @@ def _time(client, path: str, params: dict, repeat: int) -> tuple[float, float]:
     return statistics.median(wall) * 1000, statistics.median(cpu) * 1000
 
 
+def _rss() -> int:
+    """This process's resident memory, bytes (Linux)."""
+    return int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def _export(client) -> tuple[float, int, float]:
+    """GET /api/studies/export read as it streams: seconds, bytes, and how far the resident
+    memory rose above where it was before (MiB, sampled every 20 ms)."""
+    before, peak, done = _rss(), [0], threading.Event()
+
+    def sample() -> None:
+        while not done.wait(0.02):
+            peak[0] = max(peak[0], _rss())
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    began, size = time.perf_counter(), 0
+    try:
+        with client.stream("GET", "/api/studies/export") as response:
+            response.raise_for_status()
+            for chunk in response.iter_bytes():
+                size += len(chunk)
+    finally:
+        done.set()
+        sampler.join()
+    return time.perf_counter() - began, size, max(0, peak[0] - before) / 2**20
+
+
 def run(args: argparse.Namespace) -> int:
     from fastapi.testclient import TestClient
 
@@ -109,11 +141,18 @@ def run(args: argparse.Namespace) -> int:
                     "code search": _time(client, "/api/sessions", {"q": "H-12"}, args.repeat),
                     "a page of 500": _time(client, "/api/sessions", {"limit": 500}, args.repeat),
                 }
+                exported = _export(client) if args.export else None
             app.state.engine.dispose()
             shown = ", ".join(
                 f"{name} {wall:.1f} ms ({cpu:.1f} ms CPU)" for name, (wall, cpu) in figures.items()
             )
             print(f"{first['total']:>6} sessions: {shown}")
+            if exported is not None:
+                seconds, size, peak = exported
+                print(
+                    f"{'':>15} study export: {size / 2**20:.1f} MiB zip in {seconds:.1f} s, "
+                    f"resident memory rose {peak:.1f} MiB while it streamed"
+                )
     return 0
 
 
@@ -126,4 +165,9 @@ def add_commands(benches: argparse._SubParsersAction) -> None:
         "--sessions", type=positive_int, nargs="+", default=[1000, 10000], help="history sizes"
     )
     listing.add_argument("--repeat", type=positive_int, default=20, help="requests per figure")
+    listing.add_argument(
+        "--export",
+        action="store_true",
+        help="also stream GET /api/studies/export of all N and report its peak memory",
+    )
     listing.set_defaults(run=run)

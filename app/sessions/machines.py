@@ -80,6 +80,14 @@ def caught_up(db: Session, session: TherapySession, seq: int, machine: SessionMa
     return produced == [type for _, type, _, _ in logged] and logged[-1][0] == session.last_seq
 
 
+def stored(session: TherapySession) -> SessionMachine | None:
+    """The machine this transaction stored with the session's row as it is now, if any: a
+    control's answer reads it instead of rebuilding one (the transaction holds the row)."""
+    db = _db(session)
+    kept = db.info.get(_STORED, {}).get(_key(db, session))
+    return kept[2] if kept and kept[:2] == (session.last_seq, session.updated_at) else None
+
+
 def keep(session: TherapySession, machine: SessionMachine) -> None:
     """Keep ``machine`` as the one stored with the session's row as it is now, once this
     transaction commits."""

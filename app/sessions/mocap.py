@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import struct
 from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any, Literal
@@ -52,8 +53,8 @@ def _sample(s: PoseSampleIn) -> Sample:
 
 def _digest(samples: list[Sample]) -> str:
     """The batch's samples as the server reads them, hashed: a resent batch has the same."""
-    points = json.dumps([s.to_point() for s in samples])
-    return hashlib.sha256(points.encode()).hexdigest()
+    values = [v for s in samples for v in s.to_point()]
+    return hashlib.sha256(struct.pack(f"<{len(values)}d", *values)).hexdigest()
 
 
 def _digest_before(batch: PoseBatchIn) -> str:

@@ -5,15 +5,16 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.adaptation.protocols import get_protocol
-from app.sessions import robot_status
+from app.sessions import machines, robot_status
 from app.sessions.entry_types import ENDINGS
 from app.sessions.machine import SessionMachine
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.prior import prior_of
-from app.sessions.service import events_of, machine_of
+from app.sessions.service import machine_of
 from app.sessions.timeline import timeline
 
 
@@ -50,10 +51,21 @@ def robot_command(session: TherapySession) -> dict[str, Any]:
     }
 
 
+def _read(db: Session, session: TherapySession) -> list[SessionEvent]:
+    """The log without its motion-capture points: no read model uses them, and they are
+    most of a motion-capture session's log (a batch a second)."""
+    query = (
+        select(SessionEvent)
+        .where(SessionEvent.session_id == session.id, SessionEvent.type != "pose_sampled")
+        .order_by(SessionEvent.seq)
+    )
+    return list(db.scalars(query))
+
+
 def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict[str, Any]:
-    machine = machine_of(session)
+    machine = machines.stored(session) or machine_of(session)
     engine = machine.engine
-    events: list[SessionEvent] = events_of(db, session_id=session.id)
+    events = _read(db, session)
     elapsed = _elapsed(session, machine, now)
     window = None
     if session.status in ("running", "paused"):
@@ -115,7 +127,7 @@ def _end_reason(events: list[SessionEvent]) -> str | None:
 
 def session_timeline(db: Session, session: TherapySession, *, now: datetime) -> dict[str, Any]:
     machine = machine_of(session)
-    events = events_of(db, session_id=session.id)
+    events = _read(db, session)
     return {
         "session_id": session.id,
         "status": session.status,

@@ -1,0 +1,100 @@
+"""A pose batch takes the session's kept machine and hashes its samples cheaply, and still:
+a batch sent again is a duplicate, also one stored with the earlier digest; the log replays."""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime, timedelta
+
+import pytest
+from sqlalchemy import update
+
+from app.sessions import mocap, service, views
+from app.sessions.models import SessionEvent
+from app.sessions.schemas import PoseBatchIn
+
+START = datetime(2025, 3, 3, 9, 0, tzinfo=UTC)
+ROBOT = {"x": 1000.0, "y": 0.0, "heading": math.pi}
+
+
+def frames(start: float, end: float) -> list[dict]:
+    return [
+        {
+            "t": (START + timedelta(seconds=k / 60)).isoformat(),
+            "human": {"x": k * 0.5, "y": 0.0, "heading": 0.0},
+            "robot": ROBOT,
+        }
+        for k in range(round(start * 60), round(end * 60))
+    ]
+
+
+@pytest.fixture
+def proxemics(make_patient, make_session):
+    s = make_session(
+        make_patient(), protocol="mitsunaga-proxemics", learner="pgrl", clock="simulated",
+        settings={"seed": 3},
+    )  # fmt: skip
+    s.control("start", at=s.at(0))
+    return s
+
+
+def post(s, batch_id: str, samples: list[dict], expect: int = 200) -> dict:
+    response = s.client.post(
+        s.url("/pose-samples"),
+        headers={"Authorization": f"Bearer {s.created['mocap_token']}"},
+        json={"batch_id": batch_id, "samples": samples},
+    )
+    assert response.status_code == expect, response.text
+    return response.json()
+
+
+def test_batches_without_a_rebuild_replay_to_the_stored_state(proxemics, monkeypatch):
+    s = proxemics
+    rebuilt = []
+    monkeypatch.setattr(service, "machine_of", lambda row: rebuilt.append(row.id) or None)
+    for second in range(25):  # across two behaviours of 10 s and their closing
+        assert post(s, f"b{second}", frames(second, second + 1))["status"] == "accepted"
+        if second % 10 == 9:
+            s.clock(second + 3.5)
+    assert post(s, "b25", frames(25.0, 25.1))["points"] == 1
+    inside = post(s, "inside-a-step", frames(25.1, 25.18))  # no new 5 Hz point
+    assert (inside["status"], inside["points"]) == ("accepted", 0)
+    assert post(s, "b25-rest", frames(25.2, 26))["points"] == 4
+    assert rebuilt == []  # every batch and clock took the machine the one before kept
+    monkeypatch.undo()
+    check = s.client.get(s.url("/verify"), headers=s.clinician).json()
+    assert check["consistent"] is True, check
+    assert [w["pose_points"] for w in s.timeline()["windows"]][:2] == [50, 50]
+
+
+def test_a_batch_sent_again_is_a_duplicate_also_when_stored_with_the_earlier_digest(app, proxemics):
+    s = proxemics
+    sent = frames(0.0, 1.0)
+    first = post(s, "b0", sent)
+    assert post(s, "b0", sent) == {**first, "status": "duplicate"}
+    earlier = mocap._digest_before(PoseBatchIn.model_validate({"batch_id": "b0", "samples": sent}))
+    with app.state.sessionmaker() as db, db.begin():  # as a server before this one stored it
+        db.execute(
+            update(SessionEvent)
+            .where(SessionEvent.idempotency_key == "pose:b0")
+            .values(body_hash=earlier)
+        )
+    assert post(s, "b0", sent) == {**first, "status": "duplicate"}
+    other = post(s, "b0", frames(0.0, 0.9), expect=409)
+    assert "already received with other samples" in other["detail"]
+
+
+def test_the_session_and_its_timeline_read_alike_without_the_motion_capture_points(
+    proxemics, monkeypatch
+):
+    s = proxemics
+    for second in range(12):
+        post(s, f"b{second}", frames(second, second + 1))
+    s.clock(12.5)
+    s.control("pause", at=s.at(13))
+    fast = s.read(), s.timeline()
+    monkeypatch.setattr(views, "_read", lambda db, row: service.events_of(db, session_id=row.id))
+    whole = s.read(), s.timeline()
+    for read in (fast[0], whole[0]):
+        read["devices"].pop("checked_at")
+    assert fast == whole and fast[1]["windows"][0]["pose_points"] == 50
