@@ -3,49 +3,16 @@ a batch sent again is a duplicate, also one stored with the earlier digest; the 
 
 from __future__ import annotations
 
-import math
-from datetime import UTC, datetime, timedelta
-
-import pytest
+import test_pose_samples
 from sqlalchemy import update
 
 from app.sessions import mocap, service, views
 from app.sessions.models import SessionEvent
 from app.sessions.schemas import PoseBatchIn
 
-START = datetime(2025, 3, 3, 9, 0, tzinfo=UTC)
-ROBOT = {"x": 1000.0, "y": 0.0, "heading": math.pi}
-
-
-def frames(start: float, end: float) -> list[dict]:
-    return [
-        {
-            "t": (START + timedelta(seconds=k / 60)).isoformat(),
-            "human": {"x": k * 0.5, "y": 0.0, "heading": 0.0},
-            "robot": ROBOT,
-        }
-        for k in range(round(start * 60), round(end * 60))
-    ]
-
-
-@pytest.fixture
-def proxemics(make_patient, make_session):
-    s = make_session(
-        make_patient(), protocol="mitsunaga-proxemics", learner="pgrl", clock="simulated",
-        settings={"seed": 3},
-    )  # fmt: skip
-    s.control("start", at=s.at(0))
-    return s
-
-
-def post(s, batch_id: str, samples: list[dict], expect: int = 200) -> dict:
-    response = s.client.post(
-        s.url("/pose-samples"),
-        headers={"Authorization": f"Bearer {s.created['mocap_token']}"},
-        json={"batch_id": batch_id, "samples": samples},
-    )
-    assert response.status_code == expect, response.text
-    return response.json()
+# The motion-capture tests' session (learner pgrl, seed 3, started), frames and poster.
+proxemics = test_pose_samples.proxemics
+frames, post = test_pose_samples.frames, test_pose_samples.post
 
 
 def test_batches_without_a_rebuild_replay_to_the_stored_state(proxemics, monkeypatch):
