@@ -23,9 +23,11 @@ from app.sessions.schemas import (
     ExerciseEventIn,
     HeldDecision,
     HeldEventIn,
+    MocapHealthIn,
     NoteIn,
     OverrideIn,
     PoseBatchIn,
+    PoseHeldIn,
     RobotStatusIn,
     ScaleHealthIn,
     Sender,
@@ -249,6 +251,14 @@ TYPES = (
         before_start=True,
     ),
     _record(
+        "mocap_health",
+        label="Motion capture's state",
+        sent_by="mocap",
+        action="mocap_health",
+        schema=Schema(MocapHealthIn),
+        before_start=True,
+    ),
+    _record(
         "robot_status",
         label="Robot's state",
         sent_by="robot",
@@ -263,6 +273,16 @@ TYPES = (
         label="Exercise held for a decision",
         sent_by="scale",
         schema=Schema(HeldEventIn),
+        before_start=True,
+        after_abort=True,
+    ),
+    # Motion-capture frames refused for their time (late, ahead of the clock): the bridge keeps
+    # them; a clinician can only discard them (their behaviour was scored without them).
+    _record(
+        "pose_held",
+        label="Motion-capture frames held for a decision",
+        sent_by="mocap",
+        schema=Schema(PoseHeldIn),
         before_start=True,
         after_abort=True,
     ),
@@ -298,7 +318,7 @@ TYPES = (
 )
 ENTRY_TYPES = {t.name: t for t in TYPES}
 INPUTS = tuple(t.name for t in TYPES if t.input)
-HELD = ("exercise_held", "held_resolved", "exercise_counted_late")
+HELD = ("exercise_held", "pose_held", "held_resolved", "exercise_counted_late")
 ENDINGS = tuple(t.name for t in TYPES if t.ends_session)
 MARKS = tuple(t.name for t in TYPES if t.marks_timeline)
 CLINICIAN_MARKS = tuple(t.name for t in TYPES if t.marks_timeline and t.sent_by == "clinician")

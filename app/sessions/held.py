@@ -10,6 +10,13 @@ bridge learns the outcome the next time it reports. Nothing here is ever deleted
 After the end a held event can still be decided: discarded, or counted as a late correction
 (``exercise_counted_late``), which adds to the session's total but to no window and not to
 the learner, whose windows were scored without it (docs/server.md, "Held events").
+
+Motion capture's held frames (``pose_held``: a batch of frames refused for their time, late or
+ahead of the server's clock) go the same way, with one difference: a clinician can only
+discard them. A behaviour is scored from the frames captured during it and closes 2 s after
+its end (docs/mitsunaga.md, "Timing"); by the time anyone decides, it has closed, and moving
+its frames into the running behaviour would score one behaviour with another's body signals.
+Keeping them held says which behaviours were scored on part of their frames, and why.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from app.sessions.schemas import ExerciseEventIn
 from app.sessions.service import append_entries, exercise_body_hash, machine_of
 
 RESOLUTIONS = ("accepted", "discarded")
+KINDS = {"exercise_held": "exercise", "pose_held": "pose"}
 
 
 def _log(db: Session, session_id: int) -> list[SessionEvent]:
@@ -44,8 +52,13 @@ def held_events(db: Session, *, session: TherapySession) -> list[dict[str, Any]]
     held: dict[str, dict[str, Any]] = {}
     for entry in _log(db, session.id):
         data = entry.data
-        if entry.type == "exercise_held" and data["id"] not in held:
-            held[data["id"]] = {**data, "held_at": entry.recorded_at, "status": "held"}
+        if entry.type in KINDS and data["id"] not in held:
+            held[data["id"]] = {
+                **data,
+                "kind": KINDS[entry.type],
+                "held_at": entry.recorded_at,
+                "status": "held",
+            }
         elif entry.type == "held_resolved" and data["id"] in held:
             held[data["id"]].update(
                 status=data["resolution"], resolved_by=data["by"], resolved_at=entry.recorded_at
@@ -69,9 +82,14 @@ def _record(db: Session, session: TherapySession, type: str, data: dict, now: da
 
 
 def report_held(
-    db: Session, *, session: TherapySession, events: list[dict[str, Any]], now: datetime
+    db: Session,
+    *,
+    session: TherapySession,
+    events: list[dict[str, Any]],
+    now: datetime,
+    type: str = "exercise_held",
 ) -> list[dict[str, str]]:
-    """The bridge's held events: log the new ones; answer held, accepted or discarded for each."""
+    """A bridge's held events (or frames): log the new ones; answer what became of each."""
     known = {e["id"]: e for e in held_events(db, session=session)}
     rows = db.execute(
         select(SessionEvent.idempotency_key, SessionEvent.body_hash).where(
@@ -86,11 +104,11 @@ def report_held(
         if key in known:
             results.append({"id": key, "status": known[key]["status"]})
             continue
-        if counted.get(key) == _digest(event):
+        if type == "exercise_held" and counted.get(key) == _digest(event):
             # Counted after all (a resend got through): nothing is held.
             results.append({"id": key, "status": "accepted"})
             continue
-        _record(db, session, "exercise_held", event, now)
+        _record(db, session, type, event, now)
         known[key] = {**event, "status": "held"}
         results.append({"id": key, "status": "held"})
     return results
@@ -112,6 +130,11 @@ def resolve_held(
         raise NotFound(f"session {session.id} holds no event {event_id!r}")
     if event["status"] != "held":
         raise Conflict(f"event {event_id!r} was already {event['status']}")
+    if resolution == "accepted" and event["kind"] == "pose":
+        raise Conflict(
+            "frames count only for the behaviour they were captured in, which has closed: "
+            "discard them (the log keeps that they were refused, and why)"
+        )
     resolved = {"id": event_id, "resolution": resolution, "by": clinician.username}
     if resolution == "accepted":
         _count(db, session, event, clinician, now)

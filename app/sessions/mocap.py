@@ -148,6 +148,8 @@ def post_pose(
     settings: SettingsDep,
     wake: WakeStreams,
 ) -> dict:
-    result = post_pose_samples(db, session=session, batch=body, now=utcnow(), settings=settings)
+    now = utcnow()
+    result = post_pose_samples(db, session=session, batch=body, now=now, settings=settings)
+    session.mocap_seen_at = now  # motion capture is heard: its readiness (robot_status.py)
     wake(session.id)
     return result

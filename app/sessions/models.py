@@ -49,6 +49,7 @@ class TherapySession(Base):
     archived_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # hidden from the list
     robot_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # its last robot-status
     scale_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # last health/exercises
+    mocap_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)  # its last health/frames
 
 
 class SessionEvent(Base):

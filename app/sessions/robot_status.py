@@ -4,7 +4,7 @@ The robot reports the command version it performs and its own health every few s
 Every report sets when the robot was last heard (a column of the session's row); the log
 keeps a ``robot_status`` entry only when a report says something new, or every 30 s while
 nothing changes, so that heartbeats do not fill the log. The scale's health reports follow
-the same rule (app/sessions/scale_health.py). Readiness is read, never logged: a device
+the same rule (app/sessions/device_health.py). Readiness is read, never logged: a device
 nothing was heard from for 15 s of server time is "missing".
 """
 
@@ -17,6 +17,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.adaptation.protocols import get_protocol
 from app.errors import Invalid
 from app.sessions import service
 from app.sessions.entry_types import ENTRY_TYPES
@@ -107,16 +108,17 @@ def _robot(
     }
 
 
-def _scale(
-    session: TherapySession, events: Sequence[SessionEvent], now: datetime
+def _bridge(
+    session: TherapySession, events: Sequence[SessionEvent], now: datetime, device: str
 ) -> dict[str, Any]:
-    health = latest_of(events, "scale_health")
-    seen = session.scale_seen_at  # every health and exercise post, logged or not
+    """A bridge's readiness (the scale's, motion capture's) from its last health and post."""
+    health = latest_of(events, f"{device}_health")
+    seen = getattr(session, f"{device}_seen_at")  # every health and event post, logged or not
     detail = None if health is None else "; ".join(health.data.get("problems") or ()) or None
     if not _heard(seen, now):
         state = "missing"
     elif health is not None and health.data["status"] == "error":
-        state = "unhealthy"  # it cannot count (no port, a silent balance); warnings still count
+        state = "unhealthy"  # it cannot count (no port, a silent capture); warnings still count
     else:
         state = "ready"
     return {"state": state, "last_seen": seen, "detail": detail}
@@ -125,9 +127,8 @@ def _scale(
 def devices(
     session: TherapySession, events: Sequence[SessionEvent], *, now: datetime
 ) -> dict[str, Any]:
-    """Whether the session's robot and scale are ready, from its log and its row, at ``now``."""
-    return {
-        "robot": _robot(session, events, now),
-        "scale": _scale(session, events, now),
-        "checked_at": now,
-    }
+    """Whether the session's robot, scale (and motion capture) are ready, at ``now``."""
+    ready = {"robot": _robot(session, events, now), "scale": _bridge(session, events, now, "scale")}
+    if get_protocol(session.protocol).reward == "pose":
+        ready["mocap"] = _bridge(session, events, now, "mocap")
+    return {**ready, "checked_at": now}

@@ -24,7 +24,7 @@ from app.api.ids import MAX_ID
 from app.audit.service import record
 from app.audit.web import client_of
 from app.db import utcnow
-from app.sessions import listing, prior, scale_health, service, views
+from app.sessions import device_health, listing, prior, service, views
 from app.sessions.auth import (
     ClinicianSession,
     ReferenceReader,
@@ -415,7 +415,7 @@ def post_exercise_events(
 def post_scale_health(
     body: ScaleHealthIn, session: ScaleSession, db: DbSession, wake: WakeStreams
 ) -> Response:
-    if scale_health.report(db, session=session, body=body, now=utcnow()):
+    if device_health.report(db, session=session, device="scale", body=body, now=utcnow()):
         wake(session.id)
     return Response(status_code=204)
 

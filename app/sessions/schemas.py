@@ -172,6 +172,26 @@ class HeldEventIn(ExerciseEventIn):
     )
 
 
+class PoseHeldIn(BaseModel):
+    """Frames the server refused for their time, kept by the motion-capture bridge."""
+
+    model_config = Strict
+
+    id: str = Field(
+        min_length=1, max_length=128, pattern=r"^[A-Za-z0-9._:-]+$", description="the spool key"
+    )
+    occurred_at: AwareDatetime = Field(description="the first frame's time (server time)")
+    last_at: AwareDatetime = Field(description="the last frame's time")
+    frames: int = Field(ge=1, le=3600, description="how many frames")
+    reason: str = Field(min_length=1, max_length=300, description="why the server refused them")
+
+
+class HeldFramesIn(BaseModel):
+    model_config = Strict
+
+    batches: list[PoseHeldIn] = Field(min_length=1, max_length=500, description="1-500 batches")
+
+
 class HeldBatchIn(BaseModel):
     model_config = Strict
 
@@ -287,6 +307,24 @@ class ScaleHealthIn(BaseModel):
     )
 
 
+class MocapHealthIn(BaseModel):
+    """The motion-capture bridge's report on itself and its frames, shown on the dashboard."""
+
+    model_config = Strict
+
+    status: Literal["ok", "warning", "error"] = Field(description="overall state")
+    problems: list[str] = Field(
+        default_factory=list, max_length=20, description="what is wrong, in words"
+    )
+    spool: int = Field(0, ge=0, description="pose batches waiting in the bridge's spool")
+    held: int = Field(0, ge=0, description="batches of refused frames held for a clinician")
+    frames_read: int = Field(0, ge=0, description="frames read from the capture so far")
+    frames_refused: int = Field(0, ge=0, description="frames the server refused so far")
+    seconds_since_frame: float | None = Field(
+        None, ge=0, description="seconds since the capture last gave a frame"
+    )
+
+
 class RobotStatusIn(BaseModel):
     """The robot's report: which command it performs and whether it can."""
 
@@ -377,10 +415,10 @@ class RobotReadiness(BaseModel):
     detail: str | None = Field(description="what it last said about itself")
 
 
-class ScaleReadiness(BaseModel):
+class BridgeReadiness(BaseModel):
     state: Literal["ready", "unhealthy", "missing"] = Field(
-        description="'ready': counting; 'unhealthy': its bridge reports an error; "
-        "'missing': not heard (health or exercises) for 15 s"
+        description="'ready': working; 'unhealthy': its bridge reports an error; "
+        "'missing': not heard (health or events) for 15 s"
     )
     last_seen: datetime | None = Field(description="server time it was last heard")
     detail: str | None = Field(description="the problems its bridge last reported")
@@ -388,7 +426,10 @@ class ScaleReadiness(BaseModel):
 
 class DevicesRead(BaseModel):
     robot: RobotReadiness = Field(description="the robot, from its robot-status reports")
-    scale: ScaleReadiness = Field(description="the scale, from its health and exercises")
+    scale: BridgeReadiness = Field(description="the scale, from its health and exercises")
+    mocap: BridgeReadiness | None = Field(
+        None, description="motion capture, from its health and frames (sessions scored by it)"
+    )
     checked_at: datetime = Field(
         description="server time of this read: nothing in the stream marks a device going "
         "quiet, so read the session again every few seconds"
@@ -438,6 +479,11 @@ class SessionRead(BaseModel):
     scale_health: dict[str, Any] | None = Field(
         description="the scale bridge's latest report the log kept (a change, or every "
         "30 s), with the time it was made ('at')"
+    )
+    mocap_health: dict[str, Any] | None = Field(
+        None,
+        description="the motion-capture bridge's latest report the log kept, as scale_health "
+        "(sessions scored by motion capture)",
     )
     survey: dict[str, Any] | None = Field(
         description="the patient's survey, if recorded: preferred levels and ratings"

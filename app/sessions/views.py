@@ -94,6 +94,7 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "windows": timeline(engine.space, events, elapsed)["windows"],
         "last_seq": session.last_seq,
         "scale_health": _latest(events, "scale_health"),
+        "mocap_health": _latest(events, "mocap_health"),
         "survey": _latest(events, "survey"),
         "prior": prior_of(session.settings),
         "devices": robot_status.devices(session, events, now=now),

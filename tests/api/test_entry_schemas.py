@@ -28,6 +28,8 @@ ENDPOINTS = {
     "aborted": ("POST", "/api/sessions/{session_id}/abort", None),
     "scale_health": ("POST", "/api/sessions/{session_id}/scale-health", None),
     "robot_status": ("POST", "/api/sessions/{session_id}/robot-status", None),
+    "mocap_health": ("POST", "/api/sessions/{session_id}/mocap-health", None),
+    "pose_held": ("POST", "/api/sessions/{session_id}/held-frames", "batches"),
     "exercise_held": ("POST", "/api/sessions/{session_id}/held-events", "events"),
     "held_resolved": ("POST", "/api/sessions/{session_id}/held-events/{event_id}/accept", None),
     "pose_sampled": ("POST", "/api/sessions/{session_id}/pose-samples", None),

@@ -198,3 +198,67 @@ def test_an_aborted_sessions_held_events_can_still_be_discarded_or_counted(
     assert decide(session, "b-2", "accept")["counted_after_end"] is True
     assert session.read()["exercise_total"] == 1
     assert decide(session, "b-2", "discard", expect=409)["detail"].endswith("already accepted")
+
+
+def test_held_frames_are_listed_with_the_pencils_and_can_only_be_discarded(
+    make_patient, make_session
+):
+    s = make_session(
+        make_patient(), protocol="mitsunaga-proxemics", learner="pgrl", clock="live",
+        settings={"seed": 3},
+    )  # fmt: skip
+    s.control("start")
+    mocap = {"Authorization": f"Bearer {s.created['mocap_token']}"}
+    now = utcnow()
+    late = "30 frame(s) of batch mocap-1f-6: late: its behaviour closed"
+    batch = {
+        "id": "mocap-1f-7",
+        "occurred_at": now.isoformat(),
+        "last_at": (now + timedelta(seconds=0.5)).isoformat(),
+        "frames": 30,
+        "reason": late,
+    }
+
+    def report_frames(headers=mocap, expect=200):
+        response = s.client.post(s.url("/held-frames"), headers=headers, json={"batches": [batch]})
+        assert response.status_code == expect, response.text
+        return response.json()["results"] if expect == 200 else response.json()
+
+    assert report_frames() == [{"id": "mocap-1f-7", "status": "held"}]
+    assert report_frames() == [{"id": "mocap-1f-7", "status": "held"}]  # logged once
+    assert [e["type"] for e in s.events()].count("pose_held") == 1
+    assert report(s, held_event("b-1", now, "HTTP 422: ahead")) == {"b-1": "held"}
+    listed = held(s)
+    kinds = {key: e["kind"] for key, e in listed.items()}
+    assert kinds == {"b-1": "exercise", "mocap-1f-7": "pose"}
+    assert listed["mocap-1f-7"]["frames"] == 30 and listed["mocap-1f-7"]["reason"] == late
+    refused = decide(s, "mocap-1f-7", "accept", expect=409)
+    assert "discard them" in refused["detail"]
+    assert decide(s, "mocap-1f-7", "discard")["resolved_by"] == "alice"
+    assert report_frames() == [{"id": "mocap-1f-7", "status": "discarded"}]  # the bridge lets go
+    assert held(s)["b-1"]["status"] == "held"  # the pencils wait for their own decision
+    assert "mocap token" in report_frames(headers=s.scale, expect=403)["detail"]
+
+
+def test_the_motion_capture_bridges_health_reaches_the_session(make_patient, make_session):
+    s = make_session(
+        make_patient(), protocol="mitsunaga-proxemics", learner="pgrl", clock="live",
+        settings={"seed": 3},
+    )  # fmt: skip
+    s.control("start")
+    read = s.client.get(s.url(""), headers=s.clinician).json()
+    assert read["mocap_health"] is None and read["devices"]["mocap"]["state"] == "missing"
+    health = {"status": "warning", "problems": ["server unreachable for 12 s"], "spool": 24}
+    response = s.client.post(
+        s.url("/mocap-health"),
+        headers={"Authorization": f"Bearer {s.created['mocap_token']}"},
+        json={**health, "held": 1, "frames_read": 900, "seconds_since_frame": 0.1},
+    )
+    assert response.status_code == 204, response.text
+    read = s.client.get(s.url(""), headers=s.clinician).json()
+    assert read["mocap_health"]["spool"] == 24 and read["mocap_health"]["held"] == 1
+    assert read["devices"]["mocap"] == {
+        **read["devices"]["mocap"],
+        "state": "ready",
+        "detail": "server unreachable for 12 s",
+    }

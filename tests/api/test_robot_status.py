@@ -11,7 +11,7 @@ from sqlalchemy import select
 from test_session_events import read_stream
 
 from app.db import utcnow
-from app.sessions import robot_status, scale_health, views
+from app.sessions import device_health, robot_status, views
 from app.sessions.models import TherapySession
 from app.sessions.robot_status import RobotStatusIn
 from app.sessions.schemas import ScaleHealthIn
@@ -51,6 +51,7 @@ def test_a_new_session_has_neither_device_yet(simulated):
     assert read == {
         "robot": {"state": "missing", "last_seen": None, "command_version": None, "detail": None},
         "scale": {"state": "missing", "last_seen": None, "detail": None},
+        "mocap": None,  # a session not scored by motion capture has none
     }
 
 
@@ -197,7 +198,9 @@ def test_the_log_keeps_the_scales_health_when_it_changes_or_every_30_seconds(app
         with app.state.sessionmaker() as db, db.begin():
             row = db.scalar(select(TherapySession).where(TherapySession.id == s.id))
             now = utcnow() + timedelta(seconds=seconds)
-            assert scale_health.report(db, session=row, body=same, now=now) is logged
+            assert (
+                device_health.report(db, session=row, device="scale", body=same, now=now) is logged
+            )
     assert len(scale_reports(s)) == 3
     verify = s.client.get(s.url("/verify"), headers=s.clinician).json()
     assert verify["consistent"], verify
@@ -209,7 +212,9 @@ def test_a_quiet_healthy_scale_stays_ready_between_the_entries_the_log_keeps(app
     for seconds in (0, 10, 20):  # a bridge reporting every 10 s, its health unchanged
         with app.state.sessionmaker() as db, db.begin():
             row = db.scalar(select(TherapySession).where(TherapySession.id == s.id))
-            scale_health.report(db, session=row, body=ok, now=utcnow() + timedelta(seconds=seconds))
+            device_health.report(
+                db, session=row, device="scale", body=ok, now=utcnow() + timedelta(seconds=seconds)
+            )
     assert len(scale_reports(s)) == 1
     assert read_later(app, s, 30)["devices"]["scale"]["state"] == "ready"
     assert read_later(app, s, 36)["devices"]["scale"]["state"] == "missing"

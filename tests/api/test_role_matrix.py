@@ -105,6 +105,8 @@ ROLE_MATRIX: dict[str, tuple[str | int, ...]] = {
     "POST /api/sessions/{session_id}/held-events":          (403, 403,  403,  403,  401, OK),
     "POST /api/sessions/{session_id}/robot-status":         (403, 403,  403,  403,  401, OK),
     "POST /api/sessions/{session_id}/pose-samples":         (403, 403,  403,  403,  401, OK),
+    "POST /api/sessions/{session_id}/mocap-health":         (403, 403,  403,  403,  401, OK),
+    "POST /api/sessions/{session_id}/held-frames":          (403, 403,  403,  403,  401, OK),
     "GET /api/sessions/{session_id}/robot-command":         (OK,  OK,   404,  403,  401, OK),
     # reports (app/reports/auth.py)
     "GET /api/report-formats":                              (OK,  OK,   OK,   OK,   401, 401),
@@ -150,6 +152,7 @@ EVENT = {"id": "e1", "occurred_at": LATER, "count": 1}
 HELD = {**EVENT, "id": "h1", "weight_grams": 6.2, "reason": "late"}
 STILL = {"x": 0, "y": 0, "heading": 0}
 POSE = {"t": LATER, "human": STILL, "robot": {"x": 1000, "y": 0, "heading": 3.14}}
+FRAMES = {"id": "m1", "occurred_at": LATER, "last_at": LATER, "frames": 30, "reason": "late"}
 EPI = {"instrument": "epi", "scores": {"E": 5, "N": 8, "L": 2}}
 GRID = {"experiment": "grid", "scenario": "S1", "agents": 1, "steps": 5}
 PLAN = {"agents": 1, "episodes": 1, "episode_steps": 1}
@@ -206,6 +209,8 @@ CALLS: dict[str, Call] = {
         "running", json=body({"command_version": 0, "healthy": True}), device="robot"),
     f"POST {SESSION}/pose-samples": Call(
         "mocap", json=body({"batch_id": "b1", "samples": [POSE]}), device="mocap"),
+    f"POST {SESSION}/mocap-health": Call("mocap", json=body({"status": "ok"}), device="mocap"),
+    f"POST {SESSION}/held-frames": Call("mocap", json=body({"batches": [FRAMES]}), device="mocap"),
     f"GET {SESSION}/robot-command": Call("running", device="robot"),
     f"GET {SESSION}/report": Call("finished", params=body({"format": "json"})),
     "GET /api/studies/sessions/{session_id}": Call("finished"),

@@ -162,6 +162,64 @@ def test_frames_spooled_through_an_outage_are_delivered_once(clinic_factory, tmp
     assert verify["consistent"] is True
 
 
+def test_late_frames_are_held_until_a_clinician_discards_them(clinic_factory, tmp_path, caplog):
+    """Frames delivered after their behaviour closed stay in the spool, on the dashboard's
+    list and in the health the live page shows, until a clinician discards them."""
+    caplog.set_level("INFO", logger="attune.mocap")
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        sid, url = session["id"], f"/api/sessions/{session['id']}"
+        began = datetime.fromisoformat(clinic.client.get(url).json()["started_at"])
+        source = QueueSource()
+        poster = PosePoster(clinic_factory.url, sid, session["mocap_token"])
+        bridge = MocapBridge(
+            source=source,
+            poster=poster,
+            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
+            server_clock=ServerClock(),
+            settings=BridgeSettings(
+                flush_seconds=0.01, health_every_seconds=0.05, held_report_seconds=0.05
+            ),
+            on_health=poster.post_health,
+        )
+
+        def put(start: float, end: float) -> None:
+            source.put([(began + timedelta(seconds=f.t), f) for f in staring(start, end)])
+
+        try:
+            running = Running(bridge.run)
+            put(0.0, 5.0)
+            put(25.0, 26.0)  # the first behaviours close: their frames are scored
+            wait_for(lambda: bridge.delivered(6 * 60), what="the frames delivered")
+            put(3.0, 4.0)  # a second of the first behaviour, delivered too late
+            wait_for(lambda: len(bridge.spool.held()) == 2, what="the late frames held")
+            wait_for(lambda: len(clinic.client.get(f"{url}/held-events").json()) == 2)
+            listed = clinic.client.get(f"{url}/held-events").json()
+            wait_for(lambda: (clinic.client.get(url).json()["mocap_health"] or {}).get("held"))
+            view = clinic.client.get(url).json()
+            key = listed[0]["id"]
+            accepted = clinic.client.post(f"{url}/held-events/{key}/accept")
+            discarded = [clinic.client.post(f"{url}/held-events/{e['id']}/discard") for e in listed]
+            wait_for(lambda: not bridge.spool.held(), what="the discarded frames let go")
+            source.end()
+            assert running.exit_code() == EXIT_OK
+            health = bridge.health()
+            verify = clinic.client.get(f"{url}/verify").json()
+        finally:
+            bridge.close()
+    # Two half-second batches of the late second, each held with the server's reason.
+    assert [(e["kind"], e["frames"], e["status"]) for e in listed] == [("pose", 30, "held")] * 2
+    assert all("late: its behaviour closed" in e["reason"] for e in listed)
+    assert datetime.fromisoformat(listed[0]["occurred_at"]) == began + timedelta(seconds=3)
+    assert view["mocap_health"]["held"] >= 1 and view["devices"]["mocap"]["state"] == "ready"
+    assert any("held for a clinician" in p for p in view["mocap_health"]["problems"])
+    assert accepted.status_code == 409 and "discard them" in accepted.json()["detail"]
+    assert [d.json()["status"] for d in discarded] == ["discarded"] * 2
+    assert f"held event {key} was discarded" in caplog.text
+    assert health["spool"] == {**health["spool"], "pending": 0, "held": 0}
+    assert verify["consistent"] is True
+
+
 def test_a_wrong_token_stops_the_bridge(clinic_factory, tmp_path, caplog):
     with clinic_factory() as clinic:
         session = proxemics_session(clinic, clock="simulated")

@@ -140,9 +140,10 @@ class ProxemicsLoop:
         with tempfile.TemporaryDirectory(prefix="attune-mocap-") as folder:
             spool = Path(self.spool_path or Path(folder) / "spool.jsonl")
             source = QueueSource()
+            poster = PosePoster(str(self.client.base_url), self.session_id, self.mocap_token)
             bridge = MocapBridge(
                 source=source,
-                poster=PosePoster(str(self.client.base_url), self.session_id, self.mocap_token),
+                poster=poster,
                 spool=MocapSpool(spool, session_id=self.session_id),
                 server_clock=ServerClock(),
                 # A second of capture a batch; sent as soon as it is handed over.
@@ -150,6 +151,7 @@ class ProxemicsLoop:
                 settings=BridgeSettings(
                     batch_seconds=1.0, flush_seconds=0.0, silent_seconds=math.inf
                 ),
+                on_health=poster.post_health,  # the live page shows the bridge's state
             )
             thread = threading.Thread(target=bridge.run, name="mocap-bridge", daemon=True)
             thread.start()

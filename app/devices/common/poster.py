@@ -7,6 +7,7 @@ connection, a timeout, 408/425/429, 5xx: try again later), Refused (409/422 and 
 errors about the events: those events can never be stored) and Fatal (401/403 token wrong or
 expired, 404 session or server path wrong: retrying cannot help). A device whose endpoint
 takes another body (motion capture's pose batches) sends it with ``answer`` and its own reader.
+A bridge's health goes to ``health_path`` for the dashboard, what it holds to ``held_path``.
 """
 
 from __future__ import annotations
@@ -87,6 +88,10 @@ class EventPoster:
     """A device's connection to one session on the server, with the device's token."""
 
     events_path: str  # each device's endpoint under the session, e.g. "exercise-events"
+    health_path: str  # where its health goes, e.g. "scale-health"
+    held_path: str  # where it reports what it holds: "held-events"
+    held_field = "events"  # the held report's list in the body
+    health_error: str | None = None  # why the last health report was not taken
 
     def __init__(
         self,
@@ -131,6 +136,31 @@ class EventPoster:
             return self.client.post(path, json=body)
         except httpx.TransportError as exc:
             return Unreachable(transport_error(exc))
+
+    def health_report(self, health: dict[str, Any]) -> dict[str, Any]:
+        """The server's health body from the bridge's health() dict."""
+        raise NotImplementedError
+
+    def post_health(self, health: dict[str, Any]) -> bool:
+        """Send the bridge's health to the dashboard; False if it was not taken."""
+        response = self.send(f"{self.session_url}/{self.health_path}", self.health_report(health))
+        if isinstance(response, Unreachable):
+            self.health_error = response.reason
+            return False
+        self.health_error = (
+            None if response.is_success else f"HTTP {response.status_code}: {detail(response)}"
+        )
+        return response.is_success
+
+    def post_held(self, held: list[dict[str, Any]]) -> dict[str, str] | None:
+        """Report what the bridge holds; {id: held|accepted|discarded}, or None if not answered."""
+        response = self.send(f"{self.session_url}/{self.held_path}", {self.held_field: held})
+        if not isinstance(response, httpx.Response) or response.status_code != 200:
+            return None
+        try:
+            return {r["id"]: r["status"] for r in response.json()["results"]}
+        except (ValueError, KeyError, TypeError):
+            return None
 
     def close(self) -> None:
         self.client.close()

@@ -14,14 +14,22 @@ batches wait and are resent with backoff; a restarted bridge resends what its sp
 A behaviour stays open for its frames LATE_SECONDS after its end (docs/mitsunaga.md,
 "Timing"): frames delivered later are refused as late, and the health says so.
 
+No refused frame silently lost: frames the server refused for their time (late, ahead of its
+clock) and batches it refused outright (409/422) are *held* in the spool with the reason,
+reported to ``/held-frames`` and listed on the dashboard until a clinician discards them
+(app/sessions/held.py says why frames cannot be counted later). Frames refused for what they
+are (NaN, a jump) or for the session's state (before the start, while paused) are expected
+and only counted in the health.
+
 No frame lost to a wrong clock: stamps are the server's time (ServerClock, learned before
 the first frame is read and every ``clock_sync_seconds``, carried on by the monotonic clock),
 never this computer's wall clock; the bridge reads no frame before it knows the server's
 time (an LSL inlet keeps six minutes meanwhile, a replay waits).
 
-Health (``health()``, logged when a problem starts or ends, written to ``--health-file`` every
-``health_every_seconds``): the source silent, the server unreachable, batches waiting, frames
-the server refused and why, this computer's clock offset from the server's.
+Health (``health()``, logged when a problem starts or ends, sent to the dashboard
+(``/mocap-health``) and written to ``--health-file`` every ``health_every_seconds``): the
+source silent, the server unreachable, batches waiting or held, frames the server refused and
+why, this computer's clock offset from the server's.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from app.adaptation.pose import LATE_SECONDS
+from app.devices.common.held import HeldReports
 from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Fatal, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
@@ -53,6 +62,8 @@ log = logging.getLogger("attune.mocap.bridge")
 EXIT_OK = 0
 EXIT_SOURCE = 1
 EXIT_REFUSED = 3
+# The server's reasons for frames refused for their time (app/sessions/mocap.py): held.
+HELD_REASONS = ("late", "ahead of the server's clock")
 
 
 @dataclass(frozen=True)
@@ -66,6 +77,7 @@ class BridgeSettings:
     max_retry_seconds: float = 30.0
     silent_seconds: float = 2.0  # math.inf: a source that pauses by design (a simulation)
     health_every_seconds: float = 5.0
+    held_report_seconds: float = 10.0
     clock_sync_seconds: float = 300.0
 
 
@@ -122,6 +134,8 @@ class MocapBridge:
         self._started = clock()
         self._problems: dict[str, str] = {}
         self._health_sent = -1e9
+        self._health_due = threading.Event()
+        self._held_reports = HeldReports(spool, poster, clock=clock, log=log)
         self._clock_due: float | None = None
         self._lock = threading.Lock()
 
@@ -268,11 +282,16 @@ class MocapBridge:
         backoff = self.settings.retry_seconds
         while not self._stop.is_set():
             self._wake.clear()
+            if self._health_due.is_set():
+                self._report_health()
             if not self._sync_clock():
                 if self._stop.wait(backoff):
                     return
                 backoff = min(backoff * 2, self.settings.max_retry_seconds)
                 continue
+            self._held_reports.report(
+                self._held_report, every_seconds=self.settings.held_report_seconds
+            )
             batch = self.spool.pending(1)
             if not batch:
                 self._wake.wait(0.5)
@@ -306,6 +325,8 @@ class MocapBridge:
                         c.samples_rejected += 1
                         c.reasons[_reason_kind(problem["reason"])] += 1
                         c.last_rejection = problem["reason"]
+            if outcome.status == "accepted":
+                self._hold_refused(batch, result["rejected"])
             if outcome.status == "rejected":
                 log.warning("batch %s not used by the server: %s", key, result.get("reason"))
             elif result.get("rejected"):
@@ -322,14 +343,13 @@ class MocapBridge:
             return False
         if isinstance(outcome, Refused):
             # The batch can never be stored (a batch_id reused with other frames, a body the
-            # server's schema refuses): dropped, with the reason in the log and the health.
+            # server's schema refuses): held for a clinician, with the reason.
             self._reachable()
             reason = f"HTTP {outcome.status}: {outcome.reason}"
-            self.spool.settle([(key, "dropped", reason)])
             with self._lock:
                 self._counts.batches_rejected += 1
                 self._counts.last_rejection = f"batch {key}: {reason}"
-            log.error("batch %s refused by the server and dropped: %s", key, reason)
+            self._hold(key, reason)
             return True
         self.fatal = outcome
         hint = {
@@ -347,6 +367,37 @@ class MocapBridge:
         )
         self._stop.set()
         return False
+
+    def _hold_refused(self, batch: dict[str, Any], rejected: list[dict[str, Any]]) -> None:
+        """Keep the frames of an answered batch refused for their time, one batch per reason."""
+        runs: dict[str, list[dict[str, Any]]] = {}
+        for problem in rejected:
+            if problem["reason"].startswith(HELD_REASONS):
+                runs.setdefault(problem["reason"], []).append(batch["samples"][problem["index"]])
+        for reason, samples in runs.items():
+            first = datetime.fromisoformat(samples[0]["t"])
+            kept = self.spool.add(occurred_at=first, samples=samples)
+            self._hold(kept["id"], f"{len(samples)} frame(s) of batch {batch['id']}: {reason}")
+
+    def _hold(self, key: str, reason: str) -> None:
+        """Frames the server will not use: kept in the spool for a clinician to decide."""
+        log.warning("frames %s held in the spool for a clinician (%s)", key, reason)
+        self.spool.hold(key, reason)
+        self._held_reports.soon()
+        self._wake.set()
+
+    def _held_report(self) -> list[dict[str, Any]]:
+        """The held frames as the server's /held-frames takes them: a summary of each batch."""
+        return [
+            {
+                "id": batch["id"],
+                "occurred_at": batch["samples"][0]["t"],
+                "last_at": batch["samples"][-1]["t"],
+                "frames": len(batch["samples"]),
+                "reason": reason[:300],
+            }
+            for batch, reason in self.spool.held()
+        ]
 
     def _reachable(self) -> None:
         with self._lock:
@@ -393,6 +444,13 @@ class MocapBridge:
         if c.samples_rejected:
             kinds = ", ".join(f"{n} {kind}" for kind, n in c.reasons.most_common(3))
             problems["refused"] = f"{c.samples_rejected} frame(s) refused by the server ({kinds})"
+        held = self.spool.held()
+        if held:
+            frames = sum(len(batch["samples"]) for batch, _ in held)
+            problems["held"] = (
+                f"{frames} frame(s) in {len(held)} batch(es) held for a clinician to discard "
+                f"(the last: {held[-1][1]})"
+            )
         return problems
 
     def health(self) -> dict[str, Any]:
@@ -432,20 +490,27 @@ class MocapBridge:
                     "last_rejection": c.last_rejection,
                     "clock": self.server_clock.describe(),
                 },
-                "spool": {"path": str(self.spool.path), "pending": len(self.spool)},
+                "spool": {
+                    "path": str(self.spool.path),
+                    "pending": len(self.spool),
+                    "held": len(self.spool.held()),
+                },
             }
 
     def _watch(self, now: float) -> None:
-        """Log each problem when it starts and when it ends; report the health then too."""
+        """Log each problem when it starts and when it ends; have the health sent then too."""
         with self._lock:
             problems = self._problems_now(now)
         changed = log_problem_changes(log, self._problems, problems)
         self._problems = problems
         if changed or now - self._health_sent >= self.settings.health_every_seconds:
             self._health_sent = now
-            self._report_health()
+            self._health_due.set()
+            self._wake.set()
 
     def _report_health(self) -> None:
+        """Call the health hook (from the sender thread: a slow server never stalls reading)."""
+        self._health_due.clear()
         if self.on_health is None:
             return
         try:

@@ -7,6 +7,7 @@ import logging
 import os
 import sys
 import threading
+from typing import Any
 
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
@@ -92,13 +93,22 @@ def open_bridge(args: argparse.Namespace) -> MocapBridge:
         args.spool or f"mocap-spool-session-{args.session}.jsonl", session_id=args.session
     )
     batch = args.batch_seconds
+    poster = PosePoster(args.server, args.session, args.token)
+    write = health_file_writer(args.health_file) if args.health_file else None
+
+    def on_health(health: dict[str, Any]) -> None:
+        """The health to the dashboard, and to the health file if one was named."""
+        if write is not None:
+            write(health)
+        poster.post_health(health)
+
     return MocapBridge(
         source=source,
-        poster=PosePoster(args.server, args.session, args.token),
+        poster=poster,
         spool=spool,
         server_clock=ServerClock(),
         settings=BridgeSettings(batch_seconds=batch, flush_seconds=batch),
-        on_health=health_file_writer(args.health_file) if args.health_file else None,
+        on_health=on_health,
     )
 
 

@@ -2,7 +2,8 @@
 
 ``POST /api/sessions/{id}/pose-samples`` takes ``{"batch_id", "samples"}`` and answers with
 the batch's result (accepted, duplicate, or rejected with the reason, and per sample what
-was refused); every other answer means what app/devices/common/poster.py says.
+was refused); every other answer means what app/devices/common/poster.py says. Its health
+goes to ``/mocap-health`` for the dashboard, the frames it holds to ``/held-frames``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,22 @@ class PosePoster(EventPoster):
     """A motion-capture device's connection to one session, with the session's mocap token."""
 
     events_path = "pose-samples"
+    health_path = "mocap-health"
+    held_path = "held-frames"
+    held_field = "batches"
+
+    def health_report(self, health: dict[str, Any]) -> dict[str, Any]:
+        """The server's MocapHealthIn body from MocapBridge.health()."""
+        source, server = health["source"], health["server"]
+        return {
+            "status": health["status"],
+            "problems": [p[:200] for p in health["problems"][:20]],
+            "spool": health["spool"]["pending"],
+            "held": health["spool"]["held"],
+            "frames_read": source["frames_read"],
+            "frames_refused": server["samples_rejected"],
+            "seconds_since_frame": source["seconds_since_frame"],
+        }
 
     def post_batch(self, batch: dict[str, Any]) -> BatchOutcome:
         """Send one spooled batch; what the answer means."""

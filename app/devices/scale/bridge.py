@@ -47,6 +47,7 @@ from typing import Any
 
 import serial
 
+from app.devices.common.held import HeldReports
 from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
@@ -115,7 +116,6 @@ class _Server(ServerReach):
     events_sent: int = 0
     events_held: int = 0
     clock_due_at: float | None = None
-    held_reported_at: float | None = None
 
 
 @dataclass
@@ -173,6 +173,7 @@ class ScaleBridge:
         self.calibrated = threading.Event()
         self._scale = _Scale(started_at=clock())
         self._server = _Server()
+        self._held_reports = HeldReports(spool, poster, clock=clock, log=log)
         self._warnings = _Warnings()
         self._problems: dict[str, str] = {}
         self._health_sent = -1e9
@@ -478,7 +479,7 @@ class ScaleBridge:
         self.spool.hold(key, reason)
         with self._lock:
             self._server.events_held += 1
-            self._server.held_reported_at = None  # report it at once
+            self._held_reports.soon()
         self._wake.set()
 
     def _held_report(self) -> list[dict[str, Any]]:
@@ -500,21 +501,9 @@ class ScaleBridge:
 
     def _report_held(self) -> None:
         """Tell the server which events are held; let go of those a clinician has decided."""
-        last = self._server.held_reported_at
-        if last is not None and self.clock() - last < self.settings.held_report_seconds:
-            return
-        report = self._held_report()
-        if not report:
-            return
-        with self._lock:
-            self._server.held_reported_at = self.clock()
-        answers = self.poster.post_held(report[:500])
-        if answers is None:
-            return
-        decided = [(key, status, None) for key, status in answers.items() if status != "held"]
-        for key, status, _ in decided:
-            log.info("held event %s was %s by a clinician", key, status)
-        self.spool.settle(decided)
+        self._held_reports.report(
+            self._held_report, every_seconds=self.settings.held_report_seconds
+        )
 
     def _reachable(self, total: int | None) -> None:
         with self._lock:

@@ -1,5 +1,6 @@
-// Whether the robot and the scale are connected (GET /api/sessions/{id}: devices, refreshed by
-// the stream's robot_status and scale_health entries and the page's re-reads): shown before
+// Whether the robot, the scale and (in a session scored by it) motion capture are connected
+// (GET /api/sessions/{id}: devices, refreshed by the stream's robot_status and *_health entries
+// and the page's re-reads): shown before
 // and during the session; once it has ended nothing waits for them, and "Not connected" would
 // only alarm.
 
@@ -18,8 +19,14 @@ const WORDS = {
     unhealthy: ["Not working", "Its bridge reports a problem."],
     missing: ["Not connected", "Nothing heard from it for 15 s."],
   },
+  mocap: {
+    ready: ["Ready", "Its bridge reports in and posts frames."],
+    unhealthy: ["Not working", "Its bridge reports a problem."],
+    missing: ["Not connected", "Nothing heard from it for 15 s."],
+  },
 };
-const NAMES = { robot: "the robot", scale: "the scale" };
+const NAMES = { robot: "the robot", scale: "the scale", mocap: "motion capture" };
+const TITLES = { robot: "Robot", scale: "Scale", mocap: "Motion capture" };
 
 /** The devices (by their words: "the robot", "the scale") the server has not heard from. */
 export function missingDevices(session) {
@@ -44,13 +51,14 @@ export function readinessPart() {
     }
     fill(
       el,
-      Object.keys(NAMES).map((name) => {
+      // Motion capture is null in a session it does not score.
+      Object.keys(NAMES).filter((name) => name !== "mocap" || devices.mocap).map((name) => {
         const device = devices[name] || { state: "missing" };
         const [word, meaning] = WORDS[name][device.state] || [device.state, ""];
         return h(
           "div",
           { class: `device device-${device.state}`, dataset: { device: name } },
-          h("dt", {}, name === "robot" ? "Robot" : "Scale"),
+          h("dt", {}, TITLES[name]),
           h(
             "dd",
             {},
