@@ -326,8 +326,17 @@ def session_columns(parameters: list[Parameter]) -> list[Column]:
             "integer",
             "exercises",
             "exercises counted in a window that never closed (an aborted or still running "
-            "session); exercise_total = the windows' sum + this",
+            "session); exercise_total = the windows' sum + this + exercises_counted_late",
             lambda c: c.exercises_in_open_window,
+        ),
+        Column(
+            "exercises_counted_late",
+            "integer",
+            "exercises",
+            "exercises the scale held that a clinician counted after the session ended "
+            "(exercise_counted_late entries): in exercise_total, in no window and not in "
+            "learning",
+            lambda c: c.exercises_counted_late,
         ),
         Column(
             "intake_instrument",

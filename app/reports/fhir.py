@@ -5,7 +5,8 @@
   scores, and the extraversion score and class.
 - Procedure: the session; performedPeriod from the log's start and end.
 - Observations: the exercises counted (one for the session, with ``hasMember`` pointing at
-  one per closed window, each with its own period), and the robot's adapted parameters
+  one per closed window, each with its own period, and a component for those counted after
+  the end, in no window), and the robot's adapted parameters
   (one per parameter of the behaviour it settled on).
 
 Every resource has an id and the fullUrl ``urn:uuid:<id>``; references use those fullUrls.
@@ -283,6 +284,12 @@ def bundle(content: SessionContent, *, exported_at: datetime) -> dict[str, Any]:
     }
     if windows:
         total["hasMember"] = windows
+    if content.exercises_counted_late:
+        # In the total but in no window: the windows' members do not add up to it.
+        late = _code("exercises-counted-late", "Exercises counted after the end")
+        total["component"] = [
+            {"code": late, "valueQuantity": _exercises(content.exercises_counted_late)}
+        ]
     if not content.ran:
         total["dataAbsentReason"] = {
             "coding": [

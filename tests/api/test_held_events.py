@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import csv
+import io
+import zipfile
 from datetime import UTC, datetime, timedelta
 
 from app.db import utcnow
@@ -147,6 +150,21 @@ def test_an_event_counted_meanwhile_is_accepted_without_counting_it_twice(
     assert session.read()["exercise_total"] == 1
 
 
+def exported(session, export_format: str):
+    """The session's report in a format: CSV as {file: rows}, HTML as text, FHIR as JSON."""
+    response = session.client.get(
+        session.url("/report"), headers=session.clinician, params={"format": export_format}
+    )
+    assert response.status_code == 200, response.text
+    if export_format == "csv":
+        with zipfile.ZipFile(io.BytesIO(response.content)) as archive:
+            return {
+                name: list(csv.DictReader(io.TextIOWrapper(archive.open(name), "utf-8")))
+                for name in archive.namelist()
+            }
+    return response.text if export_format == "html" else response.json()
+
+
 def test_a_held_event_counted_after_the_end_corrects_the_total_not_the_learning(
     make_patient, make_session
 ):
@@ -186,6 +204,19 @@ def test_a_held_event_counted_after_the_end_corrects_the_total_not_the_learning(
     ).json()["summary"]
     assert summary["exercise_total"] == 3 and summary["exercises_counted_late"] == 1
     assert summary["exercises_in_open_window"] == 0
+    # Every export says how many were counted after the end, and its sums still add up.
+    assert exported(session, "csv")["sessions.csv"][0]["exercises_counted_late"] == "1"
+    assert "Counted after the end" in exported(session, "html")
+    bundle = exported(session, "fhir")
+    [total] = [
+        r["resource"]
+        for r in bundle["entry"]
+        if r["resource"].get("code", {}).get("coding", [{}])[0].get("code")
+        == "exercises-in-session"
+    ]
+    [late] = total["component"]
+    assert late["code"]["coding"][0]["code"] == "exercises-counted-late"
+    assert total["valueQuantity"]["value"] == 3 and late["valueQuantity"]["value"] == 1
 
 
 def test_an_aborted_sessions_held_events_can_still_be_discarded_or_counted(
