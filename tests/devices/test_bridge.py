@@ -11,7 +11,7 @@ import re
 import signal
 import subprocess
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -34,15 +34,6 @@ from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_s
 from app.devices.scale.spool import ScaleSpool
 
 PENCIL = 6.2
-
-
-@pytest.fixture
-def scale() -> Iterator[tuple[ScaleSimulator, str]]:
-    """A simulated balance on a pty, settling in 50 ms: (simulator, slave path)."""
-    simulator, path = pty_simulator(SimulatorSettings(settle_seconds=0.05, seed=3))
-    simulator.start()
-    yield simulator, path
-    simulator.close()
 
 
 def arguments(

@@ -14,7 +14,6 @@ import re
 import signal
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -22,7 +21,6 @@ from device_helpers import wait_for
 from test_mocap_bridge import proxemics_session, staring
 
 from app.devices.mocap.frames import write_frames
-from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_simulator
 
 # The library itself, preloaded: the `faketime` program would stand between the test and the
 # bridge (its own process, which passes on no signal).
@@ -47,14 +45,6 @@ def said_offset(log: str) -> float:
     found = re.search(r"this computer's clock is ([-+][\d.]+) s off", log)
     assert found, log
     return float(found.group(1))
-
-
-@pytest.fixture
-def scale() -> Iterator[tuple[ScaleSimulator, str]]:
-    simulator, path = pty_simulator(SimulatorSettings(settle_seconds=0.05, seed=5))
-    simulator.start()
-    yield simulator, path
-    simulator.close()
 
 
 @SKEWS

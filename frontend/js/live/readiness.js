@@ -64,7 +64,7 @@ export function readinessPart() {
             {},
             h("span", { class: `badge device-state device-${device.state}` }, word),
             " ",
-            h("span", { class: "hint" }, [meaning, device.detail ? ` ${device.detail}` : "", device.last_seen ? ` Last heard ${zonedTime(device.last_seen)}.` : ""].join("")),
+            h("span", { class: "hint" }, [meaning, device.detail ? ` ${device.detail.replace(/\.?$/, ".")}` : "", device.last_seen ? ` Last heard ${zonedTime(device.last_seen)}.` : ""].join("")),
           ),
         );
       }),
