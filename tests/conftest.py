@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from playwright.sync_api import Playwright, sync_playwright
-from sqlalchemy import create_engine, text
+from sqlalchemy import Engine, create_engine, text
 from sqlalchemy.engine import make_url
 
 from app.db import make_engine
@@ -19,19 +19,16 @@ from app.models import Base
 
 POSTGRES_URL = os.environ.get("ATTUNE_TEST_DATABASE_URL")
 BACKENDS = ["sqlite", *(["postgresql"] if POSTGRES_URL else [])]
-UI = Path(__file__).parent / "ui"
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Under xdist, the browser tests run on one worker: one Chromium, one page for them all."""
-    for item in items:
-        if item.path.is_relative_to(UI) or "playwright" in getattr(item, "fixturenames", ()):
-            item.add_marker(pytest.mark.xdist_group("browser"))
 
 
 @pytest.fixture(scope="session")
 def playwright() -> Iterator[Playwright]:
-    """One Playwright per test process: its sync API cannot run inside another one's."""
+    """One Playwright per test process: its sync API cannot run inside another one's.
+
+    The browser tests spread over the xdist workers like the others: each worker that runs
+    one starts its own Chromium (its own profile) once and keeps it, and serves on a port of
+    its own (tests/ui/conftest.py), so two run side by side.
+    """
     with sync_playwright() as started:
         yield started
 
@@ -85,6 +82,14 @@ def postgres_migrated() -> Iterator[str]:
 
 
 @pytest.fixture(scope="session")
+def _postgres_engine(postgres_migrated: str) -> Iterator[Engine]:
+    """One pool for emptying the run's database before each test."""
+    engine = make_engine(postgres_migrated)
+    yield engine
+    engine.dispose()
+
+
+@pytest.fixture(scope="session")
 def _postgres_spare() -> Iterator[str]:
     with _own_database("_spare") as url:
         yield url
@@ -101,12 +106,21 @@ def empty_postgres(_postgres_spare: str) -> Iterator[str]:
     engine.dispose()
 
 
-def _truncate(url: str) -> None:
-    engine = make_engine(url)
-    tables = ", ".join(t.name for t in Base.metadata.sorted_tables)
+# Every sequence of the schema back to its start, as TRUNCATE ... RESTART IDENTITY does.
+RESTART_SEQUENCES = """
+SELECT setval(s.seqrelid, s.seqstart, false) FROM pg_sequence s
+JOIN pg_class c ON c.oid = s.seqrelid JOIN pg_namespace n ON n.oid = c.relnamespace
+WHERE n.nspname = current_schema()
+"""
+
+
+def _empty_tables(engine: Engine) -> None:
+    """Empty every table and restart the ids: DELETE, since a test leaves a few rows and
+    TRUNCATE makes new files for every table (half a second here, against a few ms)."""
     with engine.begin() as connection:
-        connection.execute(text(f"TRUNCATE {tables} RESTART IDENTITY CASCADE"))
-    engine.dispose()
+        for table in reversed(Base.metadata.sorted_tables):
+            connection.execute(table.delete())
+        connection.execute(text(RESTART_SEQUENCES))
 
 
 @pytest.fixture(params=BACKENDS)
@@ -117,9 +131,8 @@ def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str
         shutil.copy(request.getfixturevalue("sqlite_template"), path)
         yield f"sqlite:///{path}"
         return
-    url = request.getfixturevalue("postgres_migrated")
-    _truncate(url)
-    yield url
+    _empty_tables(request.getfixturevalue("_postgres_engine"))
+    yield request.getfixturevalue("postgres_migrated")
 
 
 @pytest.fixture

@@ -75,11 +75,21 @@ def start(env: dict, tmp_path: Path) -> tuple[subprocess.Popen, int, Path]:
         stderr=subprocess.STDOUT,
     )
     deadline = time.monotonic() + 60
-    while subprocess.run(health_command(port), env=env, capture_output=True).returncode != 0:
+    # Polled in-process: each run of the health command imports the whole app (seconds here).
+    while not answers(port):
         assert process.poll() is None, log.read_text()
         assert time.monotonic() < deadline, log.read_text()
-        time.sleep(0.3)
+        time.sleep(0.1)
+    health = subprocess.run(health_command(port), env=env, capture_output=True, text=True)
+    assert health.returncode == 0, health.stderr  # the container's own check says healthy
     return process, port, log
+
+
+def answers(port: int) -> bool:
+    try:
+        return httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=2).status_code == 200
+    except httpx.TransportError:
+        return False
 
 
 def stop(process: subprocess.Popen) -> None:

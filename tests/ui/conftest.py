@@ -47,7 +47,7 @@ def port() -> int:
 
 @pytest.fixture(scope="session")
 def shared_page(browser: Browser, port: int) -> Iterator[Page]:
-    """One browser page for the run: it keeps plotly.js (3.5 MB) compiled from test to test,
+    """One browser page per worker: it keeps plotly.js (3.5 MB) compiled from test to test,
     which saves a second a test; each test starts it signed out, on a blank page."""
     context = browser.new_context(viewport=LAPTOP, base_url=f"http://{HOST}:{port}")
     page = context.new_page()
