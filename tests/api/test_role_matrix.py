@@ -25,6 +25,7 @@ from sqlalchemy import text
 
 from app.accounts import service as accounts
 from app.api.unit_of_work import api_routes as all_routes
+from app.approach import figures
 from app.db import make_engine, utcnow
 from app.main import create_app
 from app.models import Base
@@ -400,9 +401,13 @@ def clinic(request, tmp_path_factory, quick_password_hashing) -> Iterator[Clinic
             connection.execute(text(f"TRUNCATE {tables} RESTART IDENTITY CASCADE"))
         engine.dispose()
     settings = Settings(_env_file=None, database_url=url, data_dir=data, cookie_secure=False)
-    with TestClient(create_app(settings)) as client:
+    with TestClient(create_app(settings)) as client, pytest.MonkeyPatch.context() as patch:
         made = Clinic(client.app, client)
         made.setup()
+        made.prepare("plan")  # the one run whose figures a route reads, drawn for real
+        # The other runs' figures are never read: a second of matplotlib each, for nothing.
+        patch.setattr(figures, "grid_figures", lambda *_: {})
+        patch.setattr(figures, "train_figures", lambda *_: {})
         yield made
 
 

@@ -4,22 +4,19 @@ from __future__ import annotations
 
 import gzip
 import os
-import subprocess
-import sys
 from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
-from pathlib import Path
 
 import pytest
 from sqlalchemy import text
 
+from app.cli import main
 from app.db import make_engine, make_sessionmaker
 from app.operations.backup import BackupError, _engine_rows, backup, restore
 from app.sessions import service
 from app.sessions.entry_types import replay
 from app.sessions.models import TherapySession
 
-ATTUNE = str(Path(sys.executable).with_name("attune"))
 T0 = datetime(2025, 3, 3, 9, 0, tzinfo=UTC)
 
 
@@ -157,23 +154,22 @@ def test_a_damaged_logical_export_restores_nothing(settings, tmp_path, clinic, e
     assert snapshot(empty_target) == ([], {})  # all or nothing
 
 
-def test_the_commands_say_what_they_did_and_fail_with_exit_2(settings, tmp_path, clinic):
-    env = {k: v for k, v in os.environ.items() if not k.startswith("ATTUNE_")}
-    env["ATTUNE_DATABASE_URL"] = settings.resolved_database_url
+def test_the_commands_say_what_they_did_and_fail_with_exit_2(
+    settings, tmp_path, clinic, monkeypatch, capsys
+):
+    # In this process, as the command line calls main(): a new process would import the
+    # whole app again for each command (seconds here).
+    for name in [name for name in os.environ if name.startswith("ATTUNE_")]:
+        monkeypatch.delenv(name)
+    monkeypatch.setenv("ATTUNE_DATABASE_URL", settings.resolved_database_url)
+    monkeypatch.chdir(tmp_path)
     file = tmp_path / "b"
-    made = subprocess.run(
-        [ATTUNE, "db", "backup", str(file)], env=env, capture_output=True, text=True, cwd=tmp_path
-    )
-    assert made.returncode == 0 and "2 sessions" in made.stdout, made.stderr
-    again = subprocess.run(
-        [ATTUNE, "db", "restore", str(file)], env=env, capture_output=True, text=True, cwd=tmp_path
-    )
-    assert again.returncode == 2 and "--force" in again.stderr and "Traceback" not in again.stderr
-    forced = subprocess.run(
-        [ATTUNE, "db", "restore", str(file), "--force"],
-        env=env,
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
-    assert forced.returncode == 0 and "restored" in forced.stdout, forced.stderr
+    assert main(["db", "backup", str(file)]) == 0
+    made = capsys.readouterr()
+    assert "2 sessions" in made.out, made.err
+    assert main(["db", "restore", str(file)]) == 2
+    again = capsys.readouterr()
+    assert "--force" in again.err and "Traceback" not in again.err
+    assert main(["db", "restore", str(file), "--force"]) == 0
+    forced = capsys.readouterr()
+    assert "restored" in forced.out, forced.err

@@ -74,14 +74,15 @@ def start(env: dict, tmp_path: Path) -> tuple[subprocess.Popen, int, Path]:
         stdout=log.open("w"),
         stderr=subprocess.STDOUT,
     )
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120  # a loaded machine: a minute was seen not to do
     # Polled in-process: each run of the health command imports the whole app (seconds here).
     while not answers(port):
         assert process.poll() is None, log.read_text()
         assert time.monotonic() < deadline, log.read_text()
         time.sleep(0.1)
-    health = subprocess.run(health_command(port), env=env, capture_output=True, text=True)
-    assert health.returncode == 0, health.stderr  # the container's own check says healthy
+    # Then the container's own check says healthy (again if its 5 s ran out on a loaded machine).
+    while (health := subprocess.run(health_command(port), env=env, capture_output=True)).returncode:
+        assert time.monotonic() < deadline, health.stderr
     return process, port, log
 
 

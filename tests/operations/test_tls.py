@@ -21,6 +21,7 @@ from test_startup import free_port
 
 from app.accounts.service import create_clinician
 from app.cli import main
+from app.db import make_engine, make_sessionmaker
 from app.main import create_app
 
 ATTUNE = str(Path(sys.executable).with_name("attune"))
@@ -55,14 +56,11 @@ def environment(tmp_path, database_url) -> dict[str, str]:
     """The server's environment: the default Secure-only cookie, a nurse's account."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("ATTUNE_")}
     env.update(ATTUNE_DATA_DIR=str(tmp_path / "data"), ATTUNE_DATABASE_URL=database_url)
-    made = subprocess.run(
-        [ATTUNE, "user", "create", "nurse"],
-        env={**env, "ATTUNE_PASSWORD": PASSWORD},
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-    )
-    assert made.returncode == 0, made.stderr
+    # Made here, not by `attune user create`: a command's start imports the whole app (seconds).
+    engine = make_engine(database_url)
+    with make_sessionmaker(engine)() as db, db.begin():
+        create_clinician(db, username="nurse", password=PASSWORD, role="clinician")
+    engine.dispose()
     return env
 
 
