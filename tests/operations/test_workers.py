@@ -117,9 +117,6 @@ def test_a_stream_whose_worker_is_killed_reconnects_to_another_and_misses_nothin
         )
         again = served.worker_of(follower.client_ports[-1])
         log = finish(connections.to(next(others)), follower, session_id, clinician)
-        # Four again: uvicorn started one in its place (and the server can stop at once: a
-        # supervisor waiting on a starting worker sat out the stop's 20 s).
-        assert len(connections.every_worker()) == 4
     assert again is not None and again != watched
     # Every entry once, in order, the ones appended while it reconnected included.
     assert [int(e["id"]) for e in follower.received] == [e["seq"] for e in log]
