@@ -148,11 +148,25 @@ def attune_serve(
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+        stop_serving(served)
+
+
+def stop_serving(served: Served) -> None:
+    """Until the supervisor exits; killed once its workers have (it may sit waiting up to its
+    60 s ping for a worker it was still starting in place of a killed one), or after 20 s."""
+    deadline = time.monotonic() + 20
+    workers_gone = None
+    while served.process.poll() is None and time.monotonic() < deadline:
+        if served.workers():
+            workers_gone = None
+        elif workers_gone is None:
+            workers_gone = time.monotonic()
+        elif time.monotonic() - workers_gone > 2:
+            break
+        time.sleep(0.1)
+    if served.process.poll() is None:
+        os.killpg(served.process.pid, signal.SIGKILL)
+        served.process.wait()
 
 
 class Connections:
