@@ -35,6 +35,9 @@ services:
       ATTUNE_MODE: production
       ATTUNE_TLS: proxy
       ATTUNE_DATABASE_URL_FILE: /run/secrets/database_url
+      # Two worker processes on PostgreSQL (live updates reach every browser by LISTEN/NOTIFY);
+      # docs/deploy.md has the load figures of this configuration.
+      ATTUNE_WORKERS: "2"
       ATTUNE_ADMIN_PASSWORD_FILE: /run/secrets/admin_password
       # Only the proxy reaches the app's port (loopback on the host, the compose network).
       ATTUNE_FORWARDED_ALLOW_IPS: "*"

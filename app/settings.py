@@ -62,6 +62,9 @@ class Settings(BaseSettings):
     live_clock_tolerance_seconds: float = Field(
         300.0, gt=0, description="how far a live event's time may be from the server's clock"
     )
+    workers: int = Field(
+        1, ge=1, le=64, description="worker processes of attune start / serve (PostgreSQL above 1)"
+    )
     database_slots: int = Field(
         8, ge=1, le=32, description="requests doing database work at once (others wait)"
     )

@@ -6,7 +6,13 @@ import argparse
 
 from app.cli.database import migrated_db
 from app.migrate import migrate
-from app.operations.serving import add_listen_options, serve, server_options, serving_settings
+from app.operations.serving import (
+    add_listen_options,
+    serve,
+    server_options,
+    serving_settings,
+    worker_count,
+)
 from app.operations.startup import load_settings
 
 
@@ -18,9 +24,10 @@ def cmd_migrate(args: argparse.Namespace) -> int:
 def cmd_serve(args: argparse.Namespace) -> int:
     settings = serving_settings(args)
     options = server_options(settings)
+    workers = worker_count(args, settings)
     with migrated_db(settings):
         pass  # only its check: each worker opens the database itself
-    serve(args, options)
+    serve(args, options, workers)
     return 0
 
 

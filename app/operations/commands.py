@@ -10,18 +10,23 @@ import urllib.request
 from pathlib import Path
 
 from app.arguments import CommandError, command_group, port
-from app.operations.serving import add_listen_options, serve, server_options, serving_settings
+from app.operations.serving import (
+    add_listen_options,
+    serve,
+    server_options,
+    serving_settings,
+    worker_count,
+)
 from app.operations.startup import StartError, load_settings, prepare
 
 
 def cmd_start(args: argparse.Namespace) -> int:
     settings = serving_settings(args)
     options = server_options(settings)
-    if args.workers > 1 and settings.resolved_database_url.startswith("sqlite"):
-        raise CommandError("SQLite takes one worker process; use PostgreSQL for --workers above 1")
+    workers = worker_count(args, settings)
     for line in prepare(settings):
         print(line, flush=True)
-    serve(args, options)
+    serve(args, options, workers)
     return 0
 
 

@@ -23,7 +23,9 @@ def add_listen_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=port, default=8000, help="port (default 8000)")
     parser.add_argument(
-        "--workers", type=positive_int, default=1, help="worker processes (default 1)"
+        "--workers",
+        type=positive_int,
+        help="worker processes, PostgreSQL only above 1 (default: ATTUNE_WORKERS, 1)",
     )
     parser.add_argument(
         "--certfile",
@@ -89,7 +91,18 @@ def server_options(settings: Settings) -> dict[str, Any]:
     return options
 
 
-def serve(args: argparse.Namespace, options: dict[str, Any]) -> None:
+def worker_count(args: argparse.Namespace, settings: Settings) -> int:
+    """--workers, else ATTUNE_WORKERS; more than one only on PostgreSQL."""
+    workers = args.workers or settings.workers
+    if workers > 1 and settings.resolved_database_url.startswith("sqlite"):
+        raise StartError(
+            f"SQLite takes one worker process, not {workers}: use PostgreSQL "
+            "(ATTUNE_DATABASE_URL) for more (--workers, ATTUNE_WORKERS)"
+        )
+    return workers
+
+
+def serve(args: argparse.Namespace, options: dict[str, Any], workers: int) -> None:
     """Serve the app (each worker reads the settings from the environment) until stopped."""
     import uvicorn
 
@@ -98,7 +111,7 @@ def serve(args: argparse.Namespace, options: dict[str, Any]) -> None:
         factory=True,
         host=args.host,
         port=args.port,
-        workers=args.workers,
+        workers=workers,
         timeout_worker_healthcheck=WORKER_PING_SECONDS,
         log_level="info",
         **options,

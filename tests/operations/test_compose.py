@@ -50,6 +50,7 @@ def test_the_app_waits_for_a_healthy_postgresql_with_its_data_on_a_volume(deploy
     env = app["environment"]
     assert env["ATTUNE_MODE"] == "production" and env["ATTUNE_TLS"] == "proxy"
     assert env["ATTUNE_DATABASE_URL_FILE"] == "/run/secrets/database_url"
+    assert env["ATTUNE_WORKERS"] == "2"  # several workers on PostgreSQL, as docs/deploy.md
     # Every setting in .env.example reaches the app.
     documented = [
         line.split("=", 1)[0]

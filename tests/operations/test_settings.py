@@ -149,3 +149,23 @@ def test_an_unknown_time_zone_stops_the_server_commands_with_the_message(
     assert err.startswith("attune: error: the settings are not valid: ATTUNE_TIMEZONE: ")
     assert "'Mars/Olympus' is not a time zone name" in err and "Traceback" not in err
     assert not (tmp_path / "data").exists()  # refused before touching anything
+
+
+@pytest.mark.parametrize("command", ["serve", "start"])
+@pytest.mark.parametrize("asked", [["--workers", "2"], ["ATTUNE_WORKERS=3"]])
+def test_sqlite_refuses_more_than_one_worker_before_touching_anything(
+    command, asked, monkeypatch, tmp_path, capsys
+):
+    from app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ATTUNE_DATA_DIR", str(tmp_path / "data"))
+    options = asked if asked[0] == "--workers" else []
+    if not options:
+        monkeypatch.setenv(*asked[0].split("="))
+    assert main([command, *options]) == 2
+    err = capsys.readouterr().err
+    workers = options[1] if options else "3"
+    assert f"SQLite takes one worker process, not {workers}: use PostgreSQL" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "data").exists()
