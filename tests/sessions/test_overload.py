@@ -16,7 +16,7 @@ from datetime import UTC, datetime, timedelta
 import httpx
 import pytest
 from servers import add_clinician, serve_in_processes, serve_in_thread, sign_in, start_session
-from sqlalchemy import select
+from sqlalchemy import event, select
 from sqlalchemy.engine import make_url
 
 from app.db import make_engine
@@ -179,3 +179,51 @@ def test_an_unreachable_database_answers_503_with_retry_after(database_url, sett
             admin.dispose()
         retried = client.post(url, headers=scale, json=body)
         assert retried.json()["results"][0]["status"] == "accepted"
+
+
+def test_a_full_database_answers_503_and_keeps_every_batch_whole(database_url, settings):
+    sqlite_only = only_on("sqlite", database_url)
+    app = create_app(settings)
+    add_clinician(sqlite_only)
+    with serve_in_thread(app) as base_url, httpx.Client(base_url=base_url, timeout=30) as client:
+        clinician = sign_in(client)
+        [(session_id, scale)] = started_sessions(client, clinician, 1).items()
+        url = f"/api/sessions/{session_id}/exercise-events"
+        engine = app.state.engine
+        with engine.connect() as connection:
+            pages = connection.exec_driver_sql("PRAGMA page_count").scalar()
+
+        def no_more_pages(dbapi_connection, _record):
+            # The disk is full: the file may not grow past what it has now.
+            dbapi_connection.execute(f"PRAGMA max_page_count = {pages}")
+
+        event.listen(engine, "connect", no_more_pages)
+        engine.dispose()
+        try:
+            accepted, refused = 0, None
+            for batch in range(200):
+                events = [
+                    {**one_event(session_id, batch * 20 + n), "id": f"b{batch}-{n}-" + "x" * 60}
+                    for n in range(20)
+                ]
+                response = client.post(url, headers=scale, json={"events": events})
+                if response.status_code != 200:
+                    refused = response, events
+                    break
+                accepted += len(events)
+            assert refused is not None and accepted > 0, "the database never filled up"
+            response, events = refused
+            assert response.status_code == 503, response.text
+            assert response.headers["Retry-After"] == "1"
+            assert "full" in response.json()["detail"] and "nothing was stored" in response.json()[
+                "detail"
+            ]
+            assert client.get(f"/api/sessions/{session_id}", headers=clinician).status_code == 200
+        finally:
+            event.remove(engine, "connect", no_more_pages)
+            engine.dispose()
+        assert sum(counted(sqlite_only).values()) == accepted  # no batch half-written
+        retried = client.post(url, headers=scale, json={"events": events})
+        assert retried.status_code == 200
+        assert {r["status"] for r in retried.json()["results"]} == {"accepted"}
+        assert sum(counted(sqlite_only).values()) == accepted + len(events)
