@@ -215,9 +215,10 @@ def test_a_full_database_answers_503_and_keeps_every_batch_whole(database_url, s
             response, events = refused
             assert response.status_code == 503, response.text
             assert response.headers["Retry-After"] == "1"
-            assert "full" in response.json()["detail"] and "nothing was stored" in response.json()[
-                "detail"
-            ]
+            assert (
+                "full" in response.json()["detail"]
+                and "nothing was stored" in response.json()["detail"]
+            )
             assert client.get(f"/api/sessions/{session_id}", headers=clinician).status_code == 200
         finally:
             event.remove(engine, "connect", no_more_pages)
