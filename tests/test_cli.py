@@ -241,6 +241,11 @@ ARGPARSE_ERRORS = {
         ["--poll", "positive"],
     ),
     "unknown command": (["train"], ["invalid choice", "train"]),
+    "audit list limit 0": (["audit", "list", "--limit", "0"], ["--limit", "0", "at least 1"]),
+    "audit list limit abc": (
+        ["audit", "list", "--limit", "abc"],
+        ["--limit", "not a whole number"],
+    ),
 }
 
 

@@ -6,7 +6,7 @@ import argparse
 import json
 from datetime import UTC, datetime
 
-from app.arguments import CommandError, command_group
+from app.arguments import command_group, positive_int
 from app.audit import service
 from app.cli.database import migrated_db
 
@@ -36,8 +36,6 @@ def _since(text: str) -> datetime:
 
 
 def cmd_audit_list(args: argparse.Namespace) -> int:
-    if args.limit < 1:
-        raise CommandError("--limit must be at least 1")
     with migrated_db() as db:
         found = service.entries(db, limit=args.limit, since=args.since, actor=args.actor)
     for entry in reversed(found):  # oldest first, as a log reads
@@ -61,5 +59,7 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     listing = audit.add_parser("list", help="entries, oldest first (the newest --limit)")
     listing.add_argument("--since", type=_since, help="from this time on (ISO 8601; UTC if bare)")
     listing.add_argument("--actor", help="only this actor (a username, or cli)")
-    listing.add_argument("--limit", type=int, default=1000, help="at most this many (1000)")
+    listing.add_argument(
+        "--limit", type=positive_int, default=1000, help="at most this many (1000)"
+    )
     listing.set_defaults(run=cmd_audit_list)

@@ -263,6 +263,15 @@ def test_the_command_refuses_bad_arguments(capsys):
     assert "off, stable, continuous" in capsys.readouterr().err
 
 
+def test_a_port_it_cannot_open_exits_2_naming_it(tmp_path):
+    parser = argparse.ArgumentParser()
+    add_simulator_arguments(parser)
+    missing = tmp_path / "no-such-port"
+    said: list[str] = []
+    assert simulator_main(parser.parse_args(["--port", str(missing)]), say=said.append) == 2
+    assert said and "cannot open the line" in said[0] and str(missing) in said[0]
+
+
 def test_it_talks_on_a_pyserial_url_it_connects_to():
     """``--port socket://...``: the simulator is the client, as on a serial-to-TCP server."""
     import socket

@@ -275,7 +275,7 @@ def simulator_main(
         line_settings = serial_settings(args)
     except ValueError as exc:
         say(f"attune scale simulate: error: {exc}")
-        return 2
+        return EXIT_USAGE
     stop = stop or threading.Event()
     link: Link
     try:
@@ -291,7 +291,7 @@ def simulator_main(
             link, where, hint = PtyLink(master, slave), f"on pty {path}", path
     except (OSError, ValueError) as exc:
         say(f"attune scale simulate: error: cannot open the line: {exc}")
-        return 1
+        return EXIT_USAGE
     simulator = ScaleSimulator(link, settings)
     say(f"Simulated Scout Pro {where}")
     say(f"  bridge: attune scale bridge --serial {hint} --server URL --session ID --token TOKEN")
