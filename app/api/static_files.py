@@ -54,6 +54,14 @@ def mount_frontend(app: FastAPI) -> None:
             return Response(_plotly_gzipped(), media_type="text/javascript", headers=headers)
         return FileResponse(PLOTLY_JS, media_type="text/javascript", headers=headers)
 
+    @app.get("/favicon.ico", include_in_schema=False)
+    def favicon() -> RedirectResponse:
+        # Browsers ask for /favicon.ico on any page without an icon link (a report, a JSON
+        # answer): without this every such page logs a 404 in the console and the server.
+        return RedirectResponse(
+            "/favicon.svg", status_code=307, headers={"cache-control": REVALIDATE}
+        )
+
     if FRONTEND.is_dir():
         files = RevalidatedFiles(directory=FRONTEND, html=True)
         app.mount("/", GZipMiddleware(files, minimum_size=1024), name="frontend")

@@ -37,3 +37,10 @@ def test_the_app_modules_are_compressed_and_revalidated(server: LiveServer):
         page = client.get("/")
         assert page.headers["cache-control"] == "no-cache"
         assert "Attune" in page.text
+
+
+def test_the_icon_a_browser_asks_for_unprompted_is_the_dashboards(server: LiveServer):
+    with httpx.Client(base_url=server.url, timeout=10, follow_redirects=True) as client:
+        icon = client.get("/favicon.ico")
+    assert icon.status_code == 200
+    assert icon.headers["content-type"].startswith("image/svg+xml")

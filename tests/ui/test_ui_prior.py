@@ -23,6 +23,9 @@ def test_the_new_session_page_offers_the_patients_last_session_and_lets_the_clin
     population = page.get_by_role("radio", name=re.compile("The clinic's other patients"))
     expect(population).to_be_disabled()
     expect(priors).to_contain_text("at least 5 other extrovert patients")
+    # Said for a clinician: not the API's field name nor its values to send.
+    expect(priors).not_to_contain_text("settings.prior")
+    expect(priors).not_to_contain_text("choose 'population'")
     page.get_by_role("radio", name=re.compile("^Nothing")).check()
     page.get_by_role("radio", name=re.compile(r"^Simulated")).check()
     page.get_by_role("button", name="Create session").click()
