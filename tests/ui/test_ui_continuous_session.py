@@ -44,6 +44,8 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
     line = next(t for t in chart(page, "policy-chart") if t["name"] == "Social distance")
     assert line["y"] == [s["behaviour"]["social_distance"] for s in segments]
     assert len(set(line["y"])) > 1  # the trials moved it
+    # Six parameters in one chart: each row's tick labels stay apart, readable.
+    assert overlapping_ticks(page, "policy-chart") == []
 
     # Set by hand: a number in metres, not a level.
     page.get_by_label("Set by hand", exact=True).select_option("social_distance")
@@ -113,3 +115,26 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
     assert cross["x"] == [6] and cross["y"] == [bars["y"][5]]
     labels = page.evaluate("document.getElementById('hist-social_distance').layout.xaxis.ticktext")
     assert labels[5].replace("<br>", " ") == "1.30\u20131.45 m"
+
+
+def overlapping_ticks(page: Page, chart_id: str) -> list[str]:
+    """Pairs of one y-axis's tick labels drawn over each other, as their texts."""
+    return page.evaluate(
+        """(id) => {
+          const byAxis = {};
+          for (const t of document.querySelectorAll(`#${id} .yaxislayer-above text`)) {
+            const axis = t.parentNode.getAttribute("class");
+            (byAxis[axis] = byAxis[axis] || []).push([t.textContent, t.getBoundingClientRect()]);
+          }
+          const clashes = [];
+          for (const labels of Object.values(byAxis)) {
+            labels.sort((a, b) => a[1].top - b[1].top);
+            for (let k = 1; k < labels.length; k++) {
+              const [[above, a], [below, b]] = [labels[k - 1], labels[k]];
+              if (b.top < a.bottom) clashes.push(`${above} / ${below}`);
+            }
+          }
+          return clashes;
+        }""",
+        chart_id,
+    )

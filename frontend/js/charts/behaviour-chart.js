@@ -74,11 +74,18 @@ function exerciseBars(windows, session) {
   return traces;
 }
 
-function parameterRow(p, i, n, top, timeline, span) {
+// A tick label's height and some air, in pixels: a shorter row shows fewer ticks.
+const TICK_PIXELS = 18;
+
+function parameterRow(p, i, n, top, timeline, span, plotHeight) {
   const axis = i + 2;
   const rowShare = (1 - top - GAP * (n - 1)) / n;
   const lo = top + (n - 1 - i) * (rowShare + GAP);
-  const ticks = p.axis.ticks;
+  // Every level of an ordinal parameter is named; a continuous one's round ticks are thinned
+  // to what its row holds (six of Mitsunaga's parameters leave each row about 36 px).
+  const fit = Math.max(2, Math.floor((rowShare * plotHeight) / TICK_PIXELS));
+  const every = p.trace === "steps" ? 1 : Math.ceil(p.axis.ticks.length / fit);
+  const ticks = p.axis.ticks.filter((_, k) => k % every === 0);
   const yaxis = {
     domain: [lo, lo + rowShare],
     range: p.axis.range,
@@ -195,7 +202,7 @@ export function behaviourChart(el, timeline, session) {
   };
   const data = exerciseBars(windows, session);
   params.forEach((p, i) => {
-    const row = parameterRow(p, i, n, top, timeline, span);
+    const row = parameterRow(p, i, n, top, timeline, span, layout.height - layout.margin.t - layout.margin.b);
     layout[`yaxis${row.axis}`] = row.yaxis;
     layout.annotations.push(row.title);
     layout.shapes.push(...row.shapes);
