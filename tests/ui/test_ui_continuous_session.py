@@ -46,6 +46,8 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
     assert len(set(line["y"])) > 1  # the trials moved it
     # Six parameters in one chart: each row's tick labels stay apart, readable.
     assert overlapping_ticks(page, "policy-chart") == []
+    # Its time-per-level note speaks of ranges of values, not Tapus's levels.
+    expect(page.get_by_text("Share of session time in each step-wide range")).to_be_visible()
 
     # Set by hand: a number in metres, not a level.
     page.get_by_label("Set by hand", exact=True).select_option("social_distance")

@@ -102,9 +102,11 @@ export function timelinePart({ parameters }, onFailure) {
       levelHistogram(histograms[i], p, timeline.seconds_at_level[p.name], pref).catch(onFailure);
       levelTables[i].show(JSON.stringify([timeline.seconds_at_level[p.name], pref]), () => levelsTable(p, timeline.seconds_at_level[p.name], pref));
     });
+    // Tapus's figures count levels; a continuous value (Mitsunaga's) is counted in step-wide bins.
+    const where = parameters.every((p) => p.trace === "steps") ? "at each level (Tapus 2008 Fig. 6–9)" : "in each step-wide range of values";
     note.textContent = preferred
-      ? "Share of session time at each level (Tapus 2008 Fig. 6–9); the cross marks the level the patient said they preferred."
-      : "Share of session time at each level (Tapus 2008 Fig. 6–9); after the survey, a cross marks the patient's stated preference.";
+      ? `Share of session time ${where}; the cross marks what the patient said they preferred.`
+      : `Share of session time ${where}; after the survey, a cross marks the patient's stated preference.`;
   }
 
   function close() {
