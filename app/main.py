@@ -102,24 +102,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.stream_slots = DatabaseSlots(STREAM_SLOTS, settings.database_wait_seconds)
     install_error_handlers(app)
     install_defences(app)
-    for router in (
-        accounts_router,
-        patients_router,
-        intake_router,
-        sessions_router,
-        mocap_router,
-        reports_router,
-        study_router,
-        held_router,
-        robot_status_router,
-        archive_router,
-        tokens_router,
-        server_time_router,
-        approach_router,
-        audit_router,
-    ):
-        app.include_router(router, prefix="/api")
-    check_routes(app.routes)
 
     @app.get(
         "/api/health",
@@ -131,6 +113,28 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         with engine.connect() as connection:
             connection.exec_driver_sql("SELECT 1")
         return {"status": "ok"}
+
+    # Starlette tries the routes in order: the devices' routes, posted to many times a
+    # second, come first (the sessions' then the others' keep their order among themselves,
+    # so every URL matches the route it matched before).
+    for router in (
+        sessions_router,
+        mocap_router,
+        held_router,
+        robot_status_router,
+        server_time_router,
+        accounts_router,
+        patients_router,
+        intake_router,
+        reports_router,
+        study_router,
+        archive_router,
+        tokens_router,
+        approach_router,
+        audit_router,
+    ):
+        app.include_router(router, prefix="/api")
+    check_routes(app.routes)
 
     mount_frontend(app)
     return app
