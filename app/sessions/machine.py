@@ -12,6 +12,7 @@ windows are cut from it, so a pause neither closes nor shortens a window.
 
 from __future__ import annotations
 
+import copy
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -64,11 +65,16 @@ def _atomic(method: Callable) -> Callable:
 
     @functools.wraps(method)
     def wrapper(self: SessionMachine, *args: Any, **kwargs: Any) -> Any:
-        saved = self.to_json()
+        # The state last written (stored after the previous input) is the state as it is,
+        # for nothing but an input changes the machine: no second to_json per input.
+        saved = self._written if self._written is not None else self.to_json()
+        self._written = None
         try:
             return method(self, *args, **kwargs)
         except Exception:
-            self.__dict__.update(SessionMachine.from_json(saved).__dict__)
+            # A deep copy: the restored machine may hold the lists it is built from, and
+            # ``saved`` may be the stored state the session row holds.
+            self.__dict__.update(SessionMachine.from_json(copy.deepcopy(saved)).__dict__)
             raise
 
     return wrapper
@@ -97,6 +103,8 @@ class SessionMachine:
     last_pose: list[float] | None = None  # the last 5 Hz point, [t, hx, hy, hh, rx, ry, rh]
     seed: int | None = None  # the session's: a protocol's schedule of behaviours follows it
     entries: list[Entry] = field(default_factory=list, repr=False)
+    # What to_json last gave, until the next input: what an input that fails goes back to.
+    _written: dict[str, Any] | None = field(default=None, init=False, repr=False, compare=False)
 
     # --- building --------------------------------------------------------------------
 
@@ -523,7 +531,7 @@ class SessionMachine:
     # --- state -----------------------------------------------------------------------
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        self._written = {
             "protocol": self.protocol,
             "personality": self.personality,
             "window_seconds": self.window_seconds,
@@ -545,6 +553,7 @@ class SessionMachine:
             **({} if self.seed is None else {"seed": self.seed}),
             "engine": self.engine.to_json(),
         }
+        return self._written
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> SessionMachine:

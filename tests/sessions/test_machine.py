@@ -8,8 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.adaptation.errors import AdaptationError
 from app.sessions.entry_types import replay
-from app.sessions.machine import Entry, SessionStateError, machine_for
+from app.sessions.machine import Entry, SessionMachine, SessionStateError, machine_for
 
 T0 = datetime(2026, 3, 2, 9, 0, tzinfo=UTC)
 CREATED = {
@@ -135,6 +136,34 @@ def test_unknown_override_parameter_is_named():
     m.start(at(0))
     with pytest.raises(ValueError, match="unknown parameters \\['voice'\\]"):
         m.override(at(1), {"voice": 2})
+
+
+@pytest.mark.parametrize("since_stored", [False, True])
+def test_an_input_that_fails_halfway_leaves_the_machine_as_it_was(monkeypatch, since_stored):
+    m, _ = fresh()
+    m.start(at(0))
+    m.exercise(at(5), 1, None, "e5")
+    stored = json.loads(json.dumps(m.to_json()))  # the service stores it after every input
+    twin = SessionMachine.from_json(json.loads(json.dumps(stored)))
+    if since_stored:  # an input since the state was stored: the failure goes back to after it
+        m.exercise(at(10), 1, None, "e10")
+        twin.exercise(at(10), 1, None, "e10")
+    close_window, closed = m.engine.close_window, []
+
+    def second_close_fails(*args, **kwargs):
+        if closed:
+            raise AdaptationError("the learner failed")
+        closed.append(1)
+        return close_window(*args, **kwargs)
+
+    monkeypatch.setattr(m.engine, "close_window", second_close_fails)
+    with pytest.raises(AdaptationError):
+        m.exercise(at(65), 1, None, "e65")  # the first window closes, the second fails
+    assert json.loads(json.dumps(m.to_json())) == json.loads(json.dumps(twin.to_json()))
+    assert types(m.exercise(at(65), 1, None, "e65")[0]) == types(
+        twin.exercise(at(65), 1, None, "e65")[0]
+    )
+    assert json.loads(json.dumps(m.to_json())) == json.loads(json.dumps(twin.to_json()))
 
 
 def test_inputs_in_the_wrong_state_say_why():
