@@ -9,7 +9,6 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from fastapi.routing import APIRoute
 from playwright.sync_api import Playwright, sync_playwright
 from sqlalchemy import Engine, create_engine, text
 from sqlalchemy.engine import make_url
@@ -195,28 +194,6 @@ def bob(make_user) -> dict[str, str]:
 @pytest.fixture
 def admin(make_user) -> dict[str, str]:
     return make_user("root", role="admin")
-
-
-@pytest.fixture(autouse=True, scope="session")
-def routes_checked_once() -> Iterator[None]:
-    """create_app's check of every route (check_routes) builds each route's dependencies
-    again for every new app: a third of an API test's set-up. The apps of a test process
-    include the same module-level routers, so they are checked for real once, on the first
-    app; apps with other routers (or routes of their own) are checked every time."""
-    import app.main
-
-    real, checked = app.main.check_routes, set()
-
-    def check_once(routes: list) -> None:
-        routers = tuple(id(r.original_router) for r in routes if hasattr(r, "original_router"))
-        if not routers or any(isinstance(r, APIRoute) for r in routes) or routers not in checked:
-            real(routes)
-            if routers:
-                checked.add(routers)
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(app.main, "check_routes", check_once)
-        yield
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -16,7 +16,7 @@ import asyncio
 import contextlib
 import functools
 import inspect
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Annotated, Any
 
 from fastapi import Depends, Request
@@ -168,11 +168,30 @@ def api_routes(routes: list[Any]) -> list[tuple[str, APIRoute]]:
     return found
 
 
+# The routes checked so far (by id, held so an id is not reused): an app includes the same
+# module-level routers' routes as every other app of the process.
+_CHECKED: dict[int, APIRoute] = {}
+
+
+def _own_routes(routes: list[Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """The routers' own routes with their full paths: FastAPI builds each app's copies of
+    them (with their dependencies) only when asked, so walking those is a rebuild."""
+    for route in routes:
+        router = getattr(route, "original_router", None)
+        if router is not None:
+            yield from _own_routes(router.routes, prefix + route.include_context.prefix)
+        else:
+            yield prefix + getattr(route, "path", ""), route
+
+
 def check_routes(routes: list[Any]) -> None:
     """Refuse to start if a route takes the request's database session but would never commit it."""
-    for path, route in api_routes(routes):
+    for path, route in _own_routes(routes):
+        if not isinstance(route, APIRoute) or id(route) in _CHECKED:
+            continue
         if not isinstance(route, UnitOfWorkRoute) and _uses_db(route.dependant):
             raise RuntimeError(
                 f"route {path} uses the request's database session: its router needs "
                 "route_class=UnitOfWorkRoute, or its transaction is never committed"
             )
+        _CHECKED[id(route)] = route
