@@ -51,7 +51,13 @@ def ensure_admin(settings: Settings) -> str | None:
             if existing is not None:
                 # A restart must not reset a password the admin has changed since.
                 return f"admin {username!r} exists; left as it is"
-            create_clinician(db, username=username, password=settings.admin_password, role="admin")
+            create_clinician(
+                db,
+                username=username,
+                password=settings.admin_password,
+                role="admin",
+                hash_cost=settings.password_hash_cost,  # these settings', not the environment's
+            )
             return f"created admin {username!r}"
     except DomainError as exc:
         raise StartError(f"cannot create the admin {username!r}: {exc}") from None
