@@ -23,8 +23,26 @@ def test_an_included_router_without_the_unit_of_work_is_refused():
     def things(db: DbSession) -> list[int]:
         return []
 
+    for _ in range(2):  # every app that includes it: a refusal is not remembered as checked
+        with pytest.raises(RuntimeError, match="route /api/things uses the request's database"):
+            check_routes(app_with(plain).routes)
+
+
+def test_a_route_added_to_a_checked_router_is_checked():
+    router = APIRouter()
+
+    @router.get("/ping")
+    def ping() -> str:
+        return "pong"
+
+    check_routes(app_with(router).routes)
+
+    @router.get("/things")
+    def things(db: DbSession) -> list[int]:
+        return []
+
     with pytest.raises(RuntimeError, match="route /api/things uses the request's database"):
-        check_routes(app_with(plain).routes)
+        check_routes(app_with(router).routes)
 
 
 def test_a_unit_of_work_router_and_a_route_without_the_database_pass():
