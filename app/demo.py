@@ -19,22 +19,22 @@ import time
 from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import httpx
 import numpy as np
 
-from app.accounts.service import create_clinician
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.arguments import non_negative_float, non_negative_int, port_or_zero, positive_float
-from app.db import make_engine, make_sessionmaker
 from app.devices.closed_loop import ClosedLoop, ClosedLoopError, LoopResult, LoopSettings
-from app.migrate import upgrade
-from app.settings import Settings
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
+
+# The database stack is the demo's, not every `attune` command's: imported where it is used.
+if TYPE_CHECKING:
+    from app.settings import Settings
 
 USERNAME = "demo"
 PASSWORD = "attune-demo"
@@ -119,6 +119,10 @@ def running_server(
 
 def prepare_database(settings: Settings) -> None:
     """A fresh demo database: migrated, with the demo clinician."""
+    from app.accounts.service import create_clinician
+    from app.db import make_engine, make_sessionmaker
+    from app.migrate import upgrade
+
     path = Path(settings.data_dir) / "demo.db"
     for suffix in ("", "-wal", "-shm"):
         Path(f"{path}{suffix}").unlink(missing_ok=True)

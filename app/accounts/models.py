@@ -7,10 +7,8 @@ from datetime import datetime
 from sqlalchemy import ForeignKey, Index, String
 from sqlalchemy.orm import Mapped, mapped_column
 
+from app.accounts.roles import ROLES as ROLES  # re-exported: the service reads it here
 from app.db import Base, UTCDateTime, utcnow
-
-# What each may do is in docs/security.md ("who may do what"); the rules are the domains' auth.py.
-ROLES = ("admin", "clinician", "researcher")
 
 
 class Clinician(Base):

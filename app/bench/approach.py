@@ -8,19 +8,20 @@ import math
 import time
 from typing import Any
 
-import gymnasium as gym
-import numpy as np
-
-import app.approach  # noqa: F401  (registers the environments)
-from app.approach.a2c import A2CSettings, train
-from app.approach.robot import Approach, robot_step
 from app.arguments import non_negative_int, positive_int
 
 ENV_ID = "attune/RobotApproach-v0"
 
+# gymnasium, numpy and the approach package are imported by the measurements that use them, so
+# that declaring this command costs `attune --help` nothing.
+
 
 def gym_env_rate(steps: int, seed: int) -> float:
     """One registered environment through gym.make (its wrappers included), random actions."""
+    import gymnasium as gym
+
+    import app.approach  # noqa: F401  (registers the environments)
+
     env = gym.make(ENV_ID)
     env.reset(seed=seed)
     env.action_space.seed(seed)
@@ -35,6 +36,10 @@ def gym_env_rate(steps: int, seed: int) -> float:
 
 def batch_dynamics_rate(agents: int, steps: int, seed: int) -> float:
     """The many-robot dynamics alone: robot steps per second for ``agents`` robots."""
+    import numpy as np
+
+    from app.approach.robot import Approach, robot_step
+
     approach = Approach()
     rng = np.random.default_rng(seed)
     states = approach.start_states(agents)
@@ -48,6 +53,11 @@ def batch_dynamics_rate(agents: int, steps: int, seed: int) -> float:
 
 def ours_rate(agents: int, steps: int, seed: int) -> float:
     """Our A2C learning (updates every 10 steps), training and validation: steps per second."""
+    import numpy as np
+
+    from app.approach.a2c import A2CSettings, train
+    from app.approach.robot import Approach
+
     rng = np.random.default_rng(seed)
     settings = A2CSettings(agents=agents, episodes=1)
     done = 0
@@ -60,12 +70,15 @@ def ours_rate(agents: int, steps: int, seed: int) -> float:
 def sb3_rate(agents: int, steps: int, seed: int) -> float | None:
     """Stable-Baselines3's A2C with the same networks on ``agents`` environments, if installed."""
     try:
+        import gymnasium as gym
         import torch
         from stable_baselines3 import A2C as SB3A2C
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
         return None
+    import app.approach  # noqa: F401  (registers the environments)
+
     torch.set_num_threads(1)  # the machine's other core stays for everything else, as ours
     env = DummyVecEnv([lambda: Monitor(gym.make(ENV_ID))] * agents)
     env.seed(seed)

@@ -24,13 +24,14 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-
-import httpx
+from typing import TYPE_CHECKING
 
 from app.arguments import positive_float, positive_int, server_url
-from app.devices.common.poster import Answered
-from app.devices.scale.poster import ExercisePoster
-from app.operations.serving import WORKER_PING_SECONDS
+
+# httpx, the bridge's poster and the serving settings are imported where a run needs them:
+# `attune --help` and every other command would otherwise load them.
+if TYPE_CHECKING:
+    import httpx
 
 PASSWORD = "bench-password-not-secret"
 USERNAME = "bench"
@@ -68,23 +69,28 @@ class Server:
         return None if self.process is None else _cpu_seconds(self.process.pid)
 
 
-# The same worker ping as `attune serve`: under load, uvicorn's 5 s default replaced workers.
-_LISTEN = (
-    "--host",
-    "127.0.0.1",
-    "--log-level",
-    "warning",
-    "--timeout-worker-healthcheck",
-    str(WORKER_PING_SECONDS),
-)
+def _listen() -> tuple[str, ...]:
+    """The same worker ping as `attune serve` (under load, uvicorn's 5 s default lost workers)."""
+    from app.operations.serving import WORKER_PING_SECONDS
+
+    return (
+        "--host",
+        "127.0.0.1",
+        "--log-level",
+        "warning",
+        "--timeout-worker-healthcheck",
+        str(WORKER_PING_SECONDS),
+    )
 
 
 @contextlib.contextmanager
 def _uvicorn(target: list[str], env: dict[str, str], cwd: Path, log: Path) -> Iterator[Server]:
+    import httpx
+
     port = _free_port()
     with log.open("wb") as out:
         process = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", *target, *_LISTEN, "--port", str(port)],
+            [sys.executable, "-m", "uvicorn", *target, *_listen(), "--port", str(port)],
             env={**os.environ, **env},
             cwd=cwd,
             stdout=out,
@@ -155,6 +161,8 @@ class Live:
 
 def live_sessions(url: str, headers: dict[str, str], count: int) -> list[Live]:
     """``count`` started live sessions, each of a new patient of its own."""
+    import httpx
+
     stamp = datetime.now(UTC).strftime("%H%M%S%f")
     sessions = []
     with httpx.Client(base_url=url, headers=headers, timeout=30) as client:
@@ -183,6 +191,8 @@ def live_sessions(url: str, headers: dict[str, str], count: int) -> list[Live]:
 
 
 def sign_in(url: str, username: str, password: str) -> dict[str, str]:
+    import httpx
+
     response = httpx.post(
         f"{url}/api/auth/token", data={"username": username, "password": password}, timeout=30
     )
@@ -276,6 +286,8 @@ class Streams:
                     self.latencies.append(time.perf_counter() - sent)
 
     async def _all(self) -> None:
+        import httpx
+
         limits = httpx.Limits(max_connections=None, max_keepalive_connections=None)
         timeout = httpx.Timeout(30, read=None)
         async with httpx.AsyncClient(
@@ -307,6 +319,9 @@ def drive(
     streams: Streams | None = None,
 ) -> Phase:
     """Every session posts ``rate`` single-exercise events a second for ``seconds``."""
+    from app.devices.common.poster import Answered
+    from app.devices.scale.poster import ExercisePoster
+
     phase = Phase(target, len(sessions), rate, seconds)
     posters = [ExercisePoster(server.url, s.session_id, s.scale_token) for s in sessions]
     lock = threading.Lock()
@@ -377,6 +392,8 @@ def drive(
 
 
 def server_total(url: str, headers: dict[str, str], sessions: list[Live]) -> int:
+    import httpx
+
     ids = {s.session_id for s in sessions}
     total, cursor = 0, None
     with httpx.Client(base_url=url, headers=headers, timeout=30) as client:

@@ -16,8 +16,6 @@ import threading
 import time
 from pathlib import Path
 
-from sqlalchemy import insert, select
-
 from app.arguments import positive_int
 
 PASSWORD = "bench-password-not-secret"
@@ -26,6 +24,7 @@ PASSWORD = "bench-password-not-secret"
 def _fill(app, count: int) -> dict[str, str]:
     """N finished sessions of N patients; returns the clinician's headers."""
     from fastapi.testclient import TestClient
+    from sqlalchemy import insert, select
 
     from app.accounts.service import create_clinician, new_token, token_hash
     from app.patients.models import Patient

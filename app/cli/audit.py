@@ -7,11 +7,12 @@ import json
 from datetime import UTC, datetime
 
 from app.arguments import CommandError, command_group
-from app.audit import service
 from app.cli.database import migrated_db
 
 
 def cmd_audit_verify(args: argparse.Namespace) -> int:
+    from app.audit import service
+
     with migrated_db() as db:
         verdict = service.verify(db)
     if verdict.intact:
@@ -38,6 +39,8 @@ def _since(text: str) -> datetime:
 def cmd_audit_list(args: argparse.Namespace) -> int:
     if args.limit < 1:
         raise CommandError("--limit must be at least 1")
+    from app.audit import service
+
     with migrated_db() as db:
         found = service.entries(db, limit=args.limit, since=args.since, actor=args.actor)
     for entry in reversed(found):  # oldest first, as a log reads

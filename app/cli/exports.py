@@ -6,12 +6,13 @@ import argparse
 import contextlib
 import getpass
 from pathlib import Path
-from typing import Any
-
-from sqlalchemy.orm import Session
+from typing import TYPE_CHECKING, Any
 
 from app.arguments import CommandError, command_group, positive_int
 from app.cli.database import migrated_db
+
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
 
 
 def _system_user() -> str | None:

@@ -5,23 +5,20 @@ from __future__ import annotations
 import argparse
 
 from app.cli.database import migrated_db
-from app.migrate import migrate
-from app.operations.serving import (
-    add_listen_options,
-    serve,
-    server_options,
-    serving_settings,
-    worker_count,
-)
-from app.operations.startup import load_settings
+from app.operations.serving import add_listen_options
 
 
 def cmd_migrate(args: argparse.Namespace) -> int:
+    from app.migrate import migrate
+    from app.operations.startup import load_settings
+
     print(migrate(load_settings().resolved_database_url))
     return 0
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
+    from app.operations.serving import serve, server_options, serving_settings, worker_count
+
     settings = serving_settings(args)
     options = server_options(settings)
     workers = worker_count(args, settings)

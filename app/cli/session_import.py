@@ -4,18 +4,24 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from sqlalchemy import select
-from sqlalchemy.orm import Session
-
-from app.accounts.models import Clinician
 from app.arguments import CommandError, command_group
 from app.cli.database import migrated_db
 from app.cli.exports import record_from_cli
 
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
+
+    from app.accounts.models import Clinician
+
 
 def _import_clinician(db: Session, username: str | None) -> Clinician:
     """The clinician named, or the only admin when none is."""
+    from sqlalchemy import select
+
+    from app.accounts.models import Clinician
+
     if username is not None:
         clinician = db.scalar(select(Clinician).where(Clinician.username == username))
         if clinician is None:

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from app.accounts.models import ROLES
-from app.accounts.service import by_username, create_clinician, reset_password
+from app.accounts.roles import ROLES
 from app.arguments import command_group
-from app.audit.service import record
 from app.cli.database import migrated_db
 from app.cli.password import password
-from app.operations.startup import load_settings
 
 ROLE_HELP = (
     "clinician (the default): their own patients; admin: every patient and the accounts; "
@@ -19,6 +16,10 @@ ROLE_HELP = (
 
 
 def cmd_user_create(args: argparse.Namespace) -> int:
+    from app.accounts.service import create_clinician
+    from app.audit.service import record
+    from app.operations.startup import load_settings
+
     secret = password(f"password for {args.username}: ", confirm=True)
     settings = load_settings()
     with migrated_db(settings) as db:
@@ -41,6 +42,10 @@ def cmd_user_create(args: argparse.Namespace) -> int:
 
 
 def cmd_user_password(args: argparse.Namespace) -> int:
+    from app.accounts.service import by_username, reset_password
+    from app.audit.service import record
+    from app.operations.startup import load_settings
+
     settings = load_settings()
     with migrated_db(settings) as db:
         clinician = by_username(db, args.username)

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import ssl
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.arguments import port, positive_int
-from app.operations.production import ProductionRefused, check_production
 from app.operations.startup import StartError, load_settings
-from app.settings import Settings
+
+if TYPE_CHECKING:
+    from app.settings import Settings
 
 # uvicorn kills a worker that does not answer its supervisor's ping in time (5 s by default)
 # and starts another: on a busy small server a worker still importing the app misses that,
@@ -44,6 +45,8 @@ def add_listen_options(parser: argparse.ArgumentParser) -> None:
 
 def serving_settings(args: argparse.Namespace) -> Settings:
     """The settings, HTTPS with --certfile and --keyfile, refused when unsafe in production."""
+    from app.operations.production import ProductionRefused, check_production
+
     settings = load_settings()
     if (args.certfile is None) != (args.keyfile is None):
         raise StartError(

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from pydantic import ValidationError
-from pydantic_settings import SettingsError
-from sqlalchemy import select
+from typing import TYPE_CHECKING
 
-from app.accounts.models import Clinician
-from app.accounts.service import create_clinician
-from app.db import make_engine, make_sessionmaker
-from app.errors import DomainError
-from app.migrate import migrate
-from app.settings import Settings
+# Pydantic, SQLAlchemy and Alembic are imported by the steps that use them: every `attune`
+# command imports StartError from here, and most never read the settings.
+if TYPE_CHECKING:
+    from app.settings import Settings
 
 
 class StartError(Exception):
@@ -20,6 +16,11 @@ class StartError(Exception):
 
 def load_settings() -> Settings:
     """Settings from the environment, with a one-line reason when they cannot be read."""
+    from pydantic import ValidationError
+    from pydantic_settings import SettingsError
+
+    from app.settings import Settings
+
     try:
         return Settings()
     except SettingsError as exc:
@@ -36,6 +37,13 @@ def load_settings() -> Settings:
 
 def ensure_admin(settings: Settings) -> str | None:
     """Create ATTUNE_ADMIN_USERNAME as an admin if no account has that name; what was done."""
+    from sqlalchemy import select
+
+    from app.accounts.models import Clinician
+    from app.accounts.service import create_clinician
+    from app.db import make_engine, make_sessionmaker
+    from app.errors import DomainError
+
     username = settings.admin_username
     if not username:
         return None
@@ -61,6 +69,8 @@ def ensure_admin(settings: Settings) -> str | None:
 
 def prepare(settings: Settings) -> list[str]:
     """Everything between the checks and serving: migrations, the first admin; what was done."""
+    from app.migrate import migrate
+
     said = [migrate(settings.resolved_database_url)]
     admin = ensure_admin(settings)
     if admin:
