@@ -11,9 +11,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from app.approach.experiments import grid_experiment, train_experiment
 from app.approach.grid import SCENARIOS
-from app.approach.progress import ProgressBar
 from app.approach.robot import INSIDE_K, PROBLEMS, Approach
 from app.arguments import non_negative_int, positive_float, positive_int
 
@@ -48,7 +46,10 @@ def write_results(out: Path, name: str, summary: dict[str, Any], draw) -> list[P
 
 
 def run_grid(args: argparse.Namespace) -> list[Path]:
+    # The experiments, their agents and figures are this command's, not every `attune` start's.
+    from app.approach.experiments import grid_experiment
     from app.approach.figures import grid_figures
+    from app.approach.progress import ProgressBar
 
     bar = ProgressBar(f"grid {args.scenario}", "steps")
     summary, _ = grid_experiment(
@@ -78,7 +79,9 @@ def approach_from(args: argparse.Namespace) -> Approach:
 
 
 def run_train(args: argparse.Namespace) -> list[Path]:
+    from app.approach.experiments import train_experiment
     from app.approach.figures import train_figures
+    from app.approach.progress import ProgressBar
 
     approach = approach_from(args)
     bar = ProgressBar(f"train {args.env}", "episodes")
