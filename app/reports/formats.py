@@ -15,7 +15,6 @@ from app.reports import csv_export, fhir
 from app.reports.content import SessionContent
 from app.reports.filing import Filing
 from app.reports.html import render_html
-from app.reports.pdf import render_pdf
 
 NAME = re.compile(r"^[a-z][a-z0-9-]{0,15}$")
 
@@ -86,6 +85,13 @@ def _html(content: SessionContent, filing: Filing) -> bytes:
     return render_html(content, filing).encode("utf-8")
 
 
+def _pdf(content: SessionContent, filing: Filing) -> bytes:
+    # ReportLab is the PDF's alone: the server imports it at the first PDF, not at start-up.
+    from app.reports.pdf import render_pdf
+
+    return render_pdf(content, filing)
+
+
 register_format(
     ExportFormat(
         name="pdf",
@@ -94,7 +100,7 @@ register_format(
         media_type="application/pdf",
         extension="pdf",
         inline=True,
-        render=render_pdf,
+        render=_pdf,
     )
 )
 register_format(
