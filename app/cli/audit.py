@@ -7,11 +7,12 @@ import json
 from datetime import UTC, datetime
 
 from app.arguments import command_group, positive_int
-from app.audit import service
 from app.cli.database import migrated_db
 
 
 def cmd_audit_verify(args: argparse.Namespace) -> int:
+    from app.audit import service
+
     with migrated_db() as db:
         verdict = service.verify(db)
     if verdict.intact:
@@ -36,6 +37,8 @@ def _since(text: str) -> datetime:
 
 
 def cmd_audit_list(args: argparse.Namespace) -> int:
+    from app.audit import service
+
     with migrated_db() as db:
         found = service.entries(db, limit=args.limit, since=args.since, actor=args.actor)
     for entry in reversed(found):  # oldest first, as a log reads
