@@ -222,7 +222,9 @@ def test_the_patient_reacts_to_a_clinicians_override_within_the_window(clinic_fa
             if record.index == 0:  # a clinician changes the distance during the second window
                 threading.Timer(0.1, override).start()
 
-        result = play(clinic, session, patient, speed=60, on_window=on_window)
+        # 20x: a 30 s window is 1.5 s of wall time, room for the override's request on a busy
+        # machine (at 60x a slow answer landed in the next window).
+        result = play(clinic, session, patient, speed=20, on_window=on_window)
         assert result.ok and result.consistent and result.status == "finished"
         changes = [e["data"] for e in log_of(clinic, sid) if e["type"] == "behaviour_changed"]
         by_hand = [c["version"] for c in changes if c["reason"] == "override"]
@@ -314,7 +316,9 @@ def test_the_patient_stops_when_the_clinician_aborts_mid_window(clinic_factory):
                 abort = lambda: clinic.client.post(f"/api/sessions/{sid}/abort")  # noqa: E731
                 threading.Timer(0.1, abort).start()
 
-        result = play(clinic, session, patient, speed=60, on_window=on_window)
+        # 20x: a 30 s window is 1.5 s of wall time, room for the override's request on a busy
+        # machine (at 60x a slow answer landed in the next window).
+        result = play(clinic, session, patient, speed=20, on_window=on_window)
         assert result.status == "aborted" and len(result.windows) == 1
         assert result.exercise_total == clinic.total(sid) <= result.pencils
 
