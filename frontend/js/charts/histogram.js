@@ -10,21 +10,56 @@ export function shares(seconds, parameter) {
 }
 
 /**
+ * Where the bars stand and the x axis under them: a level's bar over its name, a continuous
+ * value's bins on an axis of the value itself, whose round ticks plotly spaces to the chart's
+ * width (six to twelve bin names side by side do not fit a third of a page).
+ */
+function barsAxis(parameter, labels) {
+  if (parameter.kind !== "continuous") {
+    const places = labels.map((_, k) => k + 1);
+    const axis = {
+      automargin: true, // long labels on a narrow chart turn on their own rather than overlap
+      tickvals: places,
+      ticktext: labels.map((label) => wrap(label, 12)),
+      range: [0.5, places.length + 0.5],
+    };
+    return { x: places, width: null, axis };
+  }
+  const bins = parameter.bins;
+  const x = bins.map((b) => (b.low + b.high) / 2);
+  const low = bins[0].low;
+  const high = bins[bins.length - 1].high;
+  const axis = {
+    range: [low, high],
+    tickangle: 0,
+    // The labels stand clear of a cross on an empty bar, which sits on the axis.
+    ticks: "outside",
+    ticklen: 9,
+    tickcolor: "#ffffff",
+    ticksuffix: parameter.unit ? ` ${parameter.unit}` : "",
+    showgrid: false,
+    zeroline: false,
+  };
+  return { x, width: bins.map((b) => (b.high - b.low) * 0.65), axis };
+}
+
+/**
  * Time per level of one parameter as bars (Tapus 2008 Fig. 6-9); with the patient's stated
  * preference, a cross on the preferred level's bar.
  */
 export function levelHistogram(el, parameter, seconds, preferred) {
   const pct = shares(seconds, parameter);
   const labels = parameter.bins.map((b) => b.label);
-  const places = labels.map((_, k) => k + 1);
+  const bars = barsAxis(parameter, labels);
   const stated = preferred === null || preferred === undefined ? null : binIndex(parameter, preferred);
   const percent = (v) => `${Math.round(v)}%`;
   const data = [
     {
       type: "bar",
       name: "time at level",
-      x: places,
+      x: bars.x,
       y: pct,
+      ...(bars.width ? { width: bars.width } : {}),
       customdata: labels,
       // The preferred level's share is written above its cross instead, so they do not overlap.
       text: pct.map((v, k) => (k === stated ? "" : percent(v))),
@@ -39,7 +74,7 @@ export function levelHistogram(el, parameter, seconds, preferred) {
       type: "scatter",
       mode: "markers+text",
       name: "Stated preference",
-      x: [stated + 1],
+      x: [bars.x[stated]],
       y: [pct[stated]],
       text: [percent(pct[stated])],
       textposition: "top center",
@@ -55,13 +90,7 @@ export function levelHistogram(el, parameter, seconds, preferred) {
     title: { text: parameter.title, x: 0, xanchor: "left", font: { size: 14 } },
     showlegend: false,
     yaxis: { range: [0, 118], title: { text: "% of session time" }, gridcolor: GRID, fixedrange: true, tickvals: [0, 25, 50, 75, 100] },
-    xaxis: {
-      fixedrange: true,
-      automargin: true, // long labels on a narrow chart turn on their own rather than overlap
-      tickvals: places,
-      ticktext: labels.map((label) => wrap(label, 12)),
-      range: [0.5, places.length + 0.5],
-    },
+    xaxis: { fixedrange: true, ...bars.axis },
     bargap: 0.35,
   };
   const words = labels.map((label, k) => `${label} ${Math.round(pct[k])}%`).join(", ");
