@@ -171,3 +171,6 @@ export function keepFocus(container, draw) {
     }
   }
 }
+
+/** "1 session", "2 sessions", "3 batches". */
+export const plural = (n, word) => `${n} ${word}${n === 1 ? "" : word.endsWith("h") ? "es" : "s"}`;

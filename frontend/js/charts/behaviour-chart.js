@@ -1,16 +1,21 @@
 // "How the robot's behaviour changed": each parameter's level over session time, the windows
-// where the behaviour changed marked, the exercises of every window as bars underneath and the
-// clinician's actions in a strip of their own.
+// where the behaviour changed marked, the exercises of every window (or, scored by motion
+// capture, each behaviour's reward) as bars underneath and the clinician's actions in a strip
+// of their own.
 
+import { isScored, scoreText } from "../live/session-state.js";
 import { valueText } from "../parameters.js";
 import { GRID, PALETTE, draw, minutes } from "./plotly.js";
 
 const CHANGE_FILL = "rgba(176, 111, 0, 0.10)"; // pale, behind the lines: the strip carries the contrast
 const CHANGE_EDGE = "#B06F00"; // 4.1:1 on white
 const ACTION_INK = "#6d28d9"; // 6.4:1 on white
-const EXERCISE_SHARE = 0.24;
-const ACTION_SHARE = 0.12;
-const GAP = 0.05;
+// Heights in pixels: a row per parameter, so six of Mitsunaga's rows are as tall as three of
+// Tapus's; each gap holds the title of the row under it.
+const BARS_PX = 100;
+const ACTIONS_PX = 50;
+const ROW_PX = 64;
+const GAP_PX = 22;
 const LANES = 4; // actions close together step down a lane instead of piling up
 
 /** What each of the clinician's marks is called on the chart, and its symbol. */
@@ -74,20 +79,37 @@ function exerciseBars(windows, session) {
   return traces;
 }
 
+/** Each closed behaviour's reward R (Mitsunaga 2008 eq. 1); none for a running one or one that
+ * motion capture did not cover. */
+function rewardBars(windows) {
+  return [
+    {
+      type: "bar",
+      name: "reward per behaviour",
+      x: windows.map((w) => minutes((w.start + w.end) / 2)),
+      y: windows.map((w) => (isScored(w) ? w.reward : null)),
+      width: windows.map((w) => minutes(w.end - w.start) * 0.92),
+      customdata: windows.map((w) => `behaviour ${w.index + 1}: ${scoreText(w)}`),
+      marker: { color: PALETTE[0] },
+      hovertemplate: "%{customdata}<extra></extra>",
+      xaxis: "x",
+      yaxis: "y",
+    },
+  ];
+}
+
 // A tick label's height and some air, in pixels: a shorter row shows fewer ticks.
 const TICK_PIXELS = 18;
 
-function parameterRow(p, i, n, top, timeline, span, plotHeight) {
+function parameterRow(p, i, [lo, hi], timeline, span) {
   const axis = i + 2;
-  const rowShare = (1 - top - GAP * (n - 1)) / n;
-  const lo = top + (n - 1 - i) * (rowShare + GAP);
   // Every level of an ordinal parameter is named; a continuous one's round ticks are thinned
-  // to what its row holds (six of Mitsunaga's parameters leave each row about 36 px).
-  const fit = Math.max(2, Math.floor((rowShare * plotHeight) / TICK_PIXELS));
+  // to what its row holds.
+  const fit = Math.max(2, Math.floor(ROW_PX / TICK_PIXELS));
   const every = p.trace === "steps" ? 1 : Math.ceil(p.axis.ticks.length / fit);
   const ticks = p.axis.ticks.filter((_, k) => k % every === 0);
   const yaxis = {
-    domain: [lo, lo + rowShare],
+    domain: [lo, hi],
     range: p.axis.range,
     tickvals: ticks.map((t) => t.value),
     ticktext: ticks.map((t) => (t.label.length > 20 ? `${t.label.slice(0, 19)}…` : t.label)),
@@ -178,31 +200,46 @@ function actionTraces(marks, axis) {
   return [strip, ...traces];
 }
 
-/** The chart on ``el`` from the timeline (GET .../timeline) and the session (GET .../{id}). */
-export function behaviourChart(el, timeline, session) {
+/** The bars', the actions' and each parameter's vertical domain (shares of the plot), bottom up. */
+function domains(n) {
+  const plot = BARS_PX + ACTIONS_PX + n * ROW_PX + (n + 1) * GAP_PX;
+  const share = (px) => px / plot;
+  const bars = [0, share(BARS_PX)];
+  const actions = [share(BARS_PX + GAP_PX), share(BARS_PX + GAP_PX + ACTIONS_PX)];
+  const rowLow = (i) => share(BARS_PX + ACTIONS_PX + 2 * GAP_PX + (n - 1 - i) * (ROW_PX + GAP_PX));
+  const rows = Array.from({ length: n }, (_, i) => [rowLow(i), rowLow(i) + share(ROW_PX)]);
+  return { plot, bars, actions, rows, top: rows.length ? rows[n - 1][0] : actions[1] };
+}
+
+/**
+ * The chart on ``el`` from the timeline (GET .../timeline) and the session (GET .../{id});
+ * ``byPose``: motion capture scores the behaviours (bars of rewards, not of exercises).
+ */
+export function behaviourChart(el, timeline, session, byPose = false) {
   const params = timeline.parameters;
   const n = params.length;
   const span = Math.max(timeline.session_seconds, timeline.elapsed);
   const windows = windowsWithChanges(timeline.windows);
   const marks = actionMarks(timeline.marks, span);
-  const actionTop = EXERCISE_SHARE + GAP + ACTION_SHARE;
-  const top = actionTop + GAP;
-  const actionAxis = n + 2; // after the exercises' axis and one per parameter
+  const place = domains(n);
+  const top = place.top;
+  const actionAxis = n + 2; // after the bars' axis and one per parameter
+  const margin = { l: 150, r: 16, t: 24, b: 96 };
   const layout = {
-    height: 230 + 105 * n,
-    margin: { l: 150, r: 16, t: 24, b: 96 },
+    height: place.plot + margin.t + margin.b,
+    margin,
     showlegend: true,
     legend: { orientation: "h", x: 0, y: -0.14, yanchor: "top" },
     hovermode: "closest",
     xaxis: { range: [0, minutes(span)], title: { text: "session time (min)" }, gridcolor: GRID, zeroline: false, anchor: "y" },
-    yaxis: { domain: [0, EXERCISE_SHARE], title: { text: "exercises" }, gridcolor: GRID, rangemode: "tozero", fixedrange: true },
-    [`yaxis${actionAxis}`]: { domain: [EXERCISE_SHARE + GAP, actionTop], range: [LANES - 0.5, -0.5], showticklabels: false, showgrid: false, zeroline: false, fixedrange: true, anchor: "x" },
+    yaxis: { domain: place.bars, title: { text: byPose ? "reward R" : "exercises" }, gridcolor: GRID, rangemode: "tozero", fixedrange: true },
+    [`yaxis${actionAxis}`]: { domain: place.actions, range: [LANES - 0.5, -0.5], showticklabels: false, showgrid: false, zeroline: false, fixedrange: true, anchor: "x" },
     shapes: [],
     annotations: [{ text: "<b>Your actions</b>", xref: "paper", yref: `y${actionAxis} domain`, x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", showarrow: false, font: { size: 12 } }],
   };
-  const data = exerciseBars(windows, session);
+  const data = byPose ? rewardBars(windows) : exerciseBars(windows, session);
   params.forEach((p, i) => {
-    const row = parameterRow(p, i, n, top, timeline, span, layout.height - layout.margin.t - layout.margin.b);
+    const row = parameterRow(p, i, place.rows[i], timeline, span);
     layout[`yaxis${row.axis}`] = row.yaxis;
     layout.annotations.push(row.title);
     layout.shapes.push(...row.shapes);
@@ -227,7 +264,7 @@ export function behaviourChart(el, timeline, session) {
   data.push(...actionTraces(marks, actionAxis));
   const summary =
     `How the robot's behaviour changed over ${Math.round(minutes(timeline.elapsed))} min: ` +
-    `${changes.length} window${changes.length === 1 ? "" : "s"} with a new behaviour, ${windows.length} windows closed, ` +
+    `${changes.length} window${changes.length === 1 ? "" : "s"} with a new behaviour, ${windows.length} ${byPose ? "behaviours scored" : "windows closed"}, ` +
     `${marks.length} of your actions. The table below has the same figures.`;
   return draw(el, data, layout, summary);
 }

@@ -2,12 +2,11 @@
 // report (the scale's; motion capture's in a session scored by it), what the bridges hold back
 // for the clinician to decide on, and the devices' tokens.
 
-import { fill, h, zonedTime } from "../dom.js";
+import { fill, h, plural, zonedTime } from "../dom.js";
 import { readinessPart } from "./readiness.js";
+import { hasEnded, scoredByPose } from "./session-state.js";
 
 const HEALTH_WORDS = { ok: "Working", warning: "Warning", error: "Not working" };
-
-const plural = (n, word) => `${n} ${word}${n === 1 ? "" : word.endsWith("h") ? "es" : "s"}`;
 
 // Per bridge: its name, the view's field, and the lines of its report beyond the shared ones.
 const BRIDGES = [
@@ -38,32 +37,38 @@ const BRIDGES = [
   },
 ];
 
-function healthView(bridge, health) {
-  if (!health) return h("p", { class: "muted" }, `No report from the ${bridge.name.toLowerCase()} yet.`);
+function healthView(bridge, health, ended) {
+  if (!health) return h("p", { class: "muted" }, ended ? `No report from the ${bridge.name.toLowerCase()}; the session has ended.` : `No report from the ${bridge.name.toLowerCase()} yet.`);
+  // Its last report is history once the session ends: not "Working", which reads as needed now.
+  const badge = ended
+    ? h("span", { class: "badge health-ended" }, "No longer needed: the session has ended")
+    : h("span", { class: `badge health-${health.status}` }, HEALTH_WORDS[health.status] || health.status);
   const pairs = [...bridge.lines(health), ...(health.held ? [["Held for you", plural(health.held, bridge.device === "scale" ? "event" : "batch")]] : []), ["Reported", zonedTime(health.at)]];
   return [
-    h("p", { class: "health-line" }, `${bridge.name}: `, h("span", { class: `badge health-${health.status}` }, HEALTH_WORDS[health.status] || health.status)),
-    health.problems && health.problems.length ? h("ul", { class: "problems" }, health.problems.map((p) => h("li", {}, p))) : null,
+    h("p", { class: "health-line" }, `${bridge.name}: `, badge),
+    !ended && health.problems && health.problems.length ? h("ul", { class: "problems" }, health.problems.map((p) => h("li", {}, p))) : null,
     h("dl", { class: "pairs small" }, pairs.map(([term, value]) => [h("dt", {}, term), h("dd", {}, value)])),
   ];
 }
 
-export function devicesPart(held, tokens) {
+export function devicesPart({ protocol }, held, tokens) {
+  // The scale's bridge belongs to the sessions it counts exercises for; motion capture's to the
+  // sessions it scores.
+  const used = { scale: !scoredByPose(protocol), mocap: scoredByPose(protocol) };
   const readiness = readinessPart();
   const boxes = BRIDGES.map((bridge) => ({ bridge, el: h("div", { class: `bridge-health ${bridge.device}-health`, hidden: true }), drawn: "" }));
   const el = h("section", { class: "card devices", "aria-labelledby": "devices-title" }, h("h2", { id: "devices-title" }, "Devices"), readiness.el, boxes.map((b) => b.el), held.panel, tokens.el);
   function update(view) {
     readiness.update(view);
     tokens.update(view);
-    const devices = view.session.devices || {};
     for (const box of boxes) {
-      // A bridge the session has no use for (motion capture in a scale session) is not shown.
-      box.el.hidden = box.bridge.device !== "scale" && !devices[box.bridge.device];
+      box.el.hidden = !used[box.bridge.device];
       const health = view.session[box.bridge.field];
-      const key = JSON.stringify(health ?? null);
+      const ended = hasEnded(view.session);
+      const key = JSON.stringify([health ?? null, ended]);
       if (box.el.hidden || key === box.drawn) continue;
       box.drawn = key;
-      fill(box.el, healthView(box.bridge, health));
+      fill(box.el, healthView(box.bridge, health, ended));
     }
     for (const control of held.panel.querySelectorAll("button")) control.disabled = view.connection === "lost";
   }

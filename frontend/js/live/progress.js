@@ -1,8 +1,9 @@
-// The exercises so far and the session's time; whether the learner adapts. Offline, the figures
-// say they are from the last update and the clock stops.
+// The exercises so far (or, scored by motion capture, the behaviours and their rewards) and the
+// session's time; whether the learner adapts. Offline, the figures say they are from the last
+// update and the clock stops.
 
 import { clock, h, zonedTime } from "../dom.js";
-import { adaptationWords, CONTROL_WORDS, hasEnded } from "./session-state.js";
+import { adaptationWords, CONTROL_WORDS, hasEnded, isScored, scoreText, scoredByPose } from "./session-state.js";
 
 /** Session seconds now: a live running session's time moves on between reads, and stops where
  * it was when the connection was lost. */
@@ -12,13 +13,27 @@ export function elapsedNow({ session: s, fetchedAt, connection, lostAt }) {
   return Math.min(s.active_seconds + (until - fetchedAt) / 1000, s.session_seconds);
 }
 
-export function exercisesPart() {
-  const total = h("p", { class: "big-number", id: "exercise-total" });
+/** What the card says of the windows so far: exercises counted, or behaviours scored. */
+function windowsLine(s, byPose) {
+  const last = s.windows[s.windows.length - 1];
+  if (byPose) {
+    const n = s.windows.filter(isScored).length;
+    const running = s.window ? ` Behaviour ${s.window.index + 1} runs (${clock(s.window.start)}–${clock(s.window.end)}).` : "";
+    return (last ? `${n} behaviour${n === 1 ? "" : "s"} scored; the last: ${scoreText(last)}.` : "No behaviour has been scored yet.") + running;
+  }
+  if (s.window) return `This window: ${s.window.exercises} (window ${s.window.index + 1}, ${clock(s.window.start)}–${clock(s.window.end)})`;
+  return last ? `${s.windows.length} windows; the last one: ${last.exercises}` : "No window has run yet.";
+}
+
+export function exercisesPart({ protocol }) {
+  const byPose = scoredByPose(protocol);
+  // A motion-capture session counts no exercises: its card tells the behaviours' rewards.
+  const total = h("p", { class: "big-number", id: "exercise-total", hidden: byPose });
   const windowLine = h("p", {});
   const progress = h("progress", { max: 1, value: 0, "aria-label": "Session time" });
   const timeLine = h("p", { class: "muted" });
   const stale = h("p", { class: "stale-note", hidden: true });
-  const el = h("section", { class: "card exercises", "aria-labelledby": "ex-title" }, h("h2", { id: "ex-title" }, "Exercises"), total, windowLine, progress, timeLine, stale);
+  const el = h("section", { class: "card exercises", "aria-labelledby": "ex-title" }, h("h2", { id: "ex-title" }, byPose ? "Behaviours" : "Exercises"), total, windowLine, progress, timeLine, stale);
 
   function tick(view) {
     const s = view.session;
@@ -30,12 +45,7 @@ export function exercisesPart() {
   function update(view) {
     const s = view.session;
     total.textContent = String(s.exercise_total);
-    if (s.window) {
-      windowLine.textContent = `This window: ${s.window.exercises} (window ${s.window.index + 1}, ${clock(s.window.start)}–${clock(s.window.end)})`;
-    } else {
-      const last = s.windows[s.windows.length - 1];
-      windowLine.textContent = last ? `${s.windows.length} windows; the last one: ${last.exercises}` : "No window has run yet.";
-    }
+    windowLine.textContent = windowsLine(s, byPose);
     const offline = view.connection === "lost" && !hasEnded(s);
     el.classList.toggle("stale", offline);
     stale.hidden = !offline;
@@ -58,7 +68,8 @@ function learnerLine(summary) {
   return "";
 }
 
-export function adaptationPart() {
+export function adaptationPart({ protocol }) {
+  const unit = scoredByPose(protocol) ? "behaviour" : "window";
   const state = h("p", { class: "adapt-state" });
   const learnt = h("p", {});
   const control = h("p", { class: "muted" });
@@ -78,7 +89,7 @@ export function adaptationPart() {
     state.textContent = words;
     state.className = `adapt-state ${cls}`;
     const n = s.learner_summary ? s.learner_summary.windows : s.windows.length;
-    learnt.textContent = `${n} window${n === 1 ? "" : "s"} learnt from.`;
+    learnt.textContent = `${n} ${unit}${n === 1 ? "" : "s"} learnt from.`;
     control.textContent = hasEnded(s) || s.status === "created" ? "" : CONTROL_WORDS[s.control] || "";
     gate.textContent = s.gate_message ? `Gate: ${s.gate_message}` : "";
     engine.textContent = `Learner ${s.learner}. ${learnerLine(s.learner_summary)}`;

@@ -46,3 +46,14 @@ export const CONTROL_WORDS = {
   override: "Set by hand: the learner waits until you give control back.",
   frozen: "Learning frozen: the robot holds its behaviour.",
 };
+
+/** Whether motion capture scores each behaviour (Mitsunaga 2008) instead of the scale counting
+ * exercises: the protocol's ``reward`` (GET /api/protocols). */
+export const scoredByPose = (protocol) => Boolean(protocol) && protocol.reward === "pose";
+
+/** Whether motion capture covered a closed behaviour (without samples it has no gaze share). */
+export const isScored = (w) => w.gaze_fraction !== null && w.gaze_fraction !== undefined;
+
+/** A closed behaviour's score in words: "R = 312 (movement 120 mm, gaze 0.78)". */
+export const scoreText = (w) =>
+  isScored(w) ? `R = ${Math.round(w.reward)} (movement ${Math.round(w.movement_mm)} mm, gaze ${w.gaze_fraction.toFixed(2)})` : "not scored (no motion-capture samples)";

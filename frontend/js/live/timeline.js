@@ -1,11 +1,13 @@
 // The session's charts, each with a table of the same figures: how the robot's behaviour
-// changed (with the exercises and the clinician's actions), and the time spent at each level.
+// changed (with the exercises, or the behaviours' rewards, and the clinician's actions), and the
+// time spent at each level.
 
 import { clock, fill, h } from "../dom.js";
 import { ACTION_MARKS, actionMarks, behaviourChart, windowsWithChanges } from "../charts/behaviour-chart.js";
 import { levelHistogram, shares } from "../charts/histogram.js";
 import { purge } from "../charts/plotly.js";
 import { valueText } from "../parameters.js";
+import { isScored, scoredByPose } from "./session-state.js";
 
 const table = (caption, head, rows) =>
   h(
@@ -14,12 +16,21 @@ const table = (caption, head, rows) =>
     h("table", {}, h("caption", {}, caption), h("thead", {}, h("tr", {}, head.map((x) => h("th", { scope: "col" }, x)))), h("tbody", {}, rows)),
   );
 
-function windowsTable(parameters, timeline) {
+// The columns a window's score takes: exercises counted, or motion capture's reward (Mitsunaga 2008).
+const EXERCISE_COLUMNS = [["Exercises", (w) => String(w.exercises)]];
+const POSE_COLUMNS = [
+  ["Reward R", (w) => (isScored(w) ? String(Math.round(w.reward)) : "not scored")],
+  ["Movement (mm)", (w) => (isScored(w) ? String(Math.round(w.movement_mm)) : "—")],
+  ["Gaze at the robot", (w) => (isScored(w) ? w.gaze_fraction.toFixed(2) : "—")],
+];
+
+function windowsTable(parameters, timeline, byPose) {
   const windows = windowsWithChanges(timeline.windows);
-  if (!windows.length) return h("p", { class: "muted" }, "No window has closed yet.");
+  if (!windows.length) return h("p", { class: "muted" }, byPose ? "No behaviour has been scored yet." : "No window has closed yet.");
+  const columns = byPose ? POSE_COLUMNS : EXERCISE_COLUMNS;
   return table(
-    "Each window: its behaviour and the exercises counted",
-    ["Window", "Session time", ...parameters.map((p) => p.title), "Exercises", "Behaviour changed"],
+    byPose ? "Each behaviour: the robot's settings and its reward" : "Each window: its behaviour and the exercises counted",
+    [byPose ? "Behaviour" : "Window", "Session time", ...parameters.map((p) => p.title), ...columns.map(([title]) => title), "Behaviour changed"],
     windows.map((w) =>
       h(
         "tr",
@@ -27,7 +38,7 @@ function windowsTable(parameters, timeline) {
         h("td", {}, String(w.index + 1)),
         h("td", {}, `${clock(w.start)}–${clock(w.end)}`),
         parameters.map((p) => h("td", {}, valueText(p, w.behaviour[p.name]))),
-        h("td", { class: "num" }, String(w.exercises)),
+        columns.map(([, cell]) => h("td", { class: "num" }, cell(w))),
         h("td", {}, w.changed ? "yes" : "—"),
       ),
     ),
@@ -70,7 +81,8 @@ function withTable(chart, summary) {
   };
 }
 
-export function timelinePart({ parameters }, onFailure) {
+export function timelinePart({ parameters, protocol }, onFailure) {
+  const byPose = scoredByPose(protocol);
   const chart = h("div", { class: "chart", id: "policy-chart" });
   const behaviourTable = withTable(chart, "Show as a table");
   const histograms = parameters.map((p) => h("div", { class: "chart histogram", id: `hist-${p.name}`, dataset: { parameter: p.name } }));
@@ -81,7 +93,7 @@ export function timelinePart({ parameters }, onFailure) {
       "section",
       { class: "card behaviour-chart", "aria-labelledby": "policy-title" },
       h("h2", { id: "policy-title" }, "How the robot's behaviour changed"),
-      h("p", { class: "hint" }, "Each setting over session time; an orange strip on top marks a window where the robot tried a different behaviour. Bars: exercises per window; the strip above them: your actions and notes."),
+      h("p", { class: "hint" }, `Each setting over session time; an orange strip on top marks a window where the robot tried a different behaviour. ${byPose ? "Bars: each behaviour's reward R from motion capture (higher: the person moved less and met the robot's gaze more)" : "Bars: exercises per window"}; the strip above them: your actions and notes.`),
       behaviourTable.el,
     ),
     h(
@@ -95,8 +107,8 @@ export function timelinePart({ parameters }, onFailure) {
 
   function update({ session, timeline }) {
     const preferred = timeline.survey ? timeline.survey.preferred : null;
-    behaviourChart(chart, timeline, session).catch(onFailure);
-    behaviourTable.show(JSON.stringify([timeline.windows, timeline.marks]), () => [windowsTable(parameters, timeline), actionsTable(timeline)]);
+    behaviourChart(chart, timeline, session, byPose).catch(onFailure);
+    behaviourTable.show(JSON.stringify([timeline.windows, timeline.marks]), () => [windowsTable(parameters, timeline, byPose), actionsTable(timeline)]);
     parameters.forEach((p, i) => {
       const pref = preferred ? preferred[p.name] : null;
       levelHistogram(histograms[i], p, timeline.seconds_at_level[p.name], pref).catch(onFailure);

@@ -54,9 +54,9 @@ export async function render(root, { id }) {
     refresh();
   });
   const robotNow = robotNowPart(ctx);
-  const exercises = exercisesPart();
-  const adaptation = adaptationPart();
-  const devices = devicesPart(held, deviceTokensPart(ctx));
+  const exercises = exercisesPart(ctx);
+  const adaptation = adaptationPart(ctx);
+  const devices = devicesPart(ctx, held, deviceTokensPart(ctx));
   const notes = notesPart(ctx);
   const charts = timelinePart(ctx, (error) => {
     banner.textContent = error.message;

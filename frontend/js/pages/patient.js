@@ -1,7 +1,7 @@
 // One patient: their intake (record one, see the latest) and their sessions over time.
 
 import { api } from "../api.js";
-import { clock, day, fill, h, statusBadge, timeZoneName, when } from "../dom.js";
+import { clock, day, fill, h, plural, statusBadge, timeZoneName, when } from "../dom.js";
 import { historyChart, purge } from "../charts.js";
 import { intakeForm, intakeResult } from "../intake.js";
 import { listed } from "../session-list.js";
@@ -147,7 +147,7 @@ export async function render(view, { id }) {
         h(
           "p",
           { class: "muted" },
-          `Born ${patient.birth_year ?? "—"} · registered ${day(patient.created_at)} · ${sessions.length} session(s)`,
+          `Born ${patient.birth_year ?? "—"} · registered ${day(patient.created_at)} · ${plural(sessions.length, "session")}`,
         ),
       ),
       newSession,
