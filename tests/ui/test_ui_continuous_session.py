@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from datetime import datetime, timedelta
 
-from harness import add_patient, create_session, sign_in, unlabelled
+from harness import LAPTOP, TABLET, add_patient, create_session, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 from test_ui_live_session import chart
 
@@ -44,7 +44,9 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
     line = next(t for t in chart(page, "policy-chart") if t["name"] == "Social distance")
     assert line["y"] == [s["behaviour"]["social_distance"] for s in segments]
     assert len(set(line["y"])) > 1  # the trials moved it
-    # Six parameters in one chart: each row's tick labels stay apart, readable.
+    # Six parameters in one chart: each row as tall as an ordinal one's, its labels apart.
+    rows = row_heights(page, "policy-chart")
+    assert len(rows) == 7 and all(px >= 60 for title, px in rows.items() if title != "Your actions")
     assert overlapping_ticks(page, "policy-chart") == []
     # Its time-per-level note speaks of ranges of values, not Tapus's levels.
     expect(page.get_by_text("Share of session time in each step-wide range")).to_be_visible()
@@ -74,6 +76,10 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
     assert api.post(f"/api/sessions/{sid}/clock", json={"now": at(200)}).status_code == 200
     # The page stops at the session's clock: it must have seen the clock move first.
     expect(page.get_by_text(re.compile(r"Session time 3:20 of 30:00"))).to_be_visible()
+    # Behaviours after the last pose sample have no score, and the card says so.
+    expect(page.locator(".card.exercises")).to_contain_text(
+        "the last: not scored (no motion-capture samples)"
+    )
     page.get_by_role("button", name="Stop session").click()
     page.get_by_role("button", name="Yes, stop").click()
     expect(page.locator(".badge.status-finished")).to_be_visible()
@@ -114,29 +120,57 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
     bars = next(t for t in drawn if t["name"] == "time at level")
     cross = next(t for t in drawn if t["name"] == "Stated preference")
     assert len(bars["x"]) == 12 and round(sum(bars["y"])) == 100
-    assert cross["x"] == [6] and cross["y"] == [bars["y"][5]]
-    labels = page.evaluate("document.getElementById('hist-social_distance').layout.xaxis.ticktext")
-    assert labels[5].replace("<br>", " ") == "1.30\u20131.45 m"
+    assert cross["x"] == [bars["x"][5]] and 1.30 < cross["x"][0] < 1.45
+    assert cross["y"] == [bars["y"][5]]
+    # Twelve bins under a third of the page: round values in metres, none over another, at a
+    # laptop's width and a tablet's.
+    for size in (LAPTOP, TABLET):
+        page.set_viewport_size(size)
+        page.wait_for_timeout(500)  # plotly redraws its axes on the resize
+        for p in ("intimate_distance", "social_distance", "gaze_meeting_ratio", "motion_speed"):
+            assert overlapping_ticks(page, f"hist-{p}", axis="x") == [], (size, p)
+        ticks = page.locator("#hist-social_distance .xaxislayer-above text").all_text_contents()
+        assert len(ticks) >= 3 and all(t.endswith(" m") for t in ticks), ticks
+    row = page.locator(".histogram-cell", has=page.locator("#hist-social_distance"))
+    row.get_by_text("Social distance as a table").click()
+    expect(row.locator("tbody tr").nth(5)).to_contain_text("1.30\u20131.45 m")
 
 
-def overlapping_ticks(page: Page, chart_id: str) -> list[str]:
-    """Pairs of one y-axis's tick labels drawn over each other, as their texts."""
+def overlapping_ticks(page: Page, chart_id: str, axis: str = "y") -> list[str]:
+    """Pairs of one axis's tick labels drawn over each other, as their texts."""
     return page.evaluate(
-        """(id) => {
+        """([id, axis]) => {
+          const [start, end] = axis === "y" ? ["top", "bottom"] : ["left", "right"];
           const byAxis = {};
-          for (const t of document.querySelectorAll(`#${id} .yaxislayer-above text`)) {
-            const axis = t.parentNode.getAttribute("class");
-            (byAxis[axis] = byAxis[axis] || []).push([t.textContent, t.getBoundingClientRect()]);
+          for (const t of document.querySelectorAll(`#${id} .${axis}axislayer-above text`)) {
+            const layer = t.parentNode.getAttribute("class");
+            (byAxis[layer] = byAxis[layer] || []).push([t.textContent, t.getBoundingClientRect()]);
           }
           const clashes = [];
           for (const labels of Object.values(byAxis)) {
-            labels.sort((a, b) => a[1].top - b[1].top);
+            labels.sort((a, b) => a[1][start] - b[1][start]);
             for (let k = 1; k < labels.length; k++) {
-              const [[above, a], [below, b]] = [labels[k - 1], labels[k]];
-              if (b.top < a.bottom) clashes.push(`${above} / ${below}`);
+              const [[before, a], [after, b]] = [labels[k - 1], labels[k]];
+              if (b[start] < a[end]) clashes.push(`${before} / ${after}`);
             }
           }
           return clashes;
+        }""",
+        [chart_id, axis],
+    )
+
+
+def row_heights(page: Page, chart_id: str) -> dict[str, float]:
+    """Each parameter row of the behaviour chart: its height on screen in pixels, by title."""
+    return page.evaluate(
+        """(id) => {
+          const full = document.getElementById(id)._fullLayout;
+          const rows = {};
+          for (const note of full.annotations) {
+            const axis = note.yref.replace(" domain", "").replace("y", "yaxis");
+            rows[note.text.replace(/<[^>]+>/g, "")] = full[axis]._length;
+          }
+          return rows;
         }""",
         chart_id,
     )
