@@ -73,7 +73,7 @@ def test_a_mocap_session_shows_its_behaviours_rewards_not_exercises(page: Page, 
     page.get_by_role("button", name="Yes, stop").click()
     expect(page.locator(".badge.status-finished")).to_be_visible()
     box = page.locator(".mocap-health")
-    expect(box).to_contain_text("Motion-capture bridge: No longer needed: the session has ended")
+    expect(box).to_contain_text("Motion-capture bridge: No longer needed")
     expect(box).not_to_contain_text("Working")
 
     # The patient's header counts their one session in the singular.

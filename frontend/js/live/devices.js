@@ -41,7 +41,7 @@ function healthView(bridge, health, ended) {
   if (!health) return h("p", { class: "muted" }, ended ? `No report from the ${bridge.name.toLowerCase()}; the session has ended.` : `No report from the ${bridge.name.toLowerCase()} yet.`);
   // Its last report is history once the session ends: not "Working", which reads as needed now.
   const badge = ended
-    ? h("span", { class: "badge health-ended" }, "No longer needed: the session has ended")
+    ? h("span", { class: "badge health-ended" }, "No longer needed")
     : h("span", { class: `badge health-${health.status}` }, HEALTH_WORDS[health.status] || health.status);
   const pairs = [...bridge.lines(health), ...(health.held ? [["Held for you", plural(health.held, bridge.device === "scale" ? "event" : "batch")]] : []), ["Reported", zonedTime(health.at)]];
   return [
