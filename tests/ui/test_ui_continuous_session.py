@@ -4,11 +4,34 @@ hand, a survey of values, histograms over step-wide bins."""
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from datetime import datetime, timedelta
 
 from harness import LAPTOP, TABLET, add_patient, create_session, sign_in, unlabelled
 from playwright.sync_api import Page, expect
 from test_ui_live_session import chart
+
+
+def started_with_poses(api, session: dict, seconds: int) -> Callable[[float], str]:
+    """Start ``session`` at a fixed time and post ``seconds`` of a person standing still and
+    looking at the robot (R = 500 per behaviour); returns session seconds -> ISO time."""
+    start = datetime(2025, 3, 3, 9, 0).astimezone()
+
+    def at(t: float) -> str:
+        return (start + timedelta(seconds=t)).isoformat()
+
+    assert api.post(f"/api/sessions/{session['id']}/start", json={"at": at(0)}).status_code == 200
+    # At 5 Hz: the server keeps 5 Hz anyway.
+    still = {"x": 0.0, "y": 0.0, "heading": 0.0}
+    robot = {"x": 1000.0, "y": 0.0, "heading": 3.14}
+    samples = [{"t": at(k / 5), "human": still, "robot": robot} for k in range(5 * seconds)]
+    posted = api.post(
+        f"/api/sessions/{session['id']}/pose-samples",
+        json={"batch_id": f"first-{seconds}-s", "samples": samples},
+        headers={"Authorization": f"Bearer {session['mocap_token']}"},
+    )
+    assert posted.status_code == 200 and posted.json()["points"] == 5 * seconds, posted.text
+    return at
 
 
 def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, api):
@@ -17,22 +40,7 @@ def test_override_survey_and_charts_of_a_continuous_session(page: Page, server, 
         api, patient["id"], protocol="mitsunaga-proxemics", learner="pgrl", settings={"seed": 4}
     )
     sid = session["id"]
-    start = datetime(2025, 3, 3, 9, 0).astimezone()
-
-    def at(seconds: float) -> str:
-        return (start + timedelta(seconds=seconds)).isoformat()
-
-    assert api.post(f"/api/sessions/{sid}/start", json={"at": at(0)}).status_code == 200
-    # Motion capture (at 5 Hz: the server keeps 5 Hz anyway) scores the first behaviours.
-    still = {"x": 0.0, "y": 0.0, "heading": 0.0}
-    robot = {"x": 1000.0, "y": 0.0, "heading": 3.14}
-    samples = [{"t": at(k / 5), "human": still, "robot": robot} for k in range(5 * 95)]
-    posted = api.post(
-        f"/api/sessions/{sid}/pose-samples",
-        json={"batch_id": "first-95-s", "samples": samples},
-        headers={"Authorization": f"Bearer {session['mocap_token']}"},
-    )
-    assert posted.status_code == 200 and posted.json()["points"] == 475, posted.text
+    at = started_with_poses(api, session, seconds=95)
 
     sign_in(page)
     page.goto(f"/#/sessions/{sid}")

@@ -3,10 +3,9 @@ rewards instead of exercises, its bridge once the session has ended, and the pat
 
 from __future__ import annotations
 
-from datetime import datetime, timedelta
-
 from harness import add_patient, create_session, sign_in
 from playwright.sync_api import Page, expect
+from test_ui_continuous_session import started_with_poses
 from test_ui_live_session import chart
 
 
@@ -17,22 +16,7 @@ def test_a_mocap_session_shows_its_behaviours_rewards_not_exercises(page: Page, 
     )
     sid = session["id"]
     mocap = {"Authorization": f"Bearer {session['mocap_token']}"}
-    start = datetime(2025, 3, 3, 9, 0).astimezone()
-
-    def at(seconds: float) -> str:
-        return (start + timedelta(seconds=seconds)).isoformat()
-
-    assert api.post(f"/api/sessions/{sid}/start", json={"at": at(0)}).status_code == 200
-    # A person who stands still and looks at the robot: R = 500 for every behaviour.
-    still = {"x": 0.0, "y": 0.0, "heading": 0.0}
-    robot = {"x": 1000.0, "y": 0.0, "heading": 3.14}
-    samples = [{"t": at(k / 5), "human": still, "robot": robot} for k in range(5 * 65)]
-    posted = api.post(
-        f"/api/sessions/{sid}/pose-samples",
-        json={"batch_id": "still-65-s", "samples": samples},
-        headers=mocap,
-    )
-    assert posted.status_code == 200, posted.text
+    at = started_with_poses(api, session, seconds=65)
     health = {"status": "ok", "problems": [], "spool": 0, "held": 0, "frames_read": 3900}
     api.post(
         f"/api/sessions/{sid}/mocap-health",
