@@ -31,8 +31,10 @@ STREAM_SLOTS = 2
 
 
 # Past its limit a queue only grows: with more than this many requests per slot already
-# waiting, a new one answers 503 at once rather than after the wait (or a p99 of seconds).
-WAITING_PER_SLOT = 2
+# waiting, a new one answers 503 at once rather than after the wait. 32 a slot is about what
+# one SQLite worker answers within the wait (2 s at some 130 a second); 2 a slot shed half of
+# 200 sessions' events (bench ingest: 1 970 of 4 000) that waiting would have stored in time.
+WAITING_PER_SLOT = 32
 
 
 class DatabaseSlots:
