@@ -14,6 +14,7 @@ from sqlalchemy import Engine, create_engine, text
 from sqlalchemy.engine import make_url
 
 from app.db import make_engine
+from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_simulator
 from app.migrate import upgrade
 from app.models import Base
 
@@ -205,3 +206,12 @@ def quick_password_hashing() -> Iterator[None]:
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("ATTUNE_PASSWORD_HASH_COST", "quick")
         yield
+
+
+@pytest.fixture
+def scale() -> Iterator[tuple[ScaleSimulator, str]]:
+    """A simulated balance on a pty, settling in 50 ms: (simulator, slave path)."""
+    simulator, path = pty_simulator(SimulatorSettings(settle_seconds=0.05, seed=3))
+    simulator.start()
+    yield simulator, path
+    simulator.close()

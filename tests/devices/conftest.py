@@ -10,8 +10,6 @@ import httpx
 import pytest
 from device_helpers import HOST, PASSWORD, Clinic, Running
 
-from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_simulator
-
 
 @pytest.fixture(autouse=True)
 def no_bridge_outlives_its_test() -> Iterator[None]:
@@ -55,12 +53,3 @@ def clinic_factory(settings) -> Iterator[Callable[..., Any]]:
     serve.port = port  # type: ignore[attr-defined]
     serve.url = f"http://{HOST}:{port}"  # type: ignore[attr-defined]
     yield serve
-
-
-@pytest.fixture
-def scale() -> Iterator[tuple[ScaleSimulator, str]]:
-    """A simulated balance on a pty, settling in 50 ms: (simulator, slave path)."""
-    simulator, path = pty_simulator(SimulatorSettings(settle_seconds=0.05, seed=3))
-    simulator.start()
-    yield simulator, path
-    simulator.close()

@@ -26,7 +26,7 @@ from app.devices.common.poster import classify
 from app.devices.scale.bridge import ScaleBridge
 from app.devices.scale.cli import add_bridge_arguments, open_bridge
 from app.devices.scale.poster import ExercisePoster
-from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_simulator
+from app.devices.scale.simulator import ScaleSimulator
 from app.migrate import upgrade
 
 WAIT = 120.0  # generous: two cores shared by many
@@ -105,14 +105,6 @@ def counted_keys(url: str) -> dict[int, Counter]:
 def total(client: httpx.Client, clinician: dict, session_id: int) -> int | None:
     answer = client.get(f"/api/sessions/{session_id}", headers=clinician)
     return answer.json()["exercise_total"] if answer.status_code == 200 else None
-
-
-@pytest.fixture
-def scale() -> Iterator[tuple[ScaleSimulator, str]]:
-    simulator, path = pty_simulator(SimulatorSettings(settle_seconds=0.05, seed=3))
-    simulator.start()
-    yield simulator, path
-    simulator.close()
 
 
 def test_postgresql_stopped_under_load_loses_no_acknowledged_event(database, scale, tmp_path):
