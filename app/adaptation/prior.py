@@ -147,6 +147,8 @@ def population_prior(
         mean = sum(t[p.name] for t in tables) / n
         mixed[p.name] = (1 - shrink) * mean + shrink * _uniform(p)
     prior = _as_prior(mixed)
-    if rates is not None and len(rates) >= 2:
+    # Only when every patient gave one: then the rate is an aggregate of as many patients as
+    # the tables (the server asks for at least 5), never of the few that had a rate.
+    if rates is not None and len(rates) == n and n >= 2:
         prior.update(population_rate(rates))
     return prior

@@ -148,6 +148,8 @@ def test_a_population_prior_knows_how_fast_patients_like_this_one_are():
     assert prior["rate"] == 30.0 and prior["rate_shape"] == pytest.approx(900 / 62.5)
     # Never surer of a stranger's rate than of the patient's own last session's.
     assert population_prior(EXTROVERT, [flat] * 5, [30.0] * 5)["rate_shape"] == 16.0
+    # A rate from only some of the patients would be an aggregate of fewer than the tables'.
+    assert "rate" not in population_prior(EXTROVERT, [flat] * 5, rates[:2])
     learner = make_learner("thompson", EXTROVERT, generator(0), prior=prior)
     assert learner.base_shape == pytest.approx(14.4) and learner.base_mean == pytest.approx(30.0)
     # A slow patient is not taken for one whose preferences changed: the rate is not theirs.
@@ -160,7 +162,7 @@ def test_a_bad_population_rate_is_refused():
     from app.adaptation.prior import population_prior
 
     flat = make_learner("thompson", EXTROVERT, generator(0)).marginals()
-    good = population_prior(EXTROVERT, [flat] * 5, [20.0, 30.0])
+    good = population_prior(EXTROVERT, [flat] * 2, [20.0, 30.0])
     for bad, message in (
         ({**good, "rate_shape": 0}, "rate_shape must be a positive number"),
         ({key: v for key, v in good.items() if key != "rate"}, "rate_shape needs its rate"),
