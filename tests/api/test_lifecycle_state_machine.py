@@ -101,8 +101,9 @@ def lifecycle(make_patient, make_session):
                 return 401, None  # the scale's token expired with the session
             if key in m.accepted:
                 return 200, "duplicate"
-            if m.status == "running" and seconds < m.clock:
-                return 409, None  # a simulated session's time only moves forward
+            if m.status in ("running", "paused") and seconds < m.clock:
+                # A simulated session's time only moves forward, paused too (checked first).
+                return 409, None
             return 200, "accepted" if m.status == "running" else "rejected"
 
         def send(self, key: str, seconds: float) -> None:
