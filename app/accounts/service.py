@@ -16,6 +16,9 @@ from app.accounts.models import ROLES, AccessToken, Clinician
 from app.accounts.passwords import HashCost, hash_password, password_matches
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 
+# Session.info: this transaction ends sign-ins; once it commits, this worker's open streams
+# re-check theirs before they send anything more (app/sessions/notify.py).
+SIGNED_OUT = "attune_signed_out"
 USERNAME = re.compile(r"^[a-z0-9][a-z0-9._-]{1,63}$")
 MIN_PASSWORD = 8
 
@@ -171,6 +174,7 @@ def clinician_for_token(db: Session, *, token: str, now: datetime) -> Clinician:
 def sign_out(db: Session, *, token: str) -> None:
     """Revoke a sign-in token, so that neither the header nor the cookie works again."""
     db.execute(delete(AccessToken).where(AccessToken.token_hash == token_hash(token)))
+    db.info[SIGNED_OUT] = True
 
 
 def _revoke_tokens(db: Session, clinician: Clinician, *, keep: str | None = None) -> None:
@@ -178,6 +182,7 @@ def _revoke_tokens(db: Session, clinician: Clinician, *, keep: str | None = None
     if keep is not None:
         query = query.where(AccessToken.token_hash != token_hash(keep))
     db.execute(query)
+    db.info[SIGNED_OUT] = True
 
 
 class WrongPassword(Forbidden):

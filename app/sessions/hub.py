@@ -4,21 +4,32 @@ A session with streams open has one Feed. This worker's commits hand their entri
 feed directly (notify.py); another worker's NOTIFY, the hub's one poll query for all sessions,
 or a commit that does not follow on from what the feed holds makes the feed read the log once
 from the last sequence number it holds; every stream of the session then takes the new entries
-from the feed's buffer. Notifications carry only ids: the log stays the truth, and a stream that has
-fallen behind the buffer (or resumes with Last-Event-ID) reads its own way back.
+from the feed's buffer, each entry encoded once for all of them. Notifications carry only ids:
+the log stays the truth, and a stream that has fallen behind the buffer (or resumes with
+Last-Event-ID) reads its own way back. An idle stream costs nothing: it wakes only when its
+feed has entries, or when a sign-in of this worker's streams has ended (SignIns).
 """
 
 from __future__ import annotations
 
 import asyncio
+import bisect
 import contextlib
+import functools
 import json
+import operator
 import threading
+import time
+from collections import Counter
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from sse_starlette.event import ServerSentEvent
+
 BUFFER = 1000  # entries a feed keeps for its streams
+RECHECK_SECONDS = 1.0  # an open stream's sign-in is asked after at least this often
+RETRY_MS = 1000  # after a server restart the browser comes back within a second
 Reader = Callable[[int, int], Awaitable[list[dict[str, Any]]]]  # (session id, after) -> entries
 Checker = Callable[[list[str]], Awaitable[set[str]]]  # token hashes -> those still signed in
 Latest = Callable[[list[int]], Awaitable[dict[int, int]]]  # session ids -> their last seq
@@ -32,9 +43,18 @@ class Sent:
     type: str
     data: str
 
+    @functools.cached_property
+    def frame(self) -> bytes:
+        """The Server-Sent Event's bytes, encoded by the first stream that sends it."""
+        event = ServerSentEvent(self.data, id=str(self.seq), event=self.type, retry=RETRY_MS)
+        return event.encode()
+
 
 def sent(entry: dict[str, Any]) -> Sent:
     return Sent(entry["seq"], entry["type"], json.dumps(entry))
+
+
+_SEQ = operator.attrgetter("seq")
 
 
 @dataclass
@@ -44,7 +64,6 @@ class Feed:
     session_id: int
     seq: int
     read: Reader
-    poll_seconds: float
     buffer: list[Sent] = field(default_factory=list)
     listeners: int = 0
     _woken: asyncio.Event = field(default_factory=asyncio.Event)
@@ -72,8 +91,12 @@ class Feed:
             self.buffer.extend(entries)
             del self.buffer[:-BUFFER]
             self.seq = self.buffer[-1].seq
-            woken, self._woken = self._woken, asyncio.Event()
-            woken.set()
+            self.wake()
+
+    def wake(self) -> None:
+        """Every stream waiting on the feed looks again (for entries, or at its sign-in)."""
+        woken, self._woken = self._woken, asyncio.Event()
+        woken.set()
 
     def publish(self, entries: list[Sent]) -> bool:
         """Take entries this worker committed; False if they do not follow on (read the log)."""
@@ -90,43 +113,101 @@ class Feed:
             return []
         if not self.buffer or self.buffer[0].seq > last + 1:
             return None
-        return [s for s in self.buffer if s.seq > last]
+        return self.buffer[bisect.bisect_right(self.buffer, last, key=_SEQ) :]
 
     async def wait(self, last: int) -> None:
-        """Until the feed has entries after ``last`` (or its poll period has passed)."""
+        """Until the feed has entries after ``last``, or is woken for the sign-ins."""
         if self.seq > last:  # it read them while the stream was busy elsewhere
             return
-        with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for(self._woken.wait(), self.poll_seconds)
+        await self._woken.wait()
 
 
 class SignIns:
-    """Streams' sign-in re-checks, asked together: one query answers every stream waiting."""
+    """The open streams' sign-ins, re-checked together, not per delivery.
 
-    # A stream asks before it delivers; its answer comes from a query begun after it asked,
-    # so a sign-out committed before the question is always seen.
+    One query every ``seconds`` asks after the sign-in of every stream open in this worker;
+    a stream delivers on that answer while it is fresh (begun under two periods ago) and no
+    sign-out has been committed in this worker since it began. So a sign-out here ends the
+    streams before they send anything committed after it; one on another worker, or an
+    expiry, ends them within a period (docs/security.md).
+    """
 
-    def __init__(self, check: Checker) -> None:
-        self.check = check
+    def __init__(
+        self, check: Checker, wake: Callable[[], None], seconds: float = RECHECK_SECONDS
+    ) -> None:
+        self.check, self.wake, self.seconds = check, wake, seconds
+        self._sign_outs = 0  # committed in this worker; counted from any thread
+        self._lock = threading.Lock()
+        self._reset(None)
+
+    def _reset(self, loop: asyncio.AbstractEventLoop | None) -> None:
+        # A test client may run the same app in several loops, one after another.
+        self._loop = loop
+        self._open: Counter[str] = Counter()  # token hash -> its streams open
+        self._valid: dict[str, tuple[float, int]] = {}  # hash -> its answer's start, sign-outs
         self._waiting: list[tuple[str, asyncio.Future[bool]]] = []
-        self._task: asyncio.Task | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
+        self._answering: asyncio.Task | None = None
+        self._rechecking: asyncio.Task | None = None
+
+    def open(self, token_hash: str) -> None:
+        """A stream of this sign-in opens: it is re-checked until its last stream closes."""
+        loop = asyncio.get_running_loop()
+        if self._loop is not loop:
+            self._reset(loop)
+        self._open[token_hash] += 1
+        if self._rechecking is None or self._rechecking.done():
+            self._rechecking = loop.create_task(self._recheck())
+
+    def close(self, token_hash: str) -> None:
+        self._open[token_hash] -= 1
+        if self._open[token_hash] <= 0:
+            del self._open[token_hash]
+            self._valid.pop(token_hash, None)
+
+    def signed_out(self) -> None:
+        """A sign-in ended in this worker (committed): every answer begun before is stale."""
+        with self._lock:
+            self._sign_outs += 1
+
+    def fresh(self, token_hash: str) -> bool:
+        """Whether the sign-in was found valid recently enough to deliver on, no query."""
+        answer = self._valid.get(token_hash)
+        return (
+            answer is not None
+            and answer[1] == self._sign_outs
+            and time.monotonic() - answer[0] < 2 * self.seconds
+        )
 
     async def still(self, token_hash: str) -> bool:
+        """Whether the sign-in is valid: the fresh answer, or a query begun after asking."""
+        if self.fresh(token_hash):
+            return True
         loop = asyncio.get_running_loop()
-        if self._loop is not loop:  # a test client may run the same app in several loops
-            self._loop, self._waiting, self._task = loop, [], None
+        if self._loop is not loop:
+            self._reset(loop)
         future = loop.create_future()
         self._waiting.append((token_hash, future))
-        if self._task is None or self._task.done():
-            self._task = asyncio.ensure_future(self._answer())
+        if self._answering is None or self._answering.done():
+            self._answering = asyncio.ensure_future(self._answer())
         return await future
 
+    async def _ask(self, hashes: list[str]) -> set[str]:
+        began, sign_outs = time.monotonic(), self._sign_outs
+        valid = await self.check(hashes)
+        for token_hash in hashes:
+            if token_hash not in valid:
+                self._valid.pop(token_hash, None)
+            elif token_hash in self._open:
+                self._valid[token_hash] = (began, sign_outs)
+        return valid
+
     async def _answer(self) -> None:
+        # Those who ask while a query runs wait for the next one: each answer is from a query
+        # begun after its question, so a sign-out committed before the question is seen.
         while self._waiting:
             asked, self._waiting = self._waiting, []
             try:
-                valid = await self.check(sorted({token_hash for token_hash, _ in asked}))
+                valid = await self._ask(sorted({token_hash for token_hash, _ in asked}))
             except Exception as exc:  # each stream fails as it would have alone
                 for _, future in asked:
                     if not future.done():
@@ -135,6 +216,17 @@ class SignIns:
             for token_hash, future in asked:
                 if not future.done():
                     future.set_result(token_hash in valid)
+
+    async def _recheck(self) -> None:
+        while self._open:
+            await asyncio.sleep(self.seconds)
+            hashes = sorted(self._open)
+            try:
+                valid = await self._ask(hashes)
+            except Exception:  # the streams ask themselves as their answers go stale
+                valid = set()
+            if not valid.issuperset(hashes):
+                self.wake()  # the signed-out streams end; the others wait again
 
 
 class Hub:
@@ -208,10 +300,27 @@ class Hub:
                 self._loop, self._poller = loop, loop.create_task(self._poll(latest))
             feed = self._feeds.get(session_id)
             if feed is None:
-                feed = Feed(session_id, seq, read, self.poll_seconds)
+                feed = Feed(session_id, seq, read)
                 self._feeds[session_id] = feed
             feed.listeners += 1
         return feed
+
+    def wake(self) -> None:
+        """Every stream in this process looks again; on the event loop."""
+        with self._lock:
+            feeds = list(self._feeds.values())
+        for feed in feeds:
+            feed.wake()
+
+    def signed_out(self) -> None:
+        """A sign-in ended in this worker (committed): its streams end; from any thread."""
+        if self.sign_ins is not None:
+            self.sign_ins.signed_out()
+        with self._lock:
+            loop = self._loop if self._feeds else None
+        if loop is not None:
+            with contextlib.suppress(RuntimeError):  # its loop has closed (a test client's)
+                loop.call_soon_threadsafe(self.wake)
 
     def leave(self, feed: Feed) -> None:
         with self._lock:

@@ -6,7 +6,8 @@ follow on (or did not fit).
 
 The NOTIFY is sent inside the transaction that appends, so PostgreSQL delivers it only if
 that transaction commits; the entries are handed over only once it has. SQLite has no such
-channel: other workers' streams poll instead.
+channel: other workers' streams poll instead. A committed sign-out makes this worker's streams
+re-check their sign-ins at once (hub.SignIns); other workers' re-check within a second.
 """
 
 from __future__ import annotations
@@ -15,11 +16,11 @@ import asyncio
 import json
 import logging
 
-import psycopg
 from sqlalchemy import event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
+from app.accounts.service import SIGNED_OUT
 from app.sessions.hub import Hub, Sent, sent
 from app.sessions.models import SessionEvent
 from app.sessions.schemas import EventRead
@@ -83,11 +84,14 @@ def _hand_over(db: Session) -> None:
             # (no stream open here: one that opens reads the log first)
             hub.publish(session_id, entries)
             db.info.setdefault(_HANDED, {})[session_id] = entries[-1].seq
+    if db.info.pop(SIGNED_OUT, False) and hub is not None:
+        hub.signed_out()
 
 
 @event.listens_for(Session, "after_rollback")
 def _forget(db: Session) -> None:
     db.info.pop(_APPENDED, None)
+    db.info.pop(SIGNED_OUT, None)
 
 
 def handed(db: Session, session_id: int) -> int | None:
@@ -101,6 +105,8 @@ def listens(url: str) -> bool:
 
 async def listen(url: str, hub: Hub) -> None:
     """Wake this worker's streams on every NOTIFY; reconnects when the connection drops."""
+    import psycopg  # PostgreSQL's only: a server on SQLite never loads it
+
     dsn = make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
     while True:
         try:

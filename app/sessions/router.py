@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import date, datetime
@@ -34,7 +33,7 @@ from app.sessions.auth import (
     SessionId,
 )
 from app.sessions.entry_types import TYPES
-from app.sessions.hub import Sent, SignIns, sent
+from app.sessions.hub import SignIns, sent
 from app.sessions.models import TherapySession
 from app.sessions.notify import handed
 from app.sessions.schemas import (
@@ -494,51 +493,50 @@ async def stream(
         async with state.stream_slots.slot(wait=True):
             return await run_in_threadpool(latest_now, ids)
 
-    def message(entry: Sent) -> dict:
-        # retry: after a server restart the browser comes back within a second.
-        return {"id": str(entry.seq), "event": entry.type, "data": entry.data, "retry": 1000}
+    if hub.sign_ins is None:
+        hub.sign_ins = SignIns(functools.partial(_signed_in_hashes, state), wake=hub.wake)
+    sign_ins, signed_in = hub.sign_ins, token_hash(token)
 
-    checked = 0.0
-
-    async def signed_in(*, delivering: bool) -> bool:
-        # The stream ends once its sign-in does (sign-out, expiry): checked before anything is
-        # delivered, and at most once a second while there is nothing to deliver.
-        nonlocal checked
-        if not delivering and time.monotonic() - checked < 1.0:
-            return True
-        checked = time.monotonic()
-        if hub.sign_ins is None:
-            hub.sign_ins = SignIns(functools.partial(_signed_in_hashes, state))
-        return await hub.sign_ins.still(token_hash(token))
+    async def allowed() -> bool:
+        # The stream ends once its sign-in does (sign-out, expiry), checked before it delivers:
+        # on the open streams' shared answer while that is fresh (hub.SignIns), else by asking.
+        return sign_ins.fresh(signed_in) or await sign_ins.still(signed_in)
 
     async def events():
         nonlocal last
-        # Its own way back to the present (a new page, Last-Event-ID), then the shared feed.
-        while True:
-            batch = [sent(e) for e in await read(session_id, last)]
-            if not await signed_in(delivering=bool(batch)):
-                return
-            for entry in batch:
-                last = entry.seq
-                yield message(entry)
-            if len(batch) < 500:
-                break
-        feed = hub.join(session_id, last, read, latest)
+        sign_ins.open(signed_in)
         try:
-            await feed.refresh()  # what was committed between the read and joining
-            while not await request.is_disconnected():
-                new = feed.after(last)
-                if new is None:  # fell behind the feed's buffer: read back on its own
-                    new = [sent(e) for e in await read(session_id, last)]
-                if not await signed_in(delivering=bool(new)):
+            # Its own way back to the present (a new page, Last-Event-ID), then the shared feed.
+            while True:
+                batch = [sent(e) for e in await read(session_id, last)]
+                if not await allowed():
                     return
-                for entry in new:
+                for entry in batch:
                     last = entry.seq
-                    yield message(entry)
-                if not new:
-                    await feed.wait(last)
+                    yield entry.frame
+                if len(batch) < 500:
+                    break
+            feed = hub.join(session_id, last, read, latest)
+            try:
+                await feed.refresh()  # what was committed between the read and joining
+                # Until the sign-in ends; sse_starlette ends it when the client goes away.
+                woken = False  # a wake-up with nothing new is the sign-ins' (hub.SignIns)
+                while True:
+                    new = feed.after(last)
+                    if new is None:  # fell behind the feed's buffer: read back on its own
+                        new = [sent(e) for e in await read(session_id, last)]
+                    if (new or woken) and not await allowed():
+                        return
+                    for entry in new:
+                        last = entry.seq
+                        yield entry.frame
+                    woken = not new
+                    if woken:
+                        await feed.wait(last)
+            finally:
+                hub.leave(feed)
         finally:
-            hub.leave(feed)
+            sign_ins.close(signed_in)
 
     return EventSourceResponse(events(), ping=15)
 

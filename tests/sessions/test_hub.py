@@ -1,5 +1,6 @@
 """The hub's feeds take this worker's commits as they are handed over, and read the log only
-when what comes does not follow on; the streams' sign-in re-checks are asked together."""
+when what comes does not follow on; the streams' sign-in re-checks are asked together, once a
+period for all open streams, and at once after a sign-out in this worker."""
 
 from __future__ import annotations
 
@@ -62,8 +63,56 @@ def test_sign_in_checks_waiting_together_are_one_query():
         return {"a"}
 
     async def run() -> list[bool]:
-        sign_ins = SignIns(check)
+        sign_ins = SignIns(check, wake=lambda: None)
         return await asyncio.gather(*(sign_ins.still(h) for h in ["a", "b", "a"]))
 
     assert in_own_loop(run()) == [True, False, True]
     assert asked == [["a", "b"]]
+
+
+def test_a_fresh_sign_in_is_delivered_on_without_a_query_until_a_sign_out_here():
+    asked: list[list[str]] = []
+    signed_in = {"a"}
+
+    async def check(hashes: list[str]) -> set[str]:
+        asked.append(hashes)
+        return signed_in & set(hashes)
+
+    async def run() -> list[bool]:
+        sign_ins = SignIns(check, wake=lambda: None, seconds=60)  # no periodic check in here
+        sign_ins.open("a")
+        answers = [await sign_ins.still("a"), await sign_ins.still("a")]  # one query
+        signed_in.clear()  # the token's row is deleted, and that commit says so:
+        sign_ins.signed_out()
+        answers += [await sign_ins.still("a"), sign_ins.fresh("a")]
+        sign_ins.close("a")
+        return answers
+
+    assert in_own_loop(run()) == [True, True, False, False]
+    assert asked == [["a"], ["a"]]
+
+
+def test_a_sign_in_ended_elsewhere_wakes_its_idle_streams_after_one_query_for_all():
+    asked: list[list[str]] = []
+    signed_in = {"a", "b"}
+
+    async def check(hashes: list[str]) -> set[str]:
+        asked.append(hashes)
+        return signed_in & set(hashes)
+
+    async def run() -> tuple[bool, bool, bool]:
+        woken = asyncio.Event()
+        sign_ins = SignIns(check, wake=woken.set, seconds=0.01)
+        for token_hash in ("a", "a", "b"):  # three streams, two sign-ins
+            sign_ins.open(token_hash)
+        assert await sign_ins.still("a") and await sign_ins.still("b")
+        signed_in.discard("b")  # another worker's sign-out, or an expiry: nothing tells us
+        await asyncio.wait_for(woken.wait(), 10)
+        answers = sign_ins.fresh("b"), await sign_ins.still("b"), await sign_ins.still("a")
+        for token_hash in ("a", "a", "b"):
+            sign_ins.close(token_hash)
+        return answers
+
+    assert in_own_loop(run()) == (False, False, True)
+    # The periodic check asks after both sign-ins at once, however many streams each has.
+    assert ["a", "b"] in asked
