@@ -5,6 +5,8 @@ from __future__ import annotations
 import contextlib
 import os
 import sqlite3
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -25,6 +27,8 @@ from app.migrate import (
     current_revision,
     downgrade,
     head_revision,
+    newest_revision,
+    stored_revision,
     upgrade,
 )
 from app.models import Base
@@ -242,6 +246,37 @@ def test_create_app_refuses_an_outdated_database(empty_database_url, tmp_path, r
     set_revision(empty_database_url, head_revision())
     app = create_app(settings_for(empty_database_url, tmp_path))
     app.state.engine.dispose()
+
+
+def test_the_servers_own_reading_of_the_revisions_is_alembics(empty_database_url):
+    url = empty_database_url
+    assert newest_revision() == head_revision() == revisions_in_order()[-1]
+    engine = make_engine(url)
+    try:
+        assert stored_revision(engine) is None is current_revision(engine)  # no version table
+        for revision in [revisions_in_order()[1], "head"]:
+            upgrade(url, revision)
+            assert stored_revision(engine) == current_revision(engine)
+        assert stored_revision(engine) == head_revision()
+        for claimed in (None, "ffff_unknown"):
+            set_revision(url, claimed)
+            assert stored_revision(engine) == current_revision(engine) == claimed
+    finally:
+        engine.dispose()
+
+
+def test_a_server_on_sqlite_starts_without_loading_alembic_or_psycopg(tmp_path):
+    url = f"sqlite:///{tmp_path / 'attune.db'}"
+    upgrade(url)
+    started = (
+        "import sys; from app.main import create_app; from app.settings import Settings; "
+        f"create_app(Settings(_env_file=None, database_url={url!r}, data_dir={str(tmp_path)!r}))"
+        "; print(sorted({m.split('.')[0] for m in sys.modules} & {'alembic', 'psycopg'}))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", started], capture_output=True, text=True, timeout=300, check=True
+    )
+    assert run.stdout.strip() == "[]"
 
 
 def test_serve_refuses_an_unmigrated_data_dir_until_migrate_runs(tmp_path, monkeypatch, capsys):
