@@ -653,9 +653,19 @@ def test_usage_errors_found_after_parsing_exit_2(capsys, tmp_path, monkeypatch):
     assert "session 7" in capsys.readouterr().err
 
 
-def test_a_serial_port_that_cannot_open_exits_1(tmp_path, caplog):
+def test_a_serial_path_that_does_not_exist_is_a_usage_error(tmp_path, capsys):
     missing = tmp_path / "no-such-tty"
     where = ["--serial", str(missing), "--server", "http://127.0.0.1:9", "--session", "1"]
+    code = run_bridge([*where, "--token", "t", "--spool", str(tmp_path / "s.jsonl")])
+    assert code == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert f"--serial {missing}: no such device" in err and "Traceback" not in err
+    assert not (tmp_path / "s.jsonl").exists()  # nothing left behind by a mistyped path
+
+
+def test_a_serial_port_that_exists_but_cannot_open_exits_1(tmp_path, caplog):
+    # /dev/null is there but is no serial line: the port fails, not the arguments.
+    where = ["--serial", "/dev/null", "--server", "http://127.0.0.1:9", "--session", "1"]
     code = run_bridge([*where, "--token", "t", "--spool", str(tmp_path / "s.jsonl")])
     assert code == EXIT_SERIAL
     assert "cannot open the balance's serial port" in caplog.text

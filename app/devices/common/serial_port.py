@@ -22,6 +22,17 @@ def is_pty(target: str) -> bool:
         return False
 
 
+def check_device_exists(option: str, target: str) -> None:
+    """ValueError naming ``target`` if it is a device path (no pyserial URL) that is not there."""
+    # A path that does not exist is a mistyped argument or an unplugged adapter, which the
+    # user fixes (exit 2); a port that exists but fails is the bridge's exit 1.
+    if "://" not in target and not os.path.exists(target):
+        raise ValueError(
+            f"{option} {target}: no such device (give a serial device such as /dev/ttyUSB0, "
+            "a pty, or a pyserial URL such as socket://HOST:PORT)"
+        )
+
+
 def open_port(target: str, settings: SerialSettings | None = None) -> serial.SerialBase:
     """A pyserial port for a device path (``/dev/ttyUSB0``, a pty) or URL (``socket://h:p``)."""
     settings = settings or SerialSettings()

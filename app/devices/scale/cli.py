@@ -19,7 +19,7 @@ from dataclasses import replace
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
 from app.devices.common.process import EXIT_USAGE, run_alone, run_device_bridge
-from app.devices.common.serial_port import open_port, open_pty_pair
+from app.devices.common.serial_port import check_device_exists, open_port, open_pty_pair
 from app.devices.common.serial_settings import (
     SerialSettings,
     add_serial_arguments,
@@ -57,8 +57,8 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     parser.description = parser.description or (
         "Read an OHAUS Scout Pro balance on RS232 and post each pencil dropped into the bin "
         "as an exercise of a session. Events wait in a spool file while the server cannot be "
-        "reached. Exit codes: 0 stopped, 1 serial port failed, 2 bad arguments, 3 the server "
-        "refused the token or session."
+        "reached. Exit codes: 0 stopped, 1 the serial port failed, 2 bad arguments (a --serial "
+        "path that does not exist among them), 3 the server refused the token or session."
     )
     parser.add_argument(
         "--serial",
@@ -139,6 +139,7 @@ def open_bridge(args: argparse.Namespace) -> ScaleBridge:
     """A bridge as the arguments describe it; SpoolError/ValueError for ones that cannot work."""
     if not args.token:
         raise ValueError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
+    check_device_exists("--serial", args.serial)
     line: SerialSettings = serial_settings(args)
     if args.poll > 0:
         # A read waits at most until the next poll is due.
@@ -284,6 +285,7 @@ def simulator_main(
             link, where = tcp, f"listening on {tcp.url}"
             hint = tcp.url
         elif args.port:
+            check_device_exists("--port", args.port)
             link = SerialLink(open_port(args.port, replace(line_settings, timeout=0.02)))
             where = hint = args.port
         else:
