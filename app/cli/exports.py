@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import getpass
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,6 +14,8 @@ from app.cli.database import migrated_db
 
 if TYPE_CHECKING:
     from sqlalchemy.orm import Session
+
+EXIT_NOTHING = 1  # ran as asked and found no sessions: no file written (2 is a usage error)
 
 
 def _system_user() -> str | None:
@@ -64,6 +67,15 @@ def cmd_export_study(args: argparse.Namespace) -> int:
         with migrated_db() as db:
             now = utcnow()
             export = study_export(db, clinician=None, patient_ids=patient_ids, now=now)
+            if not export.session_ids:
+                # An empty zip would pass for data; nothing was exported, so nothing recorded.
+                whose = (
+                    f"patient(s) {', '.join(map(str, export.patient_ids))} have"
+                    if patient_ids
+                    else "the database holds"
+                )
+                print(f"attune: nothing to export: {whose} no sessions", file=sys.stderr)
+                return EXIT_NOTHING
             record_from_cli(
                 db, kind="study export", format="csv", export=export, clinician=None, now=now
             )
@@ -92,7 +104,8 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
         help="every session of some patients as tidy CSVs with a data dictionary (one zip)",
         description="Writes DIR/attune-study-<time>.zip with sessions.csv, windows.csv, "
         "events.csv and data_dictionary.csv; notes and other free text are left out. The "
-        "export is recorded.",
+        "export is recorded. Exit codes: 0 written, 1 no sessions to export (no file "
+        "written, nothing recorded), 2 bad arguments or an unknown patient id.",
     )
     study.add_argument("--out", required=True, metavar="DIR", help="folder to write the zip to")
     study.add_argument(

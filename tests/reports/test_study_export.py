@@ -159,6 +159,25 @@ def test_attune_export_study_writes_the_zip_and_records_it(
         assert len(db.scalars(studies).all()) == 3
 
 
+def test_attune_export_study_with_no_sessions_says_so_and_writes_nothing(
+    make_patient, settings, app, monkeypatch, tmp_path, capsys
+):
+    monkeypatch.setenv("ATTUNE_DATABASE_URL", settings.database_url)
+    out = tmp_path / "exports"
+    assert main(["export", "study", "--out", str(out)]) == 1
+    printed, err = capsys.readouterr()
+    assert printed == ""
+    assert err.strip() == "attune: nothing to export: the database holds no sessions"
+    patient = make_patient("A-1")
+    assert main(["export", "study", "--out", str(out), "--patient-ids", str(patient)]) == 1
+    assert capsys.readouterr().err.strip() == (
+        f"attune: nothing to export: patient(s) {patient} have no sessions"
+    )
+    assert not out.exists()
+    with app.state.sessionmaker() as db:
+        assert db.scalars(select(ExportRecord)).all() == []
+
+
 def test_the_study_zip_streams_a_session_at_a_time_with_the_tables_of_all(study, app):
     a, b, c = study["ids"]
     with app.state.sessionmaker() as db:
