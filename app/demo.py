@@ -21,19 +21,22 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import httpx
 import numpy as np
 
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.arguments import non_negative_float, non_negative_int, port_or_zero, positive_float
-from app.devices.closed_loop import ClosedLoop, ClosedLoopError, LoopResult, LoopSettings
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
 
 # The database stack is the demo's, not every `attune` command's: imported where it is used.
+# The HTTP client and the closed loop are imported by the functions that run the demo, so
+# that declaring the command costs `attune --help` nothing.
 if TYPE_CHECKING:
+    import httpx
+
+    from app.devices.closed_loop import LoopResult
     from app.settings import Settings
 
 USERNAME = "demo"
@@ -92,6 +95,7 @@ def running_server(
     """Serve the app (through ``wrap``, an ASGI middleware) in a background thread until the
     block ends."""
     # Imported here: the web app loads when a server runs, not with every `attune` command.
+    import httpx
     import uvicorn
 
     from app.main import create_app
@@ -175,6 +179,8 @@ def play_session(
     each window's end (app/devices/closed_loop.py). With ``speed`` K, a session minute takes
     60/K s; at 0 it goes as fast as the loop can.
     """
+    from app.devices.closed_loop import ClosedLoop, LoopSettings
+
     loop = ClosedLoop(
         client=client,
         session_id=session["id"],
@@ -230,6 +236,8 @@ def run_demo(
     ``wait_for_viewer``: the session starts when someone opens it on the dashboard.
     ``protocol`` mitsunaga-proxemics: a simulated participant seen by motion capture.
     """
+    import httpx
+
     pose = get_protocol(protocol).reward == "pose"
     prepare_database(settings)
     viewers: Viewers | None = None
@@ -299,6 +307,8 @@ def play_scale_demo(
     say: Callable[[str], None],
 ) -> int:
     """The Tapus demo: the patient's pencils through the scale bridge, then the survey."""
+    from app.devices.closed_loop import ClosedLoopError
+
     try:
         played = play_session(
             client, session, patient, rng=generator(seed), speed=speed, start=start, say=say
@@ -338,6 +348,7 @@ def play_proxemics(
 ) -> int:
     """The Mitsunaga demo: a participant of the built-in 12 seen by motion capture, whose
     60 Hz frames go through the mocap bridge; then their stated preferences (Fig. 4-5)."""
+    from app.devices.closed_loop import ClosedLoopError
     from app.devices.closed_loop.proxemics import ProxemicsLoop, format_learned
     from app.simulation.proxemics_participant import Performer
     from app.simulation.proxemics_participant import builtin_cohort as proxemics_cohort

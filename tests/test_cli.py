@@ -6,6 +6,8 @@ import copy
 import json
 import re
 import sqlite3
+import subprocess
+import sys
 from importlib import resources
 
 import pytest
@@ -353,3 +355,20 @@ def test_demo_with_a_port_that_is_no_port_exits_2(capsys):
         main(["demo", "--port", "70000"])
     assert caught.value.code == 2
     assert "not a port" in capsys.readouterr().err
+
+
+# --- start-up ----------------------------------------------------------------------------
+
+
+def test_attune_help_loads_no_environment_or_http_client():
+    # Every `attune` start pays for what building the parser imports: gymnasium and numpy's
+    # environments, or httpx, are the commands' that run them, not --help's.
+    probe = (
+        "import contextlib, io, sys\n"
+        "from app.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+        "    main(['--help'])\n"
+        "print(' '.join(m for m in ('gymnasium', 'httpx', 'uvicorn') if m in sys.modules))\n"
+    )
+    ran = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert ran.stdout.strip() == ""

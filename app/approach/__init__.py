@@ -1,8 +1,10 @@
-"""Learning to approach without invading personal space (Millán-Arias et al.)."""
+"""Learning to approach without invading personal space (Millán-Arias et al.).
+
+Importing ``app.approach.envs`` registers the environments with Gymnasium; this package
+itself imports neither gymnasium nor numpy, so that ``attune --help`` stays quick.
+"""
 
 from __future__ import annotations
-
-import gymnasium as gym
 
 # Sec. 5.2: episodes of 1000 steps.
 EPISODE_STEPS = 1000
@@ -12,7 +14,3 @@ ENVIRONMENTS = {
     "attune/RobotApproach-v0": "app.approach.envs:RobotApproachEnv",
     "attune/RobotApproachDisagreement-v0": "app.approach.envs:RobotApproachDisagreementEnv",
 }
-
-for _id, _entry in ENVIRONMENTS.items():
-    if _id not in gym.registry:
-        gym.register(id=_id, entry_point=_entry, max_episode_steps=EPISODE_STEPS)

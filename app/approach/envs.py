@@ -1,4 +1,4 @@
-"""The three Gymnasium environments; each wraps the many-agent dynamics for one agent."""
+"""The three Gymnasium environments, registered on import; each wraps the many-agent dynamics."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from app.approach import ENVIRONMENTS, EPISODE_STEPS
 from app.approach import grid as g
 from app.approach.robot import Approach, observation_bounds, observe, robot_step
 
@@ -112,3 +113,8 @@ class RobotApproachDisagreementEnv(_RobotEnv):
     """attune/RobotApproachDisagreement-v0: approach and STOP near the disagreement area (4.2.2)."""
 
     problem = "disagreement"
+
+
+for _id, _entry in ENVIRONMENTS.items():
+    if _id not in gym.registry:
+        gym.register(id=_id, entry_point=_entry, max_episode_steps=EPISODE_STEPS)

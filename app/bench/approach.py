@@ -20,7 +20,7 @@ def gym_env_rate(steps: int, seed: int) -> float:
     """One registered environment through gym.make (its wrappers included), random actions."""
     import gymnasium as gym
 
-    import app.approach  # noqa: F401  (registers the environments)
+    import app.approach.envs  # noqa: F401  (registers the environments)
 
     env = gym.make(ENV_ID)
     env.reset(seed=seed)
@@ -77,7 +77,7 @@ def sb3_rate(agents: int, steps: int, seed: int) -> float | None:
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
         return None
-    import app.approach  # noqa: F401  (registers the environments)
+    import app.approach.envs  # noqa: F401  (registers the environments)
 
     torch.set_num_threads(1)  # the machine's other core stays for everything else, as ours
     env = DummyVecEnv([lambda: Monitor(gym.make(ENV_ID))] * agents)

@@ -8,6 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import app.approach
+import app.approach.envs
 from app.approach import grid as g
 
 ISSUER_NORM = math.hypot(110, 110)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from app.devices.scale.bridge import BridgeSettings
+from app.devices.scale.bridge_settings import BridgeSettings
 from app.devices.scale.counter import CounterSettings
 
 SETTLE_SECONDS = 1.5

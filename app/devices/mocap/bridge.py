@@ -53,6 +53,7 @@ from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Fatal, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
 from app.devices.common.server_reach import ServerReach
+from app.devices.mocap.bridge_settings import BridgeSettings
 from app.devices.mocap.poster import BatchAnswered, PosePoster
 from app.devices.mocap.sources import FrameSource, SourceError, Stamped
 from app.devices.mocap.spool import MocapSpool
@@ -64,21 +65,6 @@ EXIT_SOURCE = 1
 EXIT_REFUSED = 3
 # The server's reasons for frames refused for their time (app/sessions/mocap.py): held.
 HELD_REASONS = ("late", "ahead of the server's clock")
-
-
-@dataclass(frozen=True)
-class BridgeSettings:
-    """How the bridge batches, retries and complains; the defaults suit a 60 Hz capture."""
-
-    batch_seconds: float = 0.5  # capture time in one batch
-    flush_seconds: float = 0.5  # a partial batch is sent once its first frame is this old
-    max_frames: int = 600  # at most this many frames a batch (10 s at 60 Hz, ~120 KB)
-    retry_seconds: float = 1.0
-    max_retry_seconds: float = 30.0
-    silent_seconds: float = 2.0  # math.inf: a source that pauses by design (a simulation)
-    health_every_seconds: float = 5.0
-    held_report_seconds: float = 10.0
-    clock_sync_seconds: float = 300.0
 
 
 @dataclass

@@ -7,23 +7,20 @@ import logging
 import os
 import sys
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
 from app.devices.common.process import EXIT_USAGE as EXIT_USAGE  # re-exported: callers read it here
 from app.devices.common.process import run_alone, run_device_bridge
-from app.devices.common.server_clock import ServerClock
 from app.devices.common.spool import SpoolError
-from app.devices.mocap.bridge import (
-    BridgeSettings,
-    MocapBridge,
-    health_file_writer,
-)
+from app.devices.mocap.bridge_settings import BridgeSettings
 from app.devices.mocap.frames import FrameError, read_frames
-from app.devices.mocap.poster import PosePoster
-from app.devices.mocap.sources import FrameSource, LslSource, ReplaySource, SourceError
 from app.devices.mocap.spool import MocapSpool
+
+if TYPE_CHECKING:
+    from app.devices.mocap.bridge import MocapBridge
+    from app.devices.mocap.sources import FrameSource
 
 
 def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
@@ -77,6 +74,8 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
 
 def open_source(args: argparse.Namespace) -> FrameSource:
     """The frame source the arguments name; FrameError/SourceError if it cannot be opened."""
+    from app.devices.mocap.sources import LslSource, ReplaySource
+
     if args.replay:
         return ReplaySource(read_frames(args.replay), name=args.replay, speed=args.speed)
     if args.speed != 1.0:
@@ -86,6 +85,11 @@ def open_source(args: argparse.Namespace) -> FrameSource:
 
 def open_bridge(args: argparse.Namespace) -> MocapBridge:
     """A bridge as the arguments describe it; errors for arguments that cannot work."""
+    # The bridge and its HTTP client are this command's, not every `attune` start's.
+    from app.devices.common.server_clock import ServerClock
+    from app.devices.mocap.bridge import MocapBridge, health_file_writer
+    from app.devices.mocap.poster import PosePoster
+
     if not args.token:
         raise ValueError("give the session's mocap token with --token or $ATTUNE_MOCAP_TOKEN")
     source = open_source(args)
@@ -114,6 +118,8 @@ def open_bridge(args: argparse.Namespace) -> MocapBridge:
 
 def bridge_main(args: argparse.Namespace, *, stop: threading.Event | None = None) -> int:
     """Run ``attune mocap bridge``; returns the exit code (0, 1 source, 2 usage, 3 refused)."""
+    from app.devices.mocap.sources import SourceError
+
     configure_logging("attune.mocap", logging.DEBUG if args.verbose else logging.INFO)
     return run_device_bridge(
         "attune mocap bridge",

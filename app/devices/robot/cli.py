@@ -14,7 +14,6 @@ import threading
 from app.arguments import positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
 from app.devices.common.process import run_alone, stop_on_sigterm
-from app.devices.robot.simulator import EXIT_OK, RobotSimulator
 
 EXIT_USAGE = 2
 
@@ -57,6 +56,9 @@ def robot_main(
     configure_logging(
         "attune.robot", logging.INFO, fmt="%(asctime)s %(message)s", datefmt="%H:%M:%S"
     )
+    # The simulator and its HTTP client are this command's, not every `attune` start's.
+    from app.devices.robot.simulator import EXIT_OK, RobotSimulator
+
     stop = stop_on_sigterm(stop)
     robot = RobotSimulator(args.server, args.session, args.token, poll_seconds=args.poll)
     try:

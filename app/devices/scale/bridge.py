@@ -52,6 +52,7 @@ from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
 from app.devices.common.server_reach import ServerReach
+from app.devices.scale.bridge_settings import BridgeSettings
 from app.devices.scale.counter import Decision, ExerciseCounter
 from app.devices.scale.poster import ExercisePoster
 from app.devices.scale.scout_pro import (
@@ -74,22 +75,6 @@ PORT_ERRORS = (serial.SerialException, OSError, ValueError, termios.error)
 
 def _seconds(value: float) -> str:
     return f"{value:.1f} s" if value < 10 else f"{value:.0f} s"
-
-
-@dataclass(frozen=True)
-class BridgeSettings:
-    """How often the bridge asks, retries and complains; defaults suit the real balance."""
-
-    poll_seconds: float = 0.5
-    batch_size: int = 50
-    retry_seconds: float = 1.0
-    max_retry_seconds: float = 30.0
-    reopen_seconds: float = 2.0
-    silent_seconds: float = 5.0
-    unstable_seconds: float = 30.0
-    health_every_seconds: float = 5.0
-    clock_sync_seconds: float = 300.0
-    held_report_seconds: float = 10.0
 
 
 @dataclass

@@ -15,6 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from app.arguments import non_negative_float, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
@@ -25,16 +26,17 @@ from app.devices.common.serial_settings import (
     add_serial_arguments,
     serial_settings,
 )
-from app.devices.common.server_clock import ServerClock
 from app.devices.common.spool import SpoolError
-from app.devices.scale.bridge import BridgeSettings, ScaleBridge
+from app.devices.scale.bridge_settings import BridgeSettings
 from app.devices.scale.console import console
 from app.devices.scale.counter import MAX_PENCILS_PER_EVENT, CounterSettings, ExerciseCounter
 from app.devices.scale.links import Link, PtyLink, SerialLink, TcpListenLink
-from app.devices.scale.poster import ExercisePoster
 from app.devices.scale.scout_pro import MAX_INTERVAL, UNITS, AutoPrintMode
 from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings
 from app.devices.scale.spool import ScaleSpool
+
+if TYPE_CHECKING:
+    from app.devices.scale.bridge import ScaleBridge
 
 DEFAULT_PENCIL_GRAMS = 6.2
 
@@ -137,6 +139,11 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
 
 def open_bridge(args: argparse.Namespace) -> ScaleBridge:
     """A bridge as the arguments describe it; SpoolError/ValueError for ones that cannot work."""
+    # The bridge and its HTTP client are this command's, not every `attune` start's.
+    from app.devices.common.server_clock import ServerClock
+    from app.devices.scale.bridge import ScaleBridge
+    from app.devices.scale.poster import ExercisePoster
+
     if not args.token:
         raise ValueError("give the session's scale token with --token or $ATTUNE_SCALE_TOKEN")
     check_device_exists("--serial", args.serial)
