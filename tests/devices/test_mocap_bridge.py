@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 from device_helpers import Running, wait_for
 
+from app.devices.common.poster import Unreachable
 from app.devices.common.server_clock import ServerClock
 from app.devices.mocap.bridge import EXIT_OK, EXIT_REFUSED, BridgeSettings, MocapBridge
 from app.devices.mocap.cli import EXIT_USAGE, add_bridge_arguments, main, open_bridge
@@ -160,6 +161,62 @@ def test_frames_spooled_through_an_outage_are_delivered_once(clinic_factory, tmp
     keys = [f"{bridge.spool.bridge_id}-{n}" for n in range(1, bridge.spool.next_seq)]
     assert batches == keys
     assert verify["consistent"] is True
+
+
+class FlakyPoster(PosePoster):
+    """A poster whose first ``failures`` batches find the server unreachable."""
+
+    def __init__(self, *args: Any, failures: int) -> None:
+        super().__init__(*args)
+        self.failures = failures
+
+    def post_batch(self, batch: dict[str, Any]) -> Any:
+        if self.failures > 0:
+            self.failures -= 1
+            return Unreachable("connection refused (a simulated outage)")
+        return super().post_batch(batch)
+
+
+def test_the_dashboard_is_told_the_spool_drained_before_delivery_is_reported(
+    clinic_factory, tmp_path
+):
+    """The live page showed a finished session "waiting to send" batches: the last health it
+    was given predated the final flush, and after the end the token cannot send another."""
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        sid = session["id"]
+        began = datetime.fromisoformat(
+            clinic.client.get(f"/api/sessions/{sid}").json()["started_at"]
+        )
+        source = QueueSource()
+        poster = FlakyPoster(clinic.url, sid, session["mocap_token"], failures=3)
+        bridge = MocapBridge(
+            source=source,
+            poster=poster,
+            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
+            server_clock=ServerClock(),
+            # No periodic report: only the outage's start and end, and the drained spool's.
+            settings=BridgeSettings(
+                flush_seconds=0.01,
+                retry_seconds=0.05,
+                health_every_seconds=3600,
+                silent_seconds=math.inf,  # the source waits between puts
+            ),
+            on_health=poster.post_health,
+        )
+        try:
+            running = Running(bridge.run)
+            source.put([(began + timedelta(seconds=f.t), f) for f in staring(0.0, 12.0)])
+            wait_for(lambda: bridge.delivered(12 * 60), what="the frames delivered")
+            shown = clinic.client.get(f"/api/sessions/{sid}").json()["mocap_health"]
+            events = clinic.client.get(f"/api/sessions/{sid}/events", params={"limit": 5000})
+            reported = [e["data"]["spool"] for e in events.json() if e["type"] == "mocap_health"]
+            source.end()
+            assert running.exit_code() == EXIT_OK
+        finally:
+            bridge.close()
+    assert max(reported) > 0  # the dashboard was told batches waited through the outage
+    assert shown["spool"] == 0
 
 
 def test_late_frames_are_held_until_a_clinician_discards_them(clinic_factory, tmp_path, caplog):

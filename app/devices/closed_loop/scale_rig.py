@@ -245,7 +245,7 @@ class ScaleRig:
         """Every pencil in the bin counted and posted, and the server has answered for each."""
         assert self.bridge is not None
         # In this order: the bridge spools an event before it adds it to its count.
-        return self.uncounted <= 0 and len(self.bridge.spool) == 0
+        return self.uncounted <= 0 and self.bridge.delivered()
 
     def await_delivery(self) -> None:
         """Wait until the server's answers account for every pencil in the bin."""

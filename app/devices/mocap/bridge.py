@@ -120,6 +120,7 @@ class MocapBridge:
         self._started = clock()
         self._problems: dict[str, str] = {}
         self._health_sent = -1e9
+        self._told_pending = 0  # batches the last health report said were waiting
         self._health_due = threading.Event()
         self._held_reports = HeldReports(spool, poster, clock=clock, log=log)
         self._clock_due: float | None = None
@@ -136,7 +137,9 @@ class MocapBridge:
         answered for it."""
         with self._lock:
             read = frames is None or self._counts.frames_read >= frames
-            return read and not self._buffer and len(self.spool) == 0
+            sent = not self._buffer and len(self.spool) == 0
+        # And the dashboard told so: after the session's end the token can no longer tell it.
+        return read and sent and self._told_pending == 0
 
     def run(self, stop: threading.Event | None = None) -> int:
         """Read, batch and post until stopped or the source ends; returns the exit code."""
@@ -280,6 +283,8 @@ class MocapBridge:
             )
             batch = self.spool.pending(1)
             if not batch:
+                if self._told_pending:
+                    self._report_health()  # the last report said batches wait: none do now
                 self._wake.wait(0.5)
                 continue
             if self._send(batch[0]):
@@ -499,10 +504,13 @@ class MocapBridge:
         self._health_due.clear()
         if self.on_health is None:
             return
+        health = self.health()
         try:
-            self.on_health(self.health())
+            self.on_health(health)
         except Exception as exc:  # a health hook must never stop the capture
             log.warning("the health hook failed: %s", exc)
+        finally:  # once the report is sent (or given up on), as delivered() reads it
+            self._told_pending = health["spool"]["pending"]
 
     def close(self) -> None:
         """Close the spool (rewritten with what is pending), the source and the connection."""

@@ -162,6 +162,7 @@ class ScaleBridge:
         self._warnings = _Warnings()
         self._problems: dict[str, str] = {}
         self._health_sent = -1e9
+        self._told_pending = 0  # events the last health report said were waiting
         self._lock = threading.Lock()
 
     # Control -----------------------------------------------------------------------------
@@ -400,6 +401,8 @@ class ScaleBridge:
             self._report_held()
             batch = self.spool.pending(self.settings.batch_size)
             if not batch:
+                if self._told_pending:
+                    self._report_health()  # the last report said events wait: none do now
                 self._wake.wait(0.5)
                 continue
             if self._send(batch):
@@ -615,6 +618,11 @@ class ScaleBridge:
             return
         self._send_health(self.health())
 
+    def delivered(self) -> bool:
+        """Every event counted so far has been answered for, and the dashboard told so."""
+        # Told before the session ends: after it, the scale token can no longer tell it.
+        return len(self.spool) == 0 and self._told_pending == 0
+
     def _send_health(self, health: dict[str, Any]) -> None:
         assert self.on_health is not None
         try:
@@ -622,6 +630,8 @@ class ScaleBridge:
         except Exception as exc:  # a dashboard hook must never stop the counting
             log.warning("the health hook failed: %s", exc)
             return
+        finally:  # once the report is sent (or given up on), as delivered() reads it
+            self._told_pending = health["spool"]["pending"]
         if taken is False:
             why = getattr(self.poster, "health_error", None)
             self._warnings.warn("health", self.clock(), "health report not taken: %s", why)
