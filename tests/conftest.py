@@ -167,14 +167,25 @@ def client(app):
 PASSWORD = "correct-horse-battery"
 
 
+@pytest.fixture(scope="session")
+def password_hash_cost(quick_password_hashing):
+    """The hash cost the tests' settings choose, read once: Settings() reads the environment
+    and its files, which account after account need not do again."""
+    from app.accounts.passwords import configured_cost
+
+    return configured_cost()
+
+
 @pytest.fixture
-def make_user(app, client):
+def make_user(app, client, password_hash_cost):
     """make_user(username, role="clinician") -> Authorization headers for a new account."""
     from app.accounts import service
 
     def make(username: str, role: str = "clinician") -> dict[str, str]:
         with app.state.sessionmaker() as db, db.begin():
-            service.create_clinician(db, username=username, password=PASSWORD, role=role)
+            service.create_clinician(
+                db, username=username, password=PASSWORD, role=role, hash_cost=password_hash_cost
+            )
         response = client.post("/api/auth/token", data={"username": username, "password": PASSWORD})
         assert response.status_code == 200, response.text
         return {"Authorization": f"Bearer {response.json()['access_token']}"}
