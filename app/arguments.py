@@ -70,7 +70,12 @@ def port(text: str) -> int:
 
 def port_or_zero(text: str) -> int:
     """A port, or 0 for any free one."""
-    return 0 if text.strip() == "0" else port(text)
+    if text.strip() == "0":
+        return 0
+    try:
+        return port(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not 0 (any free port) or 1-65535") from None
 
 
 def server_url(text: str) -> str:

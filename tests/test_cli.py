@@ -350,11 +350,22 @@ def test_demo_serves_a_finished_simulated_session(tmp_path, monkeypatch, capsys)
     assert said[-1]["command_version"] > 0
 
 
-def test_demo_with_a_port_that_is_no_port_exits_2(capsys):
+@pytest.mark.parametrize("value", ["70000", "-1", "http"])
+def test_demo_with_a_port_that_is_no_port_exits_2(capsys, value):
     with pytest.raises(SystemExit) as caught:
-        main(["demo", "--port", "70000"])
+        main(["demo", "--port", value])
     assert caught.value.code == 2
-    assert "not a port" in capsys.readouterr().err
+    # 0 is allowed (any free port): the message says so rather than "at least 1".
+    assert f"'{value}' is not 0 (any free port) or 1-65535" in capsys.readouterr().err
+
+
+def test_a_device_bridge_given_a_folder_for_its_spool_exits_2_naming_it(capsys, tmp_path):
+    where = ["--server", "http://127.0.0.1:9", "--session", "1", "--token", "t"]
+    serial = ["scale", "bridge", "--serial", "socket://127.0.0.1:9"]
+    assert main([*serial, *where, "--spool", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path} is a folder: give the spool a file's name" in err
+    assert "Traceback" not in err
 
 
 # --- start-up ----------------------------------------------------------------------------

@@ -77,9 +77,14 @@ class EventSpool:
         self.next_seq = 1
         self.bridge_id = ""
         self.created_at = now().isoformat()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # Two bridges on one spool would reuse keys: the second is refused while the first runs.
-        self._lockfile = self.path.with_name(f".{self.path.name}.lock").open("a")
+        if self.path.is_dir():
+            raise SpoolError(f"{self.path} is a folder: give the spool a file's name")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # Two bridges on one spool would reuse keys: the second is refused while one runs.
+            self._lockfile = self.path.with_name(f".{self.path.name}.lock").open("a")
+        except OSError as exc:
+            raise SpoolError(f"cannot use {self.path} as a spool: {exc.strerror}") from None
         try:
             fcntl.flock(self._lockfile, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -87,6 +92,9 @@ class EventSpool:
             raise SpoolError(f"{self.path} is in use by another {self.device} bridge") from None
         try:
             self._open()
+        except OSError as exc:
+            self._lockfile.close()
+            raise SpoolError(f"cannot use {self.path} as a spool: {exc.strerror}") from None
         except BaseException:
             self._lockfile.close()
             raise
