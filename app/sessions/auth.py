@@ -17,8 +17,9 @@ from app.accounts.models import Clinician
 from app.api.deps import DbSession, current_clinician, sign_in_token
 from app.api.ids import id_in_path
 from app.api.unit_of_work import InEndpointThread
+from app.db import utcnow
 from app.errors import DomainError
-from app.sessions import service
+from app.sessions import service, tokens
 from app.sessions.models import TherapySession
 
 device_bearer = HTTPBearer(
@@ -58,6 +59,19 @@ def _device_session(device: str):
 ScaleSession = Annotated[TherapySession, Depends(_device_session("scale"))]
 MocapSession = Annotated[TherapySession, Depends(_device_session("mocap"))]
 RobotSession = Annotated[TherapySession, Depends(_device_session("robot"))]
+
+
+def mocap_held_reader(
+    session_id: SessionId, credentials: DeviceToken, db: DbSession
+) -> TherapySession:
+    """The session by its mocap token, to read its held frames' fate: also for a while after
+    its end (sessions/tokens.py HELD_DECISIONS_GRACE), when the token writes nothing."""
+    return tokens.session_for_held_decisions(
+        db, session_id=session_id, token=_token(credentials), device="mocap", now=utcnow()
+    )
+
+
+MocapHeldReader = Annotated[TherapySession, Depends(mocap_held_reader)]
 
 
 def _signed_in(db: DbSession, request: Request, token: str | None) -> Clinician | None:

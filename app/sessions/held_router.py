@@ -15,7 +15,13 @@ from pydantic import BaseModel, Field
 from app.api.deps import DbSession, UnitOfWorkRoute
 from app.db import utcnow
 from app.sessions import device_health, held
-from app.sessions.auth import ClinicianSession, MocapSession, ScaleSession, SessionId
+from app.sessions.auth import (
+    ClinicianSession,
+    MocapHeldReader,
+    MocapSession,
+    ScaleSession,
+    SessionId,
+)
 from app.sessions.router import Control, ControlDep, WakeStreams
 from app.sessions.schemas import HeldBatchIn, HeldFramesIn, MocapHealthIn
 
@@ -87,6 +93,21 @@ def report_held_frames(
     results = held.report_held(db, session=session, events=batches, now=utcnow(), type="pose_held")
     wake(session.id)
     return {"results": results}
+
+
+@router.get(
+    "/sessions/{session_id}/held-frames",
+    response_model=HeldResults,
+    summary="What became of the frames the motion-capture bridge holds (mocap token, also for "
+    "24 h after the end)",
+    description="Read only: for each batch of frames held in this session, whether it is still "
+    "held or a clinician discarded it. The mocap token expires with the session, but reads "
+    "this for 24 hours after its end, so that a bridge refused at the end (or run again on its "
+    "spool) lets go of the frames a clinician discarded since.",
+)
+def held_frame_decisions(session: MocapHeldReader, db: DbSession) -> dict:
+    frames = [e for e in held.held_events(db, session=session) if e["kind"] == "pose"]
+    return {"results": [{"id": e["id"], "status": e["status"]} for e in frames]}
 
 
 @router.post(

@@ -108,6 +108,7 @@ ROLE_MATRIX: dict[str, tuple[str | int, ...]] = {
     "POST /api/sessions/{session_id}/pose-samples":         (403, 403,  403,  403,  401, OK),
     "POST /api/sessions/{session_id}/mocap-health":         (403, 403,  403,  403,  401, OK),
     "POST /api/sessions/{session_id}/held-frames":          (403, 403,  403,  403,  401, OK),
+    "GET /api/sessions/{session_id}/held-frames":           (403, 403,  403,  403,  401, OK),
     "GET /api/sessions/{session_id}/robot-command":         (OK,  OK,   404,  403,  401, OK),
     # reports (app/reports/auth.py)
     "GET /api/report-formats":                              (OK,  OK,   OK,   OK,   401, 401),
@@ -212,6 +213,7 @@ CALLS: dict[str, Call] = {
         "mocap", json=body({"batch_id": "b1", "samples": [POSE]}), device="mocap"),
     f"POST {SESSION}/mocap-health": Call("mocap", json=body({"status": "ok"}), device="mocap"),
     f"POST {SESSION}/held-frames": Call("mocap", json=body({"batches": [FRAMES]}), device="mocap"),
+    f"GET {SESSION}/held-frames": Call("mocap", device="mocap"),
     f"GET {SESSION}/robot-command": Call("running", device="robot"),
     f"GET {SESSION}/report": Call("finished", params=body({"format": "json"})),
     "GET /api/studies/sessions/{session_id}": Call("finished"),

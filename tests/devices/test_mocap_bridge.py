@@ -277,6 +277,80 @@ def test_late_frames_are_held_until_a_clinician_discards_them(clinic_factory, tm
     assert verify["consistent"] is True
 
 
+def test_a_bridge_learns_of_a_discard_made_after_the_session_ended(
+    clinic_factory, tmp_path, caplog
+):
+    """The mocap token expires with the session, yet still reads what became of the held
+    frames for a day: a bridge that held frames lets go of those discarded after the end."""
+    caplog.set_level("INFO", logger="attune.mocap")
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        sid, url = session["id"], f"/api/sessions/{session['id']}"
+        began = datetime.fromisoformat(clinic.client.get(url).json()["started_at"])
+        source = QueueSource()
+        poster = PosePoster(clinic_factory.url, sid, session["mocap_token"])
+        bridge = MocapBridge(
+            source=source,
+            poster=poster,
+            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
+            server_clock=ServerClock(),
+            settings=BridgeSettings(flush_seconds=0.01, held_report_seconds=0.05),
+        )
+
+        def put(start: float, end: float) -> None:
+            source.put([(began + timedelta(seconds=f.t), f) for f in staring(start, end)])
+
+        try:
+            running = Running(bridge.run)
+            put(0.0, 5.0)
+            put(25.0, 26.0)  # the first behaviours close
+            wait_for(lambda: bridge.delivered(6 * 60), what="the frames delivered")
+            put(3.0, 4.0)  # too late for its behaviour: held
+            wait_for(lambda: len(clinic.client.get(f"{url}/held-events").json()) == 2)
+            clinic.client.post(f"{url}/stop").raise_for_status()
+            for event in clinic.client.get(f"{url}/held-events").json():
+                clinic.client.post(f"{url}/held-events/{event['id']}/discard").raise_for_status()
+            writes = clinic.client.post(
+                f"{url}/mocap-health",
+                headers={"Authorization": f"Bearer {session['mocap_token']}"},
+                json={"status": "ok"},
+            )
+            source.end()
+            assert running.exit_code() == EXIT_OK
+            held = bridge.spool.held()
+        finally:
+            bridge.close()
+    assert writes.status_code == 401  # the token writes nothing once the session has ended
+    assert held == []
+    assert caplog.text.count("was discarded by a clinician") == 2
+
+
+def test_the_mocap_token_reads_held_decisions_for_a_day_after_the_end(clinic_factory):
+    from app.db import make_engine, make_sessionmaker, utcnow
+    from app.errors import Unauthorized
+    from app.sessions.tokens import HELD_DECISIONS_GRACE, session_for_held_decisions
+
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        clinic.client.post(f"/api/sessions/{session['id']}/stop").raise_for_status()
+        engine = make_engine(clinic.settings.resolved_database_url)
+        try:
+            with make_sessionmaker(engine)() as db:
+
+                def read(hours_after: float):
+                    now = utcnow() + timedelta(hours=hours_after)
+                    return session_for_held_decisions(
+                        db, session_id=session["id"], token=session["mocap_token"],
+                        device="mocap", now=now,
+                    )  # fmt: skip
+
+                assert read(1).id == session["id"]
+                with pytest.raises(Unauthorized, match="expired"):
+                    read(HELD_DECISIONS_GRACE.total_seconds() / 3600 + 1)
+        finally:
+            engine.dispose()
+
+
 def test_a_wrong_token_stops_the_bridge(clinic_factory, tmp_path, caplog):
     with clinic_factory() as clinic:
         session = proxemics_session(clinic, clock="simulated")

@@ -45,7 +45,18 @@ class HeldReports:
         if not held:
             return
         self.reported_at = self.clock()
-        answers = self.poster.post_held(held[:500])
+        self._settle(self.poster.post_held(held[:500]))
+
+    def settle_decided(self) -> None:
+        """Ask (read only) what became of the held events and let go of those decided: what a
+        bridge does before it stops, also once its session has ended."""
+        mine = {event["id"] for event, _ in self.spool.held()}
+        if not mine:
+            return
+        answers = self.poster.held_decisions()  # the session's: another bridge's too
+        self._settle(None if answers is None else {k: v for k, v in answers.items() if k in mine})
+
+    def _settle(self, answers: dict[str, str] | None) -> None:
         if answers is None:
             return
         decided = [(key, status, None) for key, status in answers.items() if status != "held"]

@@ -162,5 +162,18 @@ class EventPoster:
         except (ValueError, KeyError, TypeError):
             return None
 
+    def held_decisions(self) -> dict[str, str] | None:
+        """What became of the events held in the session, {id: status}; None if not answered."""
+        try:
+            response = self.client.get(f"{self.session_url}/{self.held_path}")
+        except httpx.TransportError:
+            return None
+        if response.status_code != 200:
+            return None
+        try:
+            return {r["id"]: r["status"] for r in response.json()["results"]}
+        except (ValueError, KeyError, TypeError):
+            return None
+
     def close(self) -> None:
         self.client.close()

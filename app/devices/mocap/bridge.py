@@ -170,6 +170,9 @@ class MocapBridge:
             self._stop.set()
             self._wake.set()
             sender.join(timeout=30)
+            # Refused at the session's end or not: the token still reads what a clinician
+            # decided of the held frames for a day after it (app/sessions/tokens.py).
+            self._held_reports.settle_decided()
             self._report_health()
         if self.fatal is not None:
             return EXIT_REFUSED
