@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import re
 import socket
 import sys
@@ -27,6 +28,7 @@ from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.arguments import non_negative_float, non_negative_int, port_or_zero, positive_float
+from app.devices.common.logs import configure_logging
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
 
@@ -100,9 +102,14 @@ def running_server(
 
     from app.main import create_app
 
-    server = uvicorn.Server(
-        uvicorn.Config(wrap(create_app(settings)), host=host, port=port, log_level="warning")
+    # log_config=None: uvicorn's own would bind handlers to sys.stdout and sys.stderr as they
+    # are now (in a test, captured streams closed after it, which every later server's lines
+    # would then hit: "Logging error"). Its records go to the root logger, set up by the
+    # command (demo_main) or the test run.
+    config = uvicorn.Config(
+        wrap(create_app(settings)), host=host, port=port, log_level="warning", log_config=None
     )
+    server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     url = f"http://{host}:{port}"
@@ -460,6 +467,7 @@ def demo_main(args: argparse.Namespace) -> int:
     """Run ``attune demo``; 0 when the server counted every pencil, 1 when not."""
     from app.operations.startup import load_settings
 
+    configure_logging("uvicorn", logging.WARNING)  # the server's warnings, on standard error
     settings = load_settings()
     # The demo has a database of its own, made afresh each time, beside the clinic's.
     demo_db = f"sqlite:///{(settings.data_dir / 'demo.db').resolve()}"

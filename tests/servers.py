@@ -47,7 +47,11 @@ def serve_in_thread(app) -> Iterator[str]:
         # Bound here and handed to uvicorn, so no other process can take the port meanwhile.
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
-        config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning")
+        # log_config=None: uvicorn's own binds handlers to this test's captured streams, which
+        # close after it; later servers' lines would hit them ("Logging error").
+        config = uvicorn.Config(
+            app, host="127.0.0.1", port=port, log_level="warning", log_config=None
+        )
         server = uvicorn.Server(config)
         thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
         thread.start()

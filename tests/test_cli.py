@@ -350,6 +350,29 @@ def test_demo_serves_a_finished_simulated_session(tmp_path, monkeypatch, capsys)
     assert said[-1]["command_version"] > 0
 
 
+def test_a_demo_server_leaves_no_log_handler_on_the_streams_it_started_under(settings, capsys):
+    # A server started while a test captured the output used to leave uvicorn writing to
+    # those streams once closed: every later server's lines printed "--- Logging error ---".
+    import contextlib
+    import io
+    import logging
+
+    from app.demo import free_port, running_server
+
+    streams = io.StringIO(), io.StringIO()
+    with (
+        contextlib.redirect_stdout(streams[0]),
+        contextlib.redirect_stderr(streams[1]),
+        running_server(settings, "127.0.0.1", free_port("127.0.0.1")),
+    ):
+        pass
+    for stream in streams:
+        stream.close()
+    for name in ("uvicorn.error", "uvicorn.access"):
+        logging.getLogger(name).warning("a later server's line")
+    assert "Logging error" not in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("value", ["70000", "-1", "http"])
 def test_demo_with_a_port_that_is_no_port_exits_2(capsys, value):
     with pytest.raises(SystemExit) as caught:
