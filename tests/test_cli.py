@@ -397,12 +397,13 @@ def test_a_device_bridge_given_a_folder_for_its_spool_exits_2_naming_it(capsys, 
 def test_attune_help_loads_no_environment_or_http_client():
     # Every `attune` start pays for what building the parser imports: gymnasium and numpy's
     # environments, or httpx, are the commands' that run them, not --help's.
-    probe = (
-        "import contextlib, io, sys\n"
-        "from app.cli import main\n"
-        "with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
-        "    main(['--help'])\n"
-        "print(' '.join(m for m in ('gymnasium', 'httpx', 'uvicorn') if m in sys.modules))\n"
+    ran = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "app.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
-    ran = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    assert ran.stdout.strip() == ""
+    assert ran.stdout.startswith("usage: attune ")
+    imported = {line.rsplit("|", 1)[-1].strip() for line in ran.stderr.splitlines()}
+    assert "app.cli" in imported
+    assert imported & {"gymnasium", "httpx", "uvicorn"} == set()

@@ -45,7 +45,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (AdaptationError, CommandError, StartError) as exc:
         print(f"attune: error: {exc}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
