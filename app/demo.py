@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import re
 import socket
 import sys
@@ -21,19 +22,23 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import httpx
 import numpy as np
 
 from app.adaptation.learners import LEARNERS
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.arguments import non_negative_float, non_negative_int, port_or_zero, positive_float
-from app.devices.closed_loop import ClosedLoop, ClosedLoopError, LoopResult, LoopSettings
+from app.devices.common.logs import configure_logging
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
 
 # The database stack is the demo's, not every `attune` command's: imported where it is used.
+# The HTTP client and the closed loop are imported by the functions that run the demo, so
+# that declaring the command costs `attune --help` nothing.
 if TYPE_CHECKING:
+    import httpx
+
+    from app.devices.closed_loop import LoopResult
     from app.settings import Settings
 
 USERNAME = "demo"
@@ -92,13 +97,19 @@ def running_server(
     """Serve the app (through ``wrap``, an ASGI middleware) in a background thread until the
     block ends."""
     # Imported here: the web app loads when a server runs, not with every `attune` command.
+    import httpx
     import uvicorn
 
     from app.main import create_app
 
-    server = uvicorn.Server(
-        uvicorn.Config(wrap(create_app(settings)), host=host, port=port, log_level="warning")
+    # log_config=None: uvicorn's own would bind handlers to sys.stdout and sys.stderr as they
+    # are now (in a test, captured streams closed after it, which every later server's lines
+    # would then hit: "Logging error"). Its records go to the root logger, set up by the
+    # command (demo_main) or the test run.
+    config = uvicorn.Config(
+        wrap(create_app(settings)), host=host, port=port, log_level="warning", log_config=None
     )
+    server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     url = f"http://{host}:{port}"
@@ -175,6 +186,8 @@ def play_session(
     each window's end (app/devices/closed_loop.py). With ``speed`` K, a session minute takes
     60/K s; at 0 it goes as fast as the loop can.
     """
+    from app.devices.closed_loop import ClosedLoop, LoopSettings
+
     loop = ClosedLoop(
         client=client,
         session_id=session["id"],
@@ -230,6 +243,8 @@ def run_demo(
     ``wait_for_viewer``: the session starts when someone opens it on the dashboard.
     ``protocol`` mitsunaga-proxemics: a simulated participant seen by motion capture.
     """
+    import httpx
+
     pose = get_protocol(protocol).reward == "pose"
     prepare_database(settings)
     viewers: Viewers | None = None
@@ -299,6 +314,8 @@ def play_scale_demo(
     say: Callable[[str], None],
 ) -> int:
     """The Tapus demo: the patient's pencils through the scale bridge, then the survey."""
+    from app.devices.closed_loop import ClosedLoopError
+
     try:
         played = play_session(
             client, session, patient, rng=generator(seed), speed=speed, start=start, say=say
@@ -338,6 +355,7 @@ def play_proxemics(
 ) -> int:
     """The Mitsunaga demo: a participant of the built-in 12 seen by motion capture, whose
     60 Hz frames go through the mocap bridge; then their stated preferences (Fig. 4-5)."""
+    from app.devices.closed_loop import ClosedLoopError
     from app.devices.closed_loop.proxemics import ProxemicsLoop, format_learned
     from app.simulation.proxemics_participant import Performer
     from app.simulation.proxemics_participant import builtin_cohort as proxemics_cohort
@@ -449,6 +467,7 @@ def demo_main(args: argparse.Namespace) -> int:
     """Run ``attune demo``; 0 when the server counted every pencil, 1 when not."""
     from app.operations.startup import load_settings
 
+    configure_logging("uvicorn", logging.WARNING)  # the server's warnings, on standard error
     settings = load_settings()
     # The demo has a database of its own, made afresh each time, beside the clinic's.
     demo_db = f"sqlite:///{(settings.data_dir / 'demo.db').resolve()}"

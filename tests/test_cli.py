@@ -6,6 +6,8 @@ import copy
 import json
 import re
 import sqlite3
+import subprocess
+import sys
 from importlib import resources
 
 import pytest
@@ -348,8 +350,60 @@ def test_demo_serves_a_finished_simulated_session(tmp_path, monkeypatch, capsys)
     assert said[-1]["command_version"] > 0
 
 
-def test_demo_with_a_port_that_is_no_port_exits_2(capsys):
+def test_a_demo_server_leaves_no_log_handler_on_the_streams_it_started_under(settings, capsys):
+    # A server started while a test captured the output used to leave uvicorn writing to
+    # those streams once closed: every later server's lines printed "--- Logging error ---".
+    import contextlib
+    import io
+    import logging
+
+    from app.demo import free_port, running_server
+
+    streams = io.StringIO(), io.StringIO()
+    with (
+        contextlib.redirect_stdout(streams[0]),
+        contextlib.redirect_stderr(streams[1]),
+        running_server(settings, "127.0.0.1", free_port("127.0.0.1")),
+    ):
+        pass
+    for stream in streams:
+        stream.close()
+    for name in ("uvicorn.error", "uvicorn.access"):
+        logging.getLogger(name).warning("a later server's line")
+    assert "Logging error" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["70000", "-1", "http"])
+def test_demo_with_a_port_that_is_no_port_exits_2(capsys, value):
     with pytest.raises(SystemExit) as caught:
-        main(["demo", "--port", "70000"])
+        main(["demo", "--port", value])
     assert caught.value.code == 2
-    assert "not a port" in capsys.readouterr().err
+    # 0 is allowed (any free port): the message says so rather than "at least 1".
+    assert f"'{value}' is not 0 (any free port) or 1-65535" in capsys.readouterr().err
+
+
+def test_a_device_bridge_given_a_folder_for_its_spool_exits_2_naming_it(capsys, tmp_path):
+    where = ["--server", "http://127.0.0.1:9", "--session", "1", "--token", "t"]
+    serial = ["scale", "bridge", "--serial", "socket://127.0.0.1:9"]
+    assert main([*serial, *where, "--spool", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path} is a folder: give the spool a file's name" in err
+    assert "Traceback" not in err
+
+
+# --- start-up ----------------------------------------------------------------------------
+
+
+def test_attune_help_loads_no_environment_or_http_client():
+    # Every `attune` start pays for what building the parser imports: gymnasium and numpy's
+    # environments, or httpx, are the commands' that run them, not --help's.
+    ran = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "app.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert ran.stdout.startswith("usage: attune ")
+    imported = {line.rsplit("|", 1)[-1].strip() for line in ran.stderr.splitlines()}
+    assert "app.cli" in imported
+    assert imported & {"gymnasium", "httpx", "uvicorn"} == set()

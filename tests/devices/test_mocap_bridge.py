@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 from device_helpers import Running, wait_for
 
+from app.devices.common.poster import Unreachable
 from app.devices.common.server_clock import ServerClock
 from app.devices.mocap.bridge import EXIT_OK, EXIT_REFUSED, BridgeSettings, MocapBridge
 from app.devices.mocap.cli import EXIT_USAGE, add_bridge_arguments, main, open_bridge
@@ -162,6 +163,62 @@ def test_frames_spooled_through_an_outage_are_delivered_once(clinic_factory, tmp
     assert verify["consistent"] is True
 
 
+class FlakyPoster(PosePoster):
+    """A poster whose first ``failures`` batches find the server unreachable."""
+
+    def __init__(self, *args: Any, failures: int) -> None:
+        super().__init__(*args)
+        self.failures = failures
+
+    def post_batch(self, batch: dict[str, Any]) -> Any:
+        if self.failures > 0:
+            self.failures -= 1
+            return Unreachable("connection refused (a simulated outage)")
+        return super().post_batch(batch)
+
+
+def test_the_dashboard_is_told_the_spool_drained_before_delivery_is_reported(
+    clinic_factory, tmp_path
+):
+    """The live page showed a finished session "waiting to send" batches: the last health it
+    was given predated the final flush, and after the end the token cannot send another."""
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        sid = session["id"]
+        began = datetime.fromisoformat(
+            clinic.client.get(f"/api/sessions/{sid}").json()["started_at"]
+        )
+        source = QueueSource()
+        poster = FlakyPoster(clinic.url, sid, session["mocap_token"], failures=3)
+        bridge = MocapBridge(
+            source=source,
+            poster=poster,
+            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
+            server_clock=ServerClock(),
+            # No periodic report: only the outage's start and end, and the drained spool's.
+            settings=BridgeSettings(
+                flush_seconds=0.01,
+                retry_seconds=0.05,
+                health_every_seconds=3600,
+                silent_seconds=math.inf,  # the source waits between puts
+            ),
+            on_health=poster.post_health,
+        )
+        try:
+            running = Running(bridge.run)
+            source.put([(began + timedelta(seconds=f.t), f) for f in staring(0.0, 12.0)])
+            wait_for(lambda: bridge.delivered(12 * 60), what="the frames delivered")
+            shown = clinic.client.get(f"/api/sessions/{sid}").json()["mocap_health"]
+            events = clinic.client.get(f"/api/sessions/{sid}/events", params={"limit": 5000})
+            reported = [e["data"]["spool"] for e in events.json() if e["type"] == "mocap_health"]
+            source.end()
+            assert running.exit_code() == EXIT_OK
+        finally:
+            bridge.close()
+    assert max(reported) > 0  # the dashboard was told batches waited through the outage
+    assert shown["spool"] == 0
+
+
 def test_late_frames_are_held_until_a_clinician_discards_them(clinic_factory, tmp_path, caplog):
     """Frames delivered after their behaviour closed stay in the spool, on the dashboard's
     list and in the health the live page shows, until a clinician discards them."""
@@ -218,6 +275,80 @@ def test_late_frames_are_held_until_a_clinician_discards_them(clinic_factory, tm
     assert f"held event {key} was discarded" in caplog.text
     assert health["spool"] == {**health["spool"], "pending": 0, "held": 0}
     assert verify["consistent"] is True
+
+
+def test_a_bridge_learns_of_a_discard_made_after_the_session_ended(
+    clinic_factory, tmp_path, caplog
+):
+    """The mocap token expires with the session, yet still reads what became of the held
+    frames for a day: a bridge that held frames lets go of those discarded after the end."""
+    caplog.set_level("INFO", logger="attune.mocap")
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        sid, url = session["id"], f"/api/sessions/{session['id']}"
+        began = datetime.fromisoformat(clinic.client.get(url).json()["started_at"])
+        source = QueueSource()
+        poster = PosePoster(clinic_factory.url, sid, session["mocap_token"])
+        bridge = MocapBridge(
+            source=source,
+            poster=poster,
+            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
+            server_clock=ServerClock(),
+            settings=BridgeSettings(flush_seconds=0.01, held_report_seconds=0.05),
+        )
+
+        def put(start: float, end: float) -> None:
+            source.put([(began + timedelta(seconds=f.t), f) for f in staring(start, end)])
+
+        try:
+            running = Running(bridge.run)
+            put(0.0, 5.0)
+            put(25.0, 26.0)  # the first behaviours close
+            wait_for(lambda: bridge.delivered(6 * 60), what="the frames delivered")
+            put(3.0, 4.0)  # too late for its behaviour: held
+            wait_for(lambda: len(clinic.client.get(f"{url}/held-events").json()) == 2)
+            clinic.client.post(f"{url}/stop").raise_for_status()
+            for event in clinic.client.get(f"{url}/held-events").json():
+                clinic.client.post(f"{url}/held-events/{event['id']}/discard").raise_for_status()
+            writes = clinic.client.post(
+                f"{url}/mocap-health",
+                headers={"Authorization": f"Bearer {session['mocap_token']}"},
+                json={"status": "ok"},
+            )
+            source.end()
+            assert running.exit_code() == EXIT_OK
+            held = bridge.spool.held()
+        finally:
+            bridge.close()
+    assert writes.status_code == 401  # the token writes nothing once the session has ended
+    assert held == []
+    assert caplog.text.count("was discarded by a clinician") == 2
+
+
+def test_the_mocap_token_reads_held_decisions_for_a_day_after_the_end(clinic_factory):
+    from app.db import make_engine, make_sessionmaker, utcnow
+    from app.errors import Unauthorized
+    from app.sessions.tokens import HELD_DECISIONS_GRACE, session_for_held_decisions
+
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        clinic.client.post(f"/api/sessions/{session['id']}/stop").raise_for_status()
+        engine = make_engine(clinic.settings.resolved_database_url)
+        try:
+            with make_sessionmaker(engine)() as db:
+
+                def read(hours_after: float):
+                    now = utcnow() + timedelta(hours=hours_after)
+                    return session_for_held_decisions(
+                        db, session_id=session["id"], token=session["mocap_token"],
+                        device="mocap", now=now,
+                    )  # fmt: skip
+
+                assert read(1).id == session["id"]
+                with pytest.raises(Unauthorized, match="expired"):
+                    read(HELD_DECISIONS_GRACE.total_seconds() / 3600 + 1)
+        finally:
+            engine.dispose()
 
 
 def test_a_wrong_token_stops_the_bridge(clinic_factory, tmp_path, caplog):

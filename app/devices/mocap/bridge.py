@@ -53,6 +53,7 @@ from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Fatal, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
 from app.devices.common.server_reach import ServerReach
+from app.devices.mocap.bridge_settings import BridgeSettings
 from app.devices.mocap.poster import BatchAnswered, PosePoster
 from app.devices.mocap.sources import FrameSource, SourceError, Stamped
 from app.devices.mocap.spool import MocapSpool
@@ -64,21 +65,6 @@ EXIT_SOURCE = 1
 EXIT_REFUSED = 3
 # The server's reasons for frames refused for their time (app/sessions/mocap.py): held.
 HELD_REASONS = ("late", "ahead of the server's clock")
-
-
-@dataclass(frozen=True)
-class BridgeSettings:
-    """How the bridge batches, retries and complains; the defaults suit a 60 Hz capture."""
-
-    batch_seconds: float = 0.5  # capture time in one batch
-    flush_seconds: float = 0.5  # a partial batch is sent once its first frame is this old
-    max_frames: int = 600  # at most this many frames a batch (10 s at 60 Hz, ~120 KB)
-    retry_seconds: float = 1.0
-    max_retry_seconds: float = 30.0
-    silent_seconds: float = 2.0  # math.inf: a source that pauses by design (a simulation)
-    health_every_seconds: float = 5.0
-    held_report_seconds: float = 10.0
-    clock_sync_seconds: float = 300.0
 
 
 @dataclass
@@ -134,6 +120,7 @@ class MocapBridge:
         self._started = clock()
         self._problems: dict[str, str] = {}
         self._health_sent = -1e9
+        self._told_pending = 0  # batches the last health report said were waiting
         self._health_due = threading.Event()
         self._held_reports = HeldReports(spool, poster, clock=clock, log=log)
         self._clock_due: float | None = None
@@ -150,7 +137,9 @@ class MocapBridge:
         answered for it."""
         with self._lock:
             read = frames is None or self._counts.frames_read >= frames
-            return read and not self._buffer and len(self.spool) == 0
+            sent = not self._buffer and len(self.spool) == 0
+        # And the dashboard told so: after the session's end the token can no longer tell it.
+        return read and sent and self._told_pending == 0
 
     def run(self, stop: threading.Event | None = None) -> int:
         """Read, batch and post until stopped or the source ends; returns the exit code."""
@@ -181,6 +170,9 @@ class MocapBridge:
             self._stop.set()
             self._wake.set()
             sender.join(timeout=30)
+            # Refused at the session's end or not: the token still reads what a clinician
+            # decided of the held frames for a day after it (app/sessions/tokens.py).
+            self._held_reports.settle_decided()
             self._report_health()
         if self.fatal is not None:
             return EXIT_REFUSED
@@ -294,6 +286,8 @@ class MocapBridge:
             )
             batch = self.spool.pending(1)
             if not batch:
+                if self._told_pending:
+                    self._report_health()  # the last report said batches wait: none do now
                 self._wake.wait(0.5)
                 continue
             if self._send(batch[0]):
@@ -513,10 +507,13 @@ class MocapBridge:
         self._health_due.clear()
         if self.on_health is None:
             return
+        health = self.health()
         try:
-            self.on_health(self.health())
+            self.on_health(health)
         except Exception as exc:  # a health hook must never stop the capture
             log.warning("the health hook failed: %s", exc)
+        finally:  # once the report is sent (or given up on), as delivered() reads it
+            self._told_pending = health["spool"]["pending"]
 
     def close(self) -> None:
         """Close the spool (rewritten with what is pending), the source and the connection."""

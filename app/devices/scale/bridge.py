@@ -52,6 +52,7 @@ from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
 from app.devices.common.server_clock import ClockUnknown, ServerClock
 from app.devices.common.server_reach import ServerReach
+from app.devices.scale.bridge_settings import BridgeSettings
 from app.devices.scale.counter import Decision, ExerciseCounter
 from app.devices.scale.poster import ExercisePoster
 from app.devices.scale.scout_pro import (
@@ -74,22 +75,6 @@ PORT_ERRORS = (serial.SerialException, OSError, ValueError, termios.error)
 
 def _seconds(value: float) -> str:
     return f"{value:.1f} s" if value < 10 else f"{value:.0f} s"
-
-
-@dataclass(frozen=True)
-class BridgeSettings:
-    """How often the bridge asks, retries and complains; defaults suit the real balance."""
-
-    poll_seconds: float = 0.5
-    batch_size: int = 50
-    retry_seconds: float = 1.0
-    max_retry_seconds: float = 30.0
-    reopen_seconds: float = 2.0
-    silent_seconds: float = 5.0
-    unstable_seconds: float = 30.0
-    health_every_seconds: float = 5.0
-    clock_sync_seconds: float = 300.0
-    held_report_seconds: float = 10.0
 
 
 @dataclass
@@ -177,6 +162,7 @@ class ScaleBridge:
         self._warnings = _Warnings()
         self._problems: dict[str, str] = {}
         self._health_sent = -1e9
+        self._told_pending = 0  # events the last health report said were waiting
         self._lock = threading.Lock()
 
     # Control -----------------------------------------------------------------------------
@@ -415,6 +401,8 @@ class ScaleBridge:
             self._report_held()
             batch = self.spool.pending(self.settings.batch_size)
             if not batch:
+                if self._told_pending:
+                    self._report_health()  # the last report said events wait: none do now
                 self._wake.wait(0.5)
                 continue
             if self._send(batch):
@@ -630,6 +618,11 @@ class ScaleBridge:
             return
         self._send_health(self.health())
 
+    def delivered(self) -> bool:
+        """Every event counted so far has been answered for, and the dashboard told so."""
+        # Told before the session ends: after it, the scale token can no longer tell it.
+        return len(self.spool) == 0 and self._told_pending == 0
+
     def _send_health(self, health: dict[str, Any]) -> None:
         assert self.on_health is not None
         try:
@@ -637,6 +630,8 @@ class ScaleBridge:
         except Exception as exc:  # a dashboard hook must never stop the counting
             log.warning("the health hook failed: %s", exc)
             return
+        finally:  # once the report is sent (or given up on), as delivered() reads it
+            self._told_pending = health["spool"]["pending"]
         if taken is False:
             why = getattr(self.poster, "health_error", None)
             self._warnings.warn("health", self.clock(), "health report not taken: %s", why)
