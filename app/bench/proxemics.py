@@ -32,7 +32,7 @@ PAPER = {
     "motion_speed": {"deviation_initial": 1.4, "deviation_learned": 1.1},
 }
 # Learners that can run six continuous parameters without knowing the answer.
-DEFAULT_LEARNERS = ("pgrl", "pgrl-baseline", "random", "fixed")
+DEFAULT_LEARNERS = ("pgrl", "pgrl-baseline", "response-surface", "random", "fixed")
 
 
 def table_ii(runs: list[ProxemicsRun]) -> dict[str, dict[str, float]]:

@@ -11,6 +11,7 @@ from app.adaptation.learners.base import Learner, check_learner_class, unsupport
 from app.adaptation.learners.baselines import Fixed, Oracle, Random
 from app.adaptation.learners.behaviour_baseline import BehaviourBaseline
 from app.adaptation.learners.pgrl import PGRL
+from app.adaptation.learners.response_surface import ResponseSurface
 from app.adaptation.learners.thompson import Thompson
 from app.adaptation.learners.thompson_v1 import ThompsonV1
 from app.adaptation.registry import Registry
@@ -44,6 +45,7 @@ def register_old_learner(cls: type[Learner]) -> type[Learner]:
 register_learner(PGRL)
 register_learner(Thompson)
 register_learner(BehaviourBaseline)
+register_learner(ResponseSurface)
 register_learner(Fixed)
 register_learner(Random)
 register_learner(Oracle)

@@ -1,4 +1,4 @@
-"""A quadratic response surface over every window, behaviours as offsets: step to its top."""
+"""A quadratic reward surface over every window, behaviours as offsets: step toward its top."""
 
 from __future__ import annotations
 
@@ -11,9 +11,11 @@ from app.adaptation.errors import AdaptationError
 from app.adaptation.learners.base import Counted, Learner
 from app.adaptation.space import Behaviour, Space
 
-# Windows without a scheduled behaviour (a protocol with no schedule) share one offset and
-# use every parameter.
+# Windows without a scheduled behaviour (a protocol with no schedule, the Tapus ones) share
+# one offset and use every parameter.
 EVERY_BEHAVIOUR = "*"
+# The first noise guess (reward units): Mitsunaga's R spreads by about 50 within a behaviour.
+FIRST_NOISE = 50.0
 
 
 def _positive(name: str, value: Any) -> float:
@@ -23,7 +25,7 @@ def _positive(name: str, value: Any) -> float:
 
 
 def fit_surface(
-    keys: list[int],
+    keys: np.ndarray,
     active: np.ndarray,
     values: np.ndarray,
     rewards: np.ndarray,
@@ -36,16 +38,17 @@ def fit_surface(
     curvature_mean: float,
     curvature_sd: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Posterior mean and covariance of the surface, and each window's residual.
+    """Posterior mean and covariance of the surface's coefficients, and each window's residual.
 
-    The model (values in epsilon units, ``centre`` the policy):
+    With values in epsilon units, ``centre`` the policy c, per window
 
-        reward = mu[behaviour] + sum over the parameters the behaviour used of
-                 g_j (x_j - c_j) + h_j (x_j - c_j)^2 / 2
+        reward = mu[behaviour] + sum over the parameters j it used of
+                 g_j (x_j - c_j) + h_j (x_j - c_j)^2 / 2 + noise
 
-    coefficients ordered mu (one per behaviour), then g, then h. The offsets mu take the
-    behaviours' differences off (a nuisance term); g is each parameter's slope at the
-    policy and h its curvature, with a prior that the surface has a top (h < 0).
+    coefficients ordered mu (one per behaviour: the behaviours' differences, a nuisance
+    term), g (each parameter's slope at the policy), h (its curvature). Priors: mu flat,
+    g ~ N(0, slope_sd^2), h ~ N(curvature_mean, curvature_sd^2) (the surface has a top).
+    Ridge regression weighted by ``weights`` (recency).
     """
     n = len(centre)
     off = (values - centre) * active
@@ -71,33 +74,39 @@ def fit_surface(
 
 
 class ResponseSurface(Learner):
-    """A Bayesian quadratic surface of the rewards over every window, stepped up per parameter.
+    """A Bayesian quadratic surface of the rewards over recent windows, climbed per parameter.
 
-    Mitsunaga 2008's rewards differ by behaviour more than by parameters, and a behaviour
-    uses only its own distance (Fig. 3(b)); the hug's distance is used in one window in
-    ten. PGRL and ``pgrl-baseline`` judge a parameter on the last few trials and forget
-    them after a step. Here every window stays evidence: one least-squares surface, a
-    reward offset per behaviour plus a quadratic per parameter around the policy, weighted
-    towards recent windows, fitted after each window. A parameter moves toward the
-    surface's top (-g/h) once its slope is ``confidence`` standard deviations from flat, at
-    most its trust radius, which grows while its steps agree and shrinks when they turn.
+    Mitsunaga 2008's rewards differ by behaviour more than by parameters, a behaviour uses
+    only its own distance (Fig. 3(b)), and the hug's distance is used in one window in ten.
+    PGRL and ``pgrl-baseline`` judge a parameter on its last few trials and forget them
+    after a step. Here every window stays evidence: after each, one weighted ridge
+    regression (``fit_surface``: an offset per behaviour, a slope and a curvature per
+    parameter around the policy; a window's weight halves every ``half_life`` windows).
+    Each parameter the window used then moves toward the surface's top, -g/h epsilon, at
+    most its trust radius (which grows x1.2 while its steps agree, x0.7 when they turn),
+    if its slope is ``confidence`` standard deviations from flat; else it drifts
+    ``drift`` epsilon the way the slope leans (far from a preference the surface is flat,
+    Sec. V, and only drifting finds the slope again). Trials probe every parameter by
+    +-``probe`` epsilon.
     """
 
     name = "response-surface"
-    summary_line = "a quadratic reward surface over every window, behaviours as offsets"
+    summary_line = "a quadratic reward surface over recent windows, behaviours as offsets"
+    # Chosen on seeds 7 and 11 of `attune bench adaptation --protocol mitsunaga-proxemics`
+    # (docs/mitsunaga.md has the variants): a half-life of 20 windows (200 s) keeps the fit
+    # local; a curvature prior of -30 per epsilon^2 (a wall of the participant's discomfort
+    # is about 100 reward units over 2-3 epsilon) keeps the top near the evidence.
     option_defaults = MappingProxyType(
         {
             "probe": 1.0,
-            "probe_max": 3.0,
-            "probe_growth": 1.1,
             "trust": 1.0,
             "trust_max": 3.0,
-            "half_life": 60.0,
+            "half_life": 20.0,
             "slope_sd": 30.0,
-            "curvature_mean": -10.0,
+            "curvature_mean": -30.0,
             "curvature_sd": 10.0,
-            "confidence": 1.0,
-            "drift": 0.0,
+            "confidence": 0.5,
+            "drift": 0.1,
             "memory": 180,
         }
     )
@@ -105,43 +114,43 @@ class ResponseSurface(Learner):
     def __init__(self, space: Space, rng: np.random.Generator, **options: Any) -> None:
         super().__init__(space, rng, **options)
         o = self.options
-        for name in (
-            "probe",
-            "probe_max",
-            "probe_growth",
-            "trust",
-            "trust_max",
-            "half_life",
-            "slope_sd",
-            "curvature_sd",
-            "confidence",
-        ):
+        for name in ("probe", "trust", "trust_max", "half_life", "slope_sd", "curvature_sd"):
             _positive(name, o[name])
+        for name in ("confidence", "drift"):
+            value = o[name]
+            if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+                raise AdaptationError(
+                    f"response-surface: {name} must be a number >= 0, not {value!r}"
+                )
         memory = o["memory"]
         if isinstance(memory, bool) or not isinstance(memory, int) or memory < 2:
             raise AdaptationError(
                 f"response-surface: memory must be a whole number >= 2, not {memory!r}"
             )
-        if not isinstance(o["curvature_mean"], int | float) or o["curvature_mean"] >= 0:
-            raise AdaptationError("response-surface: curvature_mean must be negative (a top)")
+        mean = o["curvature_mean"]
+        if isinstance(mean, bool) or not isinstance(mean, int | float) or mean >= 0:
+            raise AdaptationError(
+                f"response-surface: curvature_mean must be negative (a top), not {mean!r}"
+            )
         self.epsilon = np.array([float(p.step) for p in space.parameters])
         self.policy = np.array([float(v) for v in self.start])
         self.trust = [float(o["trust"])] * len(space)
-        self.probes = [float(o["probe"])] * len(space)
         self.last_sign = [0] * len(space)
-        self.noise = 50.0
+        self.noise = FIRST_NOISE
+        # The behaviours seen, in order, each with the parameters it uses (0/1 per parameter).
         self.behaviours: list[str] = []
-        # Every window: [behaviour index, active mask..., values (epsilon units)..., reward].
+        self.masks: list[list[float]] = []
+        # The last `memory` windows: [behaviour index, values tried (epsilon units)..., reward].
         self.windows: list[list[float]] = []
         self.steps = 0
 
     def _choose(self) -> Behaviour:
-        """Each parameter probed by +-its probe size, at random."""
+        """Each parameter probed by +-probe epsilon, at random."""
         signs = self.rng.choice([-1.0, 1.0], size=len(self.space))
         moved = [
-            p.clip(x + s * probe * e)
-            for p, x, e, s, probe in zip(
-                self.space.parameters, self.policy, self.epsilon, signs, self.probes, strict=True
+            p.clip(x + s * self.options["probe"] * e)
+            for p, x, e, s in zip(
+                self.space.parameters, self.policy, self.epsilon, signs, strict=True
             )
         ]
         return self.space.realise(moved)
@@ -151,57 +160,53 @@ class ResponseSurface(Learner):
     ) -> dict[str, Any] | None:
         context = counted.context if counted is not None else None
         key = str(context["key"]) if context and "key" in context else EVERY_BEHAVIOUR
-        n = len(self.space)
-        mask = np.zeros(n)
-        if context and "active_parameters" in context:
-            mask[[self.space.index(p) for p in context["active_parameters"]]] = 1.0
-        else:
-            mask[:] = 1.0
         if key not in self.behaviours:
+            mask = [1.0] * len(self.space)
+            if context and "active_parameters" in context:
+                used = {self.space.index(p) for p in context["active_parameters"]}
+                mask = [1.0 if j in used else 0.0 for j in range(len(self.space))]
             self.behaviours.append(key)
-        values = np.array(behaviour, dtype=float) / self.epsilon
-        self.windows.append([float(self.behaviours.index(key)), *mask, *values, reward])
+            self.masks.append(mask)
+        index = self.behaviours.index(key)
+        values = (np.array(behaviour, dtype=float) / self.epsilon).tolist()
+        self.windows.append([float(index), *values, reward])
         del self.windows[: -self.options["memory"]]
-        return self._step(mask)
+        return self._climb(np.array(self.masks[index]))
 
-    def _step(self, mask: np.ndarray) -> dict[str, Any] | None:
+    def _climb(self, mask: np.ndarray) -> dict[str, Any] | None:
         """Fit the surface; move each parameter the window used toward its top."""
         o = self.options
         n = len(self.space)
         rows = np.array(self.windows)
+        keys = rows[:, 0].astype(int)
         ages = np.arange(len(rows))[::-1]
-        centre = self.policy / self.epsilon
         mean, covariance, residuals = fit_surface(
-            rows[:, 0].astype(int).tolist(),
+            keys,
+            np.array(self.masks)[keys],
             rows[:, 1 : 1 + n],
-            rows[:, 1 + n : 1 + 2 * n],
             rows[:, -1],
             0.5 ** (ages / o["half_life"]),
-            centre,
+            self.policy / self.epsilon,
             behaviours=len(self.behaviours),
             noise=self.noise,
             slope_sd=o["slope_sd"],
             curvature_mean=o["curvature_mean"],
             curvature_sd=o["curvature_sd"],
         )
-        if len(rows) > len(self.behaviours) + 2 * n:
-            self.noise = float(max(5.0, np.sqrt(np.mean(residuals**2))))
         k = len(self.behaviours)
+        if len(rows) > k + 2 * n:
+            # The next fit's noise: this one's residuals (floored: a perfect fit is luck).
+            self.noise = float(max(5.0, np.sqrt(np.mean(residuals**2))))
         stepped = {}
         for j in np.flatnonzero(mask):
             slope, curvature = float(mean[k + j]), float(mean[k + n + j])
             slope_sd = float(np.sqrt(covariance[k + j, k + j]))
-            growth = o["probe_growth"]
             trust = self.trust[j]
             if abs(slope) < o["confidence"] * slope_sd:
-                # Flat here, as far as the windows tell: look farther.
-                self.probes[j] = min(o["probe_max"], self.probes[j] * growth)
-                if not o["drift"]:
-                    continue
+                # Flat here, as far as the windows tell: drift the way it leans.
                 move = float(np.sign(slope)) * o["drift"]
             else:
-                self.probes[j] = max(o["probe"], self.probes[j] / growth)
-                move = -slope / curvature if curvature < 0 else np.sign(slope) * trust
+                move = -slope / curvature if curvature < 0 else float(np.sign(slope)) * trust
                 move = float(np.clip(move, -trust, trust))
             parameter = self.space.parameters[j]
             before = float(self.policy[j])
@@ -211,13 +216,13 @@ class ResponseSurface(Learner):
                 grow = 1.2 if sign == self.last_sign[j] else 0.7
                 self.trust[j] = float(np.clip(trust * grow, 0.1, o["trust_max"]))
                 self.last_sign[j] = sign
-            stepped[parameter.name] = {
-                "slope": slope,
-                "slope_sd": slope_sd,
-                "curvature": curvature,
-                "before": before,
-                "after": float(self.policy[j]),
-            }
+                stepped[parameter.name] = {
+                    "slope": slope,
+                    "slope_sd": slope_sd,
+                    "curvature": curvature,
+                    "before": before,
+                    "after": float(self.policy[j]),
+                }
         if not stepped:
             return None
         self.steps += 1
@@ -239,10 +244,10 @@ class ResponseSurface(Learner):
         return {
             "policy": self.policy.tolist(),
             "trust": list(self.trust),
-            "probes": list(self.probes),
             "last_sign": list(self.last_sign),
             "noise": self.noise,
             "behaviours": list(self.behaviours),
+            "masks": [list(m) for m in self.masks],
             "windows": [list(r) for r in self.windows],
             "steps": self.steps,
         }
@@ -250,9 +255,9 @@ class ResponseSurface(Learner):
     def _restore(self, state: dict[str, Any]) -> None:
         self.policy = np.array(state["policy"], dtype=float)
         self.trust = [float(t) for t in state["trust"]]
-        self.probes = [float(p) for p in state["probes"]]
         self.last_sign = [int(s) for s in state["last_sign"]]
         self.noise = float(state["noise"])
         self.behaviours = [str(b) for b in state["behaviours"]]
+        self.masks = [[float(x) for x in m] for m in state["masks"]]
         self.windows = [[float(x) for x in r] for r in state["windows"]]
         self.steps = int(state["steps"])
