@@ -71,6 +71,20 @@ def test_it_climbs_a_hand_built_surface_to_its_top_through_the_behaviours_offset
     assert all(after[n] < 0.5 for n in SPACE.names), after
 
 
+def test_a_window_moves_only_the_parameters_its_behaviour_used():
+    learner = ResponseSurface(SPACE, generator(3))
+    rng = np.random.default_rng(2)
+    for k in range(60):
+        context, counted = window(k)
+        before = SPACE.as_dict(learner.best())
+        learner.tell(reward(learner.ask(), context, rng), counted)
+        after = SPACE.as_dict(learner.best())
+        moved = {n for n in SPACE.names if after[n] != before[n]}
+        assert moved <= set(context["active_parameters"]), context["key"]
+    # The hug's distance moved, on hugs only.
+    assert learner.best()[0] != SPACE.initial()[0]
+
+
 def test_the_offsets_take_the_behaviours_differences_off_the_slopes():
     # Rewards differ only by behaviour: the surface has no slope to climb.
     rows = np.array([[k % 3, *SPACE.initial(), OFFSET[list(OFFSET)[k % 3]]] for k in range(60)])

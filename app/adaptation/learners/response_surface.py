@@ -137,7 +137,8 @@ class ResponseSurface(Learner):
         self.trust = [float(o["trust"])] * len(space)
         self.last_sign = [0] * len(space)
         self.noise = FIRST_NOISE
-        # The behaviours seen, in order, each with the parameters it uses (0/1 per parameter).
+        # The behaviours seen, in order, each with the parameters it uses (0/1 per parameter;
+        # a behaviour's are fixed by the protocol, Fig. 3(b), so its first window gives them).
         self.behaviours: list[str] = []
         self.masks: list[list[float]] = []
         # The last `memory` windows: [behaviour index, values tried (epsilon units)..., reward].
