@@ -12,11 +12,13 @@ from importlib import resources
 
 import pytest
 
-from app.adaptation.learners import LEARNERS
+from app.adaptation.learners import learners_for
 from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS
 from app.cli import main
 
 BENCH = ["bench", "adaptation", "--patients", "3", "--seed", "1"]
+# What `--learner all` runs on tapus-exp1: the learners that search ordinal parameters.
+TAPUS_LEARNERS = learners_for(PROTOCOLS["tapus-exp1"].space("extrovert"))
 KEYS = {
     "protocol",
     "learner",
@@ -92,7 +94,7 @@ def test_simulate_local_same_seed_prints_the_same_session(capsys):
 def test_bench_json_for_all_learners_is_a_list_with_the_keys(capsys):
     results = run_json(capsys)
     assert isinstance(results, list)
-    assert [r["learner"] for r in results] == list(LEARNERS)
+    assert [r["learner"] for r in results] == TAPUS_LEARNERS
     for r in results:
         assert set(r) >= KEYS
         assert r["protocol"] == "tapus-exp1"
@@ -106,13 +108,20 @@ def test_bench_json_for_all_learners_is_a_list_with_the_keys(capsys):
         assert set(r["time_in_preferred"]) == set(names)
 
 
-@pytest.mark.parametrize("learner", sorted(LEARNERS))
+@pytest.mark.parametrize("learner", sorted(TAPUS_LEARNERS))
 def test_bench_json_for_one_learner_is_an_object(capsys, learner):
     result = run_json(capsys, "--learner", learner, "--minutes", "3")
     assert isinstance(result, dict)
     assert set(result) >= KEYS
     assert result["learner"] == learner
     assert result["minutes"] == 3.0
+
+
+def test_bench_refuses_a_learner_the_protocol_does_not_offer(capsys):
+    assert main([*BENCH, "--learner", "response-surface"]) == 2
+    err = capsys.readouterr().err
+    assert "'response-surface' searches continuous parameters only" in err
+    assert "Learners for it: pgrl, thompson" in err
 
 
 def test_bench_same_seed_twice_gives_identical_json_apart_from_wall_seconds(capsys):
@@ -169,7 +178,7 @@ def test_bench_table_lists_every_learner(capsys):
     out = capsys.readouterr().out
     assert "protocol tapus-exp1, cohort tapus2008, 3 patients, seed 1" in out
     rows = {line.split()[0] for line in out.splitlines() if line.strip()}
-    assert set(LEARNERS) <= rows
+    assert set(TAPUS_LEARNERS) <= rows
 
 
 def test_bench_per_patient_stars_each_patients_preference(capsys):

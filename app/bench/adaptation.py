@@ -487,7 +487,7 @@ def add_paper_check(benches: Any, add_session_options: Any) -> None:
     )
     add_session_options(check)
     # The oracle runs each patient's preference from the start: nothing to check there.
-    learners = [name for name in LEARNERS if name != ORACLE]
+    learners = [n for n, cls in LEARNERS.items() if n != ORACLE and "ordinal" in cls.supports]
     check.add_argument("--learner", default="pgrl", choices=learners)
     check.add_argument("--seeds", type=positive_int, default=100, help="seeds to run (default 100)")
     check.add_argument(

@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 
-from app.adaptation.learners import LEARNERS
+from app.adaptation.learners import LEARNERS, learners_for, unsupported_reason
+from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import get_protocol
-from app.arguments import command_group, positive_int
+from app.arguments import CommandError, command_group, positive_int
 from app.bench.adaptation import (
     add_course_options,
     add_paper_check,
@@ -31,7 +32,13 @@ from app.cli.session_options import (
 def cmd_bench_adaptation(args: argparse.Namespace) -> int:
     if get_protocol(args.protocol).reward == "pose":  # Mitsunaga 2008: Table II's figures
         return proxemics_bench_main(args)
-    learners = list(LEARNERS) if args.learner == "all" else [args.learner]
+    space = get_protocol(args.protocol).space(PERSONALITIES[0])
+    if args.learner == "all":
+        learners = learners_for(space)
+    elif reason := unsupported_reason(args.learner, space, args.protocol):
+        raise CommandError(reason)
+    else:
+        learners = [args.learner]
     results = run_benchmark(
         protocol=args.protocol,
         learners=learners,

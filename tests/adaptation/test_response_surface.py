@@ -7,7 +7,7 @@ import pytest
 
 from app.adaptation.checks import check_learner
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners import learner_from_json, make_learner
+from app.adaptation.learners import learner_from_json, learners_for, make_learner
 from app.adaptation.learners.base import Counted
 from app.adaptation.learners.response_surface import ResponseSurface, fit_surface
 from app.adaptation.mitsunaga import SPACE, robot_interaction
@@ -53,11 +53,13 @@ def distance_to_top(learner):
     return {n: abs(best[n] - TOP[n]) / SPACE[n].step for n in SPACE.names}
 
 
-@pytest.mark.parametrize(
-    "space", [SPACE, TAPUS_EXP1.space("extrovert")], ids=["mitsunaga", "tapus"]
-)
-def test_it_keeps_the_learner_contract_on_continuous_and_ordinal_spaces(space):
-    check_learner(ResponseSurface, space)
+def test_it_keeps_the_learner_contract():
+    check_learner(ResponseSurface, SPACE)
+
+
+def test_it_is_not_offered_for_the_scale_protocols_ordinal_levels():
+    with pytest.raises(AdaptationError, match="searches continuous parameters, not ordinal ones"):
+        ResponseSurface(TAPUS_EXP1.space("extrovert"), generator(0))
 
 
 def test_it_climbs_a_hand_built_surface_to_its_top_through_the_behaviours_offsets():
@@ -128,10 +130,11 @@ def test_its_state_is_json_and_a_restored_learner_continues_identically():
     assert restored.to_json() == learner.to_json()
 
 
-def test_the_registry_makes_it_by_name_for_continuous_and_ordinal_protocols():
+def test_the_registry_makes_it_by_name_and_offers_it_for_mitsunaga_only():
     learner = make_learner("response-surface", SPACE, generator(0))
     assert isinstance(learner, ResponseSurface)
-    assert ResponseSurface.supports == ("ordinal", "continuous")
+    assert "response-surface" in learners_for(SPACE)
+    assert "response-surface" not in learners_for(TAPUS_EXP1.space("introvert"))
 
 
 def test_bad_options_are_refused_with_the_reason():

@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from app.adaptation.errors import AdaptationError, UnknownNameError
-from app.adaptation.learners import LEARNERS
+from app.adaptation.learners import learners_for
 from app.adaptation.protocols import PROTOCOLS
 from app.bench.adaptation import format_per_patient, format_table, run_benchmark
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.session import SessionSettings
 
-ALL = list(LEARNERS)
+# Every learner that searches the scale protocols' ordinal levels.
+ALL = learners_for(PROTOCOLS["tapus-exp1"].space("extrovert"))
 
 
 def bench(patients=5, minutes=3.0, learners=ALL, cohort="tapus2008", per_patient=True, **kw):
@@ -37,7 +38,7 @@ def test_one_result_per_learner_in_order():
 
 
 def test_smoke_every_learner_has_its_figures(results):
-    assert set(results) == set(LEARNERS)
+    assert set(results) == set(ALL)
     for r in results.values():
         assert r["patients"] == 5
         assert r["minutes"] == 3.0
@@ -132,7 +133,7 @@ def test_per_patient_rows_only_when_asked():
 
 def test_tables_show_every_learner_and_patient(results):
     table = format_table(list(results.values()))
-    for name in LEARNERS:
+    for name in ALL:
         assert f"\n{name} " in table
     text = format_per_patient(results["thompson"])
     for number in range(1, 6):

@@ -8,12 +8,15 @@ import math
 import pytest
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners import LEARNERS
+from app.adaptation.learners import learners_for
 from app.adaptation.protocols import EXERCISE_PROTOCOLS, PROTOCOLS
 from app.adaptation.rng import generator
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
 from app.simulation.session import SessionSettings, run_session
+
+# The learners the scale protocols offer (their parameters are ordinal).
+EXERCISE_LEARNERS = sorted(learners_for(PROTOCOLS["tapus-exp1"].space("extrovert")))
 
 
 def patients(cohort: str, count: int, seed: int = 0) -> list[SimulatedPatient]:
@@ -47,7 +50,7 @@ def test_oracle_runs_the_preferred_behaviour_in_every_window(protocol):
         assert s.time_in_preferred() == {name: 1.0 for name in space.names}
 
 
-@pytest.mark.parametrize("learner", sorted(LEARNERS))
+@pytest.mark.parametrize("learner", EXERCISE_LEARNERS)
 @pytest.mark.parametrize("protocol", EXERCISE_PROTOCOLS)
 def test_seconds_at_level_add_up_to_the_session_for_every_parameter(learner, protocol):
     for patient in patients("tapus2008", 3, seed=5):
@@ -62,7 +65,7 @@ def test_seconds_at_level_add_up_to_the_session_for_every_parameter(learner, pro
             assert all(0.0 <= share <= 1.0 for share in shares.values())
 
 
-@pytest.mark.parametrize("learner", sorted(LEARNERS))
+@pytest.mark.parametrize("learner", EXERCISE_LEARNERS)
 def test_exercises_are_the_sum_over_windows(learner):
     patient = patients("tapus2008", 1, seed=6)[0]
     s = session("tapus-exp1", patient, learner)
@@ -101,7 +104,7 @@ def test_a_window_under_half_the_nominal_length_is_not_told_to_the_learner():
     assert [w.told for w in s.windows] == [True, True, True]
 
 
-@pytest.mark.parametrize("learner", sorted(LEARNERS))
+@pytest.mark.parametrize("learner", EXERCISE_LEARNERS)
 def test_same_seeds_give_identical_sessions(learner):
     patient = patients("mixed", 1, seed=4)[0]
     first = session("tapus-exp2", patient, learner, seed=9)

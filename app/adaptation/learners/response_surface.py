@@ -91,6 +91,9 @@ class ResponseSurface(Learner):
     """
 
     name = "response-surface"
+    # Its priors are in Mitsunaga's reward units: on tapus-exp1 it fell below `fixed`
+    # (0.496 against 0.510, 100 patients, seed 7; docs/mitsunaga.md), so it is not offered there.
+    supports = ("continuous",)
     summary_line = "a quadratic reward surface over recent windows, behaviours as offsets"
     # Chosen on seeds 7 and 11 of `attune bench adaptation --protocol mitsunaga-proxemics`
     # (docs/mitsunaga.md has the variants): a half-life of 20 windows (200 s) keeps the fit
