@@ -11,7 +11,7 @@ from app.adaptation.learners.base import Learner, check_learner_class, unsupport
 from app.adaptation.learners.baselines import Fixed, Oracle, Random
 from app.adaptation.learners.behaviour_baseline import BehaviourBaseline
 from app.adaptation.learners.pgrl import PGRL
-from app.adaptation.learners.thompson import Thompson
+from app.adaptation.learners.thompson import Thompson, ThompsonV2
 from app.adaptation.learners.thompson_v1 import ThompsonV1
 from app.adaptation.registry import Registry
 from app.adaptation.space import Space
@@ -48,6 +48,7 @@ register_learner(Fixed)
 register_learner(Random)
 register_learner(Oracle)
 register_old_learner(ThompsonV1)
+register_old_learner(ThompsonV2)
 
 
 def learner_class(name: str, version: int | None = None) -> type[Learner]:

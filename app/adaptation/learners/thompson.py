@@ -41,6 +41,10 @@ CARRIED_RATE_SHAPE = 16.0
 # The prior probability that the carried preferences no longer hold at all: a patient's
 # carried prior is mixed, hypothesis by hypothesis, with this share of the uniform one.
 CHANGED = 0.1
+# How a window's behaviour is chosen: a posterior draw's preferred one (Thompson sampling),
+# or, in a session that starts from nothing, the one with the least squared regret per unit
+# of information (Russo & Van Roy 2018; docs/adaptation.md, information-directed choice).
+CHOICES = ("sample", "ids")
 
 
 def exposure(counted: Counted) -> np.ndarray:
@@ -63,13 +67,17 @@ class Thompson(Learner):
     hypotheses. The evidence is kept as running sums per distinct behaviour run, so the
     posterior costs the same after 30 windows as after 480.
 
-    Each window the learner draws one hypothesis from the posterior and runs its preferred
-    behaviour (Thompson sampling) if the change pays: under the draw, the gain in rate must
-    exceed ``change_cost``, the share of a window's exercises a change costs in
-    distraction (Tapus 2008, Sec. III). A patient who barely minds the behaviour is thus
-    left alone, which is why the gate does not bind it (``heed_gate``, default false: under
-    the auto gate it lost 0.03-0.06 of the oracle on every built-in cohort). With ``gentle``
-    each parameter moves at most one level per window.
+    In a session that starts from nothing (no ``prior``) each window runs the behaviour
+    with the least squared expected regret per unit of information about the preferred
+    behaviour (``choice`` "ids", Russo & Van Roy 2018), a change's distraction counted in
+    the regret; with a prior, or with ``choice`` "sample", the learner draws one hypothesis
+    from the posterior and runs its preferred behaviour (Thompson sampling) if the change
+    pays: under the draw, the gain in rate must exceed ``change_cost``, the share of a
+    window's exercises a change costs in distraction (Tapus 2008, Sec. III). A patient who
+    barely minds the behaviour is thus left alone, which is why the gate does not bind it
+    (``heed_gate``, default false: under the auto gate it lost 0.03-0.06 of the oracle on
+    every built-in cohort). With ``gentle`` each parameter moves at most one level per
+    window.
     ``prior`` (see ``app/adaptation/prior.py``) starts from what earlier sessions learnt.
     """
 
@@ -77,13 +85,15 @@ class Thompson(Learner):
     # 2: the gate does not bind it (heed_gate), the carried rate is a prior on today's, the
     # carried prior is mixed with the uniform one, and surprise is judged on counted rates.
     # Version 1 (thompson_v1.py) replays the logs made before (docs/adaptation.md).
-    version = 2
+    # 3: a session without a prior chooses by information (choice "ids"); ThompsonV2 below.
+    version = 3
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
     # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
     # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
-    # rate for 8 s) costs 8 % of a 30 s window.
+    # rate for 8 s) costs 8 % of a 30 s window. choice "ids": docs/adaptation.md,
+    # information-directed choice (sessions 2 and 3 on tapus2008 +0.01 of the oracle).
     option_defaults = MappingProxyType(
         {
             "gentle": False,
@@ -91,6 +101,7 @@ class Thompson(Learner):
             "change_cost": 0.1,
             "heed_gate": False,
             "prior": None,
+            "choice": "ids",
         }
     )
     session_options = MappingProxyType(
@@ -134,6 +145,7 @@ class Thompson(Learner):
             self.log_factor.append(steps * np.log1p(-s)[:, None])
         self.factor = [np.exp(t) for t in self.log_factor]
         self.shape = tuple(len(h) for h in self.peaks)
+        self._prepare_directed()
         self.log_prior = self._log_prior(self.options["prior"])
         prior = self.options["prior"] or {}
         carried = prior.get("rate")
@@ -154,6 +166,33 @@ class Thompson(Learner):
         if start is None and self.options["prior"] is not None:
             # Begin where earlier sessions say the patient does best.
             self.start = self.current = self.best()
+
+    def _prepare_directed(self) -> None:
+        """The information-directed choice's contraction over the grid, planned once."""
+        if self.choice not in CHOICES:
+            raise AdaptationError(
+                f"thompson: choice must be one of {', '.join(CHOICES)}, not {self.choice!r}"
+            )
+        n, k = len(self.parameters), len(SENSITIVITIES)
+        peaks, senses, levels = "ABCDEFGH"[:n], "abcdefgh"[:n], "stuvwxyz"[:n]
+        self._grouped_shape = tuple(d for p in self.parameters for d in (p.size, k))
+        self._grouped_factors = [
+            f.reshape(p.size, k, p.size) for p, f in zip(self.parameters, self.factor, strict=True)
+        ]
+        self._contraction = (
+            "".join(p + s for p, s in zip(peaks, senses, strict=True))
+            + ","
+            + ",".join(p + s + lv for p, s, lv in zip(peaks, senses, levels, strict=True))
+            + "->"
+            + peaks
+            + levels
+        )
+        self._path = np.einsum_path(
+            self._contraction,
+            np.ones(self._grouped_shape),
+            *self._grouped_factors,
+            optimize="optimal",
+        )[0]
 
     # --- the model --------------------------------------------------------------------
 
@@ -186,6 +225,7 @@ class Thompson(Learner):
             self.posterior = posterior / posterior.sum()
             self.base_mean = self.base_shape / self.base_rate
             self.fatigue_posterior = np.full(len(FATIGUE), 1.0 / len(FATIGUE))
+            self.base_by_hypothesis = np.full(self.posterior.size, self.base_mean)
             return
         n = len(self.parameters)
         levels = np.array(self.behaviours, dtype=int) - 1  # [behaviour, parameter]
@@ -213,11 +253,15 @@ class Thompson(Learner):
         joint -= joint.max()
         np.exp(joint, out=joint)
         # The posterior mean fresh rate (per minute) of the Gamma-Poisson model.
-        base = np.einsum(
-            "hf,hf->", joint, (self.base_shape + counts.sum()) / (self.base_rate + exposed)
-        )
+        fresh = (self.base_shape + counts.sum()) / (self.base_rate + exposed)
+        base = np.einsum("hf,hf->", joint, fresh)
         by_hypothesis = np.einsum("hf->h", joint)
         total = by_hypothesis.sum()
+        # Per hypothesis, its posterior mean fresh rate: what the information-directed
+        # choice expects a behaviour to count under it.
+        self.base_by_hypothesis = np.einsum("hf,hf->h", joint, fresh) / np.maximum(
+            by_hypothesis, np.finfo(float).tiny
+        )
         self.posterior = (by_hypothesis / total).reshape(self.shape)
         self.fatigue_posterior = np.einsum("hf->f", joint) / total
         self.base_mean = float(base / total)
@@ -252,6 +296,11 @@ class Thompson(Learner):
         if not self.options["gentle"]:
             return target
         return here + int(np.sign(target - here))
+
+    @property
+    def choice(self) -> Any:
+        """How windows are chosen (version 2 has no such option: it always samples)."""
+        return self.options.get("choice", "sample")
 
     @property
     def heeds_gate(self) -> bool:
@@ -301,6 +350,50 @@ class Thompson(Learner):
             # Nothing known this session: begin at the start (the protocol's, acceptable for
             # everyone, Tapus 2008 Table I; or the prior's best), not at a random corner.
             return self.current
+        if self.choice == "ids" and self.options["prior"] is None:
+            # With nothing carried every parameter is unknown and the weak ones must be
+            # tested on purpose; a carried prior is exploited by the tempered draw.
+            self.current = self._directed()
+            return self.current
+        return self._sampled()
+
+    def _directed(self) -> Behaviour:
+        """The behaviour with the least squared regret per unit of information (IDS)."""
+        n = len(self.parameters)
+        expected = (self.posterior.ravel() * self.base_by_hypothesis).reshape(self._grouped_shape)
+        # by_optimum[peaks..., levels...]: the rate each behaviour is expected to count,
+        # summed over the hypotheses whose preferred behaviour is `peaks`.
+        by_optimum = np.einsum(
+            self._contraction, expected, *self._grouped_factors, optimize=self._path
+        )
+        chance = self.posterior.reshape(self._grouped_shape).sum(axis=tuple(range(1, 2 * n, 2)))
+        chance = chance.reshape(chance.shape + (1,) * n)
+        peak_axes = tuple(range(n))
+        mean = by_optimum.sum(axis=peak_axes)
+        # Russo & Van Roy 2018, Sec. 6 (variance-based IDS): the information is the variance
+        # over the optimum of E[rate | optimum], per unit of a count's Poisson noise (its mean).
+        spread = (by_optimum**2 / np.maximum(chance, np.finfo(float).tiny)).sum(axis=peak_axes)
+        information = np.maximum(spread - mean**2, 0.0) / np.maximum(mean, np.finfo(float).tiny)
+        here = tuple(int(level) - 1 for level in self.current)
+        # The expected regret against each hypothesis' preferred behaviour (whose rate is
+        # the base rate), and a change's distraction on top.
+        distraction = np.full(mean.shape, self.options["change_cost"] * float(mean[here]))
+        distraction[here] = 0.0
+        regret = np.maximum(expected.sum() - mean + distraction, 0.0)
+        informative = information > 0
+        # A behaviour that tells nothing is chosen only if it costs nothing.
+        ratio = np.where(
+            informative,
+            regret**2 / np.where(informative, information, 1.0),
+            np.where(regret > 0, np.inf, 0.0),
+        )
+        best = np.unravel_index(int(np.argmin(ratio)), ratio.shape)
+        if ratio[best] >= ratio[here]:
+            return self.current
+        return tuple(self._toward(i, int(level) + 1) for i, level in enumerate(best))
+
+    def _sampled(self) -> Behaviour:
+        """Thompson sampling: the preferred behaviour of one draw, if the change pays."""
         flat = self._sampling_distribution()
         drawn = np.unravel_index(int(self.rng.choice(flat.size, p=flat)), self.shape)
         target = []
@@ -417,3 +510,12 @@ class Thompson(Learner):
         self.windows = int(state["windows"])
         self.current = self.space.check(state["current"])
         self._update_posterior()
+
+
+class ThompsonV2(Thompson):
+    """Thompson version 2: every window a posterior draw (no ``choice``), for its logs."""
+
+    version = 2
+    option_defaults = MappingProxyType(
+        {k: v for k, v in Thompson.option_defaults.items() if k != "choice"}
+    )
