@@ -1,4 +1,4 @@
-"""Thompson's information-directed choice (version 3) and the version-2 logs it must keep."""
+"""Thompson's information-directed choice (``choice`` "ids") and the version-2 logs."""
 
 import json
 from datetime import datetime
@@ -45,14 +45,14 @@ def doubted_distance(learner: Thompson) -> Thompson:
 
 
 def test_the_directed_choice_tests_a_doubted_weak_parameter():
-    learner = doubted_distance(Thompson(EXTROVERT, generator(0)))
+    learner = doubted_distance(Thompson(EXTROVERT, generator(0), choice="ids"))
     # Staying tells nothing; moving the style or the speed away costs 40 % or 20 % and
     # tells no more than the distance's own level 2, which costs at most 10 %.
     assert learner.ask() == (3, 2, 3)
 
 
 def test_the_directed_choice_holds_a_behaviour_known_to_be_best():
-    learner = doubted_distance(Thompson(EXTROVERT, generator(0)))
+    learner = doubted_distance(Thompson(EXTROVERT, generator(0), choice="ids"))
     known = np.zeros(learner.shape)
     known[hypothesis(3, 0.4), hypothesis(1, 0.1), hypothesis(3, 0.2)] = 1.0
     learner.posterior = known
@@ -60,19 +60,20 @@ def test_the_directed_choice_holds_a_behaviour_known_to_be_best():
 
 
 def test_with_a_carried_prior_the_learner_samples_and_an_unknown_choice_is_refused():
-    first = make_learner("thompson", EXTROVERT, generator(1))
+    assert Thompson.option_defaults["choice"] == "sample"  # opt-in (docs/adaptation.md)
+    first = make_learner("thompson", EXTROVERT, generator(1), choice="ids")
     for count in (8, 7, 9, 6):
         first.ask()
         first.tell(count)
     options = Thompson.patient_options(EXTROVERT, first.learnt())
     # Sampling consumes the learner's random stream; the directed choice does not.
-    carried = Thompson(EXTROVERT, generator(2), **options)
+    carried = Thompson(EXTROVERT, generator(2), choice="ids", **options)
     before = carried.rng.bit_generator.state
     carried.ask()
     carried.tell(7)
     carried.ask()
     assert carried.rng.bit_generator.state != before
-    fresh = Thompson(EXTROVERT, generator(2))
+    fresh = Thompson(EXTROVERT, generator(2), choice="ids")
     before = fresh.rng.bit_generator.state
     fresh.ask()
     fresh.tell(7)
@@ -92,3 +93,15 @@ def test_a_version_2_log_still_replays_with_version_2(which):
     machine, mismatches = replay_mismatches(log, session["state"])
     assert mismatches == []
     assert type(machine.engine.learner) is ThompsonV2
+
+
+def test_the_default_choice_is_version_2s_window_for_window():
+    new, old = Thompson(EXTROVERT, generator(5)), ThompsonV2(EXTROVERT, generator(5))
+    noise = generator(6)
+    for _ in range(20):
+        behaviour = new.ask()
+        assert old.ask() == behaviour
+        count = float(noise.poisson(12.0 if behaviour[0] == 2 else 7.0))
+        new.tell(count)
+        old.tell(count)
+    assert new.best() == old.best()

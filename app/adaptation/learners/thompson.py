@@ -67,10 +67,10 @@ class Thompson(Learner):
     hypotheses. The evidence is kept as running sums per distinct behaviour run, so the
     posterior costs the same after 30 windows as after 480.
 
-    In a session that starts from nothing (no ``prior``) each window runs the behaviour
-    with the least squared expected regret per unit of information about the preferred
-    behaviour (``choice`` "ids", Russo & Van Roy 2018), a change's distraction counted in
-    the regret; with a prior, or with ``choice`` "sample", the learner draws one hypothesis
+    With ``choice`` "ids", a session that starts from nothing (no ``prior``) runs each
+    window the behaviour with the least squared expected regret per unit of information
+    about the preferred behaviour (Russo & Van Roy 2018), a change's distraction counted in
+    the regret. Otherwise (``choice`` "sample", the default) the learner draws one hypothesis
     from the posterior and runs its preferred behaviour (Thompson sampling) if the change
     pays: under the draw, the gain in rate must exceed ``change_cost``, the share of a
     window's exercises a change costs in distraction (Tapus 2008, Sec. III). A patient who
@@ -85,15 +85,17 @@ class Thompson(Learner):
     # 2: the gate does not bind it (heed_gate), the carried rate is a prior on today's, the
     # carried prior is mixed with the uniform one, and surprise is judged on counted rates.
     # Version 1 (thompson_v1.py) replays the logs made before (docs/adaptation.md).
-    # 3: a session without a prior chooses by information (choice "ids"); ThompsonV2 below.
+    # 3: the option ``choice`` ("ids" opt-in: a session without a prior chooses by
+    # information); ThompsonV2 below replays the logs whose options lack it.
     version = 3
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
     # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
     # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
-    # rate for 8 s) costs 8 % of a 30 s window. choice "ids": docs/adaptation.md,
-    # information-directed choice (sessions 2 and 3 on tapus2008 +0.01 of the oracle).
+    # rate for 8 s) costs 8 % of a 30 s window. choice "sample": "ids" gains 0.01 of the
+    # oracle in sessions 2 and 3 on tapus2008 but follows a one-level change of style
+    # between sessions less often (docs/adaptation.md, information-directed choice).
     option_defaults = MappingProxyType(
         {
             "gentle": False,
@@ -101,7 +103,7 @@ class Thompson(Learner):
             "change_cost": 0.1,
             "heed_gate": False,
             "prior": None,
-            "choice": "ids",
+            "choice": "sample",
         }
     )
     session_options = MappingProxyType(
@@ -513,7 +515,7 @@ class Thompson(Learner):
 
 
 class ThompsonV2(Thompson):
-    """Thompson version 2: every window a posterior draw (no ``choice``), for its logs."""
+    """Thompson version 2: the same choice, without the ``choice`` option, for its logs."""
 
     version = 2
     option_defaults = MappingProxyType(
