@@ -37,6 +37,14 @@ POPULATION_DEFAULT = 20
 NO_PRIOR = {"source": "none", "sessions": [], "patients": 0}
 
 
+class Unavailable(Invalid):
+    """A prior asked for that does not exist: the API's message, and the clinician's ``why``."""
+
+    def __init__(self, message: str, why: str) -> None:
+        super().__init__(message)
+        self.why = why
+
+
 def carries_prior(learner: str) -> bool:
     """Whether a finished session of this learner can start the next one (a known learner)."""
     cls = LEARNERS.get(learner)
@@ -82,7 +90,8 @@ def choose_prior(
     cls = learner_class(learner)
     if not cls.carries_prior:
         if requested in ("patient", "population"):
-            raise Invalid(f"settings.prior {requested!r}: learner {learner!r} learns nothing")
+            why = f"the {learner} learner learns nothing to start from"
+            raise Unavailable(f"settings.prior {requested!r}: {why}", why)
         return {}, NO_PRIOR
     if requested == "none":
         return {}, NO_PRIOR
@@ -90,9 +99,12 @@ def choose_prior(
     last = db.scalars(query.where(TherapySession.patient_id == patient_id).limit(1)).first()
     if requested == "patient" or (requested is None and last is not None):
         if last is None:
-            raise Invalid(
-                f"settings.prior 'patient': the patient has no finished {learner} session "
-                f"with protocol {protocol} as an {personality}; choose 'population' or 'none'"
+            why = (
+                f"the patient has no finished {learner} session with protocol {protocol} "
+                f"as an {personality}"
+            )
+            raise Unavailable(
+                f"settings.prior 'patient': {why}; choose 'population' or 'none'", why
             )
         before = last.settings.get("prior") or NO_PRIOR
         chain = [*before["sessions"], last.id] if before["source"] == "patient" else [last.id]
@@ -103,11 +115,11 @@ def choose_prior(
     if len(others) < needed:
         if requested is None:
             return {}, NO_PRIOR
-        raise Invalid(
-            f"settings.prior 'population' needs finished {learner} sessions with protocol "
-            f"{protocol} of at least {POPULATION_MINIMUM} other {personality} patients; "
-            f"the clinic has {len(others)}"
+        why = (
+            f"needs finished {learner} sessions with protocol {protocol} of at least "
+            f"{POPULATION_MINIMUM} other {personality} patients; the clinic has {len(others)}"
         )
+        raise Unavailable(f"settings.prior 'population' {why}", why)
     options = cls.population_options(space, [_learnt(s) for s in others])
     return options, {"source": "population", "sessions": [], "patients": len(others)}
 
@@ -139,8 +151,9 @@ def priors(
         try:
             _, record = choose_prior(db, **where, requested=source)
             choices[source] = {"available": True, **record, "why": None}
-        except Invalid as exc:
-            choices[source] = {"available": False, "why": str(exc)}
+        except Unavailable as exc:
+            # Said for a clinician, who chooses with the page's radios: not the API's wording.
+            choices[source] = {"available": False, "why": exc.why}
     return {"default": choose_prior(db, **where, requested=None)[1], **choices}
 
 

@@ -112,6 +112,24 @@ def test_a_population_prior_is_an_aggregate_of_the_same_protocol_and_personality
     assert "at least 5 other extrovert patients; the clinic has 1" in json.dumps(problem)
 
 
+def test_why_a_prior_is_not_available_is_said_for_a_clinician(client, alice):
+    patient = add_patient(client, alice)
+    query = {"patient_id": patient, "protocol": "tapus-exp1", "learner": "thompson"}
+    choices = client.get("/api/priors", params=query, headers=alice).json()
+    assert choices["patient"] == {
+        "available": False,
+        "why": "the patient has no finished thompson session with protocol tapus-exp1 "
+        "as an introvert",
+    }
+    population = choices["population"]["why"]
+    assert "at least 5 other introvert patients; the clinic has 0" in population
+    # Not the API's field name nor the values to send: the page shows it as it is.
+    for api_wording in ("settings.prior", "choose", "'"):
+        assert api_wording not in choices["patient"]["why"] + population
+    fixed = client.get("/api/priors", params={**query, "learner": "fixed"}, headers=alice).json()
+    assert fixed["patient"]["why"] == "the fixed learner learns nothing to start from"
+
+
 @pytest.mark.parametrize(
     ("prior", "learner", "message"),
     [

@@ -12,17 +12,13 @@ const priorText = (p) =>
       ? `what the clinic learnt from ${p.patients} other patients like this one (an aggregate)`
       : "nothing: a fresh start";
 
-// The server's reason is worded for the API ("settings.prior 'patient': …; choose 'population'
-// or 'none'"); the clinician chooses with the radios, so the field's name and the advice go.
-const reason = (why) => why.replace(/^settings\.prior '?\w+'?:?\s*/, "").replace(/;\s*choose '.*$/, "");
-
 function option(value, label, choice) {
   const id = uid("prior");
   return h(
     "div",
     { class: "radio" },
     h("input", { type: "radio", name: "prior", id, value, checked: value === "", disabled: choice && !choice.available }),
-    h("label", { for: id }, label, h("span", { class: "hint" }, ` ${choice ? (choice.available ? priorText(choice) : reason(choice.why)) : ""}`)),
+    h("label", { for: id }, label, h("span", { class: "hint" }, ` ${choice ? (choice.available ? priorText(choice) : choice.why) : ""}`)),
   );
 }
 
