@@ -15,13 +15,14 @@ more tired today), and the rate only as a prior on today's, as wide as the day-t
   learner explore on today's evidence alone (``Thompson.surprised``). Raising the
   marginals to a power below 1 as well (0.5, 0.8) cost 0.02-0.05 of the oracle in the
   second and third sessions on ``tapus2008`` (30 patients, seed 3).
-- The population: the mean of other patients' final marginals (an empirical-Bayes
-  estimate of how preferred levels and sensitivities are spread among patients like this
-  one), shrunk towards the uniform table with the weight of ``POPULATION_PSEUDO`` patients,
-  and their fresh rates as a Gamma prior on the newcomer's (``population_rate``): knowing
-  roughly how fast patients like this one are, the first windows tell a poor behaviour from
-  a slow patient (on ``tapus2008`` it raised the first session from 0.800 to 0.864 at seed 7,
-  30 patients; docs/adaptation.md).
+- The population: how preferred levels and sensitivities are spread among patients like
+  this one, fitted to other patients' final marginals by empirical Bayes
+  (``population_spread``: EM from the mean of their posteriors, which alone would count
+  each patient's own uncertainty as spread between patients), shrunk towards the uniform
+  table with the weight of ``POPULATION_PSEUDO`` patients, and their fresh rates as a
+  Gamma prior on the newcomer's (``population_rate``): knowing roughly how fast patients
+  like this one are, the first windows tell a poor behaviour from a slow patient
+  (docs/adaptation.md, "What the population prior is built from").
 
 Each learner says what its priors are (``Learner.patient_options``, ``population_options``);
 this module is the Thompson learners' (both versions share the grid and the format).
@@ -34,11 +35,23 @@ from typing import Any
 import numpy as np
 
 from app.adaptation.errors import AdaptationError
-from app.adaptation.learners.thompson import CARRIED_RATE_SHAPE, SENSITIVITIES
+from app.adaptation.learners.thompson import SENSITIVITIES
 from app.adaptation.space import OrdinalParameter, Space
 
 FLOOR = 0.05
 POPULATION_PSEUDO = 5.0
+# Steps of the EM fit of how patients are spread over [preferred level][sensitivity], from
+# the mean of their posteriors: 3 and 10 steps gained less, 50 about as much, and 200 (near
+# convergence, sparse where few patients were seen) did worse (docs/adaptation.md).
+POPULATION_EM_STEPS = 20
+# How far one session's estimate of a patient's fresh rate is from the truth, as a spread of
+# log rates: 0.13-0.22 in six simulated populations of 19-31 patients (tapus2008, seeds 7,
+# 11, 23), more than patients differ (0.12-0.15 for 25-40 a minute). The estimates' spread
+# holds both, so the between-patient spread is what is left when this is taken out.
+RATE_ESTIMATE_SPREAD = 0.19
+# Never surer of a newcomer's rate than within 18 % (a Gamma shape of 32): at 48 and 64
+# weak-preferences fell below not adapting (docs/adaptation.md).
+POPULATION_RATE_SHAPE = 32.0
 
 
 def check_prior(space: Space, prior: Any) -> dict[str, np.ndarray]:
@@ -120,14 +133,30 @@ def carried_prior(
 def population_rate(rates: list[float]) -> dict[str, float]:
     """Other patients' fresh rates as a Gamma prior on a new patient's: mean and shape.
 
-    The shape is the method-of-moments one, mean**2 / variance of the rates (the spread
-    between patients), never above ``CARRIED_RATE_SHAPE``: a stranger's rate is never
-    better known than the patient's own last one.
+    A Gamma of shape k has a log spread of about 1/sqrt(k): the shape is 1 / the variance
+    of the log rates between patients, that of the estimates less their own error
+    (``RATE_ESTIMATE_SPREAD``), never above ``POPULATION_RATE_SHAPE``.
     """
-    mean = float(np.mean(rates))
-    variance = float(np.var(rates, ddof=1))
-    shape = CARRIED_RATE_SHAPE if variance <= 0 else min(CARRIED_RATE_SHAPE, mean**2 / variance)
-    return {"rate": mean, "rate_shape": shape}
+    between = float(np.var(np.log(rates), ddof=1)) - RATE_ESTIMATE_SPREAD**2
+    shape = min(POPULATION_RATE_SHAPE, 1 / between) if between > 0 else POPULATION_RATE_SHAPE
+    return {"rate": float(np.mean(rates)), "rate_shape": shape}
+
+
+def population_spread(tables: np.ndarray, steps: int = POPULATION_EM_STEPS) -> np.ndarray:
+    """How patients are spread over a parameter's [level][sensitivity]: an empirical-Bayes fit.
+
+    ``tables`` is [patient, level, sensitivity], each patient's posterior from a flat start,
+    so proportional to their likelihood. The mean of the posteriors counts every patient's
+    own uncertainty as spread between patients (20 patients who all prefer distance 1, each
+    sure of it at 0.5, average to 0.5); EM steps towards the spread under which the patients'
+    sessions are most likely (the nonparametric maximum likelihood mixing distribution,
+    Laird 1978), which sharpens what patients share and keeps what they do not.
+    """
+    spread = tables.mean(axis=0)
+    for _ in range(steps):
+        joint = spread[None] * tables
+        spread = (joint / joint.sum(axis=(1, 2), keepdims=True)).mean(axis=0)
+    return spread
 
 
 def population_prior(
@@ -144,8 +173,8 @@ def population_prior(
     mixed = {}
     for p in space.parameters:
         assert isinstance(p, OrdinalParameter)
-        mean = sum(t[p.name] for t in tables) / n
-        mixed[p.name] = (1 - shrink) * mean + shrink * _uniform(p)
+        spread = population_spread(np.array([t[p.name] for t in tables]))
+        mixed[p.name] = (1 - shrink) * spread + shrink * _uniform(p)
     prior = _as_prior(mixed)
     # Only when every patient gave one: then the rate is an aggregate of as many patients as
     # the tables (the server asks for at least 5), never of the few that had a rate.

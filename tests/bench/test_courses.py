@@ -9,6 +9,7 @@ import pytest
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners.thompson import Thompson
+from app.adaptation.prior import POPULATION_RATE_SHAPE
 from app.adaptation.tapus import TAPUS_EXP1
 from app.bench.adaptation import PatientSeeds, Visit, run_benchmark, run_course
 from app.simulation.cohorts import builtin_cohort
@@ -59,7 +60,7 @@ def test_a_population_prior_starts_where_the_populations_patients_did_best():
     # How fast such patients are, too: the mean of their rates, as wide as their spread.
     rates = [o.learnt["rate"] for o in others]
     assert options["prior"]["rate"] == pytest.approx(np.mean(rates))
-    assert 0 < options["prior"]["rate_shape"] <= 16
+    assert 0 < options["prior"]["rate_shape"] <= POPULATION_RATE_SHAPE
     first = run_course(
         "tapus-exp1", "thompson", [Visit(patient(3), seeds(1)[0])], SETTINGS, None, options
     )
