@@ -6,8 +6,8 @@ sessions with the same protocol, personality and learner, across the clinic, as 
 aggregate) or ``"none"``. Left out, it is ``"patient"`` where such a session exists, else
 ``"population"`` once ``POPULATION_DEFAULT`` other patients have one, else ``"none"``.
 
-Privacy: a population prior is a mean over at least ``POPULATION_MINIMUM`` patients'
-posteriors, shrunk towards the uniform (``app/adaptation/prior.py``); the session records
+Privacy: a population prior is an aggregate (a fit) over at least ``POPULATION_MINIMUM``
+patients' posteriors, shrunk towards the uniform (``app/adaptation/prior.py``); the session records
 only how many patients it came from, never their sessions, ids or clinicians.
 """
 
