@@ -121,11 +121,28 @@ def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float 
             raise
         connection.info[_WRITING] = True
 
+    # SQLAlchemy fires these before it commits (rolls back), so each does the COMMIT
+    # (ROLLBACK) itself before passing the turn on: else the next writer's BEGIN IMMEDIATE,
+    # woken at once, meets SQLite's lock still held (the commit's fsync) and sleeps in the
+    # busy handler (1, 2, 5, 10 ms...) however soon the lock frees. The driver's own call
+    # after it is then a no-op (no transaction is open).
     @event.listens_for(engine, "commit")
-    @event.listens_for(engine, "rollback")
-    def _on_end(connection: Any) -> None:
+    def _on_commit(connection: Any) -> None:
         if connection.info.pop(_WRITING, False):
-            writers.release()
+            try:
+                connection.exec_driver_sql("COMMIT")  # a failure is SQLAlchemy's error (503)
+            finally:
+                writers.release()
+
+    @event.listens_for(engine, "rollback")
+    def _on_rollback(connection: Any) -> None:
+        if connection.info.pop(_WRITING, False):
+            try:
+                if not connection.invalidated:
+                    # A no-op where SQLite already rolled back (after an I/O error, say).
+                    connection.connection.dbapi_connection.rollback()
+            finally:
+                writers.release()
 
     # A connection given back (or lost) mid-transaction, with no rollback through it.
     @event.listens_for(engine, "reset")

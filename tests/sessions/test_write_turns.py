@@ -3,10 +3,12 @@ write ends, the next one gets its turn, and one that cannot get it in time is re
 
 from __future__ import annotations
 
+import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from sqlalchemy import text
+from sqlalchemy import event, text
 
 from app.db import DatabaseBusy, make_engine, make_sessionmaker
 
@@ -65,3 +67,43 @@ def test_a_writer_that_cannot_get_its_turn_in_time_is_refused_as_busy(factory):
             write_elsewhere(factory)
     write_elsewhere(factory)  # and once the turn is free, the next one writes
     assert rows(factory) == 2
+
+
+def test_the_next_writer_finds_the_file_unlocked_when_its_turn_comes(tmp_path):
+    # SQLAlchemy tells of a commit before making it: a turn passed on then met SQLite's lock
+    # still held, and the next writer slept in SQLite's busy handler (1, 2, 5 ms...).
+    engine = make_engine(f"sqlite:///{tmp_path / 'turns.db'}", lock_timeout_seconds=5)
+    factory = make_sessionmaker(engine)
+    with factory() as db, db.begin():
+        db.execute(text("CREATE TABLE t (x INTEGER)"))
+
+    @event.listens_for(engine, "connect")
+    def never_wait(dbapi_connection, _record) -> None:
+        # A writer that meets the file locked fails at once instead of polling for it.
+        dbapi_connection.execute("PRAGMA busy_timeout=0")
+
+    engine.dispose()  # every connection from here on never waits
+    me, refused = threading.current_thread(), []
+
+    @event.listens_for(engine, "commit")
+    def linger(_connection) -> None:
+        # After app/db.py's own listener: this writer is slow to finish its commit.
+        if threading.current_thread() is me:
+            time.sleep(0.3)
+
+    def second_write() -> None:
+        try:
+            with factory() as db, db.begin():
+                db.execute(INSERT)
+        except Exception as exc:
+            refused.append(exc)
+
+    second = threading.Thread(target=second_write)
+    with factory() as db, db.begin():
+        db.execute(INSERT)
+        second.start()
+        time.sleep(0.2)  # the second writer waits for its turn before this one commits
+    second.join()
+    assert refused == []
+    assert rows(factory) == 2
+    engine.dispose()
