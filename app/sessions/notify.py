@@ -14,6 +14,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+from typing import Any
 
 import psycopg
 from sqlalchemy import event, text
@@ -21,7 +22,6 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
 from app.sessions.hub import Hub, Sent, sent
-from app.sessions.models import SessionEvent
 from app.sessions.schemas import EventRead
 
 CHANNEL = "attune_session"
@@ -33,7 +33,7 @@ _HANDED = "attune_handed"  # Session.info: the last seq handed to each session's
 
 
 def announce(
-    db: Session, *, session_id: int, seq: int, events: list[SessionEvent] | None = None
+    db: Session, *, session_id: int, seq: int, events: list[dict[str, Any]] | None = None
 ) -> None:
     """Tell every worker, once this transaction commits, that the session's log grew."""
     postgresql = db.get_bind().dialect.name == "postgresql"

@@ -80,6 +80,49 @@ async def wake_streams(
 WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
 
 
+# The devices' routes come first: the router tries its routes in order, and these are
+# posted to many times a second (each route tried before costs a match, twice over).
+@router.post(
+    "/sessions/{session_id}/exercise-events",
+    response_model=ExerciseResults,
+    summary="The scale's exercise events (scale token)",
+    description="Each event is counted once: an event sent again with the same id and body "
+    "is a 'duplicate'; the same id with another body is refused (409) and nothing in the "
+    "request is stored.",
+)
+def post_exercise_events(
+    body: ExerciseBatchIn, session: ScaleSession, db: DbSession, settings: SettingsDep
+) -> Response:
+    # No WakeStreams: every entry this appends is handed to this worker's streams by the
+    # commit itself (notify.py), and other workers learn of it by NOTIFY or their poll; a
+    # wake-up after the response would find nothing new, at a dependency and a task a post.
+    now = utcnow()
+    results = service.post_exercises(
+        db, session=session, events=body.events, now=now, settings=settings
+    )
+    # Serialised here, in the endpoint's thread: an answer FastAPI validates against
+    # response_model costs another hop to a worker thread (and what the docs show is kept).
+    answer = ExerciseResults(results=results, exercise_total=session.exercise_total)
+    return Response(answer.model_dump_json(), media_type="application/json")
+
+
+@router.post(
+    "/sessions/{session_id}/scale-health",
+    status_code=204,
+    summary="The scale bridge reports its health (scale token)",
+    description="Send it every few seconds, and at once when the state changes: the "
+    "dashboard shows the scale 'missing' after 15 s without it or an exercise post. The log "
+    "keeps a `scale_health` entry when status, problems, spool or held change, and every "
+    "30 s otherwise.",
+)
+def post_scale_health(
+    body: ScaleHealthIn, session: ScaleSession, db: DbSession, wake: WakeStreams
+) -> Response:
+    if device_health.report(db, session=session, device="scale", body=body, now=utcnow()):
+        wake(session.id)
+    return Response(status_code=204)
+
+
 @router.get(
     "/event-types",
     response_model=EventTypes,
@@ -377,45 +420,6 @@ def add_survey(session_id: SessionId, body: SurveyIn, control: ControlDep) -> di
 )
 def move_clock(session_id: SessionId, body: ClockIn, control: ControlDep) -> dict:
     return control.act(session_id, "clock", at=body.now)
-
-
-@router.post(
-    "/sessions/{session_id}/exercise-events",
-    response_model=ExerciseResults,
-    summary="The scale's exercise events (scale token)",
-    description="Each event is counted once: an event sent again with the same id and body "
-    "is a 'duplicate'; the same id with another body is refused (409) and nothing in the "
-    "request is stored.",
-)
-def post_exercise_events(
-    body: ExerciseBatchIn, session: ScaleSession, db: DbSession, settings: SettingsDep
-) -> dict:
-    # No WakeStreams: every entry this appends is handed to this worker's streams by the
-    # commit itself (notify.py), and other workers learn of it by NOTIFY or their poll; a
-    # wake-up after the response would find nothing new, at a dependency and a task a post.
-    now = utcnow()
-    results = service.post_exercises(
-        db, session=session, events=body.events, now=now, settings=settings
-    )
-    session.scale_seen_at = now  # the scale is heard: its readiness (robot_status.py)
-    return {"results": results, "exercise_total": session.exercise_total}
-
-
-@router.post(
-    "/sessions/{session_id}/scale-health",
-    status_code=204,
-    summary="The scale bridge reports its health (scale token)",
-    description="Send it every few seconds, and at once when the state changes: the "
-    "dashboard shows the scale 'missing' after 15 s without it or an exercise post. The log "
-    "keeps a `scale_health` entry when status, problems, spool or held change, and every "
-    "30 s otherwise.",
-)
-def post_scale_health(
-    body: ScaleHealthIn, session: ScaleSession, db: DbSession, wake: WakeStreams
-) -> Response:
-    if device_health.report(db, session=session, device="scale", body=body, now=utcnow()):
-        wake(session.id)
-    return Response(status_code=204)
 
 
 @router.get(

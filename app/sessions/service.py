@@ -10,8 +10,9 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import bindparam, select
+from sqlalchemy import bindparam, insert, select, update
 from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm.attributes import set_committed_value
 
 from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
@@ -262,6 +263,36 @@ class Logged:
     body_hash: str | None = None
 
 
+# A session's log and row are written with Core, by statements built once: the ORM's flush
+# (its unit of work, the identity map's bookkeeping) cost more than the statements themselves.
+_EVENTS = SessionEvent.__table__
+_SESSIONS = TherapySession.__table__
+_INSERT_ENTRY = insert(_EVENTS)
+# What appending keeps on the row, and the devices' last-heard times (a device's post
+# appends as it is heard): written from the row, locked by this transaction, in one UPDATE.
+_KEPT = (
+    "last_seq",
+    "state",
+    "status",
+    "exercise_total",
+    "updated_at",
+    "started_at",
+    "ended_at",
+    "behaviour",
+    "windows_closed",
+    "active_seconds",
+    "window_ends_at",
+    "robot_seen_at",
+    "scale_seen_at",
+    "mocap_seen_at",
+)
+_UPDATE_ROW = (
+    update(_SESSIONS)
+    .where(_SESSIONS.c.id == bindparam("row_id"))
+    .values({name: bindparam(name) for name in _KEPT})
+)
+
+
 def append_log(
     db: Session,
     session: TherapySession,
@@ -269,40 +300,49 @@ def append_log(
     logged: list[Logged],
     *,
     now: datetime,
-) -> list[SessionEvent]:
+    heard: str | None = None,
+) -> list[dict[str, Any]]:
     """The one way into a session's log: append entries, keep the row's summary and the
-    machine's new state, in this transaction."""
-    events = []
+    machine's new state, in this transaction; returns the entries as stored. ``heard``: the
+    device (scale, robot, mocap) whose post this is, heard ``now``."""
+    kept: dict[str, Any] = {name: getattr(session, name) for name in _KEPT}
+    if heard is not None:
+        kept[f"{heard}_seen_at"] = now
+    rows = []
     for item in logged:
         entry = item.entry
-        session.last_seq += 1
-        event = SessionEvent(
-            session_id=session.id,
-            seq=session.last_seq,
-            type=entry.type,
-            at=entry.at,
-            recorded_at=item.recorded_at,
-            data=entry.data,
-            idempotency_key=item.key,
-            body_hash=item.body_hash,
+        kept["last_seq"] += 1
+        rows.append(
+            {
+                "session_id": session.id,
+                "seq": kept["last_seq"],
+                "type": entry.type,
+                "at": entry.at,
+                "recorded_at": item.recorded_at,
+                "data": entry.data,
+                "idempotency_key": item.key,
+                "body_hash": item.body_hash,
+            }
         )
-        db.add(event)
-        events.append(event)
-        for column, value in summary.from_entry(entry.type, entry.at, entry.data).items():
-            setattr(session, column, value)
-    session.state = machine.to_json()
-    session.status = machine.status
-    session.exercise_total = machine.exercise_total
-    for column, value in summary.from_state(session.state).items():
-        setattr(session, column, value)
-    session.updated_at = now
-    # No flush here: the request's commit (or the next query) writes the entries and the
-    # row in one flush, a batch's entries as one INSERT. A kept machine whose transaction
-    # rolls back is stale by the row's last_seq and updated_at (machines.py).
+        kept.update(summary.from_entry(entry.type, entry.at, entry.data))
+    kept["state"] = machine.to_json()
+    kept["status"] = machine.status
+    kept["exercise_total"] = machine.exercise_total
+    kept.update(summary.from_state(kept["state"]))
+    kept["updated_at"] = now
+    connection = db.connection()
+    if rows:
+        connection.execute(_INSERT_ENTRY, rows)
+    connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
+    # The loaded row is told what was written, as if read back: the ORM has nothing to flush.
+    for name, value in kept.items():
+        set_committed_value(session, name, value)
+    # A kept machine whose transaction rolls back is stale by the row's last_seq and
+    # updated_at (machines.py).
     machines.keep(session, machine)
-    if events:
-        announce(db, session_id=session.id, seq=session.last_seq, events=events)
-    return events
+    if rows:
+        announce(db, session_id=session.id, seq=kept["last_seq"], events=rows)
+    return rows
 
 
 def append_entries(
@@ -314,10 +354,11 @@ def append_entries(
     now: datetime,
     key: str | None = None,
     body_hash: str | None = None,
-) -> list[SessionEvent]:
+    heard: str | None = None,
+) -> list[dict[str, Any]]:
     """Append what the machine just produced; the input's own entry carries the key."""
     logged = [Logged(e, now, key, body_hash) if e.input else Logged(e, now) for e in entries]
-    return append_log(db, session, machine, logged, now=now)
+    return append_log(db, session, machine, logged, now=now, heard=heard)
 
 
 def _time(
@@ -354,7 +395,7 @@ def act(
     now: datetime,
     at: datetime | None = None,
     data: dict[str, Any] | None = None,
-) -> list[SessionEvent]:
+) -> list[dict[str, Any]]:
     """A clinician's control (start, pause, stop, override, a note...) on a locked session.
 
     ``clock`` moves a simulated session's clock to ``at``, closing the windows that ended.
@@ -369,7 +410,7 @@ def act(
 
 def record_survey(
     db: Session, *, session: TherapySession, survey: SurveyIn, now: datetime
-) -> list[SessionEvent]:
+) -> list[dict[str, Any]]:
     """The patient's post-session survey, its answers checked against the session's space."""
     space = machine_of(session).engine.space
     data: dict[str, Any] = {
@@ -398,12 +439,18 @@ def post_exercises(
     now: datetime,
     settings: Settings,
 ) -> list[dict[str, Any]]:
-    """Count a scale's exercise events exactly once each; one result per event, in order."""
+    """Count a scale's exercise events exactly once each; one result per event, in order.
+    The scale is heard (its readiness, robot_status.py)."""
     machine = machine_to_change(session)
+    appended = False
     keys = [e.id for e in events]
     stored = {
         key: body_hash
-        for key, body_hash in db.execute(_RECEIVED, {"session_id": session.id, "keys": keys})
+        # On the transaction's connection: nothing the ORM holds bears on it (the log is
+        # written with Core), so no autoflush first.
+        for key, body_hash in db.connection().execute(
+            _RECEIVED, {"session_id": session.id, "keys": keys}
+        )
     }
     results: dict[int, dict[str, Any]] = {}
     seen: dict[str, str] = {}
@@ -459,7 +506,9 @@ def post_exercises(
             now=now,
             key=event.id if counted else None,
             body_hash=digest if counted else None,
+            heard="scale",
         )
+        appended = True
         if counted:
             results[i] = {"id": event.id, "status": "accepted"}
         else:
@@ -469,6 +518,8 @@ def post_exercises(
                 "reason": f"not counted: the session is {machine.status}",
             }
             seen.pop(event.id)
+    if not appended:  # (else the appends wrote it)
+        session.scale_seen_at = now
     return [results[i] for i in range(len(events))]
 
 
