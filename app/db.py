@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections import deque
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,48 @@ class DatabaseBusy(Exception):
     """The database cannot take this request now (no slot, no connection, a lock held)."""
 
 
+class WriteTurns:
+    """One writer at a time, in the order they asked: the turn passes to the longest waiting.
+
+    A plain lock goes to whoever grabs it first, which is most often the thread that just
+    let it go: the live tick, closing many sessions' windows one transaction each, kept the
+    turn for all of them while the posts waiting behind it queued (p99 of hundreds of ms).
+    """
+
+    def __init__(self) -> None:
+        self._guard = threading.Lock()
+        self._held = False
+        self._waiting: deque[threading.Lock] = deque()
+
+    @property
+    def waiting(self) -> int:
+        return len(self._waiting)
+
+    def acquire(self, timeout: float) -> bool:
+        """Take the turn, waiting at most ``timeout`` seconds; False if it did not come."""
+        with self._guard:
+            if not self._held:
+                self._held = True
+                return True
+            turn = threading.Lock()
+            turn.acquire()
+            self._waiting.append(turn)
+        if turn.acquire(timeout=timeout):
+            return True
+        with self._guard:
+            if turn in self._waiting:
+                self._waiting.remove(turn)
+                return False
+        return True  # handed over just as the wait ran out: the turn is this writer's
+
+    def release(self) -> None:
+        with self._guard:
+            if self._waiting:
+                self._waiting.popleft().release()  # handed over: still held, by the next
+            else:
+                self._held = False
+
+
 def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float = 5.0) -> Engine:
     """An engine; SQLite gets WAL, foreign keys, and writers that queue instead of failing.
 
@@ -99,10 +142,10 @@ def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float 
         cursor.execute(f"PRAGMA busy_timeout={busy_ms}")
         cursor.close()
 
-    # This process's writers queue on a lock of their own before SQLite's: SQLite's busy
+    # This process's writers queue for turns of their own before SQLite's lock: SQLite's busy
     # handler polls with sleeps of up to 100 ms, so a freed write lock idled while writers
     # slept, and under load the file's throughput fell to a fraction of what it can take.
-    writers = threading.Lock()
+    writers = WriteTurns()
 
     @event.listens_for(engine, "begin")
     def _on_begin(connection: Any) -> None:

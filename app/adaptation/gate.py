@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 from app.adaptation.errors import AdaptationError
@@ -153,7 +153,7 @@ class Gate:
             "adapting": self.adapting,
             "best_minute": self.best_minute,
             "minute": self.minute,
-            "trend": asdict(self.trend),
+            "trend": dict(vars(self.trend)),  # its fields (asdict copies deeply: slow, per post)
         }
 
     @classmethod

@@ -59,9 +59,9 @@ class DatabaseSlots:
     async def slot(self, *, wait: bool = False) -> AsyncIterator[None]:
         """Hold one slot; DatabaseBusy after ``wait_seconds`` unless ``wait`` (the ticker)."""
         semaphore = self._for_this_loop()
-        if wait:
-            await semaphore.acquire()
-        elif semaphore.locked() and self._waiting >= self.max_waiting:
+        if wait or not semaphore.locked():
+            await semaphore.acquire()  # a free slot is taken at once: no timer, no task
+        elif self._waiting >= self.max_waiting:
             raise DatabaseBusy(
                 f"the server is busy: {self._waiting} requests are waiting for the database"
             )

@@ -19,7 +19,7 @@ from app.accounts.service import signed_in_hashes, token_hash
 from app.adaptation.learners import LEARNERS, learners_for
 from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import PROTOCOLS
-from app.api.deps import DbSession, SettingsDep, SignInToken, UnitOfWorkRoute
+from app.api.deps import DbSession, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
 from app.audit.service import record
 from app.audit.web import client_of
@@ -91,12 +91,14 @@ WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
     "request is stored.",
 )
 def post_exercise_events(
-    body: ExerciseBatchIn, session: ScaleSession, db: DbSession, settings: SettingsDep
+    body: ExerciseBatchIn, session: ScaleSession, db: DbSession, request: Request
 ) -> Response:
     # No WakeStreams: every entry this appends is handed to this worker's streams by the
     # commit itself (notify.py), and other workers learn of it by NOTIFY or their poll; a
     # wake-up after the response would find nothing new, at a dependency and a task a post.
     now = utcnow()
+    # The settings from the app, not a dependency: each one FastAPI solves costs a post.
+    settings = request.app.state.settings
     results = service.post_exercises(
         db, session=session, events=body.events, now=now, settings=settings
     )

@@ -10,7 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 from sqlalchemy import event, text
 
-from app.db import DatabaseBusy, make_engine, make_sessionmaker
+from app.db import DatabaseBusy, WriteTurns, make_engine, make_sessionmaker
 
 INSERT = text("INSERT INTO t (x) VALUES (1)")
 
@@ -107,3 +107,42 @@ def test_the_next_writer_finds_the_file_unlocked_when_its_turn_comes(tmp_path):
     assert refused == []
     assert rows(factory) == 2
     engine.dispose()
+
+
+def _until(condition) -> None:
+    while not condition():
+        time.sleep(0.001)
+
+
+def test_the_turn_goes_to_the_longest_waiting_writer_not_the_one_that_let_it_go():
+    # The live tick closes session after session, one transaction each: with a plain lock it
+    # took the turn back at once every time, and the posts waiting behind it queued.
+    turns, order = WriteTurns(), []
+
+    def write(name: str) -> None:
+        assert turns.acquire(timeout=5)
+        order.append(name)
+        turns.release()
+
+    assert turns.acquire(timeout=5)  # the tick's first close
+    first, second = (threading.Thread(target=write, args=(n,)) for n in ("post 1", "post 2"))
+    first.start()
+    _until(lambda: turns.waiting == 1)
+    second.start()
+    _until(lambda: turns.waiting == 2)
+    turns.release()
+    assert turns.acquire(timeout=5)  # the tick's next close, at once
+    order.append("tick")
+    turns.release()
+    first.join()
+    second.join()
+    assert order == ["post 1", "post 2", "tick"]
+
+
+def test_a_writer_whose_wait_runs_out_leaves_the_queue():
+    turns = WriteTurns()
+    assert turns.acquire(timeout=5)
+    assert not turns.acquire(timeout=0.05)
+    assert turns.waiting == 0
+    turns.release()
+    assert turns.acquire(timeout=0.05)  # the turn is free again
