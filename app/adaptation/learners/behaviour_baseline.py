@@ -17,6 +17,22 @@ from app.adaptation.space import Behaviour, Space
 EVERY_BEHAVIOUR = "*"
 
 
+def behaviour_run(space: Space, counted: Counted | None) -> tuple[str, list[int]]:
+    """Which behaviour a window ran (its schedule's key) and the parameters it used."""
+    context = counted.context if counted is not None else None
+    key = str(context["key"]) if context and "key" in context else EVERY_BEHAVIOUR
+    if context and "active_parameters" in context:
+        return key, [space.index(n) for n in context["active_parameters"]]
+    return key, list(range(len(space)))
+
+
+def moved(space: Space, policy: Any, steps: Any) -> Behaviour:
+    """The policy moved by ``steps``, each parameter kept within its bounds."""
+    return space.realise(
+        [p.clip(x + d) for p, x, d in zip(space.parameters, policy, steps, strict=True)]
+    )
+
+
 def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
         raise AdaptationError(f"pgrl-baseline: {name} must be a positive number, not {value!r}")
@@ -65,24 +81,12 @@ class BehaviourBaseline(Learner):
     def _choose(self) -> Behaviour:
         """Fig. 2: -eps, 0 or +eps on each parameter, at random."""
         signs = self.rng.integers(-1, 2, size=len(self.space))
-        moved = [
-            p.clip(x + e * s)
-            for p, x, e, s in zip(
-                self.space.parameters, self.policy, self.epsilon, signs, strict=True
-            )
-        ]
-        return self.space.realise(moved)
+        return moved(self.space, self.policy, self.epsilon * signs)
 
     def _learn(
         self, behaviour: Behaviour, reward: float, counted: Counted | None
     ) -> dict[str, Any] | None:
-        context = counted.context if counted is not None else None
-        key = str(context["key"]) if context and "key" in context else EVERY_BEHAVIOUR
-        active = (
-            [self.space.index(n) for n in context["active_parameters"]]
-            if context and "active_parameters" in context
-            else list(range(len(self.space)))
-        )
+        key, active = behaviour_run(self.space, counted)
         baseline = self.baselines.get(key)
         self.baselines[key] = (
             reward if baseline is None else baseline + self.baseline_rate * (reward - baseline)

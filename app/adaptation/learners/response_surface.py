@@ -9,11 +9,9 @@ import numpy as np
 
 from app.adaptation.errors import AdaptationError
 from app.adaptation.learners.base import Counted, Learner
+from app.adaptation.learners.behaviour_baseline import behaviour_run, moved
 from app.adaptation.space import Behaviour, Space
 
-# Windows without a scheduled behaviour (a protocol with no schedule, the Tapus ones) share
-# one offset and use every parameter.
-EVERY_BEHAVIOUR = "*"
 # The first noise guess (reward units): Mitsunaga's R spreads by about 50 within a behaviour.
 FIRST_NOISE = 50.0
 
@@ -151,24 +149,14 @@ class ResponseSurface(Learner):
     def _choose(self) -> Behaviour:
         """Each parameter probed by +-probe epsilon, at random."""
         signs = self.rng.choice([-1.0, 1.0], size=len(self.space))
-        moved = [
-            p.clip(x + s * self.options["probe"] * e)
-            for p, x, e, s in zip(
-                self.space.parameters, self.policy, self.epsilon, signs, strict=True
-            )
-        ]
-        return self.space.realise(moved)
+        return moved(self.space, self.policy, signs * self.options["probe"] * self.epsilon)
 
     def _learn(
         self, behaviour: Behaviour, reward: float, counted: Counted | None
     ) -> dict[str, Any] | None:
-        context = counted.context if counted is not None else None
-        key = str(context["key"]) if context and "key" in context else EVERY_BEHAVIOUR
+        key, used = behaviour_run(self.space, counted)
         if key not in self.behaviours:
-            mask = [1.0] * len(self.space)
-            if context and "active_parameters" in context:
-                used = {self.space.index(p) for p in context["active_parameters"]}
-                mask = [1.0 if j in used else 0.0 for j in range(len(self.space))]
+            mask = [1.0 if j in used else 0.0 for j in range(len(self.space))]
             self.behaviours.append(key)
             self.masks.append(mask)
         index = self.behaviours.index(key)
