@@ -53,6 +53,20 @@ def replay_args(tmp_path: Path, url: str, session: dict, frames: list[Frame], *e
     )  # fmt: skip
 
 
+def spooled_bridge(tmp_path: Path, session: dict, poster: Any, settings: BridgeSettings, **kw):
+    """A bridge from a queue of frames to the session, through a spool file."""
+    source = QueueSource()
+    bridge = MocapBridge(
+        source=source,
+        poster=poster,
+        spool=MocapSpool(tmp_path / "spool.jsonl", session_id=session["id"]),
+        server_clock=ServerClock(),
+        settings=settings,
+        **kw,
+    )
+    return source, bridge
+
+
 def timeline(clinic, session: dict) -> dict[str, Any]:
     response = clinic.client.get(f"/api/sessions/{session['id']}/timeline")
     response.raise_for_status()
@@ -124,12 +138,11 @@ def test_frames_spooled_through_an_outage_are_delivered_once(clinic_factory, tmp
             clinic.client.get(f"/api/sessions/{session['id']}").json()["started_at"]
         )
     source = QueueSource()
-    bridge = MocapBridge(
-        source=source,
-        poster=PosePoster(clinic_factory.url, session["id"], session["mocap_token"]),
-        spool=MocapSpool(tmp_path / "spool.jsonl", session_id=session["id"]),
-        server_clock=ServerClock(),
-        settings=BridgeSettings(flush_seconds=0.01, retry_seconds=0.05, max_retry_seconds=0.2),
+    source, bridge = spooled_bridge(
+        tmp_path,
+        session,
+        PosePoster(clinic_factory.url, session["id"], session["mocap_token"]),
+        BridgeSettings(flush_seconds=0.01, retry_seconds=0.05, max_retry_seconds=0.2),
     )
 
     def put(start: float, end: float) -> None:
@@ -188,15 +201,13 @@ def test_the_dashboard_is_told_the_spool_drained_before_delivery_is_reported(
         began = datetime.fromisoformat(
             clinic.client.get(f"/api/sessions/{sid}").json()["started_at"]
         )
-        source = QueueSource()
         poster = FlakyPoster(clinic.url, sid, session["mocap_token"], failures=3)
-        bridge = MocapBridge(
-            source=source,
-            poster=poster,
-            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
-            server_clock=ServerClock(),
+        source, bridge = spooled_bridge(
+            tmp_path,
+            session,
+            poster,
             # No periodic report: only the outage's start and end, and the drained spool's.
-            settings=BridgeSettings(
+            BridgeSettings(
                 flush_seconds=0.01,
                 retry_seconds=0.05,
                 health_every_seconds=3600,
@@ -227,16 +238,12 @@ def test_late_frames_are_held_until_a_clinician_discards_them(clinic_factory, tm
         session = proxemics_session(clinic, clock="simulated")
         sid, url = session["id"], f"/api/sessions/{session['id']}"
         began = datetime.fromisoformat(clinic.client.get(url).json()["started_at"])
-        source = QueueSource()
         poster = PosePoster(clinic_factory.url, sid, session["mocap_token"])
-        bridge = MocapBridge(
-            source=source,
-            poster=poster,
-            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
-            server_clock=ServerClock(),
-            settings=BridgeSettings(
-                flush_seconds=0.01, health_every_seconds=0.05, held_report_seconds=0.05
-            ),
+        source, bridge = spooled_bridge(
+            tmp_path,
+            session,
+            poster,
+            BridgeSettings(flush_seconds=0.01, health_every_seconds=0.05, held_report_seconds=0.05),
             on_health=poster.post_health,
         )
 
@@ -287,14 +294,9 @@ def test_a_bridge_learns_of_a_discard_made_after_the_session_ended(
         session = proxemics_session(clinic, clock="simulated")
         sid, url = session["id"], f"/api/sessions/{session['id']}"
         began = datetime.fromisoformat(clinic.client.get(url).json()["started_at"])
-        source = QueueSource()
         poster = PosePoster(clinic_factory.url, sid, session["mocap_token"])
-        bridge = MocapBridge(
-            source=source,
-            poster=poster,
-            spool=MocapSpool(tmp_path / "spool.jsonl", session_id=sid),
-            server_clock=ServerClock(),
-            settings=BridgeSettings(flush_seconds=0.01, held_report_seconds=0.05),
+        source, bridge = spooled_bridge(
+            tmp_path, session, poster, BridgeSettings(flush_seconds=0.01, held_report_seconds=0.05)
         )
 
         def put(start: float, end: float) -> None:
