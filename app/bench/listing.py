@@ -14,6 +14,7 @@ import statistics
 import tempfile
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from app.arguments import positive_int
@@ -21,9 +22,17 @@ from app.arguments import positive_int
 PASSWORD = "bench-password-not-secret"
 
 
+def _test_client():
+    """Starlette's in-process client, without its warning about the transport it uses."""
+    # Starlette 1.x asks for httpx2 in its test client; the benchmark's figures are the app's.
+    warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
+    from fastapi.testclient import TestClient
+
+    return TestClient
+
+
 def _fill(app, count: int) -> dict[str, str]:
     """N finished sessions of N patients; returns the clinician's headers."""
-    from fastapi.testclient import TestClient
     from sqlalchemy import insert, select
 
     from app.accounts.service import create_clinician, new_token, token_hash
@@ -32,7 +41,7 @@ def _fill(app, count: int) -> dict[str, str]:
 
     with app.state.sessionmaker() as db, db.begin():
         create_clinician(db, username="bench", password=PASSWORD, role="clinician")
-    client = TestClient(app)
+    client = _test_client()(app)
     token = client.post("/api/auth/token", data={"username": "bench", "password": PASSWORD})
     headers = {"Authorization": f"Bearer {token.json()['access_token']}"}
     patient = client.post("/api/patients", headers=headers, json={"code": "H-0"}).json()["id"]
@@ -116,8 +125,6 @@ def _export(client) -> tuple[float, int, float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastapi.testclient import TestClient
-
     from app.main import create_app
     from app.migrate import upgrade
     from app.settings import Settings
@@ -129,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
             upgrade(url)
             app = create_app(Settings(_env_file=None, database_url=url, data_dir=Path(tmp)))
             headers = _fill(app, count)
-            with TestClient(app, headers=headers) as client:
+            with _test_client()(app, headers=headers) as client:
                 first = client.get("/api/sessions").json()
                 patient = first["items"][-1]["patient_id"]
                 figures = {
