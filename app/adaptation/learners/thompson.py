@@ -563,9 +563,3 @@ class ThompsonV2(Thompson):
     option_defaults = MappingProxyType(
         {k: v for k, v in Thompson.option_defaults.items() if k != "choice"}
     )
-
-    def _state(self) -> dict[str, Any]:
-        """Version 2's state: without the minute, which only the directed choice uses."""
-        state = super()._state()
-        del state["minute"]
-        return state
