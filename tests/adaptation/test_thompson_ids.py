@@ -60,8 +60,7 @@ def test_the_directed_choice_holds_a_behaviour_known_to_be_best():
 
 
 def test_with_a_carried_prior_the_learner_samples_and_an_unknown_choice_is_refused():
-    assert Thompson.option_defaults["choice"] == "sample"  # opt-in (docs/adaptation.md)
-    first = make_learner("thompson", EXTROVERT, generator(1), choice="ids")
+    first = make_learner("thompson", EXTROVERT, generator(1))  # "ids" by default
     for count in (8, 7, 9, 6):
         first.ask()
         first.tell(count)
@@ -79,6 +78,14 @@ def test_with_a_carried_prior_the_learner_samples_and_an_unknown_choice_is_refus
     fresh.tell(7)
     fresh.ask()
     assert fresh.rng.bit_generator.state == before
+    # A patient counting far below their carried rate is doubted: chosen by information.
+    doubted = Thompson(EXTROVERT, generator(2), choice="ids", **options)
+    for _ in range(4):
+        doubted.ask()
+        doubted.tell(3)
+    before = doubted.rng.bit_generator.state
+    doubted.ask()
+    assert doubted.rng.bit_generator.state == before
     with pytest.raises(AdaptationError, match="choice must be one of sample, ids"):
         Thompson(EXTROVERT, generator(0), choice="greedy")
     with pytest.raises(AdaptationError, match="choice"):
@@ -95,8 +102,9 @@ def test_a_version_2_log_still_replays_with_version_2(which):
     assert type(machine.engine.learner) is ThompsonV2
 
 
-def test_the_default_choice_is_version_2s_window_for_window():
-    new, old = Thompson(EXTROVERT, generator(5)), ThompsonV2(EXTROVERT, generator(5))
+def test_the_sample_choice_is_version_2s_window_for_window():
+    new = Thompson(EXTROVERT, generator(5), choice="sample")
+    old = ThompsonV2(EXTROVERT, generator(5))
     noise = generator(6)
     for _ in range(20):
         behaviour = new.ask()

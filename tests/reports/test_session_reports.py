@@ -128,7 +128,11 @@ def test_the_pdf_says_what_the_json_says(played: Played):
     assert "Therapy style, interaction distance and speed (Tapus 2008, Experiment 1)" in text
     assert "thompson: Thompson sampling" in text
     assert "Override: Educative" in text and f"Note: {NOTE}" in text
-    assert re.search(r"^Therapy style Supportive Educative Educative \(\d+%\) no$", text, re.M)
+    # Settled, said, most time, whether the two agree (the patient said Educative, level 2).
+    style = summary["settled_behaviour"][0]
+    agrees = "yes" if style["level"] == 2 else "no"
+    row = rf"^Therapy style {style['label']} Educative \w+ \(\d+%\) {agrees}$"
+    assert re.search(row, text, re.M)
     assert "How the robot's behaviour changed" in text and "Time at each level" in text
     # Both charts are in it, as images.
     images = [
@@ -224,7 +228,8 @@ def test_the_csv_zip_holds_tidy_tables_whose_sums_are_the_sessions_counts(played
     (row,) = rows(files["sessions.csv"])
     assert int(row["exercise_total"]) == sum(COUNTS)
     assert int(row["windows"]) == 10 and row["exercises_in_open_window"] == "0"
-    assert (row["stated_style_level"], row["settled_style_level"]) == ("2", "1")
+    settled = as_json(played.report("json"))["summary"]["settled_behaviour"][0]["level"]
+    assert (row["stated_style_level"], row["settled_style_level"]) == ("2", str(settled))
     # Shareable tables carry no free text a clinician typed.
     for text in files.values():
         assert NOTE not in text

@@ -45,6 +45,25 @@ CHANGED = 0.1
 # or, in a session that starts from nothing, the one with the least squared regret per unit
 # of information (Russo & Van Roy 2018; docs/adaptation.md, information-directed choice).
 CHOICES = ("sample", "ids")
+# With "ids", a session from a patient's prior also chooses by information once today's
+# counted rate falls below DOUBT of the carried one (a style one level off leaves 60 %,
+# above SURPRISE); and the carried tables give ADJACENT of each level's weight to its
+# neighbours, a preference that moved one level being likelier than one that jumped. Both
+# are what let "ids" follow a one-level change (docs/adaptation.md, information-directed
+# choice): the tested neighbours are otherwise ruled out too firmly to be tried again.
+DOUBT = 0.7
+ADJACENT = 0.2
+
+
+def _to_neighbours(table: np.ndarray) -> np.ndarray:
+    """Each level's weight shared equally among the levels next to it ([level][...])."""
+    moved = np.zeros_like(table)
+    last = len(table) - 1
+    for level in range(len(table)):
+        near = [n for n in (level - 1, level + 1) if 0 <= n <= last]
+        for n in near:
+            moved[n] += table[level] / len(near)
+    return moved
 
 
 def exposure(counted: Counted) -> np.ndarray:
@@ -67,10 +86,11 @@ class Thompson(Learner):
     hypotheses. The evidence is kept as running sums per distinct behaviour run, so the
     posterior costs the same after 30 windows as after 480.
 
-    With ``choice`` "ids", a session that starts from nothing (no ``prior``) runs each
-    window the behaviour with the least squared expected regret per unit of information
-    about the preferred behaviour (Russo & Van Roy 2018), a change's distraction counted in
-    the regret. Otherwise (``choice`` "sample", the default) the learner draws one hypothesis
+    With ``choice`` "ids" (the default), a session that starts from nothing (no ``prior``),
+    or whose patient counts below DOUBT of their carried rate, runs each window the
+    behaviour with the least squared expected regret per unit of information about the
+    preferred behaviour (Russo & Van Roy 2018), a change's distraction counted in the
+    regret. Otherwise (and always with ``choice`` "sample") the learner draws one hypothesis
     from the posterior and runs its preferred behaviour (Thompson sampling) if the change
     pays: under the draw, the gain in rate must exceed ``change_cost``, the share of a
     window's exercises a change costs in distraction (Tapus 2008, Sec. III). A patient who
@@ -85,17 +105,17 @@ class Thompson(Learner):
     # 2: the gate does not bind it (heed_gate), the carried rate is a prior on today's, the
     # carried prior is mixed with the uniform one, and surprise is judged on counted rates.
     # Version 1 (thompson_v1.py) replays the logs made before (docs/adaptation.md).
-    # 3: the option ``choice`` ("ids" opt-in: a session without a prior chooses by
-    # information); ThompsonV2 below replays the logs whose options lack it.
+    # 3: the option ``choice`` ("ids" by default: a session without a prior, or doubting
+    # it, chooses by information); ThompsonV2 below replays the logs whose options lack it.
     version = 3
     summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
     supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
     # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
     # sessions (docs/adaptation.md). change_cost 0.1: the simulated distraction (30 % of the
-    # rate for 8 s) costs 8 % of a 30 s window. choice "sample": "ids" gains 0.01 of the
-    # oracle in sessions 2 and 3 on tapus2008 but follows a one-level change of style
-    # between sessions less often (docs/adaptation.md, information-directed choice).
+    # rate for 8 s) costs 8 % of a 30 s window. choice "ids": 0.03 of the oracle more than
+    # "sample" in session 2 on tapus2008, and a one-level change of style is still followed
+    # (docs/adaptation.md, information-directed choice).
     option_defaults = MappingProxyType(
         {
             "gentle": False,
@@ -103,7 +123,7 @@ class Thompson(Learner):
             "change_cost": 0.1,
             "heed_gate": False,
             "prior": None,
-            "choice": "sample",
+            "choice": "ids",
         }
     )
     session_options = MappingProxyType(
@@ -163,6 +183,7 @@ class Thompson(Learner):
         self.exposures: list[list[float]] = []
         self.count_log_exposure = np.zeros(len(FATIGUE))
         self.windows = 0
+        self.minute = 0.0  # the session minute the last counted window ended
         self.current: Behaviour = self.start
         self._update_posterior()
         if start is None and self.options["prior"] is not None:
@@ -206,14 +227,18 @@ class Thompson(Learner):
         from app.adaptation.prior import check_prior  # the prior's format lives there
 
         tables = check_prior(self.space, prior)
+        patients = prior.get("rate") is not None and "rate_shape" not in prior
         n = len(self.parameters)
         for i, p in enumerate(self.parameters):
-            table = np.asarray(tables[p.name], dtype=float).ravel()
+            table = np.asarray(tables[p.name], dtype=float)
+            if patients and self.choice == "ids" and p.ordered:
+                table = (1 - ADJACENT) * table + ADJACENT * _to_neighbours(table)
+            table = table.ravel()
             shape = [1] * n
             shape[i] = -1
             logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
             log_prior = log_prior + logs.reshape(shape)
-        if prior.get("rate") is None or "rate_shape" in prior:
+        if not patients:
             return log_prior  # a population's: already shrunk towards the uniform (prior.py)
         # Evidence k sessions old thus never rules out a patient who has changed altogether.
         uniform = np.log(CHANGED) - np.log(log_prior.size)
@@ -261,7 +286,10 @@ class Thompson(Learner):
         total = by_hypothesis.sum()
         # Per hypothesis, its posterior mean fresh rate: what the information-directed
         # choice expects a behaviour to count under it.
-        self.base_by_hypothesis = np.einsum("hf,hf->h", joint, fresh) / np.maximum(
+        # The next window's rate, not the fresh one: hypotheses that differ in fatigue
+        # differ in what the current behaviour counts now, not in what it counted before.
+        now = np.exp(-np.array(FATIGUE) * self.minute)
+        self.base_by_hypothesis = np.einsum("hf,hf,f->h", joint, fresh, now) / np.maximum(
             by_hypothesis, np.finfo(float).tiny
         )
         self.posterior = (by_hypothesis / total).reshape(self.shape)
@@ -326,6 +354,17 @@ class Thompson(Learner):
             and self._counted_rate() < SURPRISE * expected
         )
 
+    def _doubted(self) -> bool:
+        """Whether today's counted rate is below DOUBT of the patient's last session's."""
+        prior = self.options["prior"] or {}
+        expected = prior.get("rate")
+        return (
+            expected is not None
+            and "rate_shape" not in prior
+            and self.windows >= SURPRISE_WINDOWS
+            and self._counted_rate() < DOUBT * expected
+        )
+
     def _counted_rate(self) -> float:
         """Today's exercises per fresh minute counted, whatever ran (the posterior fatigue)."""
         minutes = float(np.dot(np.sum(self.exposures, axis=0), self.fatigue_posterior))
@@ -352,7 +391,7 @@ class Thompson(Learner):
             # Nothing known this session: begin at the start (the protocol's, acceptable for
             # everyone, Tapus 2008 Table I; or the prior's best), not at a random corner.
             return self.current
-        if self.choice == "ids" and self.options["prior"] is None:
+        if self.choice == "ids" and (self.options["prior"] is None or self._doubted()):
             # With nothing carried every parameter is unknown and the weak ones must be
             # tested on purpose; a carried prior is exploited by the tempered draw.
             self.current = self._directed()
@@ -422,6 +461,7 @@ class Thompson(Learner):
             count, exposed = max(float(reward), 0.0), np.ones(len(FATIGUE))
         else:
             count, exposed = float(counted.exercises), exposure(counted)
+            self.minute = counted.end / 60.0
         if behaviour in self.behaviours:
             index = self.behaviours.index(behaviour)
             self.counts[index] += count
@@ -501,6 +541,7 @@ class Thompson(Learner):
             "exposures": [list(e) for e in self.exposures],
             "count_log_exposure": self.count_log_exposure.tolist(),
             "windows": self.windows,
+            "minute": self.minute,
             "current": list(self.current),
         }
 
@@ -510,6 +551,7 @@ class Thompson(Learner):
         self.exposures = [[float(x) for x in e] for e in state["exposures"]]
         self.count_log_exposure = np.array(state["count_log_exposure"], dtype=float)
         self.windows = int(state["windows"])
+        self.minute = float(state.get("minute", 0.0))
         self.current = self.space.check(state["current"])
         self._update_posterior()
 
@@ -521,3 +563,9 @@ class ThompsonV2(Thompson):
     option_defaults = MappingProxyType(
         {k: v for k, v in Thompson.option_defaults.items() if k != "choice"}
     )
+
+    def _state(self) -> dict[str, Any]:
+        """Version 2's state: without the minute, which only the directed choice uses."""
+        state = super()._state()
+        del state["minute"]
+        return state
