@@ -24,10 +24,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.adaptation.learners import LEARNERS
+from app.adaptation.learners import LEARNERS, unsupported_reason
+from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
-from app.arguments import non_negative_float, non_negative_int, port_or_zero, positive_float
+from app.arguments import (
+    CommandError,
+    non_negative_float,
+    non_negative_int,
+    port_or_zero,
+    positive_float,
+)
 from app.devices.common.logs import configure_logging
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
@@ -467,6 +474,10 @@ def demo_main(args: argparse.Namespace) -> int:
     """Run ``attune demo``; 0 when the server counted every pencil, 1 when not."""
     from app.operations.startup import load_settings
 
+    learner = args.learner or ("pgrl" if args.protocol == "mitsunaga-proxemics" else "thompson")
+    space = get_protocol(args.protocol).space(PERSONALITIES[0])
+    if reason := unsupported_reason(learner, space, args.protocol):
+        raise CommandError(reason)
     configure_logging("uvicorn", logging.WARNING)  # the server's warnings, on standard error
     settings = load_settings()
     # The demo has a database of its own, made afresh each time, beside the clinic's.
@@ -478,7 +489,7 @@ def demo_main(args: argparse.Namespace) -> int:
         port=args.port,
         speed=args.speed,
         seed=args.seed,
-        learner=args.learner or ("pgrl" if args.protocol == "mitsunaga-proxemics" else "thompson"),
+        learner=learner,
         keep_serving=not args.exit,
         wait_for_viewer=bool(args.speed) and not args.exit,
         protocol=args.protocol,

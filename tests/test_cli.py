@@ -391,6 +391,22 @@ def test_demo_with_a_port_that_is_no_port_exits_2(capsys, value):
     assert f"'{value}' is not 0 (any free port) or 1-65535" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("protocol", "learner", "offered"),
+    [
+        ("tapus-exp1", "response-surface", "pgrl, thompson"),
+        ("mitsunaga-proxemics", "thompson", "response-surface"),
+    ],
+)
+def test_demo_with_a_learner_the_protocol_does_not_offer_exits_2(
+    capsys, protocol, learner, offered
+):
+    assert main(["demo", "--protocol", protocol, "--learner", learner, "--exit"]) == 2
+    err = capsys.readouterr().err
+    assert f"learner {learner!r} searches" in err and offered in err
+    assert "Traceback" not in err
+
+
 def test_a_device_bridge_given_a_folder_for_its_spool_exits_2_naming_it(capsys, tmp_path):
     where = ["--server", "http://127.0.0.1:9", "--session", "1", "--token", "t"]
     serial = ["scale", "bridge", "--serial", "socket://127.0.0.1:9"]
