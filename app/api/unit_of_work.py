@@ -22,6 +22,9 @@ from typing import Annotated, Any
 from fastapi import Depends, Request
 from fastapi.routing import APIRoute, iter_route_contexts
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
+from starlette.responses import Response
 
 from app.db import DatabaseBusy
 
@@ -146,6 +149,40 @@ def finishing_unit_of_work(endpoint: Callable[..., Any]) -> Callable[..., Any]:
     return run
 
 
+# What a lean path makes of a request: the work to do in its unit of work, or None when the
+# request is not the plain well-formed case, which then goes FastAPI's way (and its errors).
+LeanWork = Callable[[Session], Response]
+LeanPath = Callable[[Request, bytes], LeanWork | None]
+
+
+def lean_path(prepare: LeanPath) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Mark a device's write endpoint with ``prepare``, a way past FastAPI's dependency solving."""
+
+    # A scale posts many small writes: solving the route's dependencies (the path id, the
+    # bearer token, the database session, the body, the wrapper's unit of work) cost some 600
+    # Python calls a post, as much as storing it. The route keeps its declared dependencies
+    # (so its OpenAPI document and every error answer stay FastAPI's) and tries this first.
+    def mark(endpoint: Callable[..., Any]) -> Callable[..., Any]:
+        endpoint.lean_path = prepare  # type: ignore[attr-defined]
+        return endpoint
+
+    return mark
+
+
+def _finish(db: Session, work: LeanWork) -> Response:
+    """``work`` as one unit of work, committed (or rolled back) and closed in this thread."""
+    try:
+        try:
+            response = work(db)
+            db.commit()
+        except BaseException:
+            db.rollback()
+            raise
+    finally:
+        db.close()
+    return response
+
+
 class UnitOfWorkRoute(APIRoute):
     """A route whose sync endpoint finishes the request's transaction in its own thread."""
 
@@ -153,6 +190,30 @@ class UnitOfWorkRoute(APIRoute):
         if not inspect.iscoroutinefunction(endpoint):
             endpoint = finishing_unit_of_work(endpoint)
         super().__init__(path, endpoint, **kwargs)
+
+    def get_route_handler(self) -> Callable[[Request], Any]:
+        full = super().get_route_handler()
+        prepare: LeanPath | None = getattr(self.endpoint, "lean_path", None)
+        if prepare is None:
+            return full
+
+        async def handle(request: Request) -> Response:
+            try:
+                body = await request.body()
+            except HTTPException:
+                raise  # a body past its limit: 413, as FastAPI's way answers
+            except Exception:
+                return await full(request)
+            work = prepare(request, body)
+            if work is None:
+                return await full(request)
+            state = request.app.state
+            # The same unit of work as get_db and finishing_unit_of_work give: in a slot,
+            # committed in the one thread that did the work.
+            async with state.database_slots.slot():
+                return await run_in_threadpool(_finish, state.sessionmaker(), work)
+
+        return handle
 
 
 def _uses_db(dependant: Any) -> bool:

@@ -15,7 +15,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from app.accounts.auth import ClinicianOnly, SignedIn
 from app.accounts.models import Clinician
 from app.api.deps import DbSession, current_clinician, sign_in_token
-from app.api.ids import id_in_path
+from app.api.ids import MAX_ID, id_in_path
 from app.api.unit_of_work import InEndpointThread
 from app.db import utcnow
 from app.errors import DomainError
@@ -54,6 +54,21 @@ def _device_session(device: str):
         )
 
     return dependency
+
+
+def plain_device_request(request: Request) -> tuple[int, str] | None:
+    """The session id and bearer token of a plainly well-formed device request, else None.
+
+    What the device routes' dependencies read (SessionId, DeviceToken), read directly for a
+    route's lean path (unit_of_work.lean_path): anything less plain goes their way."""
+    raw = request.path_params.get("session_id", "")
+    scheme, _, token = request.headers.get("authorization", "").partition(" ")
+    if not (raw.isascii() and raw.isdigit()) or scheme != "Bearer" or not token:
+        return None
+    session_id = int(raw)
+    if not 1 <= session_id <= MAX_ID or token != token.strip():
+        return None
+    return session_id, token
 
 
 ScaleSession = Annotated[TherapySession, Depends(_device_session("scale"))]

@@ -9,6 +9,7 @@ from datetime import date, datetime
 from typing import Annotated, Any
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
+from pydantic import ValidationError
 from sqlalchemy.orm import Session
 from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
@@ -20,6 +21,7 @@ from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import DbSession, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
+from app.api.unit_of_work import LeanWork, lean_path
 from app.audit.service import record
 from app.audit.web import client_of
 from app.db import utcnow
@@ -31,6 +33,7 @@ from app.sessions.auth import (
     ScaleSession,
     SessionClinician,
     SessionId,
+    plain_device_request,
 )
 from app.sessions.entry_types import TYPES
 from app.sessions.hub import SignIns, sent
@@ -79,6 +82,26 @@ async def wake_streams(
 WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
 
 
+def _plain_exercise_post(request: Request, body: bytes) -> LeanWork | None:
+    """A plainly well-formed exercise post's work, without FastAPI's dependency solving."""
+    ids = plain_device_request(request)
+    if ids is None or request.headers.get("content-type") != "application/json":
+        return None
+    try:
+        batch = ExerciseBatchIn.model_validate_json(body)
+    except ValidationError:
+        return None  # FastAPI's way answers it, with its 422 body
+    session_id, token = ids
+
+    def work(db: Session) -> Response:
+        session = service.session_for_device(
+            db, session_id=session_id, token=token, device="scale", lock=True
+        )
+        return post_exercise_events(batch, session, db, request)
+
+    return work
+
+
 # The devices' routes come first: the router tries its routes in order, and these are
 # posted to many times a second (each route tried before costs a match, twice over).
 @router.post(
@@ -89,6 +112,7 @@ WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
     "is a 'duplicate'; the same id with another body is refused (409) and nothing in the "
     "request is stored.",
 )
+@lean_path(_plain_exercise_post)
 def post_exercise_events(
     body: ExerciseBatchIn, session: ScaleSession, db: DbSession, request: Request
 ) -> Response:
