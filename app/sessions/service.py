@@ -12,7 +12,7 @@ from typing import Any
 
 from sqlalchemy import bindparam, insert, select, update
 from sqlalchemy.orm import Session, sessionmaker
-from sqlalchemy.orm.attributes import set_committed_value
+from sqlalchemy.orm.attributes import instance_state, set_committed_value
 
 from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
@@ -306,6 +306,7 @@ def append_log(
     machine's new state, in this transaction; returns the entries as stored. ``heard``: the
     device (scale, robot, mocap) whose post this is, heard ``now``."""
     kept: dict[str, Any] = {name: getattr(session, name) for name in _KEPT}
+    loaded = dict(kept)
     if heard is not None:
         kept[f"{heard}_seen_at"] = now
     rows = []
@@ -335,8 +336,11 @@ def append_log(
         connection.execute(_INSERT_ENTRY, rows)
     connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
     # The loaded row is told what was written, as if read back: the ORM has nothing to flush.
+    # Of an unmodified row, only the values that changed (each costs some ten calls a post).
+    changed_only = not instance_state(session).modified
     for name, value in kept.items():
-        set_committed_value(session, name, value)
+        if not (changed_only and value is loaded[name]):
+            set_committed_value(session, name, value)
     # A kept machine whose transaction rolls back is stale by the row's last_seq and
     # updated_at (machines.py).
     machines.keep(session, machine)
