@@ -12,20 +12,12 @@ from __future__ import annotations
 
 import asyncio
 import cProfile
-import json
 import pstats
 import sys
 import tempfile
-from datetime import timedelta
-from pathlib import Path
 
-import anyio.to_thread
-from calls_per_post import START, _inline, _post, _set_up
+from calls_per_post import _post, _set_up, app_in, event_body, threads_inline
 from fastapi.testclient import TestClient
-
-from app.main import create_app
-from app.migrate import upgrade
-from app.settings import Settings
 
 
 class Listener:
@@ -79,10 +71,7 @@ async def _settle(app, session_id: int, listeners: list[Listener], base: list[in
 def calls(posts: int, streams: int) -> int:
     """Python calls to post ``posts`` events and deliver each to ``streams`` streams."""
     with tempfile.TemporaryDirectory() as tmp:
-        url = f"sqlite:///{Path(tmp) / 'attune.db'}"
-        upgrade(url)
-        settings = Settings(_env_file=None, database_url=url, data_dir=tmp, cookie_secure=False)
-        app = create_app(settings)
+        app = app_in(tmp)
         with TestClient(app) as client:
             created = _set_up(client, app)
             token = client.post(
@@ -90,13 +79,8 @@ def calls(posts: int, streams: int) -> int:
             ).json()["access_token"]
         post_path = f"/api/sessions/{created['id']}/exercise-events"
         stream_path = f"/api/sessions/{created['id']}/stream"
-
-        def body(i: int) -> bytes:
-            at = (START + timedelta(seconds=1 + i * 0.5)).isoformat()
-            return json.dumps({"events": [{"id": f"e{i}", "occurred_at": at, "count": 1}]}).encode()
-
-        anyio.to_thread.run_sync = _inline  # type: ignore[assignment]
-        asyncio.to_thread = _inline  # type: ignore[assignment]
+        body = event_body
+        threads_inline()
 
         async def run() -> int:
             listeners = [Listener(app, stream_path, token) for _ in range(streams)]

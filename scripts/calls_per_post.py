@@ -90,22 +90,33 @@ async def _post(app, path: str, token: str, body: bytes) -> int:
     return status[0]
 
 
+def app_in(tmp: str):
+    """A fresh app on a migrated SQLite database in ``tmp``."""
+    url = f"sqlite:///{Path(tmp) / 'attune.db'}"
+    upgrade(url)
+    return create_app(Settings(_env_file=None, database_url=url, data_dir=tmp, cookie_secure=False))
+
+
+def event_body(i: int) -> bytes:
+    """The i-th post's body: one exercise, half a second after the last."""
+    at = (START + timedelta(seconds=1 + i * 0.5)).isoformat()
+    return json.dumps({"events": [{"id": f"e{i}", "occurred_at": at, "count": 1}]}).encode()
+
+
+def threads_inline() -> None:
+    """Worker-thread hops run inline, so the profile holds the server's whole work."""
+    anyio.to_thread.run_sync = _inline  # type: ignore[assignment]
+    asyncio.to_thread = _inline  # type: ignore[assignment]
+
+
 def main(posts: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        url = f"sqlite:///{Path(tmp) / 'attune.db'}"
-        upgrade(url)
-        settings = Settings(_env_file=None, database_url=url, data_dir=tmp, cookie_secure=False)
-        app = create_app(settings)
+        app = app_in(tmp)
         with TestClient(app) as client:
             created = _set_up(client, app)
         path = f"/api/sessions/{created['id']}/exercise-events"
-
-        def body(i: int) -> bytes:
-            at = (START + timedelta(seconds=1 + i * 0.5)).isoformat()
-            return json.dumps({"events": [{"id": f"e{i}", "occurred_at": at, "count": 1}]}).encode()
-
-        anyio.to_thread.run_sync = _inline  # type: ignore[assignment]
-        asyncio.to_thread = _inline  # type: ignore[assignment]
+        body = event_body
+        threads_inline()
 
         async def run() -> None:
             assert await _post(app, path, created["scale_token"], body(-1)) == 200  # warm up
