@@ -108,7 +108,7 @@ class Thompson(Learner):
     # 3: the option ``choice`` ("ids" by default: a session without a prior, or doubting
     # it, chooses by information); ThompsonV2 below replays the logs whose options lack it.
     version = 3
-    summary_line = "Thompson sampling, Gamma-Poisson model of counts, a preference per parameter"
+    summary_line = "Gamma-Poisson model of counts, a preference per parameter; tests by information"
     supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
     # on every built-in cohort this beat plain Thompson sampling (temper 0) in 15-minute
@@ -557,7 +557,7 @@ class Thompson(Learner):
 
 
 class ThompsonV2(Thompson):
-    """Thompson version 2: the same choice, without the ``choice`` option, for its logs."""
+    """Thompson version 2, which always samples (no ``choice`` option), for its logs."""
 
     version = 2
     option_defaults = MappingProxyType(
