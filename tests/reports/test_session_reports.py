@@ -126,7 +126,7 @@ def test_the_pdf_says_what_the_json_says(played: Played):
     assert "Eysenck Personality Inventory" in text and "E 5, N 8, L 6" in text
     assert "Lie score 6 is 5 or more" in text
     assert "Therapy style, interaction distance and speed (Tapus 2008, Experiment 1)" in text
-    assert "thompson: Thompson sampling" in text
+    assert "thompson: Gamma-Poisson model of counts" in text
     assert "Override: Educative" in text and f"Note: {NOTE}" in text
     # Settled, said, most time, whether the two agree (the patient said Educative, level 2).
     style = summary["settled_behaviour"][0]
