@@ -345,24 +345,22 @@ class Thompson(Learner):
         rate, after SURPRISE_WINDOWS windows) has most likely changed, and the learner then
         explores on today's evidence, as in a first session, whatever the gate says.
         """
+        return self._below(SURPRISE)
+
+    def _doubted(self) -> bool:
+        """Whether today's counted rate is below DOUBT of the patient's last session's."""
+        return self._below(DOUBT)
+
+    def _below(self, share: float) -> bool:
+        """Whether, after SURPRISE_WINDOWS windows, today's counted rate is below ``share``
+        of the rate the patient's own last session showed."""
         prior = self.options["prior"] or {}
         expected = prior.get("rate")
         return (
             expected is not None
             and "rate_shape" not in prior  # a population's rate is not this patient's
             and self.windows >= SURPRISE_WINDOWS
-            and self._counted_rate() < SURPRISE * expected
-        )
-
-    def _doubted(self) -> bool:
-        """Whether today's counted rate is below DOUBT of the patient's last session's."""
-        prior = self.options["prior"] or {}
-        expected = prior.get("rate")
-        return (
-            expected is not None
-            and "rate_shape" not in prior
-            and self.windows >= SURPRISE_WINDOWS
-            and self._counted_rate() < DOUBT * expected
+            and self._counted_rate() < share * expected
         )
 
     def _counted_rate(self) -> float:
