@@ -190,6 +190,53 @@ class FlakyPoster(PosePoster):
         return super().post_batch(batch)
 
 
+class DeafPoster(PosePoster):
+    """A poster whose first ``lost`` batches reach the server but whose answers time out."""
+
+    def __init__(self, *args: Any, lost: int) -> None:
+        super().__init__(*args)
+        self.lost = lost
+
+    def post_batch(self, batch: dict[str, Any]) -> Any:
+        answer = super().post_batch(batch)
+        if self.lost > 0:
+            self.lost -= 1
+            return Unreachable("ReadTimeout: timed out (a simulated lost answer)")
+        return answer
+
+
+def test_frames_whose_answer_was_lost_count_as_taken_once_the_retry_says_duplicate(
+    clinic_factory, tmp_path
+):
+    """Under load the demo said 1 740 of 1 800 frames were taken: the server had stored a
+    batch whose answer timed out, and the retry's 'duplicate' was not counted."""
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        sid = session["id"]
+        began = datetime.fromisoformat(
+            clinic.client.get(f"/api/sessions/{sid}").json()["started_at"]
+        )
+        poster = DeafPoster(clinic.url, sid, session["mocap_token"], lost=2)
+        source, bridge = spooled_bridge(
+            tmp_path,
+            session,
+            poster,
+            BridgeSettings(flush_seconds=0.01, retry_seconds=0.05, silent_seconds=math.inf),
+        )
+        try:
+            running = Running(bridge.run)
+            source.put([(began + timedelta(seconds=f.t), f) for f in staring(0.0, 5.0)])
+            wait_for(lambda: bridge.delivered(5 * 60), what="the frames delivered")
+            source.end()
+            assert running.exit_code() == EXIT_OK
+            batches = pose_batches(clinic, session)
+        finally:
+            bridge.close()
+    server = bridge.health()["server"]
+    assert (server["samples_accepted"], server["samples_rejected"]) == (5 * 60, 0)
+    assert len(batches) == len(set(batches))  # each stored once
+
+
 def test_the_dashboard_is_told_the_spool_drained_before_delivery_is_reported(
     clinic_factory, tmp_path
 ):

@@ -313,13 +313,15 @@ class MocapBridge:
                     c.last_rejection = f"batch {key}: {result.get('reason')}"
                 else:
                     c.batches_sent += 1
-                if outcome.status == "accepted":
+                # A duplicate is the server's answer to a post whose first answer was lost
+                # (a timeout): the bridge has not counted its frames yet.
+                if outcome.status in ("accepted", "duplicate"):
                     c.samples_accepted += int(result["accepted"])
                     for problem in result["rejected"]:
                         c.samples_rejected += 1
                         c.reasons[_reason_kind(problem["reason"])] += 1
                         c.last_rejection = problem["reason"]
-            if outcome.status == "accepted":
+            if outcome.status in ("accepted", "duplicate"):
                 self._hold_refused(batch, result["rejected"])
             if outcome.status == "rejected":
                 log.warning("batch %s not used by the server: %s", key, result.get("reason"))

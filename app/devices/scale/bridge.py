@@ -419,13 +419,13 @@ class ScaleBridge:
         if isinstance(outcome, Answered):
             self._reachable(outcome.exercise_total)
             for key, status, reason in outcome.results:
-                if status == "accepted":
+                if status in ("accepted", "duplicate"):
+                    # A duplicate answers a post whose first answer was lost: not yet counted.
                     self.spool.settle([(key, status, reason)])
                     with self._lock:
                         self._server.events_sent += 1
-                elif status == "duplicate":
-                    self.spool.settle([(key, status, reason)])
-                    log.info("event %s: the server had it already (duplicate)", key)
+                    if status == "duplicate":
+                        log.info("event %s: the server had it already (duplicate)", key)
                 else:
                     self._held(key, reason or "rejected")
             return True
