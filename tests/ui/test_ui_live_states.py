@@ -25,14 +25,20 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     patient = add_patient(api, "P-STATE", "extrovert")
     session = create_session(api, patient["id"])
     sign_in(page)
-    report_devices(api, session)  # Start goes ahead without asking
+    report_devices(api, session)
     page.goto(f"/#/sessions/{session['id']}")
     badge = page.locator(".state-badge")
+    robot = page.locator('.device[data-device="robot"]')
     expect(badge).to_have_text("Not started")
-    expect(page.locator('.device[data-device="robot"]')).to_contain_text("Ready")
+    expect(robot).to_contain_text("Ready")
     expect(page.locator(".adapt-state")).to_have_text("Begins with the session")
     expect(page).to_have_title(f"Session {session['id']} · P-STATE · Not started · Attune")
     assert_accessible(page)
+    # The devices report in again, as they do every 2 s: a report is ready for 15 s only, and
+    # under load the checks above can take that long; a device gone quiet would make Start ask.
+    report_devices(api, session)
+    expect(robot).to_contain_text("Ready")
+    expect(page.locator('.device[data-device="scale"]')).to_contain_text("Ready")
     page.get_by_role("button", name="Start session").click()
     expect(badge).to_have_text("Running", timeout=STREAM_TIMEOUT_MS)
     assert_accessible(page)
@@ -53,7 +59,7 @@ def test_one_state_badge_from_start_to_finish(page: Page, api):
     expect(page.locator(".adapt-state")).to_have_text("Session over")
     assert_accessible(page)
     # Nothing waits for the devices any more: no "Not connected" to alarm anyone.
-    expect(page.locator('.device[data-device="robot"]')).to_be_hidden()
+    expect(robot).to_be_hidden()
 
 
 @pytest.fixture
