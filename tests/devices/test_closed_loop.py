@@ -9,6 +9,7 @@ import threading
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
+import httpx
 import numpy as np
 import pytest
 from device_helpers import PASSWORD, Running, wait_for
@@ -183,6 +184,47 @@ def test_a_whole_session_runs_through_scale_bridge_and_robot(clinic_factory):
         assert seen == sorted(set(seen)) and set(seen) <= set(changes)
         assert seen[-1] == changes[-1] == server["behaviour_version"]
         assert robot.ended in ("finished", "token expired")
+
+
+class LosingAnswers(httpx.HTTPTransport):
+    """The server does what each request asks, but the first answer to each of ``lose``
+    (method, path ending) times out, as under load."""
+
+    def __init__(self, *lose: tuple[str, str]) -> None:
+        super().__init__()
+        self.lose = set(lose)
+        self.lost: list[tuple[str, str]] = []
+
+    def handle_request(self, request: httpx.Request) -> httpx.Response:
+        response = super().handle_request(request)
+        for method, end in list(self.lose):
+            if request.method == method and request.url.path.endswith(end):
+                response.read()
+                response.close()
+                self.lose.discard((method, end))
+                self.lost.append((method, end))
+                raise httpx.ReadTimeout("timed out (a simulated lost answer)", request=request)
+        return response
+
+
+def test_a_session_plays_to_its_end_though_the_server_answers_late(clinic_factory):
+    """Under load an answer can come after the client's timeout: the server started the
+    session or moved its clock all the same, and the loop must not stop there."""
+    patient = simulated_patient()
+    with clinic_factory() as clinic:
+        session = simulated_session(clinic, patient)
+        sid = session["id"]
+        transport = LosingAnswers(("POST", "/start"), ("POST", "/clock"), ("GET", f"/{sid}"))
+        with httpx.Client(
+            base_url=clinic.url, headers=clinic.client.headers, transport=transport, timeout=10
+        ) as late:
+            result = play(dataclasses.replace(clinic, client=late), session, patient, speed=0)
+        assert len(transport.lost) == 3
+        server = clinic.client.get(f"/api/sessions/{sid}").json()
+        assert server["status"] == result.status == "finished"
+        assert len(server["windows"]) == len(result.windows) == 30
+        assert server["exercise_total"] == result.pencils == clinic.total(sid)
+        assert result.consistent is True
 
 
 def test_the_speed_changes_the_wall_time_only(clinic_factory):

@@ -15,6 +15,8 @@ from app.devices.common.http import detail, device_client
 
 # How often the watched robot says what it performs (docs/robot.md: within 15 s, or "missing").
 STATUS_SECONDS = 2.0
+LOST_ANSWERS = 2
+"""How many timed-out answers in a row a call asks again after (the loop goes on)."""
 
 
 def parse_time(text: str) -> datetime:
@@ -66,11 +68,20 @@ class SessionClient:
         return f"/api/sessions/{self.session_id}"
 
     def _call(self, client: httpx.Client, method: str, path: str, **options: Any) -> httpx.Response:
-        try:
-            with self._lock:
-                return client.request(method, f"{self.url}{path}", **options)
-        except httpx.TransportError as exc:
-            raise ClosedLoopError(f"cannot reach the server: {exc}") from None
+        # Each call may be made again: reads, the clock moved to the same time, a status
+        # report; a start is checked by begin(). Under load an answer can come after the
+        # timeout though the server did what was asked: ask again before giving up.
+        for _ in range(1 + LOST_ANSWERS):
+            try:
+                with self._lock:
+                    return client.request(method, f"{self.url}{path}", **options)
+            except httpx.TimeoutException as exc:
+                lost = exc
+            except httpx.TransportError as exc:
+                raise ClosedLoopError(f"cannot reach the server: {exc}") from None
+        raise ClosedLoopError(
+            f"the server did not answer in time, {1 + LOST_ANSWERS} times: {lost}"
+        )
 
     def session(self) -> dict[str, Any]:
         """The session as the clinician reads it."""
@@ -87,6 +98,10 @@ class SessionClient:
         if session["status"] == "created":
             start = start or datetime.now(UTC).replace(microsecond=0)
             response = self.post("/start", {"at": start.isoformat()})
+            if response.status_code == 409:  # a start asked again: the first was taken?
+                read = self.session()
+                if read["status"] == "running" and parse_time(read["started_at"]) == start:
+                    return start, 0.0
             if response.status_code != 200:
                 raise ClosedLoopError(f"cannot start the session: {detail(response)}")
             return start, 0.0
