@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import tempfile
+from pathlib import Path
 
 
 class CommandError(Exception):
@@ -76,6 +78,46 @@ def port_or_zero(text: str) -> int:
         return port(text)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"{text!r} is not 0 (any free port) or 1-65535") from None
+
+
+def _can_hold_a_file(folder: Path) -> None:
+    with tempfile.TemporaryFile(dir=folder):
+        pass
+
+
+def output_folder(text: str) -> str:
+    """A folder a command will write into, checked before the command runs rather than after."""
+    folder = Path(text)
+    if folder.exists() and not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        _can_hold_a_file(folder)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write to {text}: {exc.strerror}") from None
+    finally:
+        # The command makes the folder when it writes; a refused or interrupted run leaves none.
+        for made in missing:
+            if made.is_dir():
+                made.rmdir()
+    return text
+
+
+def output_file(text: str) -> str:
+    """A file a command will write, in a folder that exists and can hold it."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a folder: give a file's name")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"there is no folder {path.parent}")
+    try:
+        _can_hold_a_file(path.parent)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(
+            f"cannot write a file in {path.parent}: {exc.strerror}"
+        ) from None
+    return text
 
 
 def server_url(text: str) -> str:

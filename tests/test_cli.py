@@ -416,6 +416,18 @@ def test_a_device_bridge_given_a_folder_for_its_spool_exits_2_naming_it(capsys, 
     assert "Traceback" not in err
 
 
+def test_a_mocap_bridge_given_a_health_file_in_no_folder_exits_2_before_it_starts(capsys, tmp_path):
+    # It used to run, logging 'the health hook failed' at every report, and never wrote one.
+    where = ["--server", "http://127.0.0.1:9", "--session", "1", "--token", "t"]
+    health = tmp_path / "missing" / "health.json"
+    replay = ["mocap", "bridge", "--replay", str(tmp_path / "frames.jsonl")]
+    with pytest.raises(SystemExit) as refused:
+        main([*replay, *where, "--health-file", str(health)])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --health-file: there is no folder {health.parent}" in err
+
+
 # --- start-up ----------------------------------------------------------------------------
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 from app.approach.grid import SCENARIOS
 from app.approach.robot import INSIDE_K, PROBLEMS, Approach
-from app.arguments import non_negative_int, positive_float, positive_int
+from app.arguments import non_negative_int, output_folder, positive_float, positive_int
 
 GRID_DEFAULTS = {"agents": 100, "steps": 10_000}  # Sec. 5.1, the paper's size
 # Sec. 5.2 trains 20 agents for 10 000 episodes; these defaults finish in minutes.
@@ -135,7 +135,9 @@ def add_commands(subparsers) -> None:
         "--steps", type=positive_int, default=GRID_DEFAULTS["steps"], help="default 10000"
     )
     grid.add_argument("--seed", type=non_negative_int, required=True, help="random seed")
-    grid.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    grid.add_argument(
+        "--out", required=True, type=output_folder, metavar="DIR", help="folder for the results"
+    )
     grid.set_defaults(run=_report(run_grid))
 
     train = commands.add_parser(
@@ -173,5 +175,7 @@ def add_commands(subparsers) -> None:
         "reports) or r_d (as printed)",
     )
     train.add_argument("--seed", type=non_negative_int, required=True, help="random seed")
-    train.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    train.add_argument(
+        "--out", required=True, type=output_folder, metavar="DIR", help="folder for the results"
+    )
     train.set_defaults(run=_report(run_train))

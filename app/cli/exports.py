@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.arguments import CommandError, command_group, positive_int
+from app.arguments import CommandError, command_group, output_folder, positive_int
 from app.cli.database import migrated_db
 
 if TYPE_CHECKING:
@@ -107,7 +107,9 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
         "export is recorded. Exit codes: 0 written, 1 no sessions to export (no file "
         "written, nothing recorded), 2 bad arguments or an unknown patient id.",
     )
-    study.add_argument("--out", required=True, metavar="DIR", help="folder to write the zip to")
+    study.add_argument(
+        "--out", required=True, type=output_folder, metavar="DIR", help="folder to write the zip to"
+    )
     study.add_argument(
         "--patient-ids",
         nargs="+",

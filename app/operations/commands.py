@@ -9,7 +9,7 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-from app.arguments import CommandError, command_group, port
+from app.arguments import CommandError, command_group, output_file, port
 from app.operations.serving import (
     add_listen_options,
     serve,
@@ -103,7 +103,9 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
         description="SQLite: a copy made with SQLite's online backup API. PostgreSQL: a "
         "logical export (gzipped JSON lines) of one consistent moment. Never overwrites FILE.",
     )
-    made.add_argument("file", metavar="FILE", help="the backup file to write (must not exist)")
+    made.add_argument(
+        "file", type=output_file, metavar="FILE", help="the backup file to write (must not exist)"
+    )
     made.set_defaults(run=cmd_db_backup)
     back = actions.add_parser(
         "restore",

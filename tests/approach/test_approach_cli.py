@@ -1,6 +1,7 @@
 """`attune approach grid|train`: results JSON and figures, refusals with exit code 2."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -122,24 +123,29 @@ def test_impossible_radii_and_unwritable_folders_exit_2(tmp_path, capsys):
         "--seed",
         "1",
         "--out",
-        str(tmp_path),
+        str(tmp_path / "new" / "results"),
     )
     assert code == 2 and "uncomfortable radius < target radius" in out.err
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # checking that it can be written made no folder
     blocker = tmp_path / "file"
     blocker.write_text("keep me")
-    code, out = run(
-        capsys,
-        "grid",
-        "--scenario",
-        "S1",
-        "--agents",
-        "1",
-        "--steps",
-        "5",
-        "--seed",
-        "1",
-        "--out",
-        str(blocker),
-    )
-    assert code == 2 and "cannot write" in out.err and blocker.read_text() == "keep me"
+    err = exits_2(capsys, "grid", "--scenario", "S1", "--seed", "1", "--out", str(blocker))
+    assert f"{blocker} is a file, not a folder" in err and blocker.read_text() == "keep me"
+
+
+@pytest.mark.parametrize(
+    "experiment", [["grid", "--scenario", "S1"], ["train", "--env", "disagreement"]]
+)
+@pytest.mark.parametrize("out", ["under a file", "/proc/attune-results"])
+def test_a_folder_that_cannot_be_written_exits_2_before_the_experiment_runs(
+    tmp_path, capsys, experiment, out
+):
+    # It used to train every agent (minutes at the paper's size) and then say it could not write.
+    if out == "under a file":
+        (tmp_path / "file").write_text("")
+        out = str(tmp_path / "file" / "results")
+    elif not Path("/proc/self").is_dir():
+        pytest.skip("no /proc here")
+    err = exits_2(capsys, *experiment, "--seed", "1", "--out", out)
+    assert f"argument --out: cannot write to {out}: " in err
+    assert "%" not in err  # no progress bar: nothing was trained

@@ -173,3 +173,10 @@ def test_the_commands_say_what_they_did_and_fail_with_exit_2(
     assert main(["db", "restore", str(file), "--force"]) == 0
     forced = capsys.readouterr()
     assert "restored" in forced.out, forced.err
+    if os.path.isdir("/proc/self"):
+        # A folder that holds no files (here /proc) used to end in sqlite3's traceback.
+        with pytest.raises(SystemExit) as refused:
+            main(["db", "backup", "/proc/attune.backup"])
+        assert refused.value.code == 2
+        err = capsys.readouterr().err
+        assert "argument FILE: cannot write a file in /proc: " in err and "Traceback" not in err

@@ -155,6 +155,13 @@ def test_attune_export_study_writes_the_zip_and_records_it(
     code = main(["export", "study", "--out", str(tmp_path / "x"), "--patient-ids", "1,two"])
     assert code == 2
     assert "--patient-ids" in capsys.readouterr().err
+    # A folder that cannot be written is refused before the export is made, not after.
+    (tmp_path / "file").write_text("")
+    with pytest.raises(SystemExit) as refused:
+        main(["export", "study", "--out", str(tmp_path / "file" / "study")])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --out: cannot write to {tmp_path / 'file' / 'study'}: " in err
     with app.state.sessionmaker() as db:
         assert len(db.scalars(studies).all()) == 3
 

@@ -9,7 +9,7 @@ import sys
 import threading
 from typing import TYPE_CHECKING, Any
 
-from app.arguments import non_negative_float, positive_float, positive_int, server_url
+from app.arguments import non_negative_float, output_file, positive_float, positive_int, server_url
 from app.devices.common.logs import configure_logging
 from app.devices.common.process import EXIT_USAGE as EXIT_USAGE  # re-exported: callers read it here
 from app.devices.common.process import run_alone, run_device_bridge
@@ -68,7 +68,9 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
         default=10.0,
         help="--lsl-stream only: seconds to look for the stream (default 10)",
     )
-    parser.add_argument("--health-file", help="write the bridge's health as JSON to this file")
+    parser.add_argument(
+        "--health-file", type=output_file, help="write the bridge's health as JSON to this file"
+    )
     parser.add_argument("--verbose", "-v", action="store_true", help="log every batch")
 
 
