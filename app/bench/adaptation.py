@@ -163,9 +163,13 @@ def run_benchmark(
             raise AdaptationError(f"{label} must be a whole number >= {low}, not {value!r}")
     if isinstance(population, bool) or not isinstance(population, int) or population < 0:
         raise AdaptationError(f"population must be a whole number >= 0, not {population!r}")
+    if drift_after is not None and sessions < 2:
+        raise AdaptationError(
+            "preferences drift between sessions: --drift-after needs --sessions 2 or more"
+        )
     if drift_after is not None and not 1 <= drift_after < sessions:
         raise AdaptationError(
-            f"drift after session {drift_after} needs --sessions above it (1 .. {sessions - 1})"
+            f"--drift-after {drift_after} must be below --sessions {sessions} (1 .. {sessions - 1})"
         )
     options = learner_options or {}
     # The population's patients are the next children of the same seed: the measured
@@ -382,18 +386,22 @@ def format_per_patient(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+# One session per patient, no population prior, no drift: what a run without the options does.
+COURSE_DEFAULTS = {"sessions": 1, "population": 0, "drift_after": None}
+
+
 def add_course_options(parser: argparse.ArgumentParser) -> None:
     """The options that run each simulated patient through several sessions."""
     parser.add_argument(
         "--sessions",
         type=positive_int,
-        default=1,
+        default=COURSE_DEFAULTS["sessions"],
         help="sessions per patient in a row, each starting from the last (default 1)",
     )
     parser.add_argument(
         "--population",
         type=non_negative_int,
-        default=0,
+        default=COURSE_DEFAULTS["population"],
         metavar="N",
         help="first run N other patients whose finished sessions give a population prior",
     )

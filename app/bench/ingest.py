@@ -26,7 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from app.arguments import positive_float, positive_int, server_url
+from app.arguments import CommandError, database_url, positive_float, positive_int, server_url
 
 # httpx, the bridge's poster and the serving settings are imported where a run needs them:
 # `attune --help` and every other command would otherwise load them.
@@ -37,6 +37,7 @@ PASSWORD = "bench-password-not-secret"
 USERNAME = "bench"
 P99_LIMIT_MS = 100.0
 ERROR_LIMIT = 0.01
+WORKERS = 1  # of the server it starts
 
 
 # --- servers -------------------------------------------------------------------------------
@@ -121,12 +122,19 @@ def _uvicorn(target: list[str], env: dict[str, str], cwd: Path, log: Path) -> It
 @contextlib.contextmanager
 def attune_server(database_url: str | None, workers: int, folder: Path) -> Iterator[Server]:
     """A migrated database with the bench's clinician, and Attune serving it."""
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import OperationalError
+
     from app.accounts.service import create_clinician
     from app.db import make_engine, make_sessionmaker
     from app.migrate import upgrade
 
     url = database_url or f"sqlite:///{folder / 'bench.db'}"
-    upgrade(url)
+    try:
+        upgrade(url)
+    except OperationalError as exc:
+        shown = make_url(url).render_as_string(hide_password=True)
+        raise CommandError(f"cannot open the database {shown}: {exc.orig}".strip()) from None
     engine = make_engine(url)
     with make_sessionmaker(engine)() as db, db.begin():
         from sqlalchemy import select
@@ -193,9 +201,14 @@ def live_sessions(url: str, headers: dict[str, str], count: int) -> list[Live]:
 def sign_in(url: str, username: str, password: str) -> dict[str, str]:
     import httpx
 
-    response = httpx.post(
-        f"{url}/api/auth/token", data={"username": username, "password": password}, timeout=30
-    )
+    try:
+        response = httpx.post(
+            f"{url}/api/auth/token", data={"username": username, "password": password}, timeout=30
+        )
+    except httpx.TransportError as exc:
+        raise CommandError(f"cannot reach {url}: {exc}") from None
+    if response.status_code in (401, 403, 422):
+        raise CommandError(f"{url} refused the sign-in as {username!r}: {response.text[:200]}")
     response.raise_for_status()
     return {"Authorization": f"Bearer {response.json()['access_token']}"}
 
@@ -431,6 +444,14 @@ def _broken(phase: Phase) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.server and (args.database_url or args.workers != WORKERS):
+        raise CommandError(
+            "--database-url and --workers are for the server it starts, not --server"
+        )
+    if args.server and not args.username:
+        raise CommandError(
+            "--server: give the account to sign in as with --username or $ATTUNE_USERNAME"
+        )
     with tempfile.TemporaryDirectory(prefix="attune-bench-") as tmp:
         folder = Path(tmp)
         with contextlib.ExitStack() as stack:
@@ -509,9 +530,11 @@ def add_commands(benches: argparse._SubParsersAction) -> None:
     )
     ingest.add_argument("--seconds", type=positive_float, default=10.0, help="per rate")
     ingest.add_argument(
-        "--database-url", help="the database of the server it starts (default a new SQLite)"
+        "--database-url",
+        type=database_url,
+        help="the database of the server it starts (default a new SQLite)",
     )
-    ingest.add_argument("--workers", type=positive_int, default=1, help="uvicorn workers")
+    ingest.add_argument("--workers", type=positive_int, default=WORKERS, help="uvicorn workers")
     ingest.add_argument(
         "--server", type=server_url, help="target this running server instead of starting one"
     )

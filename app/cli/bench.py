@@ -10,6 +10,7 @@ from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import get_protocol
 from app.arguments import CommandError, command_group, positive_int
 from app.bench.adaptation import (
+    COURSE_DEFAULTS,
     add_course_options,
     add_paper_check,
     course_arguments,
@@ -27,10 +28,30 @@ from app.cli.session_options import (
     cohort_from,
     session_settings,
 )
+from app.simulation.session import SessionSettings
+
+
+def _options_a_pose_session_ignores(args: argparse.Namespace) -> list[str]:
+    """The exercise sessions' options given with a pose protocol, which has no use for them."""
+    exercise = SessionSettings()
+    defaults = {
+        "window": exercise.window_seconds,
+        "gate": exercise.gate_mode,
+        "threshold": exercise.threshold,
+        **COURSE_DEFAULTS,
+    }
+    return [
+        f"--{name.replace('_', '-')}" for name, d in defaults.items() if getattr(args, name) != d
+    ]
 
 
 def cmd_bench_adaptation(args: argparse.Namespace) -> int:
     if get_protocol(args.protocol).reward == "pose":  # Mitsunaga 2008: Table II's figures
+        if ignored := _options_a_pose_session_ignores(args):
+            raise CommandError(
+                f"{', '.join(ignored)}: options of the exercise protocols; {args.protocol} "
+                "runs one session per participant, behaviour by behaviour"
+            )
         return proxemics_bench_main(args)
     space = get_protocol(args.protocol).space(PERSONALITIES[0])
     if args.learner == "all":

@@ -255,8 +255,10 @@ def load_cohort_file(path: str | Path) -> Cohort:
         data = json.loads(path.read_text())
     except FileNotFoundError:
         raise CohortError(f"cohort file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CohortError(f"cannot read cohort file {str(path)!r}: {exc}") from None
+    except OSError as exc:
+        raise CohortError(f"cannot read cohort file {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise CohortError(f"cannot read cohort file {str(path)!r}: not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise CohortError(f"cohort file {str(path)!r} is not valid JSON: {exc}") from None
     return Cohort.from_json(data, source=str(path))

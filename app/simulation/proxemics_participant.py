@@ -89,6 +89,8 @@ class Participant:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Participant:
+        if not isinstance(data, dict):
+            raise AdaptationError(f"a participant is a JSON object, not {data!r}")
         try:
             fields = dict(data)
             fields["acceptable"] = {
@@ -96,8 +98,10 @@ class Participant:
             }
             fields["preferred"] = {k: float(v) for k, v in data["preferred"].items()}
             return cls(**fields)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise AdaptationError(f"participant {data.get('code')!r}: {exc}") from None
+        except KeyError as exc:
+            raise AdaptationError(f"missing field {exc}") from None
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise AdaptationError(str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -267,7 +271,12 @@ def cohort_from_json(data: Any, source: str) -> tuple[str, list[Participant]]:
     """A cohort file: {"name": ..., "participants": [Participant.to_json(), ...]}."""
     if not isinstance(data, dict) or not isinstance(data.get("participants"), list):
         raise AdaptationError(f"{source}: a cohort file holds a name and a list 'participants'")
-    participants = [Participant.from_json(p) for p in data["participants"]]
+    participants = []
+    for number, item in enumerate(data["participants"], 1):
+        try:
+            participants.append(Participant.from_json(item))
+        except AdaptationError as exc:
+            raise AdaptationError(f"{source}: participant {number}: {exc}") from None
     if not participants:
         raise AdaptationError(f"{source}: the cohort has no participants")
     return str(data.get("name") or Path(source).stem), participants
@@ -278,6 +287,8 @@ def load_cohort(path: str | Path) -> tuple[str, list[Participant]]:
         data = json.loads(Path(path).read_text())
     except OSError as exc:
         raise AdaptationError(f"cannot read cohort file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise AdaptationError(f"cannot read cohort file {path}: not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise AdaptationError(f"cohort file {path} is not JSON: {exc}") from None
     return cohort_from_json(data, str(path))

@@ -34,6 +34,12 @@ class SessionSettings:
             raise AdaptationError(
                 f"window length must be 1-3600 seconds, not {self.window_seconds!r}"
             )
+        if self.window_seconds > self.minutes * 60:
+            # One window, cut short: the learner would run its first behaviour and never adapt.
+            raise AdaptationError(
+                f"a window is longer than the session: {self.window_seconds:g} s windows in a "
+                f"{self.minutes:g}-minute session"
+            )
         self.gate()  # validates the gate settings
 
     def gate(self) -> Gate:

@@ -81,8 +81,10 @@ def test_bad_course_arguments_are_refused():
         bench(sessions=0)
     with pytest.raises(AdaptationError, match="population"):
         bench(population=-1)
-    with pytest.raises(AdaptationError, match="drift after session 3"):
+    with pytest.raises(AdaptationError, match="--drift-after 3 must be below --sessions 3"):
         bench(sessions=3, drift_after=3)
+    with pytest.raises(AdaptationError, match="--drift-after needs --sessions 2 or more"):
+        bench(sessions=1, drift_after=1)
 
 
 SETTINGS = SessionSettings()

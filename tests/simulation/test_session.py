@@ -80,7 +80,7 @@ def test_exercises_are_the_sum_over_windows(learner):
         (1.25, 30.0, [30.0, 30.0, 15.0]),
         (1.0, 25.0, [25.0, 25.0, 10.0]),
         (2.0, 30.0, [30.0, 30.0, 30.0, 30.0]),
-        (0.5, 60.0, [30.0]),
+        (1.5, 60.0, [60.0, 30.0]),
     ],
 )
 def test_windows_cover_the_session_with_a_short_last_one(minutes, window, lengths):
@@ -171,6 +171,7 @@ def test_random_behaviour_costs_exercises_against_the_oracle():
         {"minutes": -5},
         {"minutes": 2000},
         {"window_seconds": 0.5},
+        {"minutes": 0.5, "window_seconds": 60},
         {"gate_mode": "fixed"},
         {"gate_mode": "sometimes"},
     ],
