@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import tempfile
 from pathlib import Path
 
 
@@ -81,6 +80,8 @@ def port_or_zero(text: str) -> int:
 
 
 def _can_hold_a_file(folder: Path) -> None:
+    import tempfile  # the commands' that write, not every `attune` start's
+
     with tempfile.TemporaryFile(dir=folder):
         pass
 

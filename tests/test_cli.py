@@ -433,7 +433,8 @@ def test_a_mocap_bridge_given_a_health_file_in_no_folder_exits_2_before_it_start
 
 def test_attune_help_loads_no_environment_or_http_client():
     # Every `attune` start pays for what building the parser imports: gymnasium and numpy's
-    # environments, or httpx, are the commands' that run them, not --help's.
+    # environments, httpx, or the ingest bench's asyncio, subprocesses and thread pool (some
+    # 40 modules), are the commands' that run them, not --help's.
     ran = subprocess.run(
         [sys.executable, "-X", "importtime", "-m", "app.cli", "--help"],
         capture_output=True,
@@ -443,4 +444,5 @@ def test_attune_help_loads_no_environment_or_http_client():
     assert ran.stdout.startswith("usage: attune ")
     imported = {line.rsplit("|", 1)[-1].strip() for line in ran.stderr.splitlines()}
     assert "app.cli" in imported
-    assert imported & {"gymnasium", "httpx", "uvicorn"} == set()
+    run_only = {"gymnasium", "httpx", "uvicorn", "asyncio", "subprocess", "concurrent.futures"}
+    assert imported & run_only == set()

@@ -9,18 +9,14 @@ equal what it accepted. --find-limit raises the rate until errors or p99 break.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import json
 import os
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
 import time
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -28,9 +24,12 @@ from typing import TYPE_CHECKING
 
 from app.arguments import CommandError, database_url, positive_float, positive_int, server_url
 
-# httpx, the bridge's poster and the serving settings are imported where a run needs them:
-# `attune --help` and every other command would otherwise load them.
+# asyncio, subprocess, sockets, thread pools, httpx, the bridge's poster and the serving
+# settings are imported where a run needs them: `attune --help` and every other command
+# would otherwise load them (asyncio alone, with ssl and subprocess: some 60 ms).
 if TYPE_CHECKING:
+    import subprocess
+
     import httpx
 
 PASSWORD = "bench-password-not-secret"
@@ -44,6 +43,8 @@ WORKERS = 1  # of the server it starts
 
 
 def _free_port() -> int:
+    import socket
+
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
@@ -86,6 +87,8 @@ def _listen() -> tuple[str, ...]:
 
 @contextlib.contextmanager
 def _uvicorn(target: list[str], env: dict[str, str], cwd: Path, log: Path) -> Iterator[Server]:
+    import subprocess
+
     import httpx
 
     port = _free_port()
@@ -278,6 +281,8 @@ class Streams:
         self.url, self.headers, self.sessions = url, headers, sessions
         self.sent_at: dict[tuple[int, str], float] = {}
         self.latencies: list[float] = []
+        import asyncio
+
         self.connected = threading.Event()
         self._open = 0
         self._loop = asyncio.new_event_loop()
@@ -299,6 +304,8 @@ class Streams:
                     self.latencies.append(time.perf_counter() - sent)
 
     async def _all(self) -> None:
+        import asyncio
+
         import httpx
 
         limits = httpx.Limits(max_connections=None, max_keepalive_connections=None)
@@ -312,6 +319,8 @@ class Streams:
             )
 
     def __enter__(self) -> Streams:
+        import asyncio
+
         self._thread.start()
         self._task = asyncio.run_coroutine_threadsafe(self._all(), self._loop)
         self.connected.wait(timeout=60)
@@ -332,6 +341,8 @@ def drive(
     streams: Streams | None = None,
 ) -> Phase:
     """Every session posts ``rate`` single-exercise events a second for ``seconds``."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from app.devices.common.poster import Answered
     from app.devices.scale.poster import ExercisePoster
 
