@@ -16,7 +16,7 @@ from device_helpers import Running, wait_for
 
 from app.devices.common.poster import Unreachable
 from app.devices.common.server_clock import ServerClock
-from app.devices.mocap.bridge import EXIT_OK, EXIT_REFUSED, BridgeSettings, MocapBridge
+from app.devices.mocap.bridge import EXIT_OK, EXIT_REFUSED, EXIT_SOURCE, BridgeSettings, MocapBridge
 from app.devices.mocap.cli import EXIT_USAGE, add_bridge_arguments, main, open_bridge
 from app.devices.mocap.frames import Frame, FrameError, read_frames, write_frames
 from app.devices.mocap.poster import PosePoster
@@ -489,6 +489,41 @@ def test_a_real_lsl_stream_reaches_the_session(clinic_factory, tmp_path):
         health = bridge.health()
     assert health["server"]["samples_rejected"] == 0
     assert health["source"]["kind"] == "lsl"
+
+
+class LostInlet(FakeInlet):
+    """An inlet whose capture system went away: pylsl raises its LostError (a RuntimeError)."""
+
+    def pull_chunk(self, timeout: float, max_samples: int):
+        raise RuntimeError("the stream has been lost.")
+
+
+def test_the_exit_codes_are_the_ones_the_help_and_docs_give(
+    clinic_factory, tmp_path, monkeypatch, caplog
+):
+    # 0 delivered, 1 the source failed, 2 cannot start (arguments, or a source that cannot
+    # be opened), 3 refused: what a supervisor (systemd, a script) decides on.
+    import app.devices.mocap.sources as sources
+
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, clock="simulated")
+        where = ["--server", clinic.url, "--session", str(session["id"])]
+        token = [f"--token={session['mocap_token']}", "--spool", str(tmp_path / "spool.jsonl")]
+        path = tmp_path / "frames.jsonl"
+        write_frames(path, staring(0.0, 1.0))
+        replay = ["--replay", str(path), "--speed", "0"]
+        assert main([*replay, *where, *token]) == EXIT_OK
+        monkeypatch.setattr(sources, "load_pylsl", lambda: fake_pylsl(6, None))
+        assert main(["--lsl-stream", "poses", "--lsl-timeout", "0.1", *where, *token]) == 2
+        # A capture system that stops (LSL cannot recover a stream without a source id)
+        # used to end the bridge in pylsl's traceback.
+        monkeypatch.setattr(sources, "load_pylsl", lambda: fake_pylsl(6, LostInlet([])))
+        assert main(["--lsl-stream", "poses", *where, *token]) == EXIT_SOURCE
+        assert "the frame source failed: LSL stream 'poses': the stream has been lost" in (
+            caplog.text
+        )
+        wrong = [f"--token={session['scale_token']}", "--spool", str(tmp_path / "other.jsonl")]
+        assert main([*replay, *where, *wrong]) == EXIT_REFUSED
 
 
 def test_replay_files_are_read_as_json_lines_or_csv_and_bad_ones_say_where(tmp_path):

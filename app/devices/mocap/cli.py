@@ -32,8 +32,10 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
         "stream (--lsl-stream; pip install 'attune[mocap]') of six channels: the person's x, "
         "y (mm) and heading (radians counter-clockwise from x), then the robot's; or from a "
         "recorded file (--replay: JSON lines or CSV, docs/mitsunaga.md). Exit codes: 0 "
-        "stopped or the replay delivered, 1 the source failed, 2 bad arguments, 3 the server "
-        "refused the token or session."
+        "stopped (Ctrl-C, SIGTERM) or the replay delivered, 1 the source failed while "
+        "running (the LSL stream lost), 2 it cannot start: bad arguments, or a replay file, "
+        "LSL stream (none of that name within --lsl-timeout), pylsl or spool it cannot open, "
+        "3 the server refused the token or session (stopping, the spool kept)."
     )
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--lsl-stream", metavar="NAME", help="read the LSL stream of this name")

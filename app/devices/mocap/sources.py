@@ -148,7 +148,10 @@ class LslSource:
         self.inlet = lsl.StreamInlet(info, max_buflen=360, processing_flags=lsl.proc_clocksync)
 
     def read(self, clock: ServerClock) -> list[Stamped] | None:
-        samples, stamps = self.inlet.pull_chunk(timeout=0.05, max_samples=1024)
+        try:
+            samples, stamps = self.inlet.pull_chunk(timeout=0.05, max_samples=1024)
+        except RuntimeError as exc:  # pylsl's LostError and the rest: the source has failed
+            raise SourceError(f"LSL stream {self.name!r}: {exc}") from None
         if not stamps:
             return []
         now, local = clock.now(), self.local_clock()
