@@ -56,11 +56,13 @@ class Listener:
         await self.task
 
 
-async def _settle(app, session_id: int, listeners: list[Listener], base: list[int]) -> None:
-    """Until every stream has been sent all that the session's feed holds."""
-    feed = app.state.hub._feeds.get(session_id)
+async def _settle(feed, before: int, listeners: list[Listener], base: list[int]) -> None:
+    """Until the post's entries are in the feed and every stream has been sent them."""
+    # The hub adds a commit's entries on the loop's next turn (call_soon_threadsafe), so the
+    # feed may not hold them yet when the post has answered: the streams, caught up with
+    # what it held, would pass for delivered.
     for _ in range(10_000):
-        if feed is None or all(
+        if feed.seq > before and all(
             li.sent - b == feed.seq for li, b in zip(listeners, base, strict=True)
         ):
             return
@@ -87,17 +89,22 @@ def calls(posts: int, streams: int) -> int:
             # The log so far (created, started, the warm-up's entries), then one post to warm up.
             assert await _post(app, post_path, created["scale_token"], body(-1)) == 200
             await asyncio.sleep(0.2)
+            feed = app.state.hub._feeds.get(created["id"])
             # Chunks so far, less the entries they carried: the start's headers, one a chunk.
-            seq = app.state.hub._feeds[created["id"]].seq if listeners else 0
-            base = [listener.sent - seq for listener in listeners]
+            base = [listener.sent - feed.seq for listener in listeners]
+            start = feed.seq if feed else 0
             profile = cProfile.Profile()
             profile.enable()
             for i in range(posts):
+                before = feed.seq if feed else 0
                 assert await _post(app, post_path, created["scale_token"], body(i)) == 200
-                await _settle(app, created["id"], listeners, base)
+                if feed is not None:
+                    await _settle(feed, before, listeners, base)
             profile.disable()
             for listener in listeners:
                 await listener.close()
+            # Each post's exercise reached every stream: what the calls are the cost of.
+            assert feed is None or feed.seq - start >= posts
             return pstats.Stats(profile).total_calls  # type: ignore[attr-defined]
 
         return asyncio.run(run())
