@@ -124,10 +124,10 @@ def _simulate_proxemics(args: argparse.Namespace, client: Any, session: dict[str
     )
     try:
         result = loop.run()
+        timeline = loop.session.timeline()
     except ClosedLoopError as exc:
         print(f"attune: error: {exc}", file=sys.stderr)
         return 1
-    timeline = client.get(f"/api/sessions/{args.session}/timeline").json()
     print(format_learned(timeline, participant.preferred, participant.acceptable))
     replay = {True: "; the log replays consistently", False: "; the log does NOT replay"}
     print(

@@ -18,6 +18,27 @@ HOST = "127.0.0.1"
 PASSWORD = "correct-horse-battery"
 
 
+class LosingAnswers(httpx.HTTPTransport):
+    """The server does what each request asks, but the first answer to each of ``lose``
+    (method, path ending) times out, as under load."""
+
+    def __init__(self, *lose: tuple[str, str]) -> None:
+        super().__init__()
+        self.lose = set(lose)
+        self.lost: list[tuple[str, str]] = []
+
+    def handle_request(self, request: httpx.Request) -> httpx.Response:
+        response = super().handle_request(request)
+        for method, end in list(self.lose):
+            if request.method == method and request.url.path.endswith(end):
+                response.read()
+                response.close()
+                self.lose.discard((method, end))
+                self.lost.append((method, end))
+                raise httpx.ReadTimeout("timed out (a simulated lost answer)", request=request)
+        return response
+
+
 def demo_settings(tmp_path: Path) -> Settings:
     """Settings for a demo run of its own in ``tmp_path``: no .env, a new SQLite database."""
     return Settings(

@@ -12,7 +12,7 @@ from typing import Any
 import httpx
 import numpy as np
 import pytest
-from device_helpers import PASSWORD, Running, wait_for
+from device_helpers import PASSWORD, LosingAnswers, Running, wait_for
 
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
@@ -184,27 +184,6 @@ def test_a_whole_session_runs_through_scale_bridge_and_robot(clinic_factory):
         assert seen == sorted(set(seen)) and set(seen) <= set(changes)
         assert seen[-1] == changes[-1] == server["behaviour_version"]
         assert robot.ended in ("finished", "token expired")
-
-
-class LosingAnswers(httpx.HTTPTransport):
-    """The server does what each request asks, but the first answer to each of ``lose``
-    (method, path ending) times out, as under load."""
-
-    def __init__(self, *lose: tuple[str, str]) -> None:
-        super().__init__()
-        self.lose = set(lose)
-        self.lost: list[tuple[str, str]] = []
-
-    def handle_request(self, request: httpx.Request) -> httpx.Response:
-        response = super().handle_request(request)
-        for method, end in list(self.lose):
-            if request.method == method and request.url.path.endswith(end):
-                response.read()
-                response.close()
-                self.lose.discard((method, end))
-                self.lost.append((method, end))
-                raise httpx.ReadTimeout("timed out (a simulated lost answer)", request=request)
-        return response
 
 
 def test_a_session_plays_to_its_end_though_the_server_answers_late(clinic_factory):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from device_helpers import PASSWORD, demo_settings
+from device_helpers import PASSWORD, LosingAnswers, demo_settings
 
 from app.cli import main
 from app.demo import run_demo
@@ -44,6 +44,34 @@ def test_attune_simulate_session_plays_a_participant_through_the_mocap_bridge(
     learned = timeline["learned"]["intimate_distance"]
     preferred = participant.preferred["intimate_distance"]
     assert re.search(rf"Intimate distance \(m\) +{learned:.2f} +preferred +{preferred:.2f}", out)
+
+
+def test_attune_simulate_session_reads_the_timeline_again_when_its_answer_comes_late(
+    clinic_factory, capsys, monkeypatch
+):
+    # Under load the session's timeline (every behaviour scored from its frames) can be
+    # answered after the client's 10 s: the session has played, and its report must print.
+    import app.devices.closed_loop as closed_loop
+
+    transport = LosingAnswers(("GET", "/timeline"))
+    signed_in = closed_loop.sign_in
+
+    def sign_in_late(*args: Any, **kwargs: Any):
+        client = signed_in(*args, **kwargs)
+        client._transport = transport
+        return client
+
+    monkeypatch.setattr(closed_loop, "sign_in", sign_in_late)
+    monkeypatch.setenv("ATTUNE_PASSWORD", PASSWORD)
+    with clinic_factory() as clinic:
+        session = proxemics_session(clinic, session_minutes=0.5)
+        argv = ["simulate", "session", "--server", clinic.url, "--session", str(session["id"]),
+                "--username", "therapist", "--speed", "0",
+                f"--mocap-token={session['mocap_token']}"]  # fmt: skip
+        assert main(argv) == 0
+    assert transport.lost == [("GET", "/timeline")]
+    out = capsys.readouterr().out
+    assert "Intimate distance (m)" in out and "finished: 1800 frames sent" in out
 
 
 def test_attune_simulate_session_refuses_a_motion_capture_session_without_its_token(

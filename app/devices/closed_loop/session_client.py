@@ -93,6 +93,16 @@ class SessionClient:
             )
         return response.json()
 
+    def timeline(self) -> dict[str, Any]:
+        """The session's timeline (windows, rewards, what was learned), as the report reads it."""
+        response = self._call(self.client, "GET", "/timeline")
+        if response.status_code != 200:
+            raise ClosedLoopError(
+                f"cannot read the timeline of session {self.session_id} "
+                f"(HTTP {response.status_code}): {detail(response)}"
+            )
+        return response.json()
+
     def begin(self, session: dict[str, Any], start: datetime | None) -> tuple[datetime, float]:
         """Start the session at ``start`` (or now) if not started; (origin, session seconds now)."""
         if session["status"] == "created":
