@@ -19,7 +19,8 @@ for the rest of the session, a change's distraction counted; it runs the a of th
 Frazier and Powell's KG(*) batches, replanned as in rollout). ``--policy greedy`` runs the
 behaviour best under the posterior instead. With ``--prior cohort`` it is also told the
 cohort's distribution of preferences (per personality); with ``uniform`` it starts from
-every behaviour equally likely. ``--rate unknown`` leaves the fresh rate to be learnt, from
+every behaviour equally likely. ``--first start`` runs the protocol's start in the first
+window, as Thompson does. ``--rate unknown`` leaves the fresh rate to be learnt, from
 Thompson's Gamma prior. ``--learner thompson`` runs Thompson version 3's first session
 (the benchmark's to the digit with nothing told), its prior pinning what ``--told`` names.
 Bench-only: it needs what only a simulation knows.
@@ -58,7 +59,14 @@ class Informed(Learner):
     name = "informed"
     summary_line = "told everything but the preferences (bench-only bound)"
     option_defaults = MappingProxyType(
-        {"patient": None, "settings": None, "prior": None, "policy": "lookahead", "rate": "known"}
+        {
+            "patient": None,
+            "settings": None,
+            "prior": None,
+            "policy": "lookahead",
+            "rate": "known",
+            "first": "choose",
+        }
     )
 
     def __init__(self, space: Space, rng: np.random.Generator, **options: Any) -> None:
@@ -174,6 +182,8 @@ class Informed(Learner):
     # --- choosing ----------------------------------------------------------------------
 
     def _choose(self) -> Behaviour:
+        if self.previous is None and self.options["first"] == "start":
+            return self.current  # the protocol's start, as Thompson's first window
         post = self.posterior()
         rates = self.rate_by_preference() / self.patient_rate  # [p], 1 when the rate is known
         here = self.behaviours.index(self.current)
@@ -332,6 +342,12 @@ def main() -> None:
     parser.add_argument("--prior", choices=("uniform", "cohort"), default="uniform")
     parser.add_argument("--policy", choices=("lookahead", "greedy"), default="lookahead")
     parser.add_argument("--rate", choices=("known", "unknown"), default="known")
+    parser.add_argument(
+        "--first",
+        choices=("choose", "start"),
+        default="choose",
+        help="informed: choose the first window, or run the protocol's start there",
+    )
     parser.add_argument("--learner", choices=("informed", "thompson"), default="informed")
     parser.add_argument("--told", default="", help="thompson: any of " + ",".join(TOLD))
     args = parser.parse_args()
@@ -364,6 +380,7 @@ def main() -> None:
                         prior=priors[patient.personality],
                         policy=args.policy,
                         rate=args.rate,
+                        first=args.first,
                     )
             else:
 
@@ -390,6 +407,7 @@ def main() -> None:
                     "prior": args.prior,
                     "policy": args.policy,
                     "rate": args.rate,
+                    "first": args.first,
                     "learner": args.learner,
                     "told": sorted(told),
                     "efficiency": round(float(np.mean(ratios)), 4),
