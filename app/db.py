@@ -111,7 +111,10 @@ def make_engine(url: str, *, connections: int = 10, lock_timeout_seconds: float 
         milliseconds = int(lock_timeout_seconds * 1000)
         return create_engine(
             url,
-            pool_pre_ping=True,
+            # No ping at checkout (a round trip a request, 1 of 8 a post): a connection the
+            # server cut fails its first statement, SQLAlchemy then drops the whole pool, and
+            # that request answers 503 with Retry-After (api/errors.py) for its client to resend.
+            pool_pre_ping=False,
             **pool,
             connect_args={
                 "connect_timeout": max(1, round(lock_timeout_seconds)),

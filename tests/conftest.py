@@ -13,7 +13,6 @@ from playwright.sync_api import Playwright, sync_playwright
 from sqlalchemy import Engine, create_engine, text
 from sqlalchemy.engine import make_url
 
-from app.db import make_engine
 from app.devices.scale.simulator import ScaleSimulator, SimulatorSettings, pty_simulator
 from app.migrate import upgrade
 from app.models import Base
@@ -84,8 +83,9 @@ def postgres_migrated() -> Iterator[str]:
 
 @pytest.fixture(scope="session")
 def _postgres_engine(postgres_migrated: str) -> Iterator[Engine]:
-    """One pool for emptying the run's database before each test."""
-    engine = make_engine(postgres_migrated)
+    """One pool for emptying the run's database before each test; pinged at checkout, as
+    the server's is not, since tests cut the database's connections (test_overload.py)."""
+    engine = create_engine(postgres_migrated, pool_pre_ping=True)
     yield engine
     engine.dispose()
 

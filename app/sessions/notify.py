@@ -17,7 +17,7 @@ import json
 import logging
 from typing import Any
 
-from sqlalchemy import event, text
+from sqlalchemy import event
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
@@ -35,8 +35,10 @@ _HANDED = "attune_handed"  # Session.info: the last seq handed to each session's
 
 def announce(
     db: Session, *, session_id: int, seq: int, events: list[dict[str, Any]] | None = None
-) -> None:
-    """Tell every worker, once this transaction commits, that the session's log grew."""
+) -> str | None:
+    """Tell this worker's streams, once this transaction commits, that the session's log grew;
+    on PostgreSQL, the NOTIFY payload for every worker, which the caller sends in this
+    transaction (service.append_log: with the row's UPDATE, a round trip less a post)."""
     postgresql = db.get_bind().dialect.name == "postgresql"
     hub: Hub | None = db.info.get(HUB)
     if not events or not (postgresql or (hub is not None and hub.watched(session_id))):
@@ -46,13 +48,9 @@ def announce(
             sent(EventRead.model_validate(e, from_attributes=True).model_dump(mode="json"))
             for e in events
         ]
-    if postgresql:
-        db.execute(
-            text("SELECT pg_notify(:channel, :payload)"),
-            {"channel": CHANNEL, "payload": payload(session_id, seq, entries)},
-        )
     if entries and hub is not None:
         db.info.setdefault(_APPENDED, {}).setdefault(session_id, []).extend(entries)
+    return payload(session_id, seq, entries) if postgresql else None
 
 
 def payload(session_id: int, seq: int, entries: list[Sent]) -> str:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import bindparam, insert, select, update
+from sqlalchemy import bindparam, func, insert, literal, select, update
 from sqlalchemy.orm import Session, sessionmaker
 from sqlalchemy.orm.attributes import instance_state, set_committed_value
 
@@ -35,7 +35,7 @@ from app.sessions.machine import (
     machine_for,
 )
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.notify import announce
+from app.sessions.notify import CHANNEL, announce
 from app.sessions.prior import choose_prior
 from app.sessions.schemas import ExerciseEventIn, SessionCreate, SurveyIn
 from app.sessions.survey_intervals import survey_intervals
@@ -291,6 +291,12 @@ _UPDATE_ROW = (
     .where(_SESSIONS.c.id == bindparam("row_id"))
     .values({name: bindparam(name) for name in _KEPT})
 )
+# On PostgreSQL the same UPDATE sends the other workers' NOTIFY (notify.py), delivered at
+# commit as a statement of its own would be: a round trip and a statement's client-side work
+# (psycopg's adaptation, SQLAlchemy's execution) less a post.
+_UPDATE_ROW_NOTIFYING = _UPDATE_ROW.returning(
+    func.pg_notify(literal(CHANNEL), bindparam("notify_payload"))
+)
 
 
 def append_log(
@@ -331,10 +337,19 @@ def append_log(
     kept["exercise_total"] = machine.exercise_total
     kept.update(summary.from_state(kept["state"]))
     kept["updated_at"] = now
+    # Handed to this worker's streams at commit; on PostgreSQL, NOTIFYed with the UPDATE.
+    notice = (
+        announce(db, session_id=session.id, seq=kept["last_seq"], events=rows) if rows else None
+    )
     connection = db.connection()
     if rows:
         connection.execute(_INSERT_ENTRY, rows)
-    connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
+    if notice is None:
+        connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
+    else:
+        connection.execute(
+            _UPDATE_ROW_NOTIFYING, {"row_id": session.id, "notify_payload": notice, **kept}
+        )
     # The loaded row is told what was written, as if read back: the ORM has nothing to flush.
     # Of an unmodified row, only the values that changed (each costs some ten calls a post).
     changed_only = not instance_state(session).modified
@@ -344,8 +359,6 @@ def append_log(
     # A kept machine whose transaction rolls back is stale by the row's last_seq and
     # updated_at (machines.py).
     machines.keep(session, machine)
-    if rows:
-        announce(db, session_id=session.id, seq=kept["last_seq"], events=rows)
     return rows
 
 
@@ -444,9 +457,10 @@ def post_exercises(
     settings: Settings,
 ) -> list[dict[str, Any]]:
     """Count a scale's exercise events exactly once each; one result per event, in order.
-    The scale is heard (its readiness, robot_status.py)."""
+    The scale is heard (its readiness, robot_status.py). A batch (a bridge's spool after an
+    outage) appends to the log once: one INSERT of all its entries, one UPDATE of the row."""
     machine = machine_to_change(session)
-    appended = False
+    logged: list[Logged] = []
     keys = [e.id for e in events]
     stored = {
         key: body_hash
@@ -502,17 +516,8 @@ def post_exercises(
                 raise Conflict(f"event {event.id!r}: {exc}") from None
             results[i] = {"id": event.id, "status": "rejected", "reason": str(exc)}
             continue
-        append_entries(
-            db,
-            session,
-            machine,
-            entries,
-            now=now,
-            key=event.id if counted else None,
-            body_hash=digest if counted else None,
-            heard="scale",
-        )
-        appended = True
+        key, body_hash = (event.id, digest) if counted else (None, None)
+        logged += [Logged(e, now, key, body_hash) if e.input else Logged(e, now) for e in entries]
         if counted:
             results[i] = {"id": event.id, "status": "accepted"}
         else:
@@ -522,8 +527,11 @@ def post_exercises(
                 "reason": f"not counted: the session is {machine.status}",
             }
             seen.pop(event.id)
-    if not appended:  # (else the appends wrote it)
+    if logged:
+        append_log(db, session, machine, logged, now=now, heard="scale")
+    else:  # nothing to append (duplicates, refusals): the machine is as the row stored it
         session.scale_seen_at = now
+        machines.keep(session, machine)
     return [results[i] for i in range(len(events))]
 
 

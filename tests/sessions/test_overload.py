@@ -181,6 +181,44 @@ def test_an_unreachable_database_answers_503_with_retry_after(database_url, sett
         assert retried.json()["results"][0]["status"] == "accepted"
 
 
+def test_connections_the_database_cut_cost_at_most_one_503_and_lose_nothing(database_url, settings):
+    postgres_only = only_on("postgresql", database_url)
+    app = create_app(settings)
+    add_clinician(postgres_only)
+    name = make_url(postgres_only).database
+    admin = make_engine(make_url(postgres_only).set(database="postgres"))
+    with serve_in_thread(app) as base_url, httpx.Client(base_url=base_url, timeout=30) as client:
+        clinician = sign_in(client)
+        [(session_id, scale)] = started_sessions(client, clinician, 1).items()
+        url = f"/api/sessions/{session_id}/exercise-events"
+
+        def post(n: int) -> httpx.Response:
+            return client.post(url, headers=scale, json={"events": [one_event(session_id, n)]})
+
+        # Posts at once leave several connections in the pool, each handed out in turn.
+        with ThreadPoolExecutor(6) as threads:
+            assert {r.status_code for r in threads.map(post, range(6))} == {200}
+        assert app.state.engine.pool.checkedin() >= 2
+        # A restart, a failover, an administrator: every connection the server held is cut.
+        with admin.connect() as connection:
+            cut = connection.exec_driver_sql(
+                "SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity "
+                f"WHERE datname = '{name}' AND pid <> pg_backend_pid()"
+            ).scalar()
+        admin.dispose()
+        assert cut >= 2
+        answers = []
+        for n in range(6, 12):  # each event sent until answered, as a bridge does
+            answers.append(post(n))
+            if answers[-1].status_code == 503:
+                assert answers[-1].headers["Retry-After"] == "1", answers[-1].text
+                answers.append(post(n))
+                assert answers[-1].status_code == 200, answers[-1].text
+        assert [r.status_code for r in answers].count(503) <= 1
+        assert answers[-1].json()["results"][0]["status"] == "accepted"
+    assert counted(postgres_only) == Counter(one_event(session_id, n)["id"] for n in range(12))
+
+
 def test_a_full_database_answers_503_and_keeps_every_batch_whole(database_url, settings):
     sqlite_only = only_on("sqlite", database_url)
     app = create_app(settings)

@@ -29,6 +29,10 @@ def stream_until(url: str, headers: dict, last_seq: list[int], received: list[di
                 return
 
 
+def event(n: int) -> dict:
+    return {"id": f"e{n}", "occurred_at": (T0 + timedelta(seconds=1 + n)).isoformat(), "count": 1}
+
+
 def test_a_stream_on_one_worker_gets_every_entry_appended_on_the_other(database_url, tmp_path):
     if not database_url.startswith("postgresql"):
         pytest.skip("LISTEN/NOTIFY is PostgreSQL's")
@@ -48,8 +52,15 @@ def test_a_stream_on_one_worker_gets_every_entry_appended_on_the_other(database_
         reader.start()
         try:
             for n in range(EVENTS):
-                at = (T0 + timedelta(seconds=1 + n)).isoformat()
-                body = {"events": [{"id": f"e{n}", "occurred_at": at, "count": 1}]}
+                body = {"events": [event(n)]}
+                answer = client.post(
+                    f"/api/sessions/{session_id}/exercise-events", headers=scale, json=body
+                )
+                assert answer.status_code == 200, answer.text
+            # Spools after an outage, each one append: one too big for a NOTIFY's payload (the
+            # other worker's stream reads the log), one that fits.
+            for first, size in ((EVENTS, 50), (EVENTS + 50, 3)):
+                body = {"events": [event(n) for n in range(first, first + size)]}
                 answer = client.post(
                     f"/api/sessions/{session_id}/exercise-events", headers=scale, json=body
                 )
@@ -70,4 +81,4 @@ def test_a_stream_on_one_worker_gets_every_entry_appended_on_the_other(database_
         assert [int(e["id"]) for e in received] == [e["seq"] for e in log]
         assert [json.loads(e["data"]) for e in received] == log
         counted = [e for e in log if e["type"] == "exercise_counted"]
-        assert len(counted) == EVENTS and log[-1]["type"] == "note"
+        assert len(counted) == EVENTS + 53 and log[-1]["type"] == "note"
