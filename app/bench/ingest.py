@@ -9,40 +9,42 @@ equal what it accepted. --find-limit raises the rate until errors or p99 break.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import json
 import os
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
 import time
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from app.arguments import positive_float, positive_int, server_url
+from app.arguments import CommandError, database_url, positive_float, positive_int, server_url
 
-# httpx, the bridge's poster and the serving settings are imported where a run needs them:
-# `attune --help` and every other command would otherwise load them.
+# asyncio, subprocess, sockets, thread pools, httpx, the bridge's poster and the serving
+# settings are imported where a run needs them: `attune --help` and every other command
+# would otherwise load them (asyncio alone, with ssl and subprocess: some 60 ms).
 if TYPE_CHECKING:
+    import subprocess
+
     import httpx
 
 PASSWORD = "bench-password-not-secret"
 USERNAME = "bench"
 P99_LIMIT_MS = 100.0
 ERROR_LIMIT = 0.01
+WORKERS = 1  # of the server it starts
 
 
 # --- servers -------------------------------------------------------------------------------
 
 
 def _free_port() -> int:
+    import socket
+
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
@@ -85,6 +87,8 @@ def _listen() -> tuple[str, ...]:
 
 @contextlib.contextmanager
 def _uvicorn(target: list[str], env: dict[str, str], cwd: Path, log: Path) -> Iterator[Server]:
+    import subprocess
+
     import httpx
 
     port = _free_port()
@@ -121,12 +125,19 @@ def _uvicorn(target: list[str], env: dict[str, str], cwd: Path, log: Path) -> It
 @contextlib.contextmanager
 def attune_server(database_url: str | None, workers: int, folder: Path) -> Iterator[Server]:
     """A migrated database with the bench's clinician, and Attune serving it."""
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import OperationalError
+
     from app.accounts.service import create_clinician
     from app.db import make_engine, make_sessionmaker
     from app.migrate import upgrade
 
     url = database_url or f"sqlite:///{folder / 'bench.db'}"
-    upgrade(url)
+    try:
+        upgrade(url)
+    except OperationalError as exc:
+        shown = make_url(url).render_as_string(hide_password=True)
+        raise CommandError(f"cannot open the database {shown}: {exc.orig}".strip()) from None
     engine = make_engine(url)
     with make_sessionmaker(engine)() as db, db.begin():
         from sqlalchemy import select
@@ -193,9 +204,14 @@ def live_sessions(url: str, headers: dict[str, str], count: int) -> list[Live]:
 def sign_in(url: str, username: str, password: str) -> dict[str, str]:
     import httpx
 
-    response = httpx.post(
-        f"{url}/api/auth/token", data={"username": username, "password": password}, timeout=30
-    )
+    try:
+        response = httpx.post(
+            f"{url}/api/auth/token", data={"username": username, "password": password}, timeout=30
+        )
+    except httpx.TransportError as exc:
+        raise CommandError(f"cannot reach {url}: {exc}") from None
+    if response.status_code in (401, 403, 422):
+        raise CommandError(f"{url} refused the sign-in as {username!r}: {response.text[:200]}")
     response.raise_for_status()
     return {"Authorization": f"Bearer {response.json()['access_token']}"}
 
@@ -265,6 +281,8 @@ class Streams:
         self.url, self.headers, self.sessions = url, headers, sessions
         self.sent_at: dict[tuple[int, str], float] = {}
         self.latencies: list[float] = []
+        import asyncio
+
         self.connected = threading.Event()
         self._open = 0
         self._loop = asyncio.new_event_loop()
@@ -286,6 +304,8 @@ class Streams:
                     self.latencies.append(time.perf_counter() - sent)
 
     async def _all(self) -> None:
+        import asyncio
+
         import httpx
 
         limits = httpx.Limits(max_connections=None, max_keepalive_connections=None)
@@ -299,6 +319,8 @@ class Streams:
             )
 
     def __enter__(self) -> Streams:
+        import asyncio
+
         self._thread.start()
         self._task = asyncio.run_coroutine_threadsafe(self._all(), self._loop)
         self.connected.wait(timeout=60)
@@ -319,6 +341,8 @@ def drive(
     streams: Streams | None = None,
 ) -> Phase:
     """Every session posts ``rate`` single-exercise events a second for ``seconds``."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from app.devices.common.poster import Answered
     from app.devices.scale.poster import ExercisePoster
 
@@ -431,6 +455,14 @@ def _broken(phase: Phase) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.server and (args.database_url or args.workers != WORKERS):
+        raise CommandError(
+            "--database-url and --workers are for the server it starts, not --server"
+        )
+    if args.server and not args.username:
+        raise CommandError(
+            "--server: give the account to sign in as with --username or $ATTUNE_USERNAME"
+        )
     with tempfile.TemporaryDirectory(prefix="attune-bench-") as tmp:
         folder = Path(tmp)
         with contextlib.ExitStack() as stack:
@@ -509,9 +541,11 @@ def add_commands(benches: argparse._SubParsersAction) -> None:
     )
     ingest.add_argument("--seconds", type=positive_float, default=10.0, help="per rate")
     ingest.add_argument(
-        "--database-url", help="the database of the server it starts (default a new SQLite)"
+        "--database-url",
+        type=database_url,
+        help="the database of the server it starts (default a new SQLite)",
     )
-    ingest.add_argument("--workers", type=positive_int, default=1, help="uvicorn workers")
+    ingest.add_argument("--workers", type=positive_int, default=WORKERS, help="uvicorn workers")
     ingest.add_argument(
         "--server", type=server_url, help="target this running server instead of starting one"
     )
