@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import shutil
 from collections.abc import Iterator
@@ -20,6 +21,21 @@ from app.models import Base
 
 POSTGRES_URL = os.environ.get("ATTUNE_TEST_DATABASE_URL")
 BACKENDS = ["sqlite", *(["postgresql"] if POSTGRES_URL else [])]
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_sessionfinish() -> None:
+    """Collect the run's garbage now, and keep what is left out of every later collection."""
+    # An xdist worker's last words are its session's end; the controller then asks it to
+    # exit and, 5 s later, execnet interrupts it with SIGINT. After that point pytest still
+    # collects garbage (the unraisable-exception check, twice): over a worker's 350 000-560 000
+    # live objects, 1.5-2.4 s a pass on a loaded machine. Past 5 s, the KeyboardInterrupt
+    # landed in a weakref callback: "PytestUnraisableExceptionWarning: Exception ignored in:
+    # WeakKeyDictionary.remove ... KeyboardInterrupt". Here (inside the worker's session end,
+    # before it reports) the one long pass runs; gc.freeze() leaves the later ones only the
+    # few objects made after it.
+    gc.collect()
+    gc.freeze()
 
 
 @pytest.fixture(scope="session")
