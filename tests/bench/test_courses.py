@@ -179,3 +179,16 @@ def test_a_one_level_change_of_style_is_followed_and_an_unchanged_patient_is_not
     )
     assert moved[1].windows[0].behaviour[0] == 2  # it starts from what it learnt ...
     assert moved[1].final[0] == 3  # ... and follows the one-level change
+
+
+def test_an_unchanged_patient_is_handed_on_as_surely_as_the_first_session_knew_them():
+    # Each session guards its own choices against a change (the neighbours' share, the
+    # uniform mixed in); version 3 handed that guard on inside its posterior, so the style's
+    # weight fell session after session (0.978, 0.902, 0.872 here) though nothing changed.
+    same = patient(style=2)
+    course = run_course(
+        "tapus-exp1", "thompson", [Visit(same, day) for day in seeds(3, base=70)], SETTINGS, None
+    )
+    handed = [sum(session.learnt["marginals"]["style"][1]) for session in course]
+    assert all(session.final[0] == 2 for session in course)
+    assert handed[0] > 0.95 and handed[2] > handed[0] - 0.03

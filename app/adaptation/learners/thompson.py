@@ -66,6 +66,12 @@ def _to_neighbours(table: np.ndarray) -> np.ndarray:
     return moved
 
 
+def _log_table(table: np.ndarray) -> np.ndarray:
+    """A prior table's log weights, normalised, flat in the learner's hypothesis order."""
+    flat = table.ravel()
+    return np.log(np.maximum(flat / flat.sum(), np.finfo(float).tiny))
+
+
 def exposure(counted: Counted) -> np.ndarray:
     """Per fatigue hypothesis, the fresh-rate minutes a window holds: integral of exp(-f t)."""
     a, b = counted.start / 60.0, counted.end / 60.0
@@ -107,7 +113,10 @@ class Thompson(Learner):
     # Version 1 (thompson_v1.py) replays the logs made before (docs/adaptation.md).
     # 3: the option ``choice`` ("ids" by default: a session without a prior, or doubting
     # it, chooses by information); ThompsonV2 below replays the logs whose options lack it.
-    version = 3
+    # 4: what a session hands on is its posterior under the carried tables as they came,
+    # not under today's guard against a change (the neighbours' share and the uniform mixed
+    # in), which compounded session after session (learnt); ThompsonV3 replays the logs.
+    version = 4
     summary_line = "Gamma-Poisson model of counts, a preference per parameter; tests by information"
     supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
@@ -222,6 +231,9 @@ class Thompson(Learner):
     def _log_prior(self, prior: Any) -> np.ndarray:
         """The log prior over the grid: a product of per-parameter priors over (p_i, s_i)."""
         log_prior = np.zeros(self.shape)
+        # The prior as the carried tables alone give it (None: log_prior itself), what the
+        # posterior handed on is taken under (learnt).
+        self._kept_log_prior: np.ndarray | None = None
         if prior is None:
             return log_prior
         from app.adaptation.prior import check_prior  # the prior's format lives there
@@ -229,17 +241,18 @@ class Thompson(Learner):
         tables = check_prior(self.space, prior)
         patients = prior.get("rate") is not None and "rate_shape" not in prior
         n = len(self.parameters)
+        kept = np.zeros(self.shape)
         for i, p in enumerate(self.parameters):
             table = np.asarray(tables[p.name], dtype=float)
-            if patients and self.choice == "ids" and p.ordered:
-                table = (1 - ADJACENT) * table + ADJACENT * _to_neighbours(table)
-            table = table.ravel()
             shape = [1] * n
             shape[i] = -1
-            logs = np.log(np.maximum(table / table.sum(), np.finfo(float).tiny))
-            log_prior = log_prior + logs.reshape(shape)
+            kept = kept + _log_table(table).reshape(shape)
+            if patients and self.choice == "ids" and p.ordered:
+                table = (1 - ADJACENT) * table + ADJACENT * _to_neighbours(table)
+            log_prior = log_prior + _log_table(table).reshape(shape)
         if not patients:
             return log_prior  # a population's: already shrunk towards the uniform (prior.py)
+        self._kept_log_prior = kept
         # Evidence k sessions old thus never rules out a patient who has changed altogether.
         uniform = np.log(CHANGED) - np.log(log_prior.size)
         return np.logaddexp(np.log1p(-CHANGED) + log_prior, uniform)
@@ -296,10 +309,10 @@ class Thompson(Learner):
         self.fatigue_posterior = np.einsum("hf->f", joint) / total
         self.base_mean = float(base / total)
 
-    def _marginal(self, i: int) -> np.ndarray:
-        """Parameter i's posterior over its (peak, sensitivity) hypotheses."""
+    def _marginal(self, i: int, posterior: np.ndarray | None = None) -> np.ndarray:
+        """Parameter i's posterior (or ``posterior``'s) over its (peak, sensitivity) hypotheses."""
         axes = tuple(j for j in range(len(self.parameters)) if j != i)
-        return self.posterior.sum(axis=axes)
+        return (self.posterior if posterior is None else posterior).sum(axis=axes)
 
     def _marginal_peaks(self) -> list[np.ndarray]:
         """Per parameter, the posterior probability that each level is the preferred one."""
@@ -308,12 +321,29 @@ class Thompson(Learner):
             for i, p in enumerate(self.parameters)
         ]
 
-    def marginals(self) -> dict[str, list[list[float]]]:
+    def marginals(self, posterior: np.ndarray | None = None) -> dict[str, list[list[float]]]:
         """Per parameter, the posterior over [preferred level][sensitivity]: a prior's input."""
         return {
-            p.name: self._marginal(i).reshape(p.size, len(SENSITIVITIES)).tolist()
+            p.name: self._marginal(i, posterior).reshape(p.size, len(SENSITIVITIES)).tolist()
             for i, p in enumerate(self.parameters)
         }
+
+    def _kept_posterior(self) -> np.ndarray | None:
+        """Today's evidence under the carried tables as they came (None: the posterior).
+
+        The neighbours' share and the uniform mixed into a patient's carried prior guard
+        today's choices against a change; handed on inside the posterior (version 3) they
+        compounded: the preferred style's weight at a session's end fell from 0.99 after the
+        first to 0.92 after the second and 0.89 after the third (tapus2008, seed 11, 40
+        patients). The posterior is the prior times today's likelihood, so it is reweighed,
+        not redone.
+        """
+        if self._kept_log_prior is None:
+            return None
+        tiny = np.finfo(float).tiny
+        log = np.log(np.maximum(self.posterior, tiny)) + self._kept_log_prior - self.log_prior
+        kept = np.exp(log - log.max())
+        return kept / kept.sum()
 
     def fatigue(self) -> float:
         """The posterior mean fatigue, per minute."""
@@ -504,7 +534,11 @@ class Thompson(Learner):
 
     def learnt(self) -> dict[str, Any]:
         """What a finished session leaves for the next: where it settled, and the posterior."""
-        return {**super().learnt(), "marginals": self.marginals(), "rate": self.base_mean}
+        return {
+            **super().learnt(),
+            "marginals": self.marginals(self._kept_posterior()),
+            "rate": self.base_mean,
+        }
 
     @classmethod
     def patient_options(cls, space: Space, last: dict[str, Any]) -> dict[str, Any]:
@@ -554,7 +588,17 @@ class Thompson(Learner):
         self._update_posterior()
 
 
-class ThompsonV2(Thompson):
+class ThompsonV3(Thompson):
+    """Thompson version 3, which hands on its posterior under the guarded prior, for its logs."""
+
+    version = 3
+
+    def _kept_posterior(self) -> np.ndarray | None:
+        """Version 3 handed on the posterior itself."""
+        return None
+
+
+class ThompsonV2(ThompsonV3):
     """Thompson version 2, which always samples (no ``choice`` option), for its logs."""
 
     version = 2
