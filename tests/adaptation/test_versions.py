@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from types import MappingProxyType
 
 import numpy as np
@@ -106,3 +107,24 @@ def test_the_settings_fields_come_from_the_learners_session_options():
 def test_which_learners_carry_a_prior_they_say_themselves():
     assert {n for n, c in LEARNERS.items() if c.carries_prior} == {"pgrl", "thompson"}
     assert learner_class("fixed").patient_options(SPACE, {"best": [1, 1, 1]}) == {}
+
+
+def test_a_version_3_session_hands_on_what_version_3_did():
+    first = make_learner("thompson", SPACE, generator(1))
+    for count in (8, 7, 9, 6):
+        first.ask()
+        first.tell(count)
+    options = Thompson.patient_options(SPACE, first.learnt())
+    old = make_learner("thompson", SPACE, generator(2), 3, **options)
+    new = make_learner("thompson", SPACE, generator(2), **options)
+    for learner in (old, new):
+        for count in (7, 8, 7, 9):
+            learner.ask()
+            learner.tell(count)
+    # The same windows and posterior; version 3 hands on its posterior under the guarded
+    # prior (the next session's prior is computed from the stored state, by its version).
+    restored = learner_from_json(SPACE, json.loads(json.dumps(old.to_json())))
+    assert isinstance(restored, ThompsonV3) and restored.learnt() == old.learnt()
+    assert old.learnt()["marginals"] == old.marginals()
+    assert new.learnt()["marginals"] != new.marginals()
+    assert new.best() == old.best()
