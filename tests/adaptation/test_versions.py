@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from types import MappingProxyType
 
 import numpy as np
@@ -18,7 +19,7 @@ from app.adaptation.learners import (
     session_option_learners,
 )
 from app.adaptation.learners.base import check_learner_class
-from app.adaptation.learners.thompson import Thompson, ThompsonV2
+from app.adaptation.learners.thompson import Thompson, ThompsonV2, ThompsonV3
 from app.adaptation.learners.thompson_v1 import ThompsonV1
 from app.adaptation.rng import generator
 from app.adaptation.tapus import TAPUS_EXP1
@@ -28,13 +29,15 @@ SPACE = TAPUS_EXP1.space("extrovert")
 
 
 def test_the_old_thompson_is_hidden_but_replays_by_version():
-    assert LEARNERS["thompson"] is Thompson and Thompson.version == 3
+    assert LEARNERS["thompson"] is Thompson and Thompson.version == 4
     assert OLD_LEARNERS[("thompson", 1)] is ThompsonV1
     assert OLD_LEARNERS[("thompson", 2)] is ThompsonV2
-    assert ThompsonV1 not in LEARNERS.values() and ThompsonV2 not in LEARNERS.values()
+    assert OLD_LEARNERS[("thompson", 3)] is ThompsonV3
+    assert not {ThompsonV1, ThompsonV2, ThompsonV3} & set(LEARNERS.values())
     assert learner_class("thompson", 1) is ThompsonV1
     assert learner_class("thompson", 2) is ThompsonV2
-    assert learner_class("thompson") is learner_class("thompson", 3) is Thompson
+    assert learner_class("thompson", 3) is ThompsonV3
+    assert learner_class("thompson") is learner_class("thompson", 4) is Thompson
     with pytest.raises(AdaptationError, match="no version 7"):
         learner_class("thompson", 7)
 
@@ -42,11 +45,11 @@ def test_the_old_thompson_is_hidden_but_replays_by_version():
 def test_a_state_says_its_version_and_restores_with_that_learner():
     new = make_learner("thompson", SPACE, generator(1))
     old = make_learner("thompson", SPACE, generator(1), 1)
-    assert new.to_json()["version"] == 3
+    assert new.to_json()["version"] == 4
     assert "version" not in old.to_json()  # as version 1 wrote it, before versions
     assert isinstance(learner_from_json(SPACE, old.to_json()), ThompsonV1)
     assert isinstance(learner_from_json(SPACE, new.to_json()), Thompson)
-    with pytest.raises(AdaptationError, match="version 1, not 3"):
+    with pytest.raises(AdaptationError, match="version 1, not 4"):
         Thompson.from_json(SPACE, old.to_json())
     assert "version" not in make_learner("pgrl", SPACE, generator(1)).to_json()
 
@@ -104,3 +107,24 @@ def test_the_settings_fields_come_from_the_learners_session_options():
 def test_which_learners_carry_a_prior_they_say_themselves():
     assert {n for n, c in LEARNERS.items() if c.carries_prior} == {"pgrl", "thompson"}
     assert learner_class("fixed").patient_options(SPACE, {"best": [1, 1, 1]}) == {}
+
+
+def test_a_version_3_session_hands_on_what_version_3_did():
+    first = make_learner("thompson", SPACE, generator(1))
+    for count in (8, 7, 9, 6):
+        first.ask()
+        first.tell(count)
+    options = Thompson.patient_options(SPACE, first.learnt())
+    old = make_learner("thompson", SPACE, generator(2), 3, **options)
+    new = make_learner("thompson", SPACE, generator(2), **options)
+    for learner in (old, new):
+        for count in (7, 8, 7, 9):
+            learner.ask()
+            learner.tell(count)
+    # The same windows and posterior; version 3 hands on its posterior under the guarded
+    # prior (the next session's prior is computed from the stored state, by its version).
+    restored = learner_from_json(SPACE, json.loads(json.dumps(old.to_json())))
+    assert isinstance(restored, ThompsonV3) and restored.learnt() == old.learnt()
+    assert old.learnt()["marginals"] == old.marginals()
+    assert new.learnt()["marginals"] != new.marginals()
+    assert new.best() == old.best()
