@@ -85,21 +85,17 @@ class SessionClient:
 
     def session(self) -> dict[str, Any]:
         """The session as the clinician reads it."""
-        response = self._call(self.client, "GET", "")
-        if response.status_code != 200:
-            raise ClosedLoopError(
-                f"cannot read session {self.session_id} (HTTP {response.status_code}): "
-                f"{detail(response)}"
-            )
-        return response.json()
+        return self._read("", f"session {self.session_id}")
 
     def timeline(self) -> dict[str, Any]:
         """The session's timeline (windows, rewards, what was learned), as the report reads it."""
-        response = self._call(self.client, "GET", "/timeline")
+        return self._read("/timeline", f"the timeline of session {self.session_id}")
+
+    def _read(self, path: str, what: str) -> dict[str, Any]:
+        response = self._call(self.client, "GET", path)
         if response.status_code != 200:
             raise ClosedLoopError(
-                f"cannot read the timeline of session {self.session_id} "
-                f"(HTTP {response.status_code}): {detail(response)}"
+                f"cannot read {what} (HTTP {response.status_code}): {detail(response)}"
             )
         return response.json()
 
