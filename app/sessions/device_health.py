@@ -32,11 +32,13 @@ def report(
     db: Session, *, session: TherapySession, device: Bridge, body: BaseModel, now: datetime
 ) -> bool:
     """Take a bridge's report on a locked session; returns whether the log took an entry."""
-    setattr(session, f"{device}_seen_at", now)
     health = body.model_dump()
     type = f"{device}_health"
     if not robot_status.is_news(db, session.id, type, health, now, key=_health):
+        service.heard(db, session, device, now)
         return False
-    # Logged at the session's clock (or now before the start), as service.act places it.
+    # Logged at the session's clock (or now before the start), as service.act places it;
+    # append_log writes the time heard with the row.
+    setattr(session, f"{device}_seen_at", now)
     service.act(db, session=session, action=type, now=now, data=health)
     return True

@@ -105,6 +105,7 @@ def post_pose_samples(
                 f"batch {batch.batch_id!r} was already received with other samples; "
                 "a batch_id identifies one batch"
             )
+        service.heard(db, session, "mocap", now)
         return {**stored.data["result"], "status": "duplicate"}
     # The session's kept machine (machines.py): a batch does not rebuild the learner.
     machine = service.machine_to_change(session)
@@ -149,8 +150,11 @@ def post_pose_samples(
             rejection = {"status": "rejected", "reason": str(exc), "accepted": 0, "points": 0}
             result = {**result, **rejection}
     if entries:
-        service.append_entries(db, session, machine, entries, now=now, key=key, body_hash=digest)
+        service.append_entries(
+            db, session, machine, entries, now=now, key=key, body_hash=digest, heard="mocap"
+        )
     else:  # the machine is as the row stored it (an input that fails leaves it so)
+        service.heard(db, session, "mocap", now)
         machines.keep(session, machine)
     return result
 
@@ -176,7 +180,7 @@ def post_pose(
     wake: WakeStreams,
 ) -> dict:
     now = utcnow()
+    # Motion capture is heard (its readiness, robot_status.py): the post writes the time.
     result = post_pose_samples(db, session=session, batch=body, now=now, settings=settings)
-    session.mocap_seen_at = now  # motion capture is heard: its readiness (robot_status.py)
     wake(session.id)
     return result

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
 from app.adaptation.protocols import get_protocol
@@ -28,15 +28,16 @@ SILENCE = timedelta(seconds=15)  # a device not heard for longer is missing
 RESTATED = timedelta(seconds=30)  # an unchanged device report is logged at most this often
 
 
-def latest_entry(db: Session, session_id: int, type: str) -> SessionEvent | None:
-    """The session's newest log entry of this type."""
-    query = (
-        select(SessionEvent)
-        .where(SessionEvent.session_id == session_id, SessionEvent.type == type)
-        .order_by(SessionEvent.seq.desc())
-        .limit(1)
+# The newest entry of a type, as a report compares with it: two columns, read with Core on
+# the transaction's connection (no ORM object to load, no flush first).
+_LATEST = (
+    select(SessionEvent.data, SessionEvent.recorded_at)
+    .where(
+        SessionEvent.session_id == bindparam("session_id"), SessionEvent.type == bindparam("type")
     )
-    return db.scalar(query)
+    .order_by(SessionEvent.seq.desc())
+    .limit(1)
+)
 
 
 def is_news(
@@ -50,7 +51,7 @@ def is_news(
 ) -> bool:
     """Whether a device's report earns a log entry: it says something other than the last one
     kept (compared by ``key``), or that one is ``RESTATED`` old."""
-    latest = latest_entry(db, session_id, type)
+    latest = db.connection().execute(_LATEST, {"session_id": session_id, "type": type}).first()
     return latest is None or key(latest.data) != key(data) or now - latest.recorded_at >= RESTATED
 
 
@@ -64,15 +65,15 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
             f"command_version {body.command_version} is ahead of the session's command "
             f"(version {current}): report the version robot-command gave"
         )
-    session.robot_seen_at = now
     data = body.model_dump(exclude={"at"})
     if not is_news(db, session.id, "robot_status", data, now):
+        service.heard(db, session, "robot", now)
         return False
     machine = service.machine_to_change(session)
     # A simulated session: the robot's time, else the session's clock (none before the start).
     when = now if session.clock == "live" else body.at or machine.clock_time() or now
     entries = ENTRY_TYPES["robot_status"].apply(machine, when, data)
-    service.append_entries(db, session, machine, entries, now=now)
+    service.append_entries(db, session, machine, entries, now=now, heard="robot")
     return True
 
 

@@ -298,6 +298,13 @@ _UPDATE_ROW_NOTIFYING = _UPDATE_ROW.returning(
     func.pg_notify(literal(CHANNEL), bindparam("notify_payload"))
 )
 
+_HEARD = {
+    name: update(_SESSIONS)
+    .where(_SESSIONS.c.id == bindparam("row_id"))
+    .values({name: bindparam(name)})
+    for name in ("robot_seen_at", "scale_seen_at", "mocap_seen_at")
+}
+
 
 def append_log(
     db: Session,
@@ -360,6 +367,15 @@ def append_log(
     # updated_at (machines.py).
     machines.keep(session, machine)
     return rows
+
+
+def heard(db: Session, session: TherapySession, device: str, now: datetime) -> None:
+    """The device (scale, robot, mocap) was heard ``now``: its column of the locked row,
+    written at once by a statement built for it (a post that appends writes it with the row:
+    append_log's ``heard``)."""
+    column = f"{device}_seen_at"
+    db.connection().execute(_HEARD[column], {"row_id": session.id, column: now})
+    set_committed_value(session, column, now)
 
 
 def append_entries(
@@ -530,7 +546,7 @@ def post_exercises(
     if logged:
         append_log(db, session, machine, logged, now=now, heard="scale")
     else:  # nothing to append (duplicates, refusals): the machine is as the row stored it
-        session.scale_seen_at = now
+        heard(db, session, "scale", now)
         machines.keep(session, machine)
     return [results[i] for i in range(len(events))]
 

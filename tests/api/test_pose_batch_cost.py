@@ -3,6 +3,7 @@ a batch sent again is a duplicate, also one stored with the earlier digest; the 
 
 from __future__ import annotations
 
+import test_exercise_batches
 import test_pose_samples
 from sqlalchemy import update
 
@@ -65,3 +66,16 @@ def test_the_session_and_its_timeline_read_alike_without_the_motion_capture_poin
     for read in (fast[0], whole[0]):
         read["devices"].pop("checked_at")
     assert fast == whole and fast[1]["windows"][0]["pose_points"] == 50
+
+
+def test_a_batch_writes_the_session_row_once_and_the_device_reads_as_heard(app, proxemics):
+    s = proxemics
+    writes = test_exercise_batches.written(app.state.engine)
+    assert post(s, "b0", frames(0.0, 1.0))["status"] == "accepted"
+    # The entry and the time motion capture was heard, with the row's one UPDATE.
+    assert dict(writes) == {("INSERT", "session_event"): 1, ("UPDATE", "therapy_session"): 1}
+    first = s.read()["devices"]["mocap"]["last_seen"]
+    writes.clear()
+    assert post(s, "b0", frames(0.0, 1.0))["status"] == "duplicate"
+    assert dict(writes) == {("UPDATE", "therapy_session"): 1}  # heard, nothing logged
+    assert s.read()["devices"]["mocap"]["last_seen"] > first
