@@ -9,20 +9,21 @@ from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, Field
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.adaptation.pose import LATE_SECONDS, Pose, Sample, check, downsample
-from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
+from app.api.deps import DbSession, UnitOfWorkRoute
+from app.api.unit_of_work import lean_path
 from app.db import utcnow
 from app.errors import Conflict
 from app.sessions import machines, service
 from app.sessions.auth import MocapSession
 from app.sessions.machine import SessionStateError
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.router import WakeStreams
+from app.sessions.router import plain_device_post
 from app.sessions.schemas import PoseBatchIn, PoseSampleIn
 from app.settings import Settings
 
@@ -172,15 +173,14 @@ router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
     "batch_id and samples is a 'duplicate'; the same batch_id with other samples is refused "
     "(409).",
 )
+@lean_path(plain_device_post("mocap", PoseBatchIn, lambda *args: post_pose(*args)))
 def post_pose(
-    body: PoseBatchIn,
-    session: MocapSession,
-    db: DbSession,
-    settings: SettingsDep,
-    wake: WakeStreams,
-) -> dict:
-    now = utcnow()
-    # Motion capture is heard (its readiness, robot_status.py): the post writes the time.
-    result = post_pose_samples(db, session=session, batch=body, now=now, settings=settings)
-    wake(session.id)
-    return result
+    body: PoseBatchIn, session: MocapSession, db: DbSession, request: Request
+) -> Response:
+    # Motion capture is heard (its readiness, robot_status.py): the post writes the time. No
+    # WakeStreams: what it logs reaches the streams with the commit (notify.py).
+    settings = request.app.state.settings
+    result = post_pose_samples(db, session=session, batch=body, now=utcnow(), settings=settings)
+    # Serialised here, in the endpoint's thread, as the exercise post's answer is.
+    answer = PoseResults.model_validate(result)
+    return Response(answer.model_dump_json(), media_type="application/json")

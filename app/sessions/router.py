@@ -9,7 +9,7 @@ from datetime import date, datetime
 from typing import Annotated, Any
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 from sqlalchemy.orm import Session
 from sse_starlette.sse import EventSourceResponse
 from starlette.concurrency import run_in_threadpool
@@ -21,7 +21,7 @@ from app.adaptation.protocol import PERSONALITIES
 from app.adaptation.protocols import PROTOCOLS
 from app.api.deps import DbSession, SignInToken, UnitOfWorkRoute
 from app.api.ids import MAX_ID
-from app.api.unit_of_work import LeanWork, lean_path
+from app.api.unit_of_work import LeanPath, LeanWork, lean_path
 from app.audit.service import record
 from app.audit.web import client_of
 from app.db import utcnow
@@ -82,24 +82,33 @@ async def wake_streams(
 WakeStreams = Annotated[Callable[[int], None], Depends(wake_streams)]
 
 
-def _plain_exercise_post(request: Request, body: bytes) -> LeanWork | None:
-    """A plainly well-formed exercise post's work, without FastAPI's dependency solving."""
-    ids = plain_device_request(request)
-    if ids is None or request.headers.get("content-type") != "application/json":
-        return None
-    try:
-        batch = ExerciseBatchIn.model_validate_json(body)
-    except ValidationError:
-        return None  # FastAPI's way answers it, with its 422 body
-    session_id, token = ids
+def plain_device_post(
+    device: str,
+    model: type[BaseModel],
+    handle: Callable[[Any, TherapySession, Session, Request], Response],
+) -> LeanPath:
+    """A lean path for a device's post (unit_of_work.lean_path): a plainly well-formed one,
+    its body read as ``model``, is handled on the session its ``device`` token locks."""
 
-    def work(db: Session) -> Response:
-        session = service.session_for_device(
-            db, session_id=session_id, token=token, device="scale", lock=True
-        )
-        return post_exercise_events(batch, session, db, request)
+    def prepare(request: Request, body: bytes) -> LeanWork | None:
+        ids = plain_device_request(request)
+        if ids is None or request.headers.get("content-type") != "application/json":
+            return None
+        try:
+            parsed = model.model_validate_json(body)
+        except ValidationError:
+            return None  # FastAPI's way answers it, with its 422 body
+        session_id, token = ids
 
-    return work
+        def work(db: Session) -> Response:
+            session = service.session_for_device(
+                db, session_id=session_id, token=token, device=device, lock=True
+            )
+            return handle(parsed, session, db, request)
+
+        return work
+
+    return prepare
 
 
 # The devices' routes come first: the router tries its routes in order, and these are
@@ -112,7 +121,8 @@ def _plain_exercise_post(request: Request, body: bytes) -> LeanWork | None:
     "is a 'duplicate'; the same id with another body is refused (409) and nothing in the "
     "request is stored.",
 )
-@lean_path(_plain_exercise_post)
+# (By name, in a lambda: the endpoint is defined under its mark.)
+@lean_path(plain_device_post("scale", ExerciseBatchIn, lambda *args: post_exercise_events(*args)))
 def post_exercise_events(
     body: ExerciseBatchIn, session: ScaleSession, db: DbSession, request: Request
 ) -> Response:
@@ -140,11 +150,12 @@ def post_exercise_events(
     "keeps a `scale_health` entry when status, problems, spool or held change, and every "
     "30 s otherwise.",
 )
+@lean_path(plain_device_post("scale", ScaleHealthIn, lambda *args: post_scale_health(*args)))
 def post_scale_health(
-    body: ScaleHealthIn, session: ScaleSession, db: DbSession, wake: WakeStreams
+    body: ScaleHealthIn, session: ScaleSession, db: DbSession, request: Request
 ) -> Response:
-    if device_health.report(db, session=session, device="scale", body=body, now=utcnow()):
-        wake(session.id)
+    # No WakeStreams: an entry it logs reaches the streams with the commit (as an exercise's).
+    device_health.report(db, session=session, device="scale", body=body, now=utcnow())
     return Response(status_code=204)
 
 
