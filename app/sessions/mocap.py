@@ -9,20 +9,21 @@ from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, Field
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.adaptation.pose import LATE_SECONDS, Pose, Sample, check, downsample
-from app.api.deps import DbSession, SettingsDep, UnitOfWorkRoute
+from app.api.deps import DbSession, UnitOfWorkRoute
+from app.api.unit_of_work import lean_path
 from app.db import utcnow
 from app.errors import Conflict
 from app.sessions import machines, service
 from app.sessions.auth import MocapSession
 from app.sessions.machine import SessionStateError
 from app.sessions.models import SessionEvent, TherapySession
-from app.sessions.router import WakeStreams
+from app.sessions.router import plain_device_post
 from app.sessions.schemas import PoseBatchIn, PoseSampleIn
 from app.settings import Settings
 
@@ -105,6 +106,7 @@ def post_pose_samples(
                 f"batch {batch.batch_id!r} was already received with other samples; "
                 "a batch_id identifies one batch"
             )
+        service.heard(db, session, "mocap", now)
         return {**stored.data["result"], "status": "duplicate"}
     # The session's kept machine (machines.py): a batch does not rebuild the learner.
     machine = service.machine_to_change(session)
@@ -149,8 +151,11 @@ def post_pose_samples(
             rejection = {"status": "rejected", "reason": str(exc), "accepted": 0, "points": 0}
             result = {**result, **rejection}
     if entries:
-        service.append_entries(db, session, machine, entries, now=now, key=key, body_hash=digest)
+        service.append_entries(
+            db, session, machine, entries, now=now, key=key, body_hash=digest, heard="mocap"
+        )
     else:  # the machine is as the row stored it (an input that fails leaves it so)
+        service.heard(db, session, "mocap", now)
         machines.keep(session, machine)
     return result
 
@@ -168,15 +173,14 @@ router = APIRouter(tags=["sessions"], route_class=UnitOfWorkRoute)
     "batch_id and samples is a 'duplicate'; the same batch_id with other samples is refused "
     "(409).",
 )
+@lean_path(plain_device_post("mocap", PoseBatchIn, lambda *args: post_pose(*args)))
 def post_pose(
-    body: PoseBatchIn,
-    session: MocapSession,
-    db: DbSession,
-    settings: SettingsDep,
-    wake: WakeStreams,
-) -> dict:
-    now = utcnow()
-    result = post_pose_samples(db, session=session, batch=body, now=now, settings=settings)
-    session.mocap_seen_at = now  # motion capture is heard: its readiness (robot_status.py)
-    wake(session.id)
-    return result
+    body: PoseBatchIn, session: MocapSession, db: DbSession, request: Request
+) -> Response:
+    # Motion capture is heard (its readiness, robot_status.py): the post writes the time. No
+    # WakeStreams: what it logs reaches the streams with the commit (notify.py).
+    settings = request.app.state.settings
+    result = post_pose_samples(db, session=session, batch=body, now=utcnow(), settings=settings)
+    # Serialised here, in the endpoint's thread, as the exercise post's answer is.
+    answer = PoseResults.model_validate(result)
+    return Response(answer.model_dump_json(), media_type="application/json")
