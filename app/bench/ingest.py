@@ -157,6 +157,7 @@ def bare_server(folder: Path) -> Iterator[Server]:
 class Live:
     session_id: int
     scale_token: str
+    started: float = 0.0  # wall-clock time its start was answered (its windows end from it)
 
 
 def live_sessions(url: str, headers: dict[str, str], count: int) -> list[Live]:
@@ -186,7 +187,7 @@ def live_sessions(url: str, headers: dict[str, str], count: int) -> list[Live]:
             created.raise_for_status()
             session_id = created.json()["id"]
             client.post(f"/api/sessions/{session_id}/start").raise_for_status()
-            sessions.append(Live(session_id, created.json()["scale_token"]))
+            sessions.append(Live(session_id, created.json()["scale_token"], time.time()))
     return sessions
 
 
@@ -212,6 +213,8 @@ class Phase:
     rate: float
     seconds: float
     latencies: list[float] = field(default_factory=list)  # seconds, answered posts
+    # (wall-clock send time, seconds taken or None if unanswered, session id), each post
+    trace: list[tuple[float, float | None, int]] = field(default_factory=list)
     sent: int = 0
     accepted: int = 0
     errors: dict[str, int] = field(default_factory=dict)
@@ -340,7 +343,7 @@ def drive(
             time.sleep(delay)
         occurred = datetime.now(UTC).isoformat()
         key = f"{target}-{sessions[n].session_id}-{time.time_ns()}"
-        sent = time.perf_counter()
+        sent, sent_wall = time.perf_counter(), time.time()
         if streams is not None:
             streams.sent_at[(sessions[n].session_id, occurred)] = sent
         event = {"id": key, "occurred_at": occurred, "count": 1}
@@ -348,7 +351,9 @@ def drive(
         took = time.perf_counter() - sent
         with lock:
             phase.sent += 1
-            if isinstance(outcome, Answered):
+            answered = isinstance(outcome, Answered)
+            phase.trace.append((sent_wall, took if answered else None, sessions[n].session_id))
+            if answered:
                 phase.latencies.append(took)
                 phase.accepted += sum(1 for _, status, _ in outcome.results if status == "accepted")
             else:
@@ -408,6 +413,29 @@ def server_total(url: str, headers: dict[str, str], sessions: list[Live]) -> int
                 return total
 
 
+def write_trace(path: Path, sessions: list[Live], phases: list[Phase]) -> None:
+    """Every post's send time and latency, and when each session started: whether the slow
+    posts bunch where the sessions' windows end (each ``window_seconds`` from its start)."""
+    started = {s.session_id: s.started for s in sessions}
+    with path.open("w") as out:
+        json.dump(
+            {
+                "started": started,
+                "posts": [
+                    {
+                        "rate": p.rate,
+                        "sent": sent,
+                        "ms": None if took is None else took * 1000,
+                        "session": session,
+                    }
+                    for p in phases
+                    for sent, took, session in p.trace
+                ],
+            },
+            out,
+        )
+
+
 # --- the command ---------------------------------------------------------------------------
 
 
@@ -461,6 +489,8 @@ def run(args: argparse.Namespace) -> int:
         last = phases[-1][0]
         last.server_total = total
         results = [[p.summary(), b.summary()] for p, b in phases]
+        if args.trace:
+            write_trace(args.trace, sessions, [p for p, _ in phases])
         if args.json:
             print(json.dumps({"phases": results, "server_total": total, "sent": sent}))
         else:
@@ -522,4 +552,7 @@ def add_commands(benches: argparse._SubParsersAction) -> None:
         "--find-limit", action="store_true", help="double the rate until errors or p99 break"
     )
     ingest.add_argument("--json", action="store_true", help="print JSON")
+    ingest.add_argument(
+        "--trace", type=Path, help="write every post's send time and latency (JSON) here"
+    )
     ingest.set_defaults(run=run)
