@@ -18,7 +18,7 @@ from app.api.static_files import mount_frontend
 from app.api.unit_of_work import STREAM_SLOTS, DatabaseSlots, check_routes
 from app.approach.router import router as approach_router
 from app.audit.router import router as audit_router
-from app.db import make_engine, make_sessionmaker, reader
+from app.db import make_engine, make_sessionmaker, reader, utcnow
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
 from app.patients.router import router as patients_router
@@ -32,7 +32,7 @@ from app.sessions.mocap import router as mocap_router
 from app.sessions.notify import HUB, listen, listens
 from app.sessions.robot_status_router import router as robot_status_router
 from app.sessions.router import router as sessions_router
-from app.sessions.service import tick_live_sessions
+from app.sessions.service import seconds_to_next_window_end, tick_live_sessions
 from app.sessions.tokens_router import router as tokens_router
 from app.settings import Settings
 
@@ -65,12 +65,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         async def ticker() -> None:
+            wait = settings.live_tick_seconds
             while True:
-                await asyncio.sleep(settings.live_tick_seconds)
+                await asyncio.sleep(wait)
+                wait = settings.live_tick_seconds
                 try:
                     async with slots.slot(wait=True):
                         changed = await run_in_threadpool(
                             tick_live_sessions, app.state.sessionmaker
+                        )
+                        # Woken as the next window ends (service.py says why), not later.
+                        wait = await run_in_threadpool(
+                            seconds_to_next_window_end,
+                            app.state.sessionmaker,
+                            utcnow(),
+                            settings.live_tick_seconds,
                         )
                     for session_id in changed:
                         app.state.hub.notify(session_id)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import bindparam, insert, select, update
+from sqlalchemy import bindparam, func, insert, select, update
 from sqlalchemy.orm import Session, sessionmaker
 from sqlalchemy.orm.attributes import instance_state, set_committed_value
 
@@ -527,38 +527,111 @@ def post_exercises(
     return [results[i] for i in range(len(events))]
 
 
+_DUE = (
+    select(TherapySession.id)
+    .where(
+        TherapySession.clock == "live",
+        TherapySession.status == "running",
+        TherapySession.window_ends_at <= bindparam("now"),
+    )
+    .order_by(TherapySession.window_ends_at)
+)
+# Of the windows still to end: one due but skipped (held) waits for the next tick as before.
+_NEXT_END = select(func.min(TherapySession.window_ends_at)).where(
+    TherapySession.clock == "live",
+    TherapySession.status == "running",
+    TherapySession.window_ends_at > bindparam("now"),
+)
+# Windows ending this close together are closed in one tick: a tick has its own cost.
+TICK_AT_LEAST_SECONDS = 0.02
+
+
+@dataclass(frozen=True)
+class ClosedAhead:
+    """A session's windows closed outside the write turn, from its row as it was at ``seq``
+    and ``updated_at``: stored only if the row is still so (else closed again in the turn)."""
+
+    seq: int
+    updated_at: datetime
+    machine: SessionMachine
+    when: datetime
+    entries: list[Entry]
+
+    def still_fits(self, session: TherapySession) -> bool:
+        return (self.seq, self.updated_at) == (session.last_seq, session.updated_at)
+
+
+def _tick(machine: SessionMachine, now: datetime) -> tuple[datetime, list[Entry]]:
+    """The server's clock moves a session to ``now`` (or to its own clock, if ahead)."""
+    when = max(now, machine.clock_time() or now)
+    return when, machine.tick(when, source="server")
+
+
+def close_ahead(factory: sessionmaker, session_id: int, now: datetime) -> ClosedAhead | None:
+    """Close a due session's windows in a read-only transaction (no write turn): the learner
+    computes while posts take their turns. None if the session is not due any more."""
+    with factory(bind=reader(factory.kw["bind"])) as db:
+        session = db.scalar(_BY_ID, {"session_id": session_id})
+        if session is None or session.status != "running" or not _due(session, now):
+            return None
+        # Taken from the kept machines: stored below, it is kept again; not stored (the
+        # row moved on meanwhile), it is dropped. A post coming in meanwhile rebuilds its
+        # machine from the row (rare while the write turn is short).
+        machine = machine_to_change(session)
+        seq, updated_at = session.last_seq, session.updated_at
+    return ClosedAhead(seq, updated_at, machine, *_tick(machine, now))
+
+
+def _due(session: TherapySession, now: datetime) -> bool:
+    return session.window_ends_at is not None and session.window_ends_at <= now
+
+
 def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> list[int]:
     """Close the windows of live sessions whose time has passed; returns the changed ids.
 
     Only sessions whose running window has ended are visited: an idle session costs one
     indexed look-up a tick. Workers tick side by side: a session another worker (or a
     request) holds is skipped, and its window end is still due at the next tick.
+
+    On SQLite, where this process's writers take turns (app/db.py), a window is closed
+    before the turn is taken and only stored in it: the learner's update and choice (most
+    of a close, some 7 ms) no longer keep every post waiting. On PostgreSQL a session's
+    row lock holds up no one else's posts, and closing under it keeps two workers from
+    both closing the same window.
     """
     now = now or utcnow()
-    due = (
-        select(TherapySession.id)
-        .where(
-            TherapySession.clock == "live",
-            TherapySession.status == "running",
-            TherapySession.window_ends_at <= now,
-        )
-        .order_by(TherapySession.window_ends_at)
-    )
-    with factory(bind=reader(factory.kw["bind"])) as db:
-        ids = list(db.scalars(due))
+    engine = factory.kw["bind"]
+    with factory(bind=reader(engine)) as db:
+        ids = list(db.scalars(_DUE, {"now": now}))
+    takes_turns = engine.dialect.name == "sqlite"
     changed = []
     for session_id in ids:
+        ahead = close_ahead(factory, session_id, now) if takes_turns else None
         with factory() as db, db.begin():
             session = db.scalar(_BY_ID_UNLESS_LOCKED, {"session_id": session_id})
-            if session is None or session.window_ends_at is None or session.window_ends_at > now:
-                continue  # skipped, or another worker closed it meanwhile
-            machine = machine_to_change(session)
-            when = max(now, machine.clock_time() or now)
-            entries = machine.tick(when, source="server")
+            if session is None or not _due(session, now):
+                continue  # skipped, or another worker (or a post) closed it meanwhile
+            if ahead is not None and ahead.still_fits(session):
+                machine, when, entries = ahead.machine, ahead.when, ahead.entries
+            else:
+                machine = machine_to_change(session)
+                when, entries = _tick(machine, now)
             if entries:
                 append_entries(db, session, machine, entries, now=when)
                 changed.append(session_id)
     return changed
+
+
+def seconds_to_next_window_end(factory: sessionmaker, now: datetime, longest: float) -> float:
+    """How long the ticker may sleep: until the next live window ends, at most ``longest``."""
+    # Ticking as windows end, not once a second, closes them a few at a time between the
+    # posts, and before their sessions' next posts, which would close them in their own
+    # write turn (the learner's work included).
+    with factory(bind=reader(factory.kw["bind"])) as db:
+        next_end = db.scalar(_NEXT_END, {"now": now})
+    if next_end is None:
+        return longest
+    return min(longest, max(TICK_AT_LEAST_SECONDS, (next_end - now).total_seconds()))
 
 
 # --- checking --------------------------------------------------------------------------

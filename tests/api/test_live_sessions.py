@@ -1,10 +1,13 @@
 """Live sessions follow the server's clock: a background tick closes windows on time."""
 
 import time
-from datetime import timedelta
+from datetime import datetime, timedelta
+
+import pytest
 
 from app.db import utcnow
 from app.sessions import service
+from app.sessions.machine import SessionMachine
 from app.sessions.service import tick_live_sessions
 
 
@@ -78,3 +81,51 @@ def test_the_server_ticks_by_itself(client, alice):
         time.sleep(0.2)
         windows = client.get(f"/api/sessions/{session['id']}", headers=alice).json()["windows"]
     assert [w["index"] for w in windows] == [0]
+
+
+def test_a_post_while_a_window_closes_is_neither_kept_waiting_nor_lost(
+    app, client, alice, monkeypatch
+):
+    """On SQLite the tick closes a window before it takes the write turn: a post that comes
+    in meanwhile is answered at once, and the close is then made again with it counted."""
+    if app.state.engine.dialect.name != "sqlite":
+        pytest.skip("PostgreSQL closes a window under its session's row lock")
+    session = live_session(client, alice)
+    scale = {"Authorization": f"Bearer {session['scale_token']}"}
+    answers = []
+    real_tick = SessionMachine.tick
+
+    def tick_with_a_post_meanwhile(machine, at, *, source):
+        entries = real_tick(machine, at, source=source)
+        if not answers:  # the scale posts while the learner computes the close
+            event = {"id": "meanwhile", "occurred_at": utcnow().isoformat(), "count": 2}
+            answers.append(
+                client.post(
+                    f"/api/sessions/{session['id']}/exercise-events",
+                    json={"events": [event]},
+                    headers=scale,
+                )
+            )
+        return entries
+
+    monkeypatch.setattr(SessionMachine, "tick", tick_with_a_post_meanwhile)
+    later = utcnow() + timedelta(seconds=35)
+    assert tick_live_sessions(app.state.sessionmaker, now=later) == [session["id"]]
+    assert answers[0].status_code == 200, answers[0].text
+    assert answers[0].json()["results"][0]["status"] == "accepted"
+    read = client.get(f"/api/sessions/{session['id']}", headers=alice).json()
+    assert [w["exercises"] for w in read["windows"]] == [2]  # counted in the window it closed
+    verify = client.get(f"/api/sessions/{session['id']}/verify", headers=alice).json()
+    assert verify["consistent"], verify
+
+
+def test_the_ticker_sleeps_until_the_next_window_ends(app, client, alice):
+    session = live_session(client, alice, window_seconds=10)
+    ends = client.get(f"/api/sessions/{session['id']}", headers=alice).json()["window"]
+    ends_at = datetime.fromisoformat(ends["ends_at"])
+    factory = app.state.sessionmaker
+    before = ends_at - timedelta(seconds=0.3)
+    assert service.seconds_to_next_window_end(factory, before, 1.0) == pytest.approx(0.3)
+    assert service.seconds_to_next_window_end(factory, before, 0.2) == 0.2  # at most the tick
+    # Due but not yet closed (another worker holds it): the next tick, not a busy loop.
+    assert service.seconds_to_next_window_end(factory, ends_at, 1.0) == 1.0
