@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import sys
 from collections.abc import AsyncIterator
 
 from fastapi import FastAPI
@@ -151,4 +152,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 def app_from_environment() -> FastAPI:
     """For uvicorn's --factory: settings from ATTUNE_* variables and .env."""
+    # A post's thread lets the GIL go at each database call and, while a window's close
+    # computes (the learner's numpy), got it back only at Python's 5 ms switch interval:
+    # some 5 ms a call. At 0.5 ms, bench ingest --sessions 20: p99 0.41-0.75 of before.
+    sys.setswitchinterval(0.0005)
     return create_app(Settings())
