@@ -57,7 +57,9 @@ class Settings(BaseSettings):
     token_hours: float = Field(12.0, gt=0, description="how long a clinician's sign-in lasts")
     cookie_secure: bool = Field(True, description="send the sign-in cookie over HTTPS only")
     live_tick_seconds: float = Field(
-        1.0, gt=0, description="how often live sessions close windows whose time has passed"
+        1.0,
+        gt=0,
+        description="at most how long the server waits to close a live window that has ended",
     )
     live_clock_tolerance_seconds: float = Field(
         300.0, gt=0, description="how far a live event's time may be from the server's clock"

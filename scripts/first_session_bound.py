@@ -46,7 +46,7 @@ from app.adaptation.space import Behaviour, Space
 from app.bench.adaptation import ORACLE, patient_seeds, patient_visits, simulate
 from app.simulation.cohorts import Cohort, builtin_cohort, load_cohort_file
 from app.simulation.patient import SimulatedPatient, _fatigue_integral
-from app.simulation.session import SessionSettings
+from app.simulation.session import SessionSettings, play_windows
 
 BATCHES = (1, 2, 4, 8)
 # Thompson's prior on the fresh rate (app/adaptation/learners/thompson.py), for rate "unknown".
@@ -315,20 +315,8 @@ def informed_session(protocol: str, patient: SimulatedPatient, seeds: Any, setti
     space = prot.space(patient.personality)
     learner = make(space, generator(seeds.learner))
     engine = Engine(space, learner, window_seconds=settings.window_seconds, gate=settings.gate())
-    total = settings.minutes * 60.0
-    count = math.ceil(total / settings.window_seconds - 1e-9)
-    noise = generator(seeds.noise)
-    previous, changed_at, exercises = None, -math.inf, 0
-    for index in range(count):
-        start = index * settings.window_seconds
-        end = min(total, start + settings.window_seconds)
-        behaviour = engine.behaviour
-        if previous is not None and behaviour != previous:
-            changed_at = start
-        n = patient.exercises(space, behaviour, start, end, changed_at, noise)
-        engine.close_window(exercises=n, start=start, end=end)
-        exercises += n
-        previous = behaviour
+    windows = play_windows(engine, patient, settings=settings, noise_rng=generator(seeds.noise))
+    exercises = sum(w.exercises for w in windows)
     return exercises, learner.best() == patient.preference(space)
 
 

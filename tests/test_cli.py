@@ -446,3 +446,13 @@ def test_attune_help_loads_no_environment_or_http_client():
     assert "app.cli" in imported
     run_only = {"gymnasium", "httpx", "uvicorn", "asyncio", "subprocess", "concurrent.futures"}
     assert imported & run_only == set()
+
+
+def test_a_reader_that_goes_away_ends_the_command_without_a_traceback():
+    # `attune bench adaptation … | head`: head leaves after its lines, the bench goes on.
+    command = [sys.executable, "-m", "app.cli", "bench", "adaptation", "--patients", "2"]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as ran:
+        ran.stdout.close()
+        err = ran.stderr.read().decode()
+    assert ran.returncode == 1
+    assert "Traceback" not in err and "BrokenPipeError" not in err

@@ -111,6 +111,32 @@ class SimulatedSession:
         }
 
 
+def play_windows(
+    engine: Engine,
+    patient: SimulatedPatient,
+    *,
+    settings: SessionSettings,
+    noise_rng: np.random.Generator,
+) -> list[WindowOutcome]:
+    """The session's windows, the patient exercising under the engine's behaviour in each."""
+    space = engine.space
+    total = settings.minutes * 60.0
+    count = math.ceil(total / settings.window_seconds - 1e-9)
+    windows = []
+    previous: Behaviour | None = None
+    changed_at = -math.inf
+    for index in range(count):
+        start = index * settings.window_seconds
+        end = min(total, start + settings.window_seconds)
+        behaviour = engine.behaviour
+        if previous is not None and behaviour != previous:
+            changed_at = start
+        exercises = patient.exercises(space, behaviour, start, end, changed_at, noise_rng)
+        windows.append(engine.close_window(exercises=exercises, start=start, end=end))
+        previous = behaviour
+    return windows
+
+
 def run_session(
     protocol: Protocol,
     patient: SimulatedPatient,
@@ -136,20 +162,7 @@ def run_session(
         hold=settings.hold,
         **options,
     )
-    total = settings.minutes * 60.0
-    count = math.ceil(total / settings.window_seconds - 1e-9)
-    windows = []
-    previous: Behaviour | None = None
-    changed_at = -math.inf
-    for index in range(count):
-        start = index * settings.window_seconds
-        end = min(total, start + settings.window_seconds)
-        behaviour = engine.behaviour
-        if previous is not None and behaviour != previous:
-            changed_at = start
-        exercises = patient.exercises(space, behaviour, start, end, changed_at, noise_rng)
-        windows.append(engine.close_window(exercises=exercises, start=start, end=end))
-        previous = behaviour
+    windows = play_windows(engine, patient, settings=settings, noise_rng=noise_rng)
     return SimulatedSession(
         protocol=protocol.name,
         learner=learner,

@@ -8,15 +8,18 @@ server (the transactions' owners queued for the threads their waiters held).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import sqlite3
 from collections import Counter
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime, timedelta
 
 import httpx
 import pytest
+from fastapi import FastAPI
 from servers import add_clinician, serve_in_processes, serve_in_thread, sign_in, start_session
-from sqlalchemy import event, select
+from sqlalchemy import Engine, event, select
 from sqlalchemy.engine import make_url
 
 from app.db import make_engine
@@ -122,14 +125,29 @@ def only_on(backend: str, database_url: str) -> str:
     return database_url
 
 
-def test_a_locked_database_answers_503_with_retry_after_and_stores_nothing(database_url, settings):
-    sqlite_only = only_on("sqlite", database_url)
-    settings.database_lock_timeout_seconds = 0.3
+@contextlib.contextmanager
+def one_session_served(
+    database_url: str, settings
+) -> Iterator[tuple[FastAPI, httpx.Client, dict, int, dict]]:
+    """A server in a thread with one started session: app, client, clinician, id, scale."""
     app = create_app(settings)
-    add_clinician(sqlite_only)
+    add_clinician(database_url)
     with serve_in_thread(app) as base_url, httpx.Client(base_url=base_url, timeout=30) as client:
         clinician = sign_in(client)
         [(session_id, scale)] = started_sessions(client, clinician, 1).items()
+        yield app, client, clinician, session_id, scale
+
+
+def postgres_admin(database_url: str) -> tuple[Engine, str]:
+    """An engine on the server's maintenance database, and the run's own database's name."""
+    url = make_url(database_url)
+    return make_engine(url.set(database="postgres")), url.database
+
+
+def test_a_locked_database_answers_503_with_retry_after_and_stores_nothing(database_url, settings):
+    sqlite_only = only_on("sqlite", database_url)
+    settings.database_lock_timeout_seconds = 0.3
+    with one_session_served(sqlite_only, settings) as (_app, client, _clinician, session_id, scale):
         body = {"events": [one_event(session_id, 0)]}
         url = f"/api/sessions/{session_id}/exercise-events"
         # Another program (a backup, a migration) holds the write lock.
@@ -150,13 +168,9 @@ def test_a_locked_database_answers_503_with_retry_after_and_stores_nothing(datab
 
 def test_an_unreachable_database_answers_503_with_retry_after(database_url, settings):
     postgres_only = only_on("postgresql", database_url)
-    app = create_app(settings)
-    add_clinician(postgres_only)
-    name = make_url(postgres_only).database
-    admin = make_engine(make_url(postgres_only).set(database="postgres"))
-    with serve_in_thread(app) as base_url, httpx.Client(base_url=base_url, timeout=30) as client:
-        clinician = sign_in(client)
-        [(session_id, scale)] = started_sessions(client, clinician, 1).items()
+    admin, name = postgres_admin(postgres_only)
+    served = one_session_served(postgres_only, settings)
+    with served as (_app, client, _clinician, session_id, scale):
         url = f"/api/sessions/{session_id}/exercise-events"
         body = {"events": [one_event(session_id, 0)]}
         try:
@@ -183,13 +197,9 @@ def test_an_unreachable_database_answers_503_with_retry_after(database_url, sett
 
 def test_connections_the_database_cut_cost_at_most_one_503_and_lose_nothing(database_url, settings):
     postgres_only = only_on("postgresql", database_url)
-    app = create_app(settings)
-    add_clinician(postgres_only)
-    name = make_url(postgres_only).database
-    admin = make_engine(make_url(postgres_only).set(database="postgres"))
-    with serve_in_thread(app) as base_url, httpx.Client(base_url=base_url, timeout=30) as client:
-        clinician = sign_in(client)
-        [(session_id, scale)] = started_sessions(client, clinician, 1).items()
+    admin, name = postgres_admin(postgres_only)
+    served = one_session_served(postgres_only, settings)
+    with served as (app, client, _clinician, session_id, scale):
         url = f"/api/sessions/{session_id}/exercise-events"
 
         def post(n: int) -> httpx.Response:
@@ -221,11 +231,7 @@ def test_connections_the_database_cut_cost_at_most_one_503_and_lose_nothing(data
 
 def test_a_full_database_answers_503_and_keeps_every_batch_whole(database_url, settings):
     sqlite_only = only_on("sqlite", database_url)
-    app = create_app(settings)
-    add_clinician(sqlite_only)
-    with serve_in_thread(app) as base_url, httpx.Client(base_url=base_url, timeout=30) as client:
-        clinician = sign_in(client)
-        [(session_id, scale)] = started_sessions(client, clinician, 1).items()
+    with one_session_served(sqlite_only, settings) as (app, client, clinician, session_id, scale):
         url = f"/api/sessions/{session_id}/exercise-events"
         engine = app.state.engine
         with engine.connect() as connection:
