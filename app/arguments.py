@@ -123,26 +123,15 @@ def output_file(text: str) -> str:
 
 def database_url(text: str) -> str:
     """A SQLite or PostgreSQL URL whose driver is installed; a SQLite file's folder writable."""
-    # SQLAlchemy is loaded only when the option is given, not at every `attune` start.
     from sqlalchemy.engine import make_url
-    from sqlalchemy.exc import ArgumentError
 
-    try:
-        url = make_url(text)
-    except ArgumentError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not a database URL (sqlite:///FILE or postgresql+psycopg://...)"
-        ) from None
+    from app.settings import database_url_problem
+
+    problem = database_url_problem(text)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    url = make_url(text)
     shown = text if url.password is None else url.render_as_string(hide_password=True)
-    if url.get_backend_name() not in ("sqlite", "postgresql"):
-        raise argparse.ArgumentTypeError(f"{shown}: Attune runs on SQLite or PostgreSQL")
-    try:
-        url.get_dialect().import_dbapi()
-    except (ArgumentError, ImportError) as exc:
-        raise argparse.ArgumentTypeError(
-            f"{shown}: no driver {url.drivername!r} here ({exc}); PostgreSQL's is "
-            "postgresql+psycopg://"
-        ) from None
     if url.get_backend_name() == "sqlite":
         if not url.database or url.database == ":memory:":
             raise argparse.ArgumentTypeError(f"give SQLite a file ({shown} is in memory)")

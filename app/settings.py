@@ -40,6 +40,29 @@ class FileSecretsSource(EnvSettingsSource):
         return text.rstrip("\r\n"), field_name, False
 
 
+def database_url_problem(text: str) -> str | None:
+    """What makes ``text`` no SQLite or PostgreSQL URL with its driver installed, or None."""
+    # SQLAlchemy is loaded only when a URL is given, not at every `attune` start.
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError
+
+    try:
+        url = make_url(text)
+    except ArgumentError:
+        return f"{text!r} is not a database URL (sqlite:///FILE or postgresql+psycopg://...)"
+    shown = text if url.password is None else url.render_as_string(hide_password=True)
+    if url.get_backend_name() not in ("sqlite", "postgresql"):
+        return f"{shown}: Attune runs on SQLite or PostgreSQL"
+    try:
+        url.get_dialect().import_dbapi()
+    except (ArgumentError, ImportError) as exc:
+        return (
+            f"{shown}: no driver {url.drivername!r} here ({exc}); PostgreSQL's is "
+            "postgresql+psycopg://"
+        )
+    return None
+
+
 class Settings(BaseSettings):
     """Every setting Attune reads; `.env.example` documents each one (a test checks)."""
 
@@ -120,6 +143,14 @@ class Settings(BaseSettings):
         description="the secret that keys researchers' pseudonyms (HMAC of the patient id); "
         "default: a random key kept in data_dir/pseudonym.key",
     )
+
+    @field_validator("database_url")
+    @classmethod
+    def _usable_database_url(cls, url: str | None) -> str | None:
+        problem = url and database_url_problem(url)
+        if problem:
+            raise ValueError(problem)
+        return url
 
     @field_validator("timezone")
     @classmethod

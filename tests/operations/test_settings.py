@@ -151,6 +151,27 @@ def test_an_unknown_time_zone_stops_the_server_commands_with_the_message(
     assert not (tmp_path / "data").exists()  # refused before touching anything
 
 
+@pytest.mark.parametrize(
+    ("url", "said"),
+    [
+        ("nope", "'nope' is not a database URL"),
+        ("mysql://clinic@db/attune", "Attune runs on SQLite or PostgreSQL"),
+        ("postgresql+nodriver://db/attune", "no driver 'postgresql+nodriver' here"),
+    ],
+)
+def test_a_database_url_attune_cannot_use_stops_migrate_with_the_message(
+    url, said, monkeypatch, tmp_path, capsys
+):
+    from app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("ATTUNE_DATABASE_URL", url)
+    assert main(["migrate"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("attune: error: the settings are not valid: ATTUNE_DATABASE_URL: ")
+    assert said in err and "Traceback" not in err
+
+
 @pytest.mark.parametrize("command", ["serve", "start"])
 @pytest.mark.parametrize("asked", [["--workers", "2"], ["ATTUNE_WORKERS=3"]])
 def test_sqlite_refuses_more_than_one_worker_before_touching_anything(
