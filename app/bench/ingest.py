@@ -22,7 +22,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from app.arguments import CommandError, database_url, positive_float, positive_int, server_url
+from app.arguments import (
+    CommandError,
+    database_url,
+    output_file,
+    positive_float,
+    positive_int,
+    server_url,
+)
 
 # asyncio, subprocess, sockets, thread pools, httpx, the bridge's poster and the serving
 # settings are imported where a run needs them: `attune --help` and every other command
@@ -522,7 +529,7 @@ def run(args: argparse.Namespace) -> int:
         last.server_total = total
         results = [[p.summary(), b.summary()] for p, b in phases]
         if args.trace:
-            write_trace(args.trace, sessions, [p for p, _ in phases])
+            write_trace(Path(args.trace), sessions, [p for p, _ in phases])
         if args.json:
             print(json.dumps({"phases": results, "server_total": total, "sent": sent}))
         else:
@@ -587,6 +594,6 @@ def add_commands(benches: argparse._SubParsersAction) -> None:
     )
     ingest.add_argument("--json", action="store_true", help="print JSON")
     ingest.add_argument(
-        "--trace", type=Path, help="write every post's send time and latency (JSON) here"
+        "--trace", type=output_file, help="write every post's send time and latency (JSON) here"
     )
     ingest.set_defaults(run=run)

@@ -33,6 +33,10 @@ REFUSED_BY_THE_PARSER = {
         [*INGEST, "--database-url", "sqlite://"],
         "give SQLite a file",
     ),
+    "ingest trace in no folder": (
+        [*INGEST, "--trace", "/nonexistent-folder/trace.json"],
+        "--trace: there is no folder /nonexistent-folder",
+    ),
     "list sessions -5": (["bench", "list", "--sessions", "-5"], "--sessions: -5 must be at least"),
     "list repeat 0": (["bench", "list", "--repeat", "0"], "--repeat: 0 must be at least 1"),
     "adaptation patients 0": ([*ADAPTATION, "--patients", "0"], "--patients: 0 must be at least"),
