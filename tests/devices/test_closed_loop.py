@@ -18,6 +18,8 @@ from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.cli import main
 from app.devices.closed_loop import ClosedLoop, LoopSettings, SessionClock
+from app.devices.closed_loop.scale_rig import RestingPoster
+from app.devices.common.poster import Answered
 from app.devices.robot.simulator import EXIT_OK, EXIT_REFUSED, RobotSimulator, describe
 from app.simulation.cohorts import builtin_cohort
 from app.simulation.patient import SimulatedPatient
@@ -324,6 +326,39 @@ def test_the_patient_rests_while_the_clinician_pauses_and_no_pencil_is_refused(
         assert "exercise_counted" not in types[paused:resumed]
         assert clinic.total(sid) == result.pencils
     assert "but the server counts" not in caplog.text
+
+
+def test_a_pencil_whose_post_a_pause_overtook_is_counted_once_the_session_runs(clinic_factory):
+    # The race of the test above, made certain: the poster looks (running), the clinician
+    # pauses, then the pencil's post arrives and the server refuses it as paused.
+    with clinic_factory() as clinic:
+        session = simulated_session(clinic, simulated_patient(), session_minutes=2)
+        sid = session["id"]
+        start = datetime(2024, 5, 1, 9, 0, tzinfo=UTC)
+        clinic.client.post(f"/api/sessions/{sid}/start", json={"at": start.isoformat()})
+        looks = 0
+
+        def status() -> str:
+            nonlocal looks
+            looks += 1
+            if looks == 1:  # from the dashboard: no 'at', the pause is at the session's clock
+                clinic.client.post(f"/api/sessions/{sid}/pause").raise_for_status()
+                return "running"  # what the poster saw just before
+            if looks == 3:
+                clinic.client.post(f"/api/sessions/{sid}/resume").raise_for_status()
+            return clinic.client.get(f"/api/sessions/{sid}").json()["status"]
+
+        poster = RestingPoster(
+            clinic.url, sid, session["scale_token"], status=status, stop=threading.Event()
+        )
+        # Dropped 5 s into the session: after the session's clock, where the pause is.
+        pencil = {"id": "scale-1", "occurred_at": (start + timedelta(seconds=5)).isoformat()}
+        assert poster.post([{**pencil, "count": 1, "weight_grams": 7.5}]) == Answered(
+            [("scale-1", "accepted", None)], 1
+        )
+        types = [e["type"] for e in log_of(clinic, sid)]
+        assert types.index("resumed") < types.index("exercise_counted")
+        assert clinic.total(sid) == 1
 
 
 def test_the_patient_stops_when_the_clinician_aborts_mid_window(clinic_factory):

@@ -7,7 +7,8 @@ once (not a patient's exercise): the rig never lets more pencils than that wait 
 the bin, as a time-compressed pan could otherwise collect, and empties a full bin as a
 therapist would. While the session is paused the bridge holds what it counted until the
 session runs again (``RestingPoster``), so a pencil that fell just before a pause is counted,
-not refused.
+not refused: also one whose post the pause overtook (the session still ran when the poster
+looked), which the server refuses as paused and the poster posts again once it runs.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import Any
 
 from app.devices.closed_loop.clock import SessionClock
 from app.devices.closed_loop.settings import ClosedLoopError, LoopSettings
-from app.devices.common.poster import Outcome
+from app.devices.common.poster import Answered, Outcome
 from app.devices.common.serial_port import open_port
 from app.devices.common.serial_settings import SerialSettings
 from app.devices.common.session_status import ENDED
@@ -39,6 +40,8 @@ CAPACITY_GRAMS = 6200.0
 """The simulated balance's capacity (a Scout Pro SPX6201): 800 pencils of 7.5 g."""
 BIN_FULL = 0.9
 """The bin is emptied when the next pencil would take it past this share of the capacity."""
+PAUSED = "not counted: the session is paused"
+"""The server's reason for an exercise event it did not count because the session is paused."""
 
 
 class SessionEnded(Exception):
@@ -57,7 +60,27 @@ class RestingPoster(ExercisePoster):
         self.resting = threading.Event()
 
     def post(self, events: list[dict[str, Any]]) -> Outcome:
-        """Wait while the session is paused (or until the bridge stops), then post."""
+        """Post once the session runs; what a pause refused meanwhile, again once it runs."""
+        results: dict[str, tuple[str, str, str | None]] = {}
+        while True:
+            self._rest()
+            outcome = super().post(events)
+            if not isinstance(outcome, Answered):
+                return outcome  # the bridge sends the batch again: the counted are duplicates
+            results.update((result[0], result) for result in outcome.results)
+            # The clinician paused between the look and the post: the patient dropped these
+            # before resting. The server claimed no key for them, so they count once later.
+            paused = {
+                key
+                for key, status, reason in outcome.results
+                if status == "rejected" and reason == PAUSED
+            }
+            if not paused or self._stop.is_set():
+                return Answered(list(results.values()), outcome.exercise_total)
+            events = [event for event in events if event["id"] in paused]
+
+    def _rest(self) -> None:
+        """Wait while the session is paused (or until the bridge stops)."""
         try:
             while not self._stop.is_set() and self._status() == "paused":
                 self.resting.set()
@@ -66,7 +89,6 @@ class RestingPoster(ExercisePoster):
             pass  # the post says what is wrong with the server
         finally:
             self.resting.clear()
-        return super().post(events)
 
 
 class ScaleRig:
