@@ -172,6 +172,12 @@ class SessionMachine:
     def _past_end(self, at: float) -> bool:
         return self.status == "running" and self.active_seconds(at) >= self.session_seconds - 1e-9
 
+    def _before_pause(self, occurred_at: str) -> bool:
+        """Whether a paused session's exercise occurred before the pause (by the event's time)."""
+        if self.paused_since is None:
+            return False
+        return _seconds(datetime.fromisoformat(occurred_at)) < self.paused_since - 1e-6
+
     def _check_time(self, at: float) -> None:
         if self.clock is not None and at < self.clock - 1e-6:
             raise TimeWentBackwards(
@@ -304,12 +310,14 @@ class SessionMachine:
         """Count exercises; returns the entries and whether they were counted.
 
         ``occurred_at`` is the time the scale reported, kept as given: it differs from
-        ``at`` when a live event arrived late and counts in the window now running.
+        ``at`` when a live event arrived late and counts in the window now running. A paused
+        session counts one that occurred before the pause in the window the pause holds open:
+        the patient did it while the session ran; it is only late.
         """
         self._require("running", "paused", doing="count exercises")
         t = _seconds(at)
         self._check_time(t)
-        if self.status != "running":
+        if self.status != "running" and not self._before_pause(occurred_at):
             return [], False
         if self._past_end(t):
             # Too late to count, but it tells the time: the session has reached its end.

@@ -129,3 +129,23 @@ def test_the_ticker_sleeps_until_the_next_window_ends(app, client, alice):
     assert service.seconds_to_next_window_end(factory, before, 0.2) == 0.2  # at most the tick
     # Due but not yet closed (another worker holds it): the next tick, not a busy loop.
     assert service.seconds_to_next_window_end(factory, ends_at, 1.0) == 1.0
+
+
+def test_a_pencil_weighed_before_a_pause_and_posted_after_it_is_counted(client, alice):
+    session = live_session(client, alice)
+    sid, scale = session["id"], {"Authorization": f"Bearer {session['scale_token']}"}
+    weighed = utcnow()
+    client.post(f"/api/sessions/{sid}/pause", headers=alice).raise_for_status()
+    rested = utcnow() + timedelta(milliseconds=10)
+    events = [
+        {"id": "before", "occurred_at": weighed.isoformat(), "count": 1},
+        {"id": "during", "occurred_at": rested.isoformat(), "count": 1},
+    ]
+    response = client.post(
+        f"/api/sessions/{sid}/exercise-events", json={"events": events}, headers=scale
+    )
+    results = response.json()["results"]
+    assert [r["status"] for r in results] == ["accepted", "rejected"]
+    assert results[1]["reason"] == "not counted: the session is paused"
+    read = client.get(f"/api/sessions/{sid}", headers=alice).json()
+    assert read["status"] == "paused" and read["window"]["exercises"] == 1

@@ -80,6 +80,23 @@ def test_a_pause_stops_session_time_and_closes_no_window():
     assert closed[0].at == at(210)  # 30 s of session time, 180 s of pause later
 
 
+def test_a_paused_session_counts_a_late_exercise_from_before_the_pause_only():
+    m, _ = fresh()
+    m.start(at(0))
+    m.pause(at(20))
+    # A live pencil weighed at 19 s, its post overtaken by the pause: it is counted, at the
+    # pause's session time, in the window the pause holds open.
+    entries, counted = m.exercise(at(20), 1, None, at(19).isoformat())
+    assert counted and [e.type for e in entries] == ["exercise_counted"]
+    assert entries[0].data["window"] == 0 and entries[0].data["active_seconds"] == 20
+    # One weighed during the pause is not.
+    assert m.exercise(at(25), 1, None, at(21).isoformat()) == ([], False)
+    assert m.status == "paused" and m.exercise_total == m.window_exercises == 1
+    m.resume(at(200))
+    closed = [e.data for e in m.tick(at(211), source="server") if e.type == "window_closed"]
+    assert [w["exercises"] for w in closed] == [1]
+
+
 def test_the_session_finishes_at_its_length_and_counts_nothing_after():
     m, _ = fresh(session_minutes=1.0)
     m.start(at(0))
@@ -181,6 +198,8 @@ def test_inputs_in_the_wrong_state_say_why():
 def act(m, action, when, count):
     if action == "exercise":
         return m.exercise(when, count, 6.0 * count, when.isoformat())[0]
+    if action == "late":  # from a live bridge's spool, perhaps from before a pause
+        return m.exercise(when, count, None, (when - timedelta(seconds=4 * count)).isoformat())[0]
     if action == "tick":
         return m.tick(when, source="server")
     if action == "override":
@@ -199,6 +218,7 @@ ACTIONS = st.lists(
                 "exercise",
                 "exercise",
                 "exercise",
+                "late",
                 "tick",
                 "pause",
                 "resume",
