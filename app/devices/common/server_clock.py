@@ -14,12 +14,15 @@ first sync.
 from __future__ import annotations
 
 import email.utils
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
 import httpx
+
+from app.devices.common.server_reach import ReachLog
 
 
 class ClockUnknown(Exception):
@@ -123,3 +126,62 @@ class ServerClock:
             "offset_seconds": round(self.sample.wall_offset, 3),
             "uncertainty_seconds": round(self.sample.round_trip / 2, 3),
         }
+
+
+class ClockSyncs:
+    """A bridge's syncs of the server's clock: when the next is due, and what its log says.
+
+    ``stamped`` names what the bridge stamps in the server's time ("frames", "events");
+    ``learned`` is called with the clock after each sync that measured it.
+    """
+
+    def __init__(
+        self,
+        reach: ReachLog,
+        *,
+        monotonic: Callable[[], float],
+        log: logging.Logger,
+        stamped: str,
+        learned: Callable[[ServerClock], None],
+    ) -> None:
+        self.reach = reach
+        self.monotonic = monotonic
+        self.log = log
+        self.stamped = stamped
+        self.learned = learned
+        self.due_at: float | None = None
+
+    def when_due(
+        self,
+        clock: ServerClock,
+        client: httpx.Client,
+        *,
+        every_seconds: float,
+        retry_seconds: float,
+    ) -> bool:
+        """Measure the server's clock when due; False while it has never been learned."""
+        if self.due_at is not None and self.monotonic() < self.due_at:
+            return True
+        first = not clock.synced
+        try:
+            sample = clock.sync(client)
+        except ClockUnknown as exc:
+            if first:
+                self.reach.failed(str(exc))
+                return False
+            # The last measurement holds (monotonic time drifts by parts per million).
+            self.log.debug("the server's clock stays as last measured: %s", exc)
+            self.due_at = self.monotonic() + retry_seconds
+            return True
+        self.due_at = self.monotonic() + every_seconds
+        self.reach.answered()
+        if first or abs(sample.wall_offset) > 1:
+            self.log.info(
+                "server clock learned: this computer's clock is %+.3f s off the server's "
+                "(± %.3f s); %s are stamped in the server's time",
+                -sample.wall_offset,
+                sample.round_trip / 2,
+                self.stamped,
+            )
+        self.learned(clock)
+        return True

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import logging
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+
+from app.devices.common.poster import Fatal
+from app.devices.common.spool import EventSpool
 
 
 @dataclass
@@ -28,3 +33,64 @@ class ServerReach:
         was = self.reachable
         self.reachable, self.last_error = False, reason
         return was is not False
+
+
+class ReachLog:
+    """A bridge's server reach as it logs it: once lost, once back, and a refusal that stops it.
+
+    ``reach`` is part of the bridge's state for its health, changed under the bridge's ``lock``;
+    ``unit`` names what waits in the spool ("batch(es)", "event(s)").
+    """
+
+    def __init__(
+        self,
+        reach: ServerReach,
+        *,
+        lock: threading.Lock,
+        clock: Callable[[], float],
+        log: logging.Logger,
+        spool: EventSpool,
+        unit: str,
+    ) -> None:
+        self.reach = reach
+        self.lock = lock
+        self.clock = clock
+        self.log = log
+        self.spool = spool
+        self.unit = unit
+
+    def answered(self) -> None:
+        """The server answered: logged if it was unreachable until now."""
+        with self.lock:
+            again = self.reach.answered()
+        if again:
+            self.log.info("the server is reachable again")
+
+    def failed(self, reason: str) -> None:
+        """The server did not answer: logged if it was not known to be unreachable until now."""
+        with self.lock:
+            newly = self.reach.failed(reason, self.clock)
+        if newly:
+            self.log.warning(
+                "cannot reach the server (%s); %d %s kept in the spool, retrying",
+                reason,
+                len(self.spool),
+                self.unit,
+            )
+
+    def refused(self, fatal: Fatal, *, token: str) -> None:
+        """The server refuses the bridge (``token``: whose token it is): why, and what stays."""
+        hint = {
+            401: f"the {token} token has expired or is missing (a finished session's token is)",
+            403: f"this is not the session's {token} token",
+            404: "no such session on this server (or the --server URL is wrong)",
+        }.get(fatal.status, "the server refuses the bridge")
+        self.log.error(
+            "the server refused the bridge (HTTP %d: %s): %s. Stopping; %d %s stay in %s",
+            fatal.status,
+            fatal.reason,
+            hint,
+            len(self.spool),
+            self.unit,
+            self.spool.path,
+        )

@@ -48,11 +48,11 @@ from pathlib import Path
 from typing import Any
 
 from app.adaptation.pose import LATE_SECONDS
+from app.devices.common.health import HealthReports
 from app.devices.common.held import HeldReports
-from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Fatal, Refused, Unreachable
-from app.devices.common.server_clock import ClockUnknown, ServerClock
-from app.devices.common.server_reach import ServerReach
+from app.devices.common.server_clock import ClockSyncs, ServerClock
+from app.devices.common.server_reach import ReachLog, ServerReach
 from app.devices.mocap.bridge_settings import BridgeSettings
 from app.devices.mocap.poster import BatchAnswered, PosePoster
 from app.devices.mocap.sources import FrameSource, SourceError, Stamped
@@ -118,13 +118,20 @@ class MocapBridge:
         self._buffer_since: float | None = None
         self._counts = _Counts()
         self._started = clock()
-        self._problems: dict[str, str] = {}
-        self._health_sent = -1e9
-        self._told_pending = 0  # batches the last health report said were waiting
-        self._health_due = threading.Event()
+        self._health = HealthReports(log)
         self._held_reports = HeldReports(spool, poster, clock=clock, log=log)
-        self._clock_due: float | None = None
         self._lock = threading.Lock()
+        self._reach = ReachLog(
+            self._counts, lock=self._lock, clock=clock, log=log, spool=spool, unit="batch(es)"
+        )
+        # Frames are read once the server's time is known (run() waits for it).
+        self._clock_syncs = ClockSyncs(
+            self._reach,
+            monotonic=clock,
+            log=log,
+            stamped="frames",
+            learned=lambda _clock: self._synced.set(),
+        )
 
     # Control -----------------------------------------------------------------------------
 
@@ -139,7 +146,7 @@ class MocapBridge:
             read = frames is None or self._counts.frames_read >= frames
             sent = not self._buffer and len(self.spool) == 0
         # And the dashboard told so: after the session's end the token can no longer tell it.
-        return read and sent and self._told_pending == 0
+        return read and sent and self._health.told_pending == 0
 
     def run(self, stop: threading.Event | None = None) -> int:
         """Read, batch and post until stopped or the source ends; returns the exit code."""
@@ -246,35 +253,18 @@ class MocapBridge:
 
     def _sync_clock(self) -> bool:
         """Learn the server's clock when due; False while it has never been learned."""
-        if self._clock_due is not None and self.clock() < self._clock_due:
-            return True
-        first = not self.server_clock.synced
-        try:
-            sample = self.server_clock.sync(self.poster.client)
-        except ClockUnknown as exc:
-            if first:
-                self._unreachable(str(exc))
-                return False
-            log.debug("the server's clock stays as last measured: %s", exc)
-            self._clock_due = self.clock() + self.settings.max_retry_seconds
-            return True
-        self._clock_due = self.clock() + self.settings.clock_sync_seconds
-        self._reachable()
-        if first or abs(sample.wall_offset) > 1:
-            log.info(
-                "server clock learned: this computer's clock is %+.3f s off the server's "
-                "(± %.3f s); frames are stamped in the server's time",
-                -sample.wall_offset,
-                sample.round_trip / 2,
-            )
-        self._synced.set()
-        return True
+        return self._clock_syncs.when_due(
+            self.server_clock,
+            self.poster.client,
+            every_seconds=self.settings.clock_sync_seconds,
+            retry_seconds=self.settings.max_retry_seconds,
+        )
 
     def _deliver(self) -> None:
         backoff = self.settings.retry_seconds
         while not self._stop.is_set():
             self._wake.clear()
-            if self._health_due.is_set():
+            if self._health.due.is_set():
                 self._report_health()
             if not self._sync_clock():
                 if self._stop.wait(backoff):
@@ -286,7 +276,7 @@ class MocapBridge:
             )
             batch = self.spool.pending(1)
             if not batch:
-                if self._told_pending:
+                if self._health.told_pending:
                     self._report_health()  # the last report said batches wait: none do now
                 self._wake.wait(0.5)
                 continue
@@ -303,7 +293,7 @@ class MocapBridge:
         outcome = self.poster.post_batch(batch)
         key = batch["id"]
         if isinstance(outcome, BatchAnswered):
-            self._reachable()
+            self._reach.answered()
             result = outcome.result
             self.spool.settle([(key, outcome.status, result.get("reason"))])
             with self._lock:
@@ -335,12 +325,12 @@ class MocapBridge:
                 )
             return True
         if isinstance(outcome, Unreachable):
-            self._unreachable(outcome.reason)
+            self._reach.failed(outcome.reason)
             return False
         if isinstance(outcome, Refused):
             # The batch can never be stored (a batch_id reused with other frames, a body the
             # server's schema refuses): held for a clinician, with the reason.
-            self._reachable()
+            self._reach.answered()
             reason = f"HTTP {outcome.status}: {outcome.reason}"
             with self._lock:
                 self._counts.batches_rejected += 1
@@ -348,19 +338,7 @@ class MocapBridge:
             self._hold(key, reason)
             return True
         self.fatal = outcome
-        hint = {
-            401: "the mocap token has expired or is missing (a finished session's token is)",
-            403: "this is not the session's mocap token",
-            404: "no such session on this server (or the --server URL is wrong)",
-        }.get(outcome.status, "the server refuses the bridge")
-        log.error(
-            "the server refused the bridge (HTTP %d: %s): %s. Stopping; %d batch(es) stay in %s",
-            outcome.status,
-            outcome.reason,
-            hint,
-            len(self.spool),
-            self.spool.path,
-        )
+        self._reach.refused(outcome, token="mocap")
         self._stop.set()
         return False
 
@@ -394,22 +372,6 @@ class MocapBridge:
             }
             for batch, reason in self.spool.held()
         ]
-
-    def _reachable(self) -> None:
-        with self._lock:
-            again = self._counts.answered()
-        if again:
-            log.info("the server is reachable again")
-
-    def _unreachable(self, reason: str) -> None:
-        with self._lock:
-            newly = self._counts.failed(reason, self.clock)
-        if newly:
-            log.warning(
-                "cannot reach the server (%s); %d batch(es) kept in the spool, retrying",
-                reason,
-                len(self.spool),
-            )
 
     # Health ------------------------------------------------------------------------------
 
@@ -497,25 +459,12 @@ class MocapBridge:
         """Log each problem when it starts and when it ends; have the health sent then too."""
         with self._lock:
             problems = self._problems_now(now)
-        changed = log_problem_changes(log, self._problems, problems)
-        self._problems = problems
-        if changed or now - self._health_sent >= self.settings.health_every_seconds:
-            self._health_sent = now
-            self._health_due.set()
+        if self._health.watch(problems, now, every_seconds=self.settings.health_every_seconds):
             self._wake.set()
 
     def _report_health(self) -> None:
         """Call the health hook (from the sender thread: a slow server never stalls reading)."""
-        self._health_due.clear()
-        if self.on_health is None:
-            return
-        health = self.health()
-        try:
-            self.on_health(health)
-        except Exception as exc:  # a health hook must never stop the capture
-            log.warning("the health hook failed: %s", exc)
-        finally:  # once the report is sent (or given up on), as delivered() reads it
-            self._told_pending = health["spool"]["pending"]
+        self._health.report(self.on_health, self.health)
 
     def close(self) -> None:
         """Close the spool (rewritten with what is pending), the source and the connection."""

@@ -47,11 +47,11 @@ from typing import Any
 
 import serial
 
+from app.devices.common.health import HealthReports
 from app.devices.common.held import HeldReports
-from app.devices.common.logs import log_problem_changes
 from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
-from app.devices.common.server_clock import ClockUnknown, ServerClock
-from app.devices.common.server_reach import ServerReach
+from app.devices.common.server_clock import ClockSyncs, ServerClock
+from app.devices.common.server_reach import ReachLog, ServerReach
 from app.devices.scale.bridge_settings import BridgeSettings
 from app.devices.scale.counter import Decision, ExerciseCounter
 from app.devices.scale.poster import ExercisePoster
@@ -100,7 +100,6 @@ class _Server(ServerReach):
     exercise_total: int | None = None
     events_sent: int = 0
     events_held: int = 0
-    clock_due_at: float | None = None
 
 
 @dataclass
@@ -153,17 +152,20 @@ class ScaleBridge:
         self.fatal: Fatal | None = None
         self._stop = threading.Event()
         self._wake = threading.Event()
-        self._health_due = threading.Event()
         self._calibrating: int | None = None
         self.calibrated = threading.Event()
         self._scale = _Scale(started_at=clock())
         self._server = _Server()
         self._held_reports = HeldReports(spool, poster, clock=clock, log=log)
         self._warnings = _Warnings()
-        self._problems: dict[str, str] = {}
-        self._health_sent = -1e9
-        self._told_pending = 0  # events the last health report said were waiting
+        self._health = HealthReports(log)
         self._lock = threading.Lock()
+        self._reach = ReachLog(
+            self._server, lock=self._lock, clock=clock, log=log, spool=spool, unit="event(s)"
+        )
+        self._clock_syncs = ClockSyncs(
+            self._reach, monotonic=clock, log=log, stamped="events", learned=self._restamp
+        )
 
     # Control -----------------------------------------------------------------------------
 
@@ -219,7 +221,7 @@ class ScaleBridge:
             # Else the dashboard would keep showing the last report as if all were well.
             final = self.health()
             final["status"], final["problems"] = "warning", ["scale bridge stopped"]
-            self._send_health(final)
+            self._health_taken(self._health.send(self.on_health, final))
         return EXIT_OK
 
     # The balance -------------------------------------------------------------------------
@@ -353,45 +355,27 @@ class ScaleBridge:
 
     def _sync_clock(self) -> bool:
         """Learn the server's clock when due; False while it has never been learned."""
-        clock = self.server_clock
-        if clock is None:
+        if self.server_clock is None:
             return True
-        due = self._server.clock_due_at
-        if due is not None and self.clock() < due:
-            return True
-        first = not clock.synced
-        try:
-            sample = clock.sync(self.poster.client)
-        except ClockUnknown as exc:
-            if first:
-                self._unreachable(str(exc))
-                return False
-            # The last measurement holds (monotonic time drifts by parts per million).
-            log.debug("the server's clock stays as last measured: %s", exc)
-            with self._lock:
-                self._server.clock_due_at = self.clock() + self.settings.max_retry_seconds
-            return True
-        with self._lock:
-            self._server.clock_due_at = self.clock() + self.settings.clock_sync_seconds
-        self._reachable(None)
-        if first or abs(sample.wall_offset) > 1:
-            log.info(
-                "server clock learned: this computer's clock is %+.3f s off the server's "
-                "(± %.3f s); events are stamped in the server's time",
-                -sample.wall_offset,
-                sample.round_trip / 2,
-            )
+        return self._clock_syncs.when_due(
+            self.server_clock,
+            self.poster.client,
+            every_seconds=self.settings.clock_sync_seconds,
+            retry_seconds=self.settings.max_retry_seconds,
+        )
+
+    def _restamp(self, clock: ServerClock) -> None:
+        """Events stamped before the server's time was known, in the server's time now."""
         for event in self.spool.unstamped():
             at = clock.from_wall(datetime.fromisoformat(event["occurred_at"]))
             assert at is not None
             self.spool.restamp(event["id"], at)
-        return True
 
     def _deliver(self) -> None:
         backoff = self.settings.retry_seconds
         while not self._stop.is_set():
             self._wake.clear()
-            if self._health_due.is_set():
+            if self._health.due.is_set():
                 self._report_health()
             if not self._sync_clock():
                 if self._stop.wait(backoff):
@@ -401,7 +385,7 @@ class ScaleBridge:
             self._report_held()
             batch = self.spool.pending(self.settings.batch_size)
             if not batch:
-                if self._told_pending:
+                if self._health.told_pending:
                     self._report_health()  # the last report said events wait: none do now
                 self._wake.wait(0.5)
                 continue
@@ -417,7 +401,10 @@ class ScaleBridge:
         """Post a batch and act on the answer; False when it is to be tried again later."""
         outcome: Outcome = self.poster.post(batch)
         if isinstance(outcome, Answered):
-            self._reachable(outcome.exercise_total)
+            self._reach.answered()
+            if outcome.exercise_total is not None:
+                with self._lock:
+                    self._server.exercise_total = outcome.exercise_total
             for key, status, reason in outcome.results:
                 if status in ("accepted", "duplicate"):
                     # A duplicate answers a post whose first answer was lost: not yet counted.
@@ -430,29 +417,17 @@ class ScaleBridge:
                     self._held(key, reason or "rejected")
             return True
         if isinstance(outcome, Unreachable):
-            self._unreachable(outcome.reason)
+            self._reach.failed(outcome.reason)
             return False
         if isinstance(outcome, Refused):
-            self._reachable(None)
+            self._reach.answered()
             if len(batch) > 1:
                 # One bad event refuses the whole request: find it by sending one at a time.
                 return all(self._send([event]) for event in batch)
             self._held(batch[0]["id"], f"HTTP {outcome.status}: {outcome.reason}")
             return True
         self.fatal = outcome
-        hint = {
-            401: "the scale token has expired or is missing (a finished session's token is)",
-            403: "this is not the session's scale token",
-            404: "no such session on this server (or the --server URL is wrong)",
-        }.get(outcome.status, "the server refuses the bridge")
-        log.error(
-            "the server refused the bridge (HTTP %d: %s): %s. Stopping; %d event(s) stay in %s",
-            outcome.status,
-            outcome.reason,
-            hint,
-            len(self.spool),
-            self.spool.path,
-        )
+        self._reach.refused(outcome, token="scale")
         self._stop.set()
         return False
 
@@ -492,24 +467,6 @@ class ScaleBridge:
         self._held_reports.report(
             self._held_report, every_seconds=self.settings.held_report_seconds
         )
-
-    def _reachable(self, total: int | None) -> None:
-        with self._lock:
-            again = self._server.answered()
-            if total is not None:
-                self._server.exercise_total = total
-        if again:
-            log.info("the server is reachable again")
-
-    def _unreachable(self, reason: str) -> None:
-        with self._lock:
-            newly = self._server.failed(reason, self.clock)
-        if newly:
-            log.warning(
-                "cannot reach the server (%s); %d event(s) kept in the spool, retrying",
-                reason,
-                len(self.spool),
-            )
 
     # Health ------------------------------------------------------------------------------
 
@@ -604,34 +561,20 @@ class ScaleBridge:
         """Log each problem when it starts and when it ends; have the health sent then too."""
         with self._lock:
             problems = self._problems_now(now)
-        changed = log_problem_changes(log, self._problems, problems)
-        self._problems = problems
-        if changed or now - self._health_sent >= self.settings.health_every_seconds:
-            self._health_sent = now
-            self._health_due.set()
+        if self._health.watch(problems, now, every_seconds=self.settings.health_every_seconds):
             self._wake.set()
 
     def _report_health(self) -> None:
         """Call the health hook (from the sender thread: a slow server never stalls reading)."""
-        self._health_due.clear()
-        if self.on_health is None:
-            return
-        self._send_health(self.health())
+        self._health_taken(self._health.report(self.on_health, self.health))
 
     def delivered(self) -> bool:
         """Every event counted so far has been answered for, and the dashboard told so."""
         # Told before the session ends: after it, the scale token can no longer tell it.
-        return len(self.spool) == 0 and self._told_pending == 0
+        return len(self.spool) == 0 and self._health.told_pending == 0
 
-    def _send_health(self, health: dict[str, Any]) -> None:
-        assert self.on_health is not None
-        try:
-            taken = self.on_health(health)
-        except Exception as exc:  # a dashboard hook must never stop the counting
-            log.warning("the health hook failed: %s", exc)
-            return
-        finally:  # once the report is sent (or given up on), as delivered() reads it
-            self._told_pending = health["spool"]["pending"]
+    def _health_taken(self, taken: Any) -> None:
+        """Warn (at most every 5 s) when the server did not take a health report."""
         if taken is False:
             why = getattr(self.poster, "health_error", None)
             self._warnings.warn("health", self.clock(), "health report not taken: %s", why)
