@@ -24,6 +24,17 @@ def log_problem_changes(log: logging.Logger, before: dict[str, str], now: dict[s
     return now.keys() != before.keys()
 
 
+def health_status(problems: dict[str, str], *, errors: set[str]) -> dict[str, Any]:
+    """A health's head: ok, its status (an error if a problem is of an ``errors`` kind, else a
+    warning) and its problems."""
+    worst = "error" if problems.keys() & errors else "warning"
+    return {
+        "ok": not problems,
+        "status": worst if problems else "ok",
+        "problems": list(problems.values()),
+    }
+
+
 class HealthReports:
     """When a bridge's health is due to be sent, and what the last report said was waiting."""
 

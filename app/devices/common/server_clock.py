@@ -128,6 +128,7 @@ class ServerClock:
         }
 
 
+@dataclass(eq=False)
 class ClockSyncs:
     """A bridge's syncs of the server's clock: when the next is due, and what its log says.
 
@@ -135,21 +136,12 @@ class ClockSyncs:
     ``learned`` is called with the clock after each sync that measured it.
     """
 
-    def __init__(
-        self,
-        reach: ReachLog,
-        *,
-        monotonic: Callable[[], float],
-        log: logging.Logger,
-        stamped: str,
-        learned: Callable[[ServerClock], None],
-    ) -> None:
-        self.reach = reach
-        self.monotonic = monotonic
-        self.log = log
-        self.stamped = stamped
-        self.learned = learned
-        self.due_at: float | None = None
+    reach: ReachLog
+    monotonic: Callable[[], float]
+    log: logging.Logger
+    stamped: str
+    learned: Callable[[ServerClock], None]
+    due_at: float | None = None
 
     def when_due(
         self,

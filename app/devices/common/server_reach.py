@@ -35,6 +35,7 @@ class ServerReach:
         return was is not False
 
 
+@dataclass(eq=False)
 class ReachLog:
     """A bridge's server reach as it logs it: once lost, once back, and a refusal that stops it.
 
@@ -42,22 +43,12 @@ class ReachLog:
     ``unit`` names what waits in the spool ("batch(es)", "event(s)").
     """
 
-    def __init__(
-        self,
-        reach: ServerReach,
-        *,
-        lock: threading.Lock,
-        clock: Callable[[], float],
-        log: logging.Logger,
-        spool: EventSpool,
-        unit: str,
-    ) -> None:
-        self.reach = reach
-        self.lock = lock
-        self.clock = clock
-        self.log = log
-        self.spool = spool
-        self.unit = unit
+    reach: ServerReach
+    lock: threading.Lock
+    clock: Callable[[], float]
+    log: logging.Logger
+    spool: EventSpool
+    unit: str
 
     def answered(self) -> None:
         """The server answered: logged if it was unreachable until now."""

@@ -278,6 +278,10 @@ class EventSpool:
         with self._lock:
             return [(dict(e), self._reasons[k]) for k, e in self._held.items()]
 
+    def describe(self) -> dict[str, Any]:
+        """For the bridge's health: where the spool is, how many wait and how many are held."""
+        return {"path": str(self.path), "pending": len(self), "held": len(self.held())}
+
     def settle(self, outcomes: Iterable[tuple[str, str, str | None]]) -> None:
         """Events the server answered for, as (id, status, reason), leave the spool."""
         with self._lock:

@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from app.adaptation.pose import LATE_SECONDS
-from app.devices.common.health import HealthReports
+from app.devices.common.health import HealthReports, health_status
 from app.devices.common.held import HeldReports
 from app.devices.common.poster import Fatal, Refused, Unreachable
 from app.devices.common.server_clock import ClockSyncs, ServerClock
@@ -417,11 +417,8 @@ class MocapBridge:
         with self._lock:
             c = self._counts
             problems = self._problems_now(now)
-            worst = "error" if problems.keys() & {"source", "silent"} else "warning"
             return {
-                "ok": not problems,
-                "status": worst if problems else "ok",
-                "problems": list(problems.values()),
+                **health_status(problems, errors={"source", "silent"}),
                 "bridge_id": self.spool.bridge_id,
                 "session_id": self.poster.session_id,
                 "source": {
@@ -448,11 +445,7 @@ class MocapBridge:
                     "last_rejection": c.last_rejection,
                     "clock": self.server_clock.describe(),
                 },
-                "spool": {
-                    "path": str(self.spool.path),
-                    "pending": len(self.spool),
-                    "held": len(self.spool.held()),
-                },
+                "spool": self.spool.describe(),
             }
 
     def _watch(self, now: float) -> None:

@@ -47,7 +47,7 @@ from typing import Any
 
 import serial
 
-from app.devices.common.health import HealthReports
+from app.devices.common.health import HealthReports, health_status
 from app.devices.common.held import HeldReports
 from app.devices.common.poster import Answered, Fatal, Outcome, Refused, Unreachable
 from app.devices.common.server_clock import ClockSyncs, ServerClock
@@ -515,11 +515,8 @@ class ScaleBridge:
                     "legend": reading.legend,
                     "age_seconds": round(now - (scale.last_reading_at or now), 3),
                 }
-            worst = "error" if problems.keys() & {"port", "silent", "unit"} else "warning"
             return {
-                "ok": not problems,
-                "status": worst if problems else "ok",
-                "problems": list(problems.values()),
+                **health_status(problems, errors={"port", "silent", "unit"}),
                 "bridge_id": self.spool.bridge_id,
                 "session_id": self.poster.session_id,
                 "scale": {
@@ -544,11 +541,7 @@ class ScaleBridge:
                     "events_held": server.events_held,
                     "clock": None if self.server_clock is None else self.server_clock.describe(),
                 },
-                "spool": {
-                    "path": str(self.spool.path),
-                    "pending": len(self.spool),
-                    "held": len(self.spool.held()),
-                },
+                "spool": self.spool.describe(),
                 "counting": {
                     "pencil_grams": self.counter.pencil_grams,
                     "baseline_grams": self.counter.baseline,
