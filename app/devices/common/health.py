@@ -25,8 +25,7 @@ def log_problem_changes(log: logging.Logger, before: dict[str, str], now: dict[s
 
 
 def health_status(problems: dict[str, str], *, errors: set[str]) -> dict[str, Any]:
-    """A health's head: ok, its status (an error if a problem is of an ``errors`` kind, else a
-    warning) and its problems."""
+    """A health's ok, status (error if a problem is of an ``errors`` kind) and problems."""
     worst = "error" if problems.keys() & errors else "warning"
     return {
         "ok": not problems,

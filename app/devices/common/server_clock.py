@@ -130,17 +130,13 @@ class ServerClock:
 
 @dataclass(eq=False)
 class ClockSyncs:
-    """A bridge's syncs of the server's clock: when the next is due, and what its log says.
-
-    ``stamped`` names what the bridge stamps in the server's time ("frames", "events");
-    ``learned`` is called with the clock after each sync that measured it.
-    """
+    """A bridge's syncs of the server's clock: when the next is due, and what its log says."""
 
     reach: ReachLog
     monotonic: Callable[[], float]
     log: logging.Logger
-    stamped: str
-    learned: Callable[[ServerClock], None]
+    stamped: str  # what the bridge stamps in the server's time: "frames", "events"
+    learned: Callable[[ServerClock], None]  # after each sync that measured the clock
     due_at: float | None = None
 
     def when_due(

@@ -37,18 +37,14 @@ class ServerReach:
 
 @dataclass(eq=False)
 class ReachLog:
-    """A bridge's server reach as it logs it: once lost, once back, and a refusal that stops it.
+    """A bridge's server reach as it logs it: once lost, once back, and a refusal that stops it."""
 
-    ``reach`` is part of the bridge's state for its health, changed under the bridge's ``lock``;
-    ``unit`` names what waits in the spool ("batch(es)", "event(s)").
-    """
-
-    reach: ServerReach
+    reach: ServerReach  # part of the bridge's state for its health: changed under its lock
     lock: threading.Lock
     clock: Callable[[], float]
     log: logging.Logger
     spool: EventSpool
-    unit: str
+    unit: str  # what waits in the spool: "batch(es)", "event(s)"
 
     def answered(self) -> None:
         """The server answered: logged if it was unreachable until now."""
