@@ -21,7 +21,7 @@ behaviour best under the posterior instead. With ``--prior cohort`` it is also t
 cohort's distribution of preferences (per personality); with ``uniform`` it starts from
 every behaviour equally likely. ``--first start`` runs the protocol's start in the first
 window, as Thompson does. ``--rate unknown`` leaves the fresh rate to be learnt, from
-Thompson's Gamma prior. ``--learner thompson`` runs Thompson version 3's first session
+Thompson's Gamma prior. ``--learner thompson`` runs the current Thompson's first session
 (the benchmark's to the digit with nothing told), its prior pinning what ``--told`` names.
 Bench-only: it needs what only a simulation knows.
 """

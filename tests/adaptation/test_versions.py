@@ -19,7 +19,7 @@ from app.adaptation.learners import (
     session_option_learners,
 )
 from app.adaptation.learners.base import check_learner_class
-from app.adaptation.learners.thompson import Thompson, ThompsonV2, ThompsonV3
+from app.adaptation.learners.thompson import Thompson, ThompsonV2, ThompsonV3, ThompsonV4
 from app.adaptation.learners.thompson_v1 import ThompsonV1
 from app.adaptation.rng import generator
 from app.adaptation.tapus import TAPUS_EXP1
@@ -29,15 +29,13 @@ SPACE = TAPUS_EXP1.space("extrovert")
 
 
 def test_the_old_thompson_is_hidden_but_replays_by_version():
-    assert LEARNERS["thompson"] is Thompson and Thompson.version == 4
-    assert OLD_LEARNERS[("thompson", 1)] is ThompsonV1
-    assert OLD_LEARNERS[("thompson", 2)] is ThompsonV2
-    assert OLD_LEARNERS[("thompson", 3)] is ThompsonV3
-    assert not {ThompsonV1, ThompsonV2, ThompsonV3} & set(LEARNERS.values())
-    assert learner_class("thompson", 1) is ThompsonV1
-    assert learner_class("thompson", 2) is ThompsonV2
-    assert learner_class("thompson", 3) is ThompsonV3
-    assert learner_class("thompson") is learner_class("thompson", 4) is Thompson
+    assert LEARNERS["thompson"] is Thompson and Thompson.version == 5
+    old = {1: ThompsonV1, 2: ThompsonV2, 3: ThompsonV3, 4: ThompsonV4}
+    for version, cls in old.items():
+        assert OLD_LEARNERS[("thompson", version)] is cls
+        assert learner_class("thompson", version) is cls
+    assert not set(old.values()) & set(LEARNERS.values())
+    assert learner_class("thompson") is learner_class("thompson", 5) is Thompson
     with pytest.raises(AdaptationError, match="no version 7"):
         learner_class("thompson", 7)
 
@@ -45,11 +43,11 @@ def test_the_old_thompson_is_hidden_but_replays_by_version():
 def test_a_state_says_its_version_and_restores_with_that_learner():
     new = make_learner("thompson", SPACE, generator(1))
     old = make_learner("thompson", SPACE, generator(1), 1)
-    assert new.to_json()["version"] == 4
+    assert new.to_json()["version"] == 5
     assert "version" not in old.to_json()  # as version 1 wrote it, before versions
     assert isinstance(learner_from_json(SPACE, old.to_json()), ThompsonV1)
     assert isinstance(learner_from_json(SPACE, new.to_json()), Thompson)
-    with pytest.raises(AdaptationError, match="version 1, not 4"):
+    with pytest.raises(AdaptationError, match="version 1, not 5"):
         Thompson.from_json(SPACE, old.to_json())
     assert "version" not in make_learner("pgrl", SPACE, generator(1)).to_json()
 

@@ -14,11 +14,12 @@ from app.sessions.service import replay_mismatches
 FIXTURES = Path(__file__).parent / "fixtures"
 # Two thompson sessions of one simulated patient, the second from the first's patient prior:
 # version 1 recorded by the code at commit 7467110 (before learners had versions), version 2
-# at 563ff3a and version 3 at 9081175 from the same inputs (the exercises counted and the
-# clock; version 3's second session from its own first's patient prior).
+# at 563ff3a, version 3 at 9081175 and version 4 at 7e86bce from the same inputs (the
+# exercises counted and the clock; versions 3 and 4's second session from their own first's
+# patient prior).
 OLD = {
     version: json.loads((FIXTURES / f"thompson_v{version}_logs.json").read_text())
-    for version in (1, 2, 3)
+    for version in (1, 2, 3, 4)
 }
 SESSIONS = [
     pytest.param(session, id=f"v{version}-{which}")

@@ -12,7 +12,7 @@ from app.adaptation.learners.baselines import Fixed, Oracle, Random
 from app.adaptation.learners.behaviour_baseline import BehaviourBaseline
 from app.adaptation.learners.pgrl import PGRL
 from app.adaptation.learners.response_surface import ResponseSurface
-from app.adaptation.learners.thompson import Thompson, ThompsonV2, ThompsonV3
+from app.adaptation.learners.thompson import Thompson, ThompsonV2, ThompsonV3, ThompsonV4
 from app.adaptation.learners.thompson_v1 import ThompsonV1
 from app.adaptation.registry import Registry
 from app.adaptation.space import Space
@@ -52,6 +52,7 @@ register_learner(Oracle)
 register_old_learner(ThompsonV1)
 register_old_learner(ThompsonV2)
 register_old_learner(ThompsonV3)
+register_old_learner(ThompsonV4)
 
 
 def learner_class(name: str, version: int | None = None) -> type[Learner]:

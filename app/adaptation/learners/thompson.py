@@ -116,7 +116,9 @@ class Thompson(Learner):
     # 4: what a session hands on is its posterior under the carried tables as they came,
     # not under today's guard against a change (the neighbours' share and the uniform mixed
     # in), which compounded session after session (learnt); ThompsonV3 replays the logs.
-    version = 4
+    # 5: the directed choice counts a test's second change, on from the behaviour tested
+    # unless it is kept (_changes); ThompsonV4 replays the logs.
+    version = 5
     summary_line = "Gamma-Poisson model of counts, a preference per parameter; tests by information"
     supports = ("ordinal",)  # a grid of preferred levels per parameter
     # temper 2: after n windows the posterior is raised to the power 1 + n/2 before the draw;
@@ -446,7 +448,8 @@ class Thompson(Learner):
         here = tuple(int(level) - 1 for level in self.current)
         # The expected regret against each hypothesis' preferred behaviour (whose rate is
         # the base rate), and a change's distraction on top.
-        distraction = np.full(mean.shape, self.options["change_cost"] * float(mean[here]))
+        changes = self._changes(chance.reshape(mean.shape))
+        distraction = self.options["change_cost"] * float(mean[here]) * changes
         distraction[here] = 0.0
         regret = np.maximum(expected.sum() - mean + distraction, 0.0)
         informative = information > 0
@@ -460,6 +463,13 @@ class Thompson(Learner):
         if ratio[best] >= ratio[here]:
             return self.current
         return tuple(self._toward(i, int(level) + 1) for i, level in enumerate(best))
+
+    def _changes(self, optimal: np.ndarray) -> np.ndarray:
+        """Per behaviour (``optimal``: the chance it is the best), the changes a move costs."""
+        # The move itself, and unless the behaviour is kept, the move on to the next: a test
+        # distracts the patient twice. Counting the first only (version 4) made a test look
+        # cheaper than it is, and a patient who barely minds the behaviour paid for it.
+        return 2.0 - optimal
 
     def _sampled(self) -> Behaviour:
         """Thompson sampling: the preferred behaviour of one draw, if the change pays."""
@@ -588,7 +598,17 @@ class Thompson(Learner):
         self._update_posterior()
 
 
-class ThompsonV3(Thompson):
+class ThompsonV4(Thompson):
+    """Thompson version 4, whose directed choice counts a test's first change only, for its logs."""
+
+    version = 4
+
+    def _changes(self, optimal: np.ndarray) -> np.ndarray:
+        """One change for a move to any behaviour."""
+        return np.ones_like(optimal)
+
+
+class ThompsonV3(ThompsonV4):
     """Thompson version 3, which hands on its posterior under the guarded prior, for its logs."""
 
     version = 3
