@@ -19,7 +19,7 @@ from sqlalchemy.orm import Session
 
 from app.adaptation.protocols import get_protocol
 from app.errors import Invalid
-from app.sessions import service
+from app.sessions import machines, service
 from app.sessions.entry_types import ENTRY_TYPES
 from app.sessions.models import SessionEvent, TherapySession
 from app.sessions.schemas import RobotStatusIn
@@ -59,7 +59,9 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
     """Take the robot's report on a locked session; returns whether the log took an entry."""
     if session.clock == "live" and body.at is not None:
         raise Invalid("a live session follows the server's clock; leave out 'at'")
-    current = session.state["behaviour_version"]
+    # The kept machine's version, not the stored state's: the row is locked without it.
+    machine = service.machine_to_change(session)
+    current = machine.behaviour_version
     if body.command_version > current:
         raise Invalid(
             f"command_version {body.command_version} is ahead of the session's command "
@@ -68,8 +70,8 @@ def report(db: Session, *, session: TherapySession, body: RobotStatusIn, now: da
     data = body.model_dump(exclude={"at"})
     if not is_news(db, session.id, "robot_status", data, now):
         service.heard(db, session, "robot", now)
+        machines.keep(session, machine)  # unchanged, as the row stores it
         return False
-    machine = service.machine_to_change(session)
     # A simulated session: the robot's time, else the session's clock (none before the start).
     when = now if session.clock == "live" else body.at or machine.clock_time() or now
     entries = ENTRY_TYPES["robot_status"].apply(machine, when, data)
@@ -87,7 +89,7 @@ def _heard(seen: datetime | None, now: datetime) -> bool:
 
 
 def _robot(
-    session: TherapySession, events: Sequence[SessionEvent], now: datetime
+    session: TherapySession, events: Sequence[SessionEvent], now: datetime, behaviour_version: int
 ) -> dict[str, Any]:
     latest = latest_of(events, "robot_status")
     # Heard by this server, per its row: an imported log has reports but no robot here.
@@ -97,7 +99,7 @@ def _robot(
         state = "missing"
     elif not said["healthy"]:
         state = "unhealthy"
-    elif said["command_version"] < session.state["behaviour_version"]:
+    elif said["command_version"] < behaviour_version:
         state = "behind"
     else:
         state = "ready"
@@ -126,10 +128,18 @@ def _bridge(
 
 
 def devices(
-    session: TherapySession, events: Sequence[SessionEvent], *, now: datetime
+    session: TherapySession,
+    events: Sequence[SessionEvent],
+    *,
+    now: datetime,
+    behaviour_version: int,
 ) -> dict[str, Any]:
-    """Whether the session's robot, scale (and motion capture) are ready, at ``now``."""
-    ready = {"robot": _robot(session, events, now), "scale": _bridge(session, events, now, "scale")}
+    """Whether the session's robot, scale (and motion capture) are ready, at ``now``; the
+    robot is behind if it performs a command older than ``behaviour_version``."""
+    ready = {
+        "robot": _robot(session, events, now, behaviour_version),
+        "scale": _bridge(session, events, now, "scale"),
+    }
     if get_protocol(session.protocol).reward == "pose":
         ready["mocap"] = _bridge(session, events, now, "mocap")
     return {**ready, "checked_at": now}

@@ -10,15 +10,15 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import bindparam, func, insert, literal, select, update
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy import JSON, bindparam, column, func, insert, literal, select, update
+from sqlalchemy.orm import Session, defer, sessionmaker
 from sqlalchemy.orm.attributes import instance_state, set_committed_value
 
 from app.accounts.models import Clinician
 from app.accounts.service import new_token, token_hash
 from app.adaptation.learners import learner_class, session_option_learners, unsupported_reason
 from app.adaptation.protocols import get_protocol
-from app.db import reader, utcnow
+from app.db import UTCDateTime, reader, utcnow
 from app.errors import Conflict, Forbidden, Invalid, NotFound, Unauthorized
 from app.intake.models import Intake
 from app.intake.service import latest_intake
@@ -180,10 +180,14 @@ def open_session(
 
 # The hot paths' statements are built once: building one costs more than running it.
 _BY_ID = select(TherapySession).where(TherapySession.id == bindparam("session_id"))
+# A session looked up to change comes without its state, the row's largest column: a kept
+# machine whose row has not moved on is the state (machines.py), and only a rebuild reads
+# it, in the same transaction, from the row this one holds.
+_TO_CHANGE = _BY_ID.options(defer(TherapySession.state))
 # Rows are locked for the whole transaction on PostgreSQL; SQLite's writers are already
 # serialised by BEGIN IMMEDIATE (app/db.py).
-_BY_ID_LOCKED = _BY_ID.with_for_update()
-_BY_ID_UNLESS_LOCKED = _BY_ID.with_for_update(skip_locked=True)
+_BY_ID_LOCKED = _TO_CHANGE.with_for_update()
+_BY_ID_UNLESS_LOCKED = _TO_CHANGE.with_for_update(skip_locked=True)
 _RECEIVED = select(SessionEvent.idempotency_key, SessionEvent.body_hash).where(
     SessionEvent.session_id == bindparam("session_id"),
     SessionEvent.idempotency_key.in_(bindparam("keys", expanding=True)),
@@ -298,6 +302,37 @@ _UPDATE_ROW_NOTIFYING = _UPDATE_ROW.returning(
     func.pg_notify(literal(CHANNEL), bindparam("notify_payload"))
 )
 
+# On PostgreSQL a post's entries go in with that UPDATE, in one statement: the INSERT in a
+# WITH (PostgreSQL runs it once, to completion, whatever the UPDATE reads), its rows read
+# from one JSON array (json_to_recordset), so one statement, prepared once, takes a batch of
+# any size without a parameter an entry. A round trip and a statement's client-side work
+# less a post; the rows and the row are those the two statements wrote.
+_ENTRY_COLUMNS = ("seq", "type", "at", "recorded_at", "data", "idempotency_key", "body_hash")
+_ENTRIES = (
+    func.json_to_recordset(bindparam("entries", type_=JSON))
+    .table_valued(*(column(name, _EVENTS.c[name].type) for name in _ENTRY_COLUMNS))
+    .render_derived(with_types=True)
+)
+_APPEND_NOTIFYING = _UPDATE_ROW_NOTIFYING.add_cte(
+    insert(_EVENTS)
+    .from_select(
+        ["session_id", *_ENTRY_COLUMNS],
+        select(bindparam("row_id", type_=_EVENTS.c.session_id.type), *_ENTRIES.c),
+    )
+    .cte("logged")
+)
+_UTC = UTCDateTime()
+
+
+def _as_json_entry(row: dict[str, Any]) -> dict[str, Any]:
+    """A log row as json_to_recordset reads it: its times ISO 8601, checked as the column's."""
+    return {
+        **row,
+        "at": _UTC.process_bind_param(row["at"], None).isoformat(),
+        "recorded_at": _UTC.process_bind_param(row["recorded_at"], None).isoformat(),
+    }
+
+
 _HEARD = {
     name: update(_SESSIONS)
     .where(_SESSIONS.c.id == bindparam("row_id"))
@@ -318,7 +353,8 @@ def append_log(
     """The one way into a session's log: append entries, keep the row's summary and the
     machine's new state, in this transaction; returns the entries as stored. ``heard``: the
     device (scale, robot, mocap) whose post this is, heard ``now``."""
-    kept: dict[str, Any] = {name: getattr(session, name) for name in _KEPT}
+    # Not the state: it is replaced, and a row looked up to change comes without it.
+    kept: dict[str, Any] = {name: getattr(session, name) for name in _KEPT if name != "state"}
     loaded = dict(kept)
     if heard is not None:
         kept[f"{heard}_seen_at"] = now
@@ -349,19 +385,21 @@ def append_log(
         announce(db, session_id=session.id, seq=kept["last_seq"], events=rows) if rows else None
     )
     connection = db.connection()
-    if rows:
-        connection.execute(_INSERT_ENTRY, rows)
-    if notice is None:
+    if notice is None:  # SQLite (or nothing appended)
+        if rows:
+            connection.execute(_INSERT_ENTRY, rows)
         connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
     else:
+        entries = [_as_json_entry(row) for row in rows]
         connection.execute(
-            _UPDATE_ROW_NOTIFYING, {"row_id": session.id, "notify_payload": notice, **kept}
+            _APPEND_NOTIFYING,
+            {"row_id": session.id, "notify_payload": notice, "entries": entries, **kept},
         )
     # The loaded row is told what was written, as if read back: the ORM has nothing to flush.
     # Of an unmodified row, only the values that changed (each costs some ten calls a post).
     changed_only = not instance_state(session).modified
     for name, value in kept.items():
-        if not (changed_only and value is loaded[name]):
+        if not (changed_only and value is loaded.get(name)):
             set_committed_value(session, name, value)
     # A kept machine whose transaction rolls back is stale by the row's last_seq and
     # updated_at (machines.py).
@@ -595,7 +633,8 @@ def close_ahead(factory: sessionmaker, session_id: int, now: datetime) -> Closed
     """Close a due session's windows in a read-only transaction (no write turn): the learner
     computes while posts take their turns. None if the session is not due any more."""
     with factory(bind=reader(factory.kw["bind"])) as db:
-        session = db.scalar(_BY_ID, {"session_id": session_id})
+        # A rebuild reads the state in this read transaction's snapshot, as the row was.
+        session = db.scalar(_TO_CHANGE, {"session_id": session_id})
         if session is None or session.status != "running" or not _due(session, now):
             return None
         # Taken from the kept machines: stored below, it is kept again; not stored (the

@@ -109,7 +109,9 @@ def session_read(db: Session, session: TherapySession, *, now: datetime) -> dict
         "mocap_health": _latest(events, "mocap_health"),
         "survey": _latest(events, "survey"),
         "prior": prior_of(session.settings),
-        "devices": robot_status.devices(session, events, now=now),
+        "devices": robot_status.devices(
+            session, events, now=now, behaviour_version=machine.behaviour_version
+        ),
         "archived": session.archived_at is not None,
         "archived_at": session.archived_at,
     }

@@ -4,6 +4,7 @@ log, and reads as the same events posted one by one would: results, log, totals,
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections import Counter
 
@@ -13,17 +14,28 @@ from test_session_events import read_stream
 SPOOL = 50  # events, three seconds apart: across five of the session's 30 s windows
 
 
+# A write of a table, also inside a WITH (PostgreSQL's append); not a SELECT's FOR UPDATE.
+WRITE = re.compile(r"\b(?:INSERT INTO|(?<!FOR )UPDATE) (\w+)")
+
+
 def written(engine) -> Counter:
-    """The statements that write, by table, as the engine sends them (from now on)."""
+    """The writes the engine sends from now on, by verb and table, and (``"statements"``)
+    how many statements write."""
     counts: Counter = Counter()
 
     @event.listens_for(engine, "before_cursor_execute")
     def _count(_conn, _cursor, statement, _params, _context, _many):
-        words = statement.split()
-        if words[0] in ("INSERT", "UPDATE"):
-            counts[words[0], words[2] if words[0] == "INSERT" else words[1]] += 1
+        writes = [(m[0].split()[0], m[1]) for m in WRITE.finditer(statement)]
+        counts.update(writes)
+        counts["statements"] += bool(writes)
 
     return counts
+
+
+def appended(engine) -> dict:
+    """What one append writes: an entry and the row, one statement on PostgreSQL."""
+    one = engine.dialect.name == "postgresql"
+    return {("INSERT", "session_event"): 1, ("UPDATE", "therapy_session"): 1, "statements": 2 - one}
 
 
 def test_a_spool_of_events_is_one_write_and_reads_as_the_events_one_by_one(app, running):
@@ -36,7 +48,7 @@ def test_a_spool_of_events_is_one_write_and_reads_as_the_events_one_by_one(app, 
         read_stream(lines, before[-1]["seq"], deadline)
         writes = written(app.state.engine)
         answer = s.exercises(*spool)
-        assert dict(writes) == {("INSERT", "session_event"): 1, ("UPDATE", "therapy_session"): 1}
+        assert dict(writes) == appended(app.state.engine)
         log = s.events()
         pushed = read_stream(lines, log[-1]["seq"], deadline)
     assert answer == {

@@ -4,9 +4,12 @@ entries logged since, and is then exactly the machine a rebuild from the stored 
 from __future__ import annotations
 
 import copy
+import threading
+import time
+from datetime import timedelta
 
 import pytest
-from sqlalchemy import select
+from sqlalchemy import event, select
 
 from app.sessions import machines, service
 from app.sessions.machine import SessionMachine
@@ -74,3 +77,76 @@ def test_a_transaction_that_rolls_back_keeps_no_machine(app, make_patient, make_
     assert _key(app, session.id) not in machines._kept
     machine, stored = _take(app, session.id, rebuild)
     assert rebuilt == [session.id] and machine.to_json() == stored
+
+
+def _selects_of_the_row(app) -> list[str]:
+    """The SELECTs of the session row the engine sends from now on."""
+    sent: list[str] = []
+
+    @event.listens_for(app.state.engine, "before_cursor_execute")
+    def _seen(_conn, _cursor, statement, _params, _context, _many):
+        if statement.lstrip().upper().startswith("SELECT") and "FROM therapy_session" in statement:
+            sent.append(statement)
+
+    return sent
+
+
+def test_a_post_on_the_kept_machine_does_not_read_the_stored_state(app, make_patient, make_session):
+    session = make_session(make_patient(), learner="thompson", clock="simulated")
+    session.control("start", at=session.at(0))
+    session.exercises(session.event("a0", 2))
+    selects = _selects_of_the_row(app)
+    assert session.exercises(session.event("a1", 4))["exercise_total"] == 2
+    assert selects and not [s for s in selects if "therapy_session.state" in s]
+    assert session.client.get(session.url("/verify"), headers=session.clinician).json()[
+        "consistent"
+    ]
+
+
+def test_a_post_after_another_workers_write_rebuilds_from_the_state_it_stored(
+    app, make_patient, make_session, monkeypatch
+):
+    """Another worker appends while this one's post waits for the row: the post must not
+    use its kept machine nor any state read before the row was its own."""
+    session = make_session(make_patient(), learner="thompson", clock="simulated")
+    session.control("start", at=session.at(0))
+    session.exercises(*(session.event(f"a{i}", 2 + 5 * i) for i in range(4)))
+    assert _key(app, session.id) in machines._kept  # this worker's machine, soon behind
+    monkeypatch.setattr(machines, "CATCH_UP", 0)  # behind at all: rebuilt from the state
+    rebuilt: list[dict] = []
+
+    def machine_of(row):
+        rebuilt.append(row.state)
+        return SessionMachine.from_json(row.state)
+
+    monkeypatch.setattr(service, "machine_of", machine_of)
+    answers: list[dict] = []
+    with app.state.sessionmaker() as other, other.begin():
+        # The other worker: it locks the row, closes a window and counts two exercises.
+        row = other.scalar(
+            select(TherapySession).where(TherapySession.id == session.id).with_for_update()
+        )
+        theirs = SessionMachine.from_json(row.state)
+        entries = theirs.tick(session.start + timedelta(seconds=40), source="clinician")
+        for second in (41, 42):
+            at = session.start + timedelta(seconds=second)
+            entries += theirs.exercise(at, 1, None, at.isoformat())[0]
+        service.append_entries(other, row, theirs, entries, now=row.updated_at)
+        other.info.pop(machines._STORED)  # kept by the other worker, not this one
+        post = threading.Thread(
+            target=lambda: answers.append(session.exercises(session.event("c1", 45)))
+        )
+        post.start()
+        time.sleep(0.5)  # the post waits for the row (PostgreSQL) or the write turn (SQLite)
+        stored = theirs.to_json()
+    post.join(10)
+    assert answers == [
+        {"results": [{"id": "c1", "status": "accepted", "reason": None}], "exercise_total": 7}
+    ]
+    assert rebuilt == [stored]
+    log = session.events()
+    assert [e["seq"] for e in log] == list(range(1, len(log) + 1))
+    assert [e["type"] for e in log].count("exercise_counted") == 7
+    assert session.client.get(session.url("/verify"), headers=session.clinician).json()[
+        "consistent"
+    ]
