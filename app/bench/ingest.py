@@ -427,6 +427,17 @@ def drive(
     return phase
 
 
+def stop_sessions(url: str, headers: dict[str, str], sessions: list[Live]) -> None:
+    """Stop the live sessions the bench started: left running in a database that outlives
+    the run (``--database-url``, ``--server``), their windows go on closing, a cost to every
+    later run on it."""
+    import httpx
+
+    with httpx.Client(base_url=url, headers=headers, timeout=30) as client:
+        for session in sessions:
+            client.post(f"/api/sessions/{session.session_id}/stop").raise_for_status()
+
+
 def server_total(url: str, headers: dict[str, str], sessions: list[Live]) -> int:
     import httpx
 
@@ -523,6 +534,7 @@ def run(args: argparse.Namespace) -> int:
                     break
                 rate *= 2
             total = server_total(attune.url, headers, sessions)
+            stop_sessions(attune.url, headers, sessions)
         sent = sum(p.sent for p, _ in phases)
         delivered = sum(p.accepted + p.delivered_late for p, _ in phases)
         last = phases[-1][0]
