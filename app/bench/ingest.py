@@ -435,7 +435,9 @@ def stop_sessions(url: str, headers: dict[str, str], sessions: list[Live]) -> No
 
     with httpx.Client(base_url=url, headers=headers, timeout=30) as client:
         for session in sessions:
-            client.post(f"/api/sessions/{session.session_id}/stop").raise_for_status()
+            answer = client.post(f"/api/sessions/{session.session_id}/stop")
+            if answer.status_code != 409:  # 409: it has ended by itself (its hour is up)
+                answer.raise_for_status()
 
 
 def server_total(url: str, headers: dict[str, str], sessions: list[Live]) -> int:
