@@ -324,6 +324,17 @@ _APPEND_NOTIFYING = _UPDATE_ROW_NOTIFYING.add_cte(
 _UTC = UTCDateTime()
 
 
+def _holds_nul(value: Any) -> bool:
+    """Whether a NUL character is anywhere in ``value``'s strings (keys included)."""
+    if isinstance(value, str):
+        return "\x00" in value
+    if isinstance(value, dict):
+        return any(_holds_nul(k) or _holds_nul(v) for k, v in value.items())
+    if isinstance(value, list):
+        return any(_holds_nul(v) for v in value)
+    return False
+
+
 def _as_json_entry(row: dict[str, Any]) -> dict[str, Any]:
     """A log row as json_to_recordset reads it: its times ISO 8601, checked as the column's."""
     return {
@@ -389,6 +400,13 @@ def append_log(
         if rows:
             connection.execute(_INSERT_ENTRY, rows)
         connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
+    elif any(_holds_nul(row["data"]) for row in rows):
+        # json_to_recordset cannot read a NUL (\u0000) that a json column stores: a note
+        # with one is stored as before, by the INSERT and the notifying UPDATE apart.
+        connection.execute(_INSERT_ENTRY, rows)
+        connection.execute(
+            _UPDATE_ROW_NOTIFYING, {"row_id": session.id, "notify_payload": notice, **kept}
+        )
     else:
         entries = [_as_json_entry(row) for row in rows]
         connection.execute(

@@ -67,10 +67,12 @@ def test_nan_and_infinity_are_refused_in_overrides_and_scale_health(running, num
     assert all(number not in json.dumps(e) for e in s.events())
 
 
-def test_nul_bytes_are_a_4xx(client, alice, running):
+def test_nul_bytes_are_a_4xx_where_they_cannot_be_kept_and_a_note_keeps_one(client, alice, running):
     response = client.get("/api/patients", headers=alice, params={"search": "P\x00"})
     assert response.status_code == 422
+    # A note is kept as written, on both databases (PostgreSQL's json column holds a \u0000).
     response = client.post(running.url("/notes"), headers=alice, json={"text": "a\x00b"})
-    assert response.status_code in (201, 422)
+    assert response.status_code == 201, response.text
+    assert any(e["data"].get("text") == "a\x00b" for e in running.events())
     signed_in = client.post("/api/auth/token", data={"username": "al\x00ice", "password": "x" * 8})
     assert signed_in.status_code == 401
