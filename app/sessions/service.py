@@ -324,15 +324,11 @@ _APPEND_NOTIFYING = _UPDATE_ROW_NOTIFYING.add_cte(
 _UTC = UTCDateTime()
 
 
-def _holds_nul(value: Any) -> bool:
-    """Whether a NUL character is anywhere in ``value``'s strings (keys included)."""
-    if isinstance(value, str):
-        return "\x00" in value
-    if isinstance(value, dict):
-        return any(_holds_nul(k) or _holds_nul(v) for k, v in value.items())
-    if isinstance(value, list):
-        return any(_holds_nul(v) for v in value)
-    return False
+def _holds_nul(data: Any) -> bool:
+    """Whether a NUL may be in ``data``'s strings, keys included."""
+    # repr shows a NUL as \x00, in one C call; a typed backslash-x00 says yes as well, which
+    # costs only the two statements.
+    return "\\x00" in repr(data)
 
 
 def _as_json_entry(row: dict[str, Any]) -> dict[str, Any]:
