@@ -392,23 +392,19 @@ def append_log(
         announce(db, session_id=session.id, seq=kept["last_seq"], events=rows) if rows else None
     )
     connection = db.connection()
-    if notice is None:  # SQLite (or nothing appended)
+    row = {"row_id": session.id, **kept}
+    # json_to_recordset cannot read a NUL (\u0000) that a json column stores: entries with
+    # one (a note may hold it) take the INSERT and the UPDATE apart, as SQLite's always do.
+    if notice is not None and not _holds_nul([r["data"] for r in rows]):
+        entries = [_as_json_entry(r) for r in rows]
+        connection.execute(_APPEND_NOTIFYING, {**row, "notify_payload": notice, "entries": entries})
+    else:
         if rows:
             connection.execute(_INSERT_ENTRY, rows)
-        connection.execute(_UPDATE_ROW, {"row_id": session.id, **kept})
-    elif any(_holds_nul(row["data"]) for row in rows):
-        # json_to_recordset cannot read a NUL (\u0000) that a json column stores: a note
-        # with one is stored as before, by the INSERT and the notifying UPDATE apart.
-        connection.execute(_INSERT_ENTRY, rows)
-        connection.execute(
-            _UPDATE_ROW_NOTIFYING, {"row_id": session.id, "notify_payload": notice, **kept}
-        )
-    else:
-        entries = [_as_json_entry(row) for row in rows]
-        connection.execute(
-            _APPEND_NOTIFYING,
-            {"row_id": session.id, "notify_payload": notice, "entries": entries, **kept},
-        )
+        if notice is None:  # SQLite (or nothing appended)
+            connection.execute(_UPDATE_ROW, row)
+        else:
+            connection.execute(_UPDATE_ROW_NOTIFYING, {**row, "notify_payload": notice})
     # The loaded row is told what was written, as if read back: the ORM has nothing to flush.
     # Of an unmodified row, only the values that changed (each costs some ten calls a post).
     changed_only = not instance_state(session).modified
