@@ -213,3 +213,21 @@ def reader(engine: Engine) -> Engine:
 
 def make_sessionmaker(engine: Engine) -> sessionmaker:
     return sessionmaker(engine, expire_on_commit=False, autoflush=True)
+
+
+# Rows per index that SQLite's ANALYZE reads: statistics good enough for a plan in a few
+# milliseconds, where reading a year's event log whole takes a quarter of a second.
+ANALYSIS_LIMIT = 1000
+
+
+def refresh_statistics(engine: Engine) -> None:
+    """Bring SQLite's query planner statistics up to date (PostgreSQL's autovacuum does its own).
+
+    Without them SQLite guesses that a clinician's sessions are a few, and a code search read
+    every one of a year's sessions to find a patient's (app/sessions/listing.py).
+    """
+    if engine.dialect.name != "sqlite":
+        return
+    with engine.begin() as connection:
+        connection.exec_driver_sql(f"PRAGMA analysis_limit={ANALYSIS_LIMIT}")
+        connection.exec_driver_sql("ANALYZE")

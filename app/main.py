@@ -19,7 +19,7 @@ from app.api.static_files import mount_frontend
 from app.api.unit_of_work import STREAM_SLOTS, DatabaseSlots, check_routes
 from app.approach.router import router as approach_router
 from app.audit.router import router as audit_router
-from app.db import make_engine, make_sessionmaker, reader, utcnow
+from app.db import make_engine, make_sessionmaker, reader, refresh_statistics, utcnow
 from app.intake.router import router as intake_router
 from app.migrate import check_migrated
 from app.patients.router import router as patients_router
@@ -38,6 +38,10 @@ from app.sessions.tokens_router import router as tokens_router
 from app.settings import Settings
 
 log = logging.getLogger("attune")
+
+# How often the database's planner statistics are refreshed: a clinic's history grows by
+# tens of sessions a day, so an hour-old picture of it plans as well as a fresh one.
+STATISTICS_SECONDS = 3600.0
 
 DESCRIPTION = """
 Attune hosts one adaptation session per patient visit. A scale posts exercise events,
@@ -87,7 +91,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 except Exception:  # a failed tick must not stop the next one
                     log.exception("live session tick failed")
 
-        tasks = [asyncio.create_task(ticker())]
+        async def refresh() -> None:
+            try:
+                async with slots.slot(wait=True):
+                    await run_in_threadpool(refresh_statistics, engine)
+            except Exception:  # stale statistics slow some reads; they break none
+                log.exception("refreshing the database statistics failed")
+
+        async def statistics() -> None:
+            while True:
+                await asyncio.sleep(STATISTICS_SECONDS)
+                await refresh()
+
+        await refresh()  # a server restarted on a year's history plans its first reads well
+        tasks = [asyncio.create_task(ticker()), asyncio.create_task(statistics())]
         if listens(settings.resolved_database_url):
             tasks.append(asyncio.create_task(listen(settings.resolved_database_url, app.state.hub)))
         try:

@@ -125,6 +125,7 @@ def _export(client) -> tuple[float, int, float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.db import refresh_statistics
     from app.main import create_app
     from app.migrate import upgrade
     from app.settings import Settings
@@ -136,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
             upgrade(url)
             app = create_app(Settings(_env_file=None, database_url=url, data_dir=Path(tmp)))
             headers = _fill(app, count)
+            refresh_statistics(app.state.engine)  # as the server does hourly (app/main.py)
             with _test_client()(app, headers=headers) as client:
                 first = client.get("/api/sessions").json()
                 patient = first["items"][-1]["patient_id"]

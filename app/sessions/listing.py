@@ -87,7 +87,10 @@ def _where(clinician: Clinician, filters: Filters) -> list[Any]:
         conditions.append(TherapySession.archived_at.is_not(None))
     if filters.q:
         escaped = filters.q.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
-        conditions.append(Patient.code.ilike(f"%{escaped}%", escape="\\"))
+        # The patients first: their table is small beside a year of sessions, and the
+        # sessions are then found by the patient index, not by reading every row's code.
+        matching = select(Patient.id).where(Patient.code.ilike(f"%{escaped}%", escape="\\"))
+        conditions.append(TherapySession.patient_id.in_(matching))
     return conditions
 
 
@@ -136,10 +139,7 @@ def session_page(
         page = page.where(TherapySession.id < decode_cursor(cursor))
     # One row more than asked says whether there is a next page.
     rows = db.execute(page.order_by(TherapySession.id.desc()).limit(limit + 1)).all()
-    counting = select(func.count()).select_from(TherapySession)
-    if filters.q:
-        counting = counting.join(Patient, Patient.id == TherapySession.patient_id)
-    total = db.scalar(counting.where(*conditions))
+    total = db.scalar(select(func.count()).select_from(TherapySession).where(*conditions))
     more = len(rows) > limit
     rows = rows[:limit]
     return {

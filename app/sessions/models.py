@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import JSON, ForeignKey, String, UniqueConstraint
+from sqlalchemy import JSON, ForeignKey, Index, String, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
@@ -15,6 +15,9 @@ class TherapySession(Base):
     """One patient visit. ``state`` caches the session machine; the event log is the truth."""
 
     __tablename__ = "therapy_session"
+    # The list counts a clinician's sessions by status and archive from this index alone,
+    # never reading the rows, whose engine state makes them large (app/sessions/listing.py).
+    __table_args__ = (Index("ix_therapy_session_listed", "clinician_id", "status", "archived_at"),)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     patient_id: Mapped[int] = mapped_column(ForeignKey("patient.id"), index=True)
