@@ -1,23 +1,25 @@
 """`attune bench list`: GET /api/sessions at a clinic's history of N finished sessions.
 
-Fills a fresh SQLite database with N copies of one played session (rows and logs), then
-times the list's first page, a patient's page and a code search, through the app in-process;
-with --export, also the study export of all N (its bytes read as they stream, and how far the
-process's resident memory rose meanwhile).
+Fills a fresh SQLite database (or the empty one given) with N copies of one played session
+(rows and logs), then times the list's first page, a patient's page and a code search, through
+the app in-process; with --export, also the study export of all N (its bytes read as they
+stream, and how far the process's resident memory rose meanwhile).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import tempfile
 import threading
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
-from app.arguments import positive_int
+from app.arguments import CommandError, database_url, positive_int
 
 PASSWORD = "bench-password-not-secret"
 
@@ -124,20 +126,70 @@ def _export(client) -> tuple[float, int, float]:
     return time.perf_counter() - began, size, max(0, peak[0] - before) / 2**20
 
 
+def _check_empty(database_url: str) -> None:
+    """Refuse a database that cannot be opened or already holds tables (it is dropped after)."""
+    from sqlalchemy import create_engine, inspect
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import OperationalError
+
+    shown = make_url(database_url).render_as_string(hide_password=True)
+    engine = create_engine(database_url)
+    try:
+        tables = inspect(engine).get_table_names()
+    except OperationalError as exc:
+        raise CommandError(f"cannot open the database {shown}: {exc.orig}".strip()) from None
+    finally:
+        engine.dispose()
+    if tables:
+        raise CommandError(
+            f"{shown} is not empty ({len(tables)} tables): bench list fills a database with "
+            "sessions and drops them after, so give it an empty one"
+        )
+
+
+@contextlib.contextmanager
+def _history_database(database_url: str | None) -> Iterator[str]:
+    """A database to fill: a new SQLite file, or the empty one given, emptied again after."""
+    if database_url is None:
+        with tempfile.TemporaryDirectory(prefix="attune-bench-") as tmp:
+            yield f"sqlite:///{Path(tmp) / 'bench.db'}"
+        return
+    from sqlalchemy import MetaData, create_engine
+
+    try:
+        yield database_url
+    finally:
+        engine = create_engine(database_url)
+        emptied = MetaData()
+        emptied.reflect(engine)
+        emptied.drop_all(engine)
+        engine.dispose()
+
+
 def run(args: argparse.Namespace) -> int:
     from app.db import refresh_statistics
     from app.main import create_app
     from app.migrate import upgrade
     from app.settings import Settings
 
-    print(f"attune bench list: GET /api/sessions, median of {args.repeat}, in-process")
+    if args.database_url is not None:
+        _check_empty(args.database_url)
+    where = "SQLite" if args.database_url is None else "the database given"
+    print(f"attune bench list: GET /api/sessions, median of {args.repeat}, in-process, {where}")
     for count in args.sessions:
-        with tempfile.TemporaryDirectory(prefix="attune-bench-") as tmp:
-            url = f"sqlite:///{Path(tmp) / 'bench.db'}"
+        with (
+            _history_database(args.database_url) as url,
+            tempfile.TemporaryDirectory(prefix="attune-bench-") as tmp,
+        ):
             upgrade(url)
             app = create_app(Settings(_env_file=None, database_url=url, data_dir=Path(tmp)))
             headers = _fill(app, count)
-            refresh_statistics(app.state.engine)  # as the server does hourly (app/main.py)
+            # As the server does hourly on SQLite (app/main.py), and autovacuum on PostgreSQL.
+            refresh_statistics(app.state.engine)
+            if app.state.engine.dialect.name == "postgresql":
+                autocommit = app.state.engine.execution_options(isolation_level="AUTOCOMMIT")
+                with autocommit.connect() as connection:  # VACUUM runs outside a transaction
+                    connection.exec_driver_sql("VACUUM ANALYZE")
             with _test_client()(app, headers=headers) as client:
                 first = client.get("/api/sessions").json()
                 patient = first["items"][-1]["patient_id"]
@@ -167,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
 def add_commands(benches: argparse._SubParsersAction) -> None:
     """`attune bench list`."""
     listing = benches.add_parser(
-        "list", help="GET /api/sessions at N sessions of history (SQLite, in-process)"
+        "list", help="GET /api/sessions at N sessions of history (in-process)"
     )
     listing.add_argument(
         "--sessions", type=positive_int, nargs="+", default=[1000, 10000], help="history sizes"
@@ -177,5 +229,11 @@ def add_commands(benches: argparse._SubParsersAction) -> None:
         "--export",
         action="store_true",
         help="also stream GET /api/studies/export of all N and report its peak memory",
+    )
+    listing.add_argument(
+        "--database-url",
+        type=database_url,
+        help="an empty database to fill (PostgreSQL, say), emptied again after "
+        "(default a new SQLite)",
     )
     listing.set_defaults(run=run)

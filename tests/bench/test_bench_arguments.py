@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sqlite3
 
 import pytest
 
@@ -69,6 +70,13 @@ def write(tmp_path, text: str | bytes) -> str:
     return str(path)
 
 
+def holding_a_table(tmp_path) -> str:
+    path = tmp_path / "clinic.db"
+    with sqlite3.connect(path) as connection:
+        connection.execute("CREATE TABLE kept (id INTEGER)")
+    return f"sqlite:///{path}"
+
+
 REFUSED_BY_THE_COMMAND = {
     # A 1000 s window in a 15-minute session ran one cut-short window and printed its figures.
     "window longer than the session": (
@@ -107,6 +115,19 @@ REFUSED_BY_THE_COMMAND = {
     "ingest on a database that is not there": (
         lambda tmp: [*INGEST, "--database-url", "postgresql+psycopg://u:secret@127.0.0.1:1/db"],
         "cannot open the database postgresql+psycopg://u:***@127.0.0.1:1/db: connection failed",
+    ),
+    "list on a database that is not there": (
+        lambda tmp: [
+            "bench",
+            "list",
+            "--database-url",
+            "postgresql+psycopg://u:secret@127.0.0.1:1/db",
+        ],
+        "cannot open the database postgresql+psycopg://u:***@127.0.0.1:1/db: connection failed",
+    ),
+    "list on a database that holds tables": (
+        lambda tmp: ["bench", "list", "--database-url", holding_a_table(tmp)],
+        "is not empty (1 tables): bench list fills a database with sessions and drops them",
     ),
     "ingest with --server and --workers": (
         lambda tmp: [*INGEST, "--server", "http://127.0.0.1:1", "--workers", "2"],

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from sqlalchemy import event
+from sqlalchemy import create_engine, event, inspect
 
 from app.bench.listing import _fill, _test_client, run
 from app.main import create_app
@@ -13,7 +13,7 @@ from app.settings import Settings
 
 
 def test_the_list_bench_streams_the_study_export_and_reports_its_memory(capsys):
-    assert run(argparse.Namespace(sessions=[3], repeat=1, export=True)) == 0
+    assert run(argparse.Namespace(sessions=[3], repeat=1, export=True, database_url=None)) == 0
     printed = capsys.readouterr().out
     assert "     3 sessions: first page of 50" in printed
     assert "study export:" in printed and "resident memory rose" in printed
@@ -50,3 +50,10 @@ def test_a_code_search_in_a_long_history_reads_the_patients_sessions_only(tmp_pa
         assert "COVERING INDEX" in _plans(app, client, {})[1]
         assert client.get("/api/sessions", params={"q": "H-12"}).json()["total"] == 11
     app.state.engine.dispose()
+
+
+def test_the_list_bench_fills_an_empty_database_given_and_empties_it_again(capsys, tmp_path):
+    url = f"sqlite:///{tmp_path / 'given.db'}"
+    assert run(argparse.Namespace(sessions=[4], repeat=1, export=False, database_url=url)) == 0
+    assert "     4 sessions: first page of 50" in capsys.readouterr().out
+    assert inspect(create_engine(url)).get_table_names() == []
