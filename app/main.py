@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import sys
 from collections.abc import AsyncIterator
@@ -72,9 +73,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 wait = settings.live_tick_seconds
                 try:
                     async with slots.slot(wait=True):
-                        changed = await run_in_threadpool(
-                            tick_live_sessions, app.state.sessionmaker
-                        )
+                        # The closes' commits hand their entries to this worker's streams
+                        # (notify.py): nothing is left to wake.
+                        await run_in_threadpool(tick_live_sessions, app.state.sessionmaker)
                         # Woken as the next window ends (service.py says why), not later.
                         wait = await run_in_threadpool(
                             seconds_to_next_window_end,
@@ -82,8 +83,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                             utcnow(),
                             settings.live_tick_seconds,
                         )
-                    for session_id in changed:
-                        app.state.hub.notify(session_id)
                 except Exception:  # a failed tick must not stop the next one
                     log.exception("live session tick failed")
 
@@ -156,4 +155,11 @@ def app_from_environment() -> FastAPI:
     # computes (the learner's numpy), got it back only at Python's 5 ms switch interval:
     # some 5 ms a call. At 0.5 ms, bench ingest --sessions 20: p99 0.41-0.75 of before.
     sys.setswitchinterval(0.0005)
-    return create_app(Settings())
+    app = create_app(Settings())
+    # A full collection scans every object the collector tracks and stops every thread while
+    # it does: the start-up's 150 000 (modules, the app, SQLAlchemy's and pydantic's) made one
+    # 130-160 ms here, several a minute under load, and they are never garbage. Frozen, a
+    # collection scans only what the process made since.
+    gc.collect()
+    gc.freeze()
+    return app

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import os
 import sys
@@ -394,6 +395,12 @@ def drive(
                 if streams is not None:  # timed from the send that is answered
                     streams.sent_at.pop((sessions[n].session_id, occurred), None)
 
+    # A full collection of this process stops its posting and streaming threads: what it held
+    # (its modules, the client's, the records so far) made some 0.1-0.9 s a pass, counted by
+    # every post and stream entry in flight as the server's latency. Frozen, a pass scans
+    # only what the phase makes.
+    gc.collect()
+    gc.freeze()
     cpu_before = server.cpu()
     began = time.perf_counter()
     workers = min(256, max(8, int(len(sessions) * rate * 0.5)))

@@ -276,6 +276,13 @@ class Hub:
         if seq is None or seq > feed.seq:
             self._refresh(feed)
 
+    def behind(self, session_id: int, seq: int | None) -> bool:
+        """Whether a stream of the session is open here whose feed lacks ``seq`` (None: some
+        entry); on the event loop, where feeds take their entries."""
+        with self._lock:
+            feed = self._feeds.get(session_id)
+        return feed is not None and (seq is None or seq > feed.seq)
+
     def watched(self, session_id: int) -> bool:
         """Whether a stream of the session is open in this process."""
         with self._lock:

@@ -60,6 +60,12 @@ def take(session: TherapySession, rebuild: Callable[[TherapySession], SessionMac
     return rebuild(session)
 
 
+def keeps(url: str, session_id: int) -> bool:
+    """Whether this process keeps a machine of the session (one it stored last, here)."""
+    with _lock:
+        return (url, session_id) in _kept
+
+
 def caught_up(db: Session, session: TherapySession, seq: int, machine: SessionMachine) -> bool:
     """Feed ``machine`` (the session at ``seq``) the inputs logged since; False if what it
     produces is not the log (then the machine is spoilt: rebuild)."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from sqlalchemy import event
@@ -60,17 +61,23 @@ def payload(session_id: int, seq: int, entries: list[Sent]) -> str:
     return full if len(full.encode()) < PAYLOAD else head
 
 
-def received(text: str) -> tuple[int, int | None, list[Sent]] | None:
-    """A notification's session id, seq and entries; None if it is not one of ours."""
-    head, *lines = text.split("\n")
+def received(
+    text: str, wanted: Callable[[int, int | None], bool] | None = None
+) -> tuple[int, int | None, list[Sent]] | None:
+    """A notification's session id, seq and entries; None if it is not one of ours, or if
+    ``wanted(session_id, seq)`` says this worker has no use for it (its entries not read)."""
+    head, _, rest = text.partition("\n")
     session_id, _, seq = head.partition(":")
     if not session_id.isdigit():
         return None
+    known = int(seq) if seq.isdigit() else None
+    if wanted is not None and not wanted(int(session_id), known):
+        return None
     entries = []
-    for line in lines:
+    for line in rest.split("\n") if rest else ():
         entry = json.loads(line)
         entries.append(Sent(entry["seq"], entry["type"], line))
-    return int(session_id), int(seq) if seq.isdigit() else None, entries
+    return int(session_id), known, entries
 
 
 @event.listens_for(Session, "after_commit")
@@ -111,7 +118,9 @@ async def listen(url: str, hub: Hub) -> None:
             async with await psycopg.AsyncConnection.connect(dsn, autocommit=True) as connection:
                 await connection.execute(f"LISTEN {CHANNEL}")
                 async for notice in connection.notifies():
-                    got = received(notice.payload)
+                    # Every worker gets every session's NOTIFY; only one whose streams of the
+                    # session lack its entries reads them (its own commits handed them over).
+                    got = received(notice.payload, hub.behind)
                     if got is None:
                         continue
                     session_id, seq, entries = got

@@ -7,7 +7,7 @@ import hmac
 import json
 import secrets
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import datetime, timedelta
 from typing import Any
 
 from sqlalchemy import JSON, bindparam, column, func, insert, literal, select, update
@@ -600,7 +600,7 @@ def post_exercises(
 
 
 _DUE = (
-    select(TherapySession.id)
+    select(TherapySession.id, TherapySession.window_ends_at)
     .where(
         TherapySession.clock == "live",
         TherapySession.status == "running",
@@ -616,6 +616,10 @@ _NEXT_END = select(func.min(TherapySession.window_ends_at)).where(
 )
 # Windows ending this close together are closed in one tick: a tick has its own cost.
 TICK_AT_LEAST_SECONDS = 0.02
+# A window whose session's machine this worker does not keep is left this long to the worker
+# that keeps it (the one its device posts to): closed here, it would cost a rebuild from the
+# state and, there, a catch-up that runs the learner's update and choice again.
+KEEPER_SECONDS = 1.0
 
 
 @dataclass(frozen=True)
@@ -664,7 +668,9 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
 
     Only sessions whose running window has ended are visited: an idle session costs one
     indexed look-up a tick. Workers tick side by side: a session another worker (or a
-    request) holds is skipped, and its window end is still due at the next tick.
+    request) holds is skipped, and its window end is still due at the next tick. A worker
+    closes at once the windows of the sessions whose machines it keeps, the others only
+    KEEPER_SECONDS late, when the worker that keeps them has not closed them.
 
     On SQLite, where this process's writers take turns (app/db.py), a window is closed
     before the turn is taken and only stored in it: the learner's update and choice (most
@@ -675,7 +681,9 @@ def tick_live_sessions(factory: sessionmaker, now: datetime | None = None) -> li
     now = now or utcnow()
     engine = factory.kw["bind"]
     with factory(bind=reader(engine)) as db:
-        ids = list(db.scalars(_DUE, {"now": now}))
+        due = list(db.execute(_DUE, {"now": now}))
+    url, left = str(engine.url), now - timedelta(seconds=KEEPER_SECONDS)
+    ids = [i for i, ends_at in due if ends_at <= left or machines.keeps(url, i)]
     takes_turns = engine.dialect.name == "sqlite"
     changed = []
     for session_id in ids:

@@ -6,7 +6,7 @@ from datetime import datetime, timedelta
 import pytest
 
 from app.db import utcnow
-from app.sessions import service
+from app.sessions import machines, service
 from app.sessions.machine import SessionMachine
 from app.sessions.service import tick_live_sessions
 
@@ -66,6 +66,30 @@ def test_a_tick_loads_only_the_sessions_whose_window_has_ended(app, client, alic
     assert read["window"]["ends_at"] is not None
 
 
+def test_a_tick_leaves_a_window_to_the_worker_keeping_its_machine_for_a_second(app, client, alice):
+    """A window whose machine another worker keeps (its device posts there) is closed here
+    only KEEPER_SECONDS late: closed here at once, it would cost a rebuild, and there a
+    catch-up running the learner again."""
+    kept = live_session(client, alice, code="LIVE-1")
+    elsewhere = live_session(client, alice, code="LIVE-2")
+    machines._kept.pop((str(app.state.engine.url), elsewhere["id"]))  # the other worker's
+    ends_at = max(
+        datetime.fromisoformat(
+            client.get(f"/api/sessions/{s['id']}", headers=alice).json()["window"]["ends_at"]
+        )
+        for s in (kept, elsewhere)
+    )
+    factory = app.state.sessionmaker
+    assert tick_live_sessions(factory, now=ends_at + timedelta(seconds=0.5)) == [kept["id"]]
+    later = ends_at + timedelta(seconds=service.KEEPER_SECONDS + 0.1)
+    assert tick_live_sessions(factory, now=later) == [elsewhere["id"]]
+    for session in (kept, elsewhere):
+        read = client.get(f"/api/sessions/{session['id']}", headers=alice).json()
+        assert [w["index"] for w in read["windows"]] == [0]
+        verify = client.get(f"/api/sessions/{session['id']}/verify", headers=alice).json()
+        assert verify["consistent"], verify
+
+
 def test_paused_live_sessions_are_not_ticked(app, client, alice):
     session = live_session(client, alice)
     client.post(f"/api/sessions/{session['id']}/pause", headers=alice).raise_for_status()
@@ -81,6 +105,37 @@ def test_the_server_ticks_by_itself(client, alice):
         time.sleep(0.2)
         windows = client.get(f"/api/sessions/{session['id']}", headers=alice).json()["windows"]
     assert [w["index"] for w in windows] == [0]
+
+
+def test_a_window_the_server_closes_reaches_an_open_stream_without_a_read(app, client, alice):
+    """The tick's commit hands the close's entries to this worker's streams (notify.py):
+    nothing is left for the feed to read from the log."""
+    session = live_session(client, alice, window_seconds=5)
+    seq = client.get(f"/api/sessions/{session['id']}", headers=alice).json()["last_seq"]
+    reads = []
+
+    async def read(session_id: int, after: int) -> list[dict]:
+        reads.append(after)
+        return []
+
+    async def latest(ids: list[int]) -> dict[int, int]:
+        return {}
+
+    async def join():
+        return app.state.hub.join(session["id"], seq, read, latest)
+
+    feed = client.portal.call(join)  # a stream's feed, in the server's event loop
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and feed.seq == seq:
+        time.sleep(0.1)
+    time.sleep(0.5)  # time for a read to be asked for
+    assert feed.seq > seq and "window_closed" in [e.type for e in feed.after(seq)]
+    assert reads == []
+
+    async def leave():
+        app.state.hub.leave(feed)
+
+    client.portal.call(leave)
 
 
 def test_a_post_while_a_window_closes_is_neither_kept_waiting_nor_lost(

@@ -46,6 +46,7 @@ def test_a_feed_takes_handed_entries_that_follow_on_and_reads_the_log_otherwise(
         assert (feed.seq, reads) == (5, [3])
         assert [s.seq for s in feed.after(2)] == [3, 4, 5]
         hub.notify(1, 5)  # a NOTIFY of what the feed holds: no read
+        assert not hub.behind(1, 5) and hub.behind(1, 6) and not hub.behind(2, 1)
         await asyncio.sleep(0)
         assert reads == [3]
         hub.leave(feed)

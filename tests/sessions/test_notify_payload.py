@@ -31,3 +31,12 @@ def test_entries_too_big_for_a_notification_leave_only_the_ids_and_the_log_is_re
 def test_a_notification_that_is_not_a_sessions_is_ignored():
     assert received("hello") is None
     assert received("") is None
+
+
+def test_a_notification_no_stream_here_lacks_is_not_read():
+    entries = [sent(entry(4)), sent(entry(5))]
+    text = payload(12, 5, entries)
+    asked = []
+    assert received(text, lambda session_id, seq: asked.append((session_id, seq)) or False) is None
+    assert asked == [(12, 5)]  # asked from the head alone
+    assert received(text, lambda session_id, seq: True) == (12, 5, entries)
