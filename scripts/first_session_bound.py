@@ -1,10 +1,11 @@
 """How well could a first session do? A learner told everything but the preferences.
 
 Usage (efficiency of the first session, the benchmark's patients, noise and oracle;
-docs/adaptation.md, "How far can a first session go"):
+docs/adaptation.md, "How far can a first session go" and "How far can later sessions go"):
 
     PYTHONPATH=. python scripts/first_session_bound.py --cohort tapus2008 --seeds 7,11,23 \
-        --patients 100 [--prior uniform|cohort] [--policy lookahead|greedy] [--rate unknown]
+        --patients 100 [--prior uniform|cohort] [--policy lookahead|greedy] [--rate unknown] \
+        [--sessions K [--afresh]]
     PYTHONPATH=. python scripts/first_session_bound.py --learner thompson \
         [--told sensitivities,rate,fatigue]
 
@@ -21,7 +22,12 @@ behaviour best under the posterior instead. With ``--prior cohort`` it is also t
 cohort's distribution of preferences (per personality); with ``uniform`` it starts from
 every behaviour equally likely. ``--first start`` runs the protocol's start in the first
 window, as Thompson does. ``--rate unknown`` leaves the fresh rate to be learnt, from
-Thompson's Gamma prior. ``--learner thompson`` runs the current Thompson's first session
+Thompson's Gamma prior. ``--sessions K`` plays each patient's K sessions in a row as
+``attune bench adaptation --sessions K`` does (the same visits: stable preferences, that
+day's rate), the informed learner told each session's truth and starting session k+1 from
+its exact posterior over the preferences at the end of session k (the rate, if unknown, is
+learnt afresh: it changes between sessions); ``--afresh`` starts every session from the
+prior instead. ``--learner thompson`` runs the current Thompson's first session
 (the benchmark's to the digit with nothing told), its prior pinning what ``--told`` names.
 Bench-only: it needs what only a simulation knows.
 """
@@ -43,6 +49,7 @@ from app.adaptation.learners.thompson import FATIGUE, SENSITIVITIES, Thompson
 from app.adaptation.protocols import get_protocol
 from app.adaptation.rng import generator
 from app.adaptation.space import Behaviour, Space
+from app.arguments import positive_int
 from app.bench.adaptation import ORACLE, patient_seeds, patient_visits, simulate
 from app.simulation.cohorts import Cohort, builtin_cohort, load_cohort_file
 from app.simulation.patient import SimulatedPatient, _fatigue_integral
@@ -317,7 +324,38 @@ def informed_session(protocol: str, patient: SimulatedPatient, seeds: Any, setti
     engine = Engine(space, learner, window_seconds=settings.window_seconds, gate=settings.gate())
     windows = play_windows(engine, patient, settings=settings, noise_rng=generator(seeds.noise))
     exercises = sum(w.exercises for w in windows)
-    return exercises, learner.best() == patient.preference(space)
+    return exercises, learner.best() == patient.preference(space), learner
+
+
+def course(
+    protocol: str,
+    cohort: Cohort,
+    seeds: Any,
+    sessions: int,
+    settings: SessionSettings,
+    make,
+    carry: bool = True,
+) -> list[tuple[float, bool]]:
+    """A patient's sessions in a row as the benchmark's: per session, efficiency and found.
+
+    ``make(space, rng, patient, prior)`` builds the session's learner; with ``carry`` an
+    informed learner's posterior over the preferences is the next session's prior.
+    """
+    prior = None
+    results = []
+    for visit in patient_visits(cohort, seeds, sessions, None):
+        oracle = simulate(protocol, ORACLE, visit.patient, visit.seeds, settings)
+        n, hit, learner = informed_session(
+            protocol,
+            visit.patient,
+            visit.seeds,
+            settings,
+            lambda space, rng, visit=visit, prior=prior: make(space, rng, visit.patient, prior),
+        )
+        results.append((n / oracle.exercises if oracle.exercises else 1.0, hit))
+        if carry and isinstance(learner, Informed):
+            prior = dict(zip(learner.behaviours, learner.posterior(), strict=True))
+    return results
 
 
 def main() -> None:
@@ -338,12 +376,26 @@ def main() -> None:
     )
     parser.add_argument("--learner", choices=("informed", "thompson"), default="informed")
     parser.add_argument("--told", default="", help="thompson: any of " + ",".join(TOLD))
+    parser.add_argument(
+        "--sessions",
+        type=positive_int,
+        default=1,
+        help="informed: sessions per patient in a row, as the benchmark's (default 1)",
+    )
+    parser.add_argument(
+        "--afresh",
+        action="store_true",
+        help="informed: start every session from the prior, not the last one's posterior",
+    )
     args = parser.parse_args()
     cohort = load_cohort_file(args.cohort_file) if args.cohort_file else builtin_cohort(args.cohort)
     settings = SessionSettings()
     told = {t for t in args.told.split(",") if t}
     if told - set(TOLD):
         parser.error(f"--told takes {', '.join(TOLD)}, not {', '.join(sorted(told - set(TOLD)))}")
+    if args.learner == "thompson" and args.sessions > 1:
+        # Its later sessions are the benchmark's own: attune bench adaptation --sessions K.
+        parser.error("--sessions above 1 is for the informed learner")
     prot = get_protocol(args.protocol)
     priors = {
         personality: cohort_prior(cohort, prot.space(personality), personality)
@@ -351,59 +403,63 @@ def main() -> None:
         else None
         for personality in ("extrovert", "introvert")
     }
+    if args.learner == "informed":
+
+        def make(space, rng, patient, carried):
+            return Informed(
+                space,
+                rng,
+                patient=patient,
+                settings=settings,
+                prior=priors[patient.personality] if carried is None else carried,
+                policy=args.policy,
+                rate=args.rate,
+                first=args.first,
+            )
+    else:
+
+        def make(space, rng, patient, carried):
+            # The protocol's start, as Thompson's without a prior (a told prior's best
+            # would be a middle behaviour).
+            return ToldThompson(
+                space,
+                rng,
+                start=space.initial(),
+                prior=told_prior(space, patient, told),
+                fatigue=patient.fatigue if "fatigue" in told else None,
+            )
+
     for seed in (int(s) for s in args.seeds.split(",")):
-        ratios, found = [], 0
-        for s in patient_seeds(seed, args.patients):
-            visit = patient_visits(cohort, s, 1, None)[0]
-            oracle = simulate(args.protocol, ORACLE, visit.patient, visit.seeds, settings)
-            patient = visit.patient
-            if args.learner == "informed":
-
-                def make(space, rng, patient=patient):
-                    return Informed(
-                        space,
-                        rng,
-                        patient=patient,
-                        settings=settings,
-                        prior=priors[patient.personality],
-                        policy=args.policy,
-                        rate=args.rate,
-                        first=args.first,
-                    )
-            else:
-
-                def make(space, rng, patient=patient):
-                    # The protocol's start, as Thompson's without a prior (a told prior's
-                    # best would be a middle behaviour).
-                    return ToldThompson(
-                        space,
-                        rng,
-                        start=space.initial(),
-                        prior=told_prior(space, patient, told),
-                        fatigue=patient.fatigue if "fatigue" in told else None,
-                    )
-
-            n, hit = informed_session(args.protocol, patient, visit.seeds, settings, make)
-            ratios.append(n / oracle.exercises if oracle.exercises else 1.0)
-            found += hit
-        print(
-            json.dumps(
-                {
-                    "cohort": cohort.name,
-                    "seed": seed,
-                    "patients": args.patients,
-                    "prior": args.prior,
-                    "policy": args.policy,
-                    "rate": args.rate,
-                    "first": args.first,
-                    "learner": args.learner,
-                    "told": sorted(told),
-                    "efficiency": round(float(np.mean(ratios)), 4),
-                    "final_match_rate": found / args.patients,
-                }
-            ),
-            flush=True,
-        )
+        courses = [
+            course(args.protocol, cohort, s, args.sessions, settings, make, carry=not args.afresh)
+            for s in patient_seeds(seed, args.patients)
+        ]
+        efficiency = [
+            round(float(np.mean([c[k][0] for c in courses])), 4) for k in range(args.sessions)
+        ]
+        found = [sum(c[k][1] for c in courses) / args.patients for k in range(args.sessions)]
+        result = {
+            "cohort": cohort.name,
+            "seed": seed,
+            "patients": args.patients,
+            "prior": args.prior,
+            "policy": args.policy,
+            "rate": args.rate,
+            "first": args.first,
+            "learner": args.learner,
+            "told": sorted(told),
+            "efficiency": efficiency[0],
+            "final_match_rate": found[0],
+        }
+        if args.sessions > 1:
+            # As the benchmark's: the figures above are session 1's.
+            result.update(
+                sessions=args.sessions,
+                afresh=args.afresh,
+                efficiency_by_session=efficiency,
+                final_match_rate_by_session=found,
+            )
+        print(json.dumps(result), flush=True)
 
 
 if __name__ == "__main__":

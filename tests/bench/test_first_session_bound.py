@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import json
 import math
 from pathlib import Path
 
@@ -53,3 +54,22 @@ def test_thompson_told_the_fatigue_rules_out_every_other():
     learner.ask()
     learner.tell(12, Counted(exercises=12, start=0.0, end=30.0))
     assert learner.fatigue_posterior == pytest.approx((np.array(FATIGUE) == 0.015).astype(float))
+
+
+def _run(capsys, monkeypatch, *args: str) -> dict:
+    monkeypatch.setattr("sys.argv", ["first_session_bound.py", *args])
+    bound.main()
+    return json.loads(capsys.readouterr().out)
+
+
+def test_later_sessions_start_from_the_last_posterior(capsys, monkeypatch):
+    common = ("--cohort", "tapus2008", "--seeds", "7", "--patients", "3", "--sessions", "2")
+    carried = _run(capsys, monkeypatch, *common)
+    afresh = _run(capsys, monkeypatch, *common, "--afresh")
+    one = _run(capsys, monkeypatch, *common[:-2])
+    assert len(carried["efficiency_by_session"]) == 2
+    # Session 1 is the one-session figure; session 2, on the same day's patients, gains
+    # from what session 1 found.
+    assert carried["efficiency"] == afresh["efficiency"] == one["efficiency"]
+    assert "efficiency_by_session" not in one
+    assert carried["efficiency_by_session"][1] > afresh["efficiency_by_session"][1] + 0.02
