@@ -336,14 +336,13 @@ def course(
     make,
     carry: bool = True,
 ) -> list[tuple[float, bool]]:
-    """A patient's sessions in a row as the benchmark's: per session, efficiency and found.
-
-    ``make(space, rng, patient, prior)`` builds the session's learner; with ``carry`` an
-    informed learner's posterior over the preferences is the next session's prior.
-    """
+    """A patient's sessions in a row as the benchmark's: per session, efficiency and found."""
+    # make(space, rng, patient, prior) builds a session's learner, prior None for the first
+    # session's (or every session's, without ``carry``).
     prior = None
     results = []
-    for visit in patient_visits(cohort, seeds, sessions, None):
+    visits = patient_visits(cohort, seeds, sessions, None)
+    for k, visit in enumerate(visits):
         oracle = simulate(protocol, ORACLE, visit.patient, visit.seeds, settings)
         n, hit, learner = informed_session(
             protocol,
@@ -353,7 +352,8 @@ def course(
             lambda space, rng, visit=visit, prior=prior: make(space, rng, visit.patient, prior),
         )
         results.append((n / oracle.exercises if oracle.exercises else 1.0, hit))
-        if carry and isinstance(learner, Informed):
+        if carry and k + 1 < len(visits):
+            # Stable preferences: the exact posterior at the end is the next session's prior.
             prior = dict(zip(learner.behaviours, learner.posterior(), strict=True))
     return results
 
