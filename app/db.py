@@ -221,11 +221,9 @@ ANALYSIS_LIMIT = 1000
 
 
 def refresh_statistics(engine: Engine) -> None:
-    """Bring SQLite's query planner statistics up to date (PostgreSQL's autovacuum does its own).
-
-    Without them SQLite guesses that a clinician's sessions are a few, and a code search read
-    every one of a year's sessions to find a patient's (app/sessions/listing.py).
-    """
+    """Bring SQLite's query planner statistics up to date (PostgreSQL's autovacuum does its own)."""
+    # Without them SQLite guesses that a clinician's sessions are a few, and a code search read
+    # every one of a year's sessions to find a patient's (app/sessions/listing.py).
     if engine.dialect.name != "sqlite":
         return
     with engine.begin() as connection:

@@ -277,8 +277,8 @@ class Hub:
             self._refresh(feed)
 
     def behind(self, session_id: int, seq: int | None) -> bool:
-        """Whether a stream of the session is open here whose feed lacks ``seq`` (None: some
-        entry); on the event loop, where feeds take their entries."""
+        """Whether a stream of the session open here lacks entry ``seq`` (None: any entry)."""
+        # Asked on the event loop, where feeds take their entries.
         with self._lock:
             feed = self._feeds.get(session_id)
         return feed is not None and (seq is None or seq > feed.seq)

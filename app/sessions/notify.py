@@ -64,8 +64,8 @@ def payload(session_id: int, seq: int, entries: list[Sent]) -> str:
 def received(
     text: str, wanted: Callable[[int, int | None], bool] | None = None
 ) -> tuple[int, int | None, list[Sent]] | None:
-    """A notification's session id, seq and entries; None if it is not one of ours, or if
-    ``wanted(session_id, seq)`` says this worker has no use for it (its entries not read)."""
+    """A notification's session id, seq and entries; None if not ours or not ``wanted``."""
+    # ``wanted(session_id, seq)`` false: this worker has no use for it, its entries go unread.
     head, _, rest = text.partition("\n")
     session_id, _, seq = head.partition(":")
     if not session_id.isdigit():
