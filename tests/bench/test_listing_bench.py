@@ -56,4 +56,6 @@ def test_the_list_bench_fills_an_empty_database_given_and_empties_it_again(capsy
     url = f"sqlite:///{tmp_path / 'given.db'}"
     assert run(argparse.Namespace(sessions=[4], repeat=1, export=False, database_url=url)) == 0
     assert "     4 sessions: first page of 50" in capsys.readouterr().out
-    assert inspect(create_engine(url)).get_table_names() == []
+    engine = create_engine(url)
+    assert inspect(engine).get_table_names() == []
+    engine.dispose()
